@@ -1,0 +1,1 @@
+"""The operator-facing side: CLI, service, REST API, viewer and benchmarks."""

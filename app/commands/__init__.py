@@ -1,0 +1,1 @@
+"""CLI subcommands; every module here is registered by ``app.cli``."""

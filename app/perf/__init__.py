@@ -1,0 +1,1 @@
+"""Benchmarks behind `offroad-nav perf NAME`; each module is one benchmark (see app.commands.perf)."""

@@ -1,0 +1,42 @@
+# The paper's "real-params" configuration (LARIAD/Offroad-Nav released values; DESIGN.md section 3).
+# Used for LiDAR real-params and for the monocular runs, in every world.
+name: real-params
+ground:
+  csf:
+    cloth_resolution: 0.5
+    rigidness: 3
+    time_step: 0.65
+    iterations: 100
+    class_threshold: 0.05
+    slope_smooth: false
+mapping:
+  elevation:
+    length: 30.0
+    resolution: 0.5
+  costmap:
+    thresholds: [0.30]
+planning:
+  teb:
+    max_vel_x: 1.5
+    max_vel_x_backwards: 0.0
+    max_vel_theta: 2.0
+    acc_lim_x: 4.0
+    acc_lim_theta: 1.5
+    max_global_plan_lookahead_dist: 5.0
+    global_plan_viapoint_sep: 5.0
+    min_obstacle_dist: 1.0
+    inflation_dist: 2.5
+    weight_obstacle: 100.0
+    weight_inflation: 0.2
+    weight_kinematics_nh: 1000.0
+    weight_kinematics_forward_drive: 1000.0
+    weight_optimaltime: 5.0
+    weight_shortest_path: 5.0
+    weight_max_vel_x: 4.0
+    weight_max_vel_theta: 20.0
+    max_number_classes: 2
+    dt_ref: 0.3
+    dt_hysteresis: 0.1
+    xy_goal_tolerance: 1.0
+    yaw_goal_tolerance: 1.0
+    costmap_obstacles_behind_robot_dist: 1.5

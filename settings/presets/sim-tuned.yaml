@@ -1,0 +1,49 @@
+# The paper's "sim-tuned" configuration (LARIAD/Offroad-Nav released values; DESIGN.md section 3).
+# `world_overrides` apply on top for a given world name (the hard world used a softer cloth with slope smoothing).
+name: sim-tuned
+ground:
+  csf:
+    cloth_resolution: 0.15
+    rigidness: 6
+    time_step: 0.3
+    iterations: 100
+    class_threshold: 0.05
+    slope_smooth: false
+mapping:
+  elevation:
+    length: 30.0
+    resolution: 0.15
+  costmap:
+    thresholds: [0.30]
+planning:
+  teb:
+    max_vel_x: 5.0
+    max_vel_x_backwards: 0.5
+    max_vel_theta: 1.0
+    acc_lim_x: 2.0
+    acc_lim_theta: 1.0
+    max_global_plan_lookahead_dist: 2.0
+    global_plan_viapoint_sep: 0.1
+    min_obstacle_dist: 0.2
+    inflation_dist: 0.1
+    weight_obstacle: 100.0
+    weight_inflation: 0.2
+    weight_kinematics_nh: 1000.0
+    weight_kinematics_forward_drive: 1.0
+    weight_optimaltime: 1.0
+    weight_shortest_path: 0.1
+    weight_max_vel_x: 2.0
+    weight_max_vel_theta: 2.0
+    max_number_classes: 3
+    dt_ref: 0.3
+    dt_hysteresis: 0.1
+    xy_goal_tolerance: 1.0
+    yaw_goal_tolerance: 1.0
+    costmap_obstacles_behind_robot_dist: 1.5
+world_overrides:
+  hard:
+    ground:
+      csf:
+        rigidness: 1
+        time_step: 0.5
+        slope_smooth: true

@@ -1,0 +1,141 @@
+"""Rigid transforms: 2D poses, 3D poses and 4x4 matrices (REP-103: x forward, y left, z up)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+
+def rot_x(a: float) -> np.ndarray:
+    """Rotation matrix about +x by ``a`` radians."""
+    c, s = np.cos(a), np.sin(a)
+    return np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]])
+
+
+def rot_y(a: float) -> np.ndarray:
+    """Rotation matrix about +y by ``a`` radians."""
+    c, s = np.cos(a), np.sin(a)
+    return np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
+
+
+def rot_z(a: float) -> np.ndarray:
+    """Rotation matrix about +z by ``a`` radians."""
+    c, s = np.cos(a), np.sin(a)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+def rpy_to_matrix(roll: float, pitch: float, yaw: float) -> np.ndarray:
+    """R = Rz(yaw) Ry(pitch) Rx(roll), the ROS fixed-axis roll-pitch-yaw convention."""
+    return rot_z(yaw) @ rot_y(pitch) @ rot_x(roll)
+
+
+def matrix_to_rpy(R: np.ndarray) -> tuple[float, float, float]:
+    """Inverse of :func:`rpy_to_matrix` (pitch in [-pi/2, pi/2])."""
+    pitch = float(np.arcsin(np.clip(-R[2, 0], -1.0, 1.0)))
+    roll = float(np.arctan2(R[2, 1], R[2, 2]))
+    yaw = float(np.arctan2(R[1, 0], R[0, 0]))
+    return roll, pitch, yaw
+
+
+def make_transform(R: np.ndarray, t: np.ndarray | tuple[float, float, float]) -> np.ndarray:
+    """4x4 homogeneous transform from a 3x3 rotation and a translation."""
+    T = np.eye(4)
+    T[:3, :3] = R
+    T[:3, 3] = np.asarray(t, dtype=float)
+    return T
+
+
+def invert_transform(T: np.ndarray) -> np.ndarray:
+    """Inverse of a rigid 4x4 transform."""
+    R = T[:3, :3]
+    out = np.eye(4)
+    out[:3, :3] = R.T
+    out[:3, 3] = -R.T @ T[:3, 3]
+    return out
+
+
+def transform_points(T: np.ndarray, points: np.ndarray) -> np.ndarray:
+    """Apply a 4x4 transform to ``points`` (N, 3); keeps the input dtype."""
+    pts = np.asarray(points)
+    out = pts @ T[:3, :3].T.astype(pts.dtype, copy=False) + T[:3, 3].astype(pts.dtype, copy=False)
+    return out
+
+
+def wrap_angle(a: float | np.ndarray) -> float | np.ndarray:
+    """Wrap an angle (or array of angles) to [-pi, pi)."""
+    return (np.asarray(a) + np.pi) % (2.0 * np.pi) - np.pi if isinstance(a, np.ndarray) else (
+        (a + np.pi) % (2.0 * np.pi) - np.pi
+    )
+
+
+@dataclass(frozen=True)
+class Pose2D:
+    """Planar pose: position (m) and heading ``yaw`` (rad, CCW from +x)."""
+
+    x: float = 0.0
+    y: float = 0.0
+    yaw: float = 0.0
+
+    def matrix(self) -> np.ndarray:
+        """3x3 homogeneous matrix of the pose."""
+        c, s = np.cos(self.yaw), np.sin(self.yaw)
+        return np.array([[c, -s, self.x], [s, c, self.y], [0.0, 0.0, 1.0]])
+
+    def compose(self, other: Pose2D) -> Pose2D:
+        """``self * other``: ``other`` expressed in this pose's frame, returned in the parent frame."""
+        c, s = np.cos(self.yaw), np.sin(self.yaw)
+        return Pose2D(
+            self.x + c * other.x - s * other.y,
+            self.y + s * other.x + c * other.y,
+            float(wrap_angle(self.yaw + other.yaw)),
+        )
+
+    def inverse(self) -> Pose2D:
+        """The inverse transform."""
+        c, s = np.cos(self.yaw), np.sin(self.yaw)
+        return Pose2D(-c * self.x - s * self.y, s * self.x - c * self.y, float(wrap_angle(-self.yaw)))
+
+    def transform_points(self, xy: np.ndarray) -> np.ndarray:
+        """Map (N, 2) points from this pose's frame to the parent frame."""
+        c, s = np.cos(self.yaw), np.sin(self.yaw)
+        R = np.array([[c, -s], [s, c]], dtype=float)
+        return np.asarray(xy) @ R.T + np.array([self.x, self.y])
+
+    def to_3d(self, z: float = 0.0) -> Pose3D:
+        """Lift to a 3D pose with zero roll and pitch."""
+        return Pose3D(self.x, self.y, z, 0.0, 0.0, self.yaw)
+
+
+@dataclass(frozen=True)
+class Pose3D:
+    """Full 3D pose: position (m) and roll, pitch, yaw (rad), R = Rz(yaw) Ry(pitch) Rx(roll)."""
+
+    x: float = 0.0
+    y: float = 0.0
+    z: float = 0.0
+    roll: float = 0.0
+    pitch: float = 0.0
+    yaw: float = 0.0
+
+    def rotation(self) -> np.ndarray:
+        """3x3 rotation matrix."""
+        return rpy_to_matrix(self.roll, self.pitch, self.yaw)
+
+    def matrix(self) -> np.ndarray:
+        """4x4 homogeneous matrix (child frame -> parent frame)."""
+        return make_transform(self.rotation(), (self.x, self.y, self.z))
+
+    @classmethod
+    def from_matrix(cls, T: np.ndarray) -> Pose3D:
+        """Pose of a 4x4 rigid transform."""
+        r, p, y = matrix_to_rpy(T[:3, :3])
+        return cls(float(T[0, 3]), float(T[1, 3]), float(T[2, 3]), r, p, y)
+
+    def to_2d(self) -> Pose2D:
+        """Project on the ground plane (x, y, yaw)."""
+        return Pose2D(self.x, self.y, self.yaw)
+
+    def compose(self, other: Pose3D) -> Pose3D:
+        """``self * other``."""
+        return Pose3D.from_matrix(self.matrix() @ other.matrix())
