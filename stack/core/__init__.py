@@ -1,7 +1,12 @@
 """Shared types: transforms and the snapshots stages exchange."""
 
 from stack.core.messages import (
+    FREE,
+    INSCRIBED,
+    LETHAL,
     SOLID_CLASSES,
+    UNKNOWN,
+    Costmap,
     CameraFrame,
     CameraIntrinsics,
     LidarScan,
@@ -26,7 +31,12 @@ from stack.core.transforms import (
 )
 
 __all__ = [
+    "FREE",
+    "INSCRIBED",
+    "LETHAL",
     "SOLID_CLASSES",
+    "UNKNOWN",
+    "Costmap",
     "CameraFrame",
     "CameraIntrinsics",
     "LidarScan",

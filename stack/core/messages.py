@@ -118,3 +118,50 @@ class VelocityCommand:
     v: float
     omega: float
     reason: str = ""
+
+
+#: Nav2 costmap values (uint8).
+FREE = 0
+INSCRIBED = 253
+LETHAL = 254
+UNKNOWN = 255
+
+
+@dataclass(frozen=True)
+class Costmap:
+    """A 2D costmap snapshot in Nav2's value convention (0 free, 1-252 graded, 253 inscribed, 254 lethal,
+    255 unknown).
+
+    ``data``: (ny, nx) uint8, row i = y index, column j = x index, already unrolled (no circular offset);
+    cell (i, j) covers x in [origin_x + j*res, origin_x + (j+1)*res), same for y.
+    """
+
+    t: float
+    frame: str
+    data: np.ndarray
+    resolution: float
+    origin: tuple[float, float]
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        return self.data.shape
+
+    def world_to_cell(self, xy: np.ndarray) -> np.ndarray:
+        """(N, 2) metres -> (N, 2) integer (i, j) indices (may be out of bounds)."""
+        xy = np.atleast_2d(np.asarray(xy, dtype=float))
+        j = np.floor((xy[:, 0] - self.origin[0]) / self.resolution).astype(int)
+        i = np.floor((xy[:, 1] - self.origin[1]) / self.resolution).astype(int)
+        return np.stack([i, j], axis=1)
+
+    def cell_to_world(self, ij: np.ndarray) -> np.ndarray:
+        """(N, 2) (i, j) indices -> (N, 2) cell-centre coordinates (m)."""
+        ij = np.atleast_2d(np.asarray(ij, dtype=float))
+        x = self.origin[0] + (ij[:, 1] + 0.5) * self.resolution
+        y = self.origin[1] + (ij[:, 0] + 0.5) * self.resolution
+        return np.stack([x, y], axis=1)
+
+    def in_bounds(self, ij: np.ndarray) -> np.ndarray:
+        """Boolean mask of (N, 2) indices that lie inside the grid."""
+        ij = np.atleast_2d(ij)
+        ny, nx = self.data.shape
+        return (ij[:, 0] >= 0) & (ij[:, 0] < ny) & (ij[:, 1] >= 0) & (ij[:, 1] < nx)
