@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -13,6 +13,24 @@ from stack.worlds.schema import BoxObstacle, FlatTerrain, RockObstacle, TreeObst
 
 #: Built-in worlds shipped with the project.
 WORLDS_DIR = Path(__file__).resolve().parents[2] / "settings" / "worlds"
+
+
+def _bilinear(
+    grid: np.ndarray, origin: tuple[float, float], res: float, x: np.ndarray, y: np.ndarray
+) -> np.ndarray:
+    """Bilinear sample of ``grid`` (ny, nx) whose sample (i, j) lies at origin + (j, i) * res, clamped."""
+    ny, nx = grid.shape
+    fx = np.clip((x - origin[0]) / res, 0.0, nx - 1.0)
+    fy = np.clip((y - origin[1]) / res, 0.0, ny - 1.0)
+    j = np.minimum(np.floor(fx).astype(int), nx - 2)
+    i = np.minimum(np.floor(fy).astype(int), ny - 2)
+    ax = fx - j
+    ay = fy - i
+    h00 = grid[i, j]
+    h01 = grid[i, j + 1]
+    h10 = grid[i + 1, j]
+    h11 = grid[i + 1, j + 1]
+    return (h00 * (1 - ax) + h01 * ax) * (1 - ay) + (h10 * (1 - ax) + h11 * ax) * ay
 
 
 class WorldFileError(ValueError):
@@ -29,6 +47,7 @@ class World:
     spec: WorldSpec
     path: Path | None
     heights: np.ndarray | None = None
+    _slope_deg: np.ndarray | None = field(default=None, repr=False, compare=False)
 
     @property
     def name(self) -> str:
@@ -40,28 +59,34 @@ class World:
         if isinstance(t, FlatTerrain):
             return t.extent
         ny, nx = self.heights.shape
-        return (t.origin[0], t.origin[0] + (nx - 1) * t.resolution, t.origin[1], t.origin[1] + (ny - 1) * t.resolution)
+        return (
+            t.origin[0],
+            t.origin[0] + (nx - 1) * t.resolution,
+            t.origin[1],
+            t.origin[1] + (ny - 1) * t.resolution,
+        )
 
     def ground_height(self, x: np.ndarray | float, y: np.ndarray | float) -> np.ndarray:
-        """Bilinear ground height at (x, y) (clamped to the heightfield's border)."""
+        """Bilinear ground height at (x, y) (clamped to the heightfield's border); exact on the samples."""
         t = self.spec.terrain
         x = np.asarray(x, dtype=float)
         y = np.asarray(y, dtype=float)
         if isinstance(t, FlatTerrain):
             return np.full(np.broadcast(x, y).shape, t.height)
-        h = self.heights
-        ny, nx = h.shape
-        fx = np.clip((x - t.origin[0]) / t.resolution, 0.0, nx - 1.000001)
-        fy = np.clip((y - t.origin[1]) / t.resolution, 0.0, ny - 1.000001)
-        j = np.floor(fx).astype(int)
-        i = np.floor(fy).astype(int)
-        ax = fx - j
-        ay = fy - i
-        h00 = h[i, j]
-        h01 = h[i, j + 1]
-        h10 = h[i + 1, j]
-        h11 = h[i + 1, j + 1]
-        return (h00 * (1 - ax) + h01 * ax) * (1 - ay) + (h10 * (1 - ax) + h11 * ax) * ay
+        return _bilinear(self.heights, t.origin, t.resolution, x, y)
+
+    def ground_slope_deg(self, x: np.ndarray | float, y: np.ndarray | float) -> np.ndarray:
+        """Terrain slope (degrees from horizontal) at (x, y): bilinear in the heightfield's central-difference
+        gradient; 0 on flat terrain."""
+        t = self.spec.terrain
+        x = np.asarray(x, dtype=float)
+        y = np.asarray(y, dtype=float)
+        if isinstance(t, FlatTerrain):
+            return np.zeros(np.broadcast(x, y).shape)
+        if self._slope_deg is None:
+            gy, gx = np.gradient(self.heights.astype(float), t.resolution)
+            object.__setattr__(self, "_slope_deg", np.degrees(np.arctan(np.hypot(gx, gy))))
+        return _bilinear(self._slope_deg, t.origin, t.resolution, x, y)
 
     def counts(self) -> dict[str, int]:
         """Number of obstacles per kind, trees with a trunk collider, and grass patches."""
@@ -69,7 +94,9 @@ class World:
         for o in self.spec.obstacles:
             out[o.kind] = out.get(o.kind, 0) + 1
         out["trees_with_trunk"] = sum(
-            1 for o in self.spec.obstacles if isinstance(o, TreeObstacle) and o.trunk_collider and o.trunk_radius > 0
+            1
+            for o in self.spec.obstacles
+            if isinstance(o, TreeObstacle) and o.trunk_collider and o.trunk_radius > 0
         )
         out["grass"] = len(self.spec.grass)
         return out
@@ -98,7 +125,9 @@ def resolve_world_path(name_or_path: str | Path) -> Path:
     candidate = WORLDS_DIR / f"{name_or_path}.yaml"
     if candidate.exists():
         return candidate
-    raise WorldFileError(f"unknown world {str(name_or_path)!r}: built-in worlds are {list_worlds()}, or give a path")
+    raise WorldFileError(
+        f"unknown world {str(name_or_path)!r}: built-in worlds are {list_worlds()}, or give a path"
+    )
 
 
 def _format_validation_error(path: Path, err: ValidationError) -> str:
@@ -126,7 +155,9 @@ def parse_world(data: dict, *, path: Path | None = None, base_dir: Path | None =
         except (OSError, ValueError) as err:
             raise WorldFileError(f"{label}: terrain.file: cannot read heightfield {hpath}: {err}") from None
         if heights.ndim != 2 or min(heights.shape) < 2 or not np.all(np.isfinite(heights)):
-            raise WorldFileError(f"{label}: terrain.file: heightfield must be a finite 2-D array, got {heights.shape}")
+            raise WorldFileError(
+                f"{label}: terrain.file: heightfield must be a finite 2-D array, got {heights.shape}"
+            )
     return World(spec=spec, path=path, heights=heights)
 
 
