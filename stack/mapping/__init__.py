@@ -1,0 +1,33 @@
+"""Robot-centric elevation map (circular buffer), Nav2-convention costmaps and the mapping stage."""
+
+from stack.mapping.config import CostmapConfig, ElevationMapConfig
+from stack.mapping.costmap import (
+    finalize_unknown,
+    inflate,
+    inflation_cost,
+    lethal_distance_cells,
+    level_costs,
+    obstacle_costs,
+)
+from stack.mapping.elevation import LAYERS, ElevationMap, LayerName
+from stack.mapping.global_map import GlobalHeightMap, MergeMode
+from stack.mapping.pipeline import GroundFilter, MappingOutput, MappingPipeline
+
+__all__ = [
+    "LAYERS",
+    "CostmapConfig",
+    "ElevationMap",
+    "ElevationMapConfig",
+    "GlobalHeightMap",
+    "GroundFilter",
+    "LayerName",
+    "MappingOutput",
+    "MappingPipeline",
+    "MergeMode",
+    "finalize_unknown",
+    "inflate",
+    "inflation_cost",
+    "lethal_distance_cells",
+    "level_costs",
+    "obstacle_costs",
+]

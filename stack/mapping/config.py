@@ -1,0 +1,94 @@
+"""Configs of the elevation map and the costmaps (keys ``mapping.elevation.*`` and ``mapping.costmap.*``)."""
+
+from __future__ import annotations
+
+from typing import Literal
+
+from pydantic import BaseModel, ConfigDict, Field, field_validator
+
+
+class ElevationMapConfig(BaseModel):
+    """Robot-centric elevation map: a square of ``length`` metres at ``resolution`` (paper: 30 m; 0.15 m
+    sim-tuned, 0.5 m real-params). Changing ``length`` or ``resolution`` rebuilds the map (memory is lost)."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    length: float = Field(30.0, ge=1.0, le=200.0, description="side of the square map (m)")
+    resolution: float = Field(0.15, ge=0.02, le=5.0, description="cell size (m)")
+    min_points_per_cell: int = Field(
+        1,
+        ge=1,
+        le=1000,
+        description="a scan updates a cell only when at least this many of its points fall in it",
+    )
+    max_obstacle_height: float | None = Field(
+        None,
+        ge=0.0,
+        le=100.0,
+        description="points higher than this above the cloth are ignored (overhangs the robot passes under); "
+        "None keeps every point, as the paper does (m)",
+    )
+
+
+class CostmapConfig(BaseModel):
+    """Costmap generation from the obstacle-height layer, in Nav2's value convention.
+
+    ``thresholds`` (strictly increasing, m): a cell whose obstacle height reaches the highest one is
+    lethal (254); reaching the k-th of K thresholds (k < K) gives the graded cost ``round(252 * k / K)``;
+    below the first it is free (0); unobserved cells are unknown (255). Lethal cells are inflated with Nav2's
+    inflation-layer formula: 253 within ``inscribed_radius``, then
+    ``int(252 * exp(-cost_scaling_factor * (d - inscribed_radius)))`` up to ``inflation_radius``, 0 beyond.
+    """
+
+    model_config = ConfigDict(extra="forbid")
+
+    thresholds: list[float] = Field(
+        default_factory=lambda: [0.30],
+        min_length=1,
+        max_length=8,
+        description="obstacle-height thresholds (m, strictly increasing, each in [0, 10]); last = lethal",
+    )
+    inscribed_radius: float = Field(
+        0.6, ge=0.0, le=5.0, description="robot inscribed radius (m): 1.9 x 1.2 m footprint -> 0.6"
+    )
+    inflation_radius: float = Field(
+        0.6,
+        ge=0.0,
+        le=10.0,
+        description="cells within this distance of a lethal cell are inflated (m); equal to the inscribed "
+        "radius by default (pure robot-radius inflation), larger adds the exponential decay band",
+    )
+    cost_scaling_factor: float = Field(
+        3.0, ge=0.0, le=100.0, description="Nav2 exponential decay rate beyond the inscribed radius (1/m)"
+    )
+    inflate_unknown: bool = Field(
+        False,
+        description="Nav2 inflate_unknown: decay costs (> 0) also overwrite unknown cells, not only 253",
+    )
+    unknown_cost: int = Field(
+        255,
+        ge=0,
+        le=255,
+        description="value written for cells still unknown after inflation (255 Nav2, 0 free)",
+    )
+    global_length: float = Field(
+        100.0,
+        ge=10.0,
+        le=1000.0,
+        description="side of the global costmap (m), fixed in odom around the start",
+    )
+    global_merge: Literal["overwrite", "max"] = Field(
+        "overwrite",
+        description="how the local map updates the global one: 'overwrite' = every known local cell "
+        "replaces the global cell (a lethal cell persists while unobserved and clears when re-observed free, "
+        "as in the elevation map); 'max' = the global keeps the highest obstacle ever seen (lethal forever)",
+    )
+
+    @field_validator("thresholds")
+    @classmethod
+    def _increasing(cls, v: list[float]) -> list[float]:
+        if any(not (0.0 <= x <= 10.0) for x in v):
+            raise ValueError("each threshold must lie in [0, 10] m")
+        if any(b <= a for a, b in zip(v, v[1:], strict=False)):
+            raise ValueError("thresholds must be strictly increasing")
+        return v

@@ -1,0 +1,154 @@
+"""Robot-centric elevation map stored as a 2D circular buffer (grid_map style).
+
+The map is aligned to the global lattice of ``resolution``-sized cells: absolute cell ``(ky, kx) =
+floor((y, x) / resolution)`` lives in storage cell ``(ky mod n, kx mod n)``. The map window covers absolute
+cells ``[k0, k0 + n)`` on each axis; moving the window changes ``k0`` (the start index is ``k0 mod n``) and
+only resets the rows/columns that enter the window. Nothing else is copied.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Literal
+
+import numpy as np
+
+from stack.mapping.config import ElevationMapConfig
+
+LayerName = Literal["obstacle_height", "ground_height", "last_observed", "observations"]
+LAYERS: tuple[LayerName, ...] = ("obstacle_height", "ground_height", "last_observed", "observations")
+_DTYPES = {"obstacle_height": np.float32, "ground_height": np.float32, "last_observed": np.float64}
+
+
+class ElevationMap:
+    """Square robot-centric grid with four layers (unknown = NaN, observation count 0):
+
+    - ``obstacle_height``: max point height above the cloth in the cell at its last observation (m);
+    - ``ground_height``: mean cloth height under the cell's points at its last observation (m, odom z);
+    - ``last_observed``: time of the last scan that updated the cell (s);
+    - ``observations``: number of scans that updated the cell since it entered the window.
+
+    Memory: a cell out of view keeps its values; a scan that observes a cell overwrites them.
+    """
+
+    def __init__(self, config: ElevationMapConfig | None = None, *, center: tuple[float, float] = (0.0, 0.0)):
+        self.config = config if config is not None else ElevationMapConfig()
+        self.resolution = float(self.config.resolution)
+        self.n = max(1, round(self.config.length / self.resolution))
+        self._layers: dict[str, np.ndarray] = {
+            name: np.empty((self.n, self.n), dtype=_DTYPES.get(name, np.int32)) for name in LAYERS
+        }
+        self._flat = {name: a.reshape(-1) for name, a in self._layers.items()}
+        self._k0 = self._window_start(*center)
+        self.clear()
+
+    # -- geometry -------------------------------------------------------------------------------------------
+    def _window_start(self, x: float, y: float) -> tuple[int, int]:
+        """Absolute (kx0, ky0) of the window centred on (x, y): the centre cell has unrolled index n // 2."""
+        half = self.n // 2
+        return math.floor(x / self.resolution) - half, math.floor(y / self.resolution) - half
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        """(ny, nx) = (n, n)."""
+        return self.n, self.n
+
+    @property
+    def origin(self) -> tuple[float, float]:
+        """(x, y) of the lower-left corner of unrolled cell (0, 0), metres."""
+        return self._k0[0] * self.resolution, self._k0[1] * self.resolution
+
+    @property
+    def window_index(self) -> tuple[int, int]:
+        """Absolute lattice index (kx0, ky0) of unrolled cell (0, 0)."""
+        return self._k0
+
+    @property
+    def start_index(self) -> tuple[int, int]:
+        """Storage (row, col) of unrolled cell (0, 0)."""
+        return self._k0[1] % self.n, self._k0[0] % self.n
+
+    def cell_of(self, xy: np.ndarray) -> np.ndarray:
+        """(N, 2) metres -> (N, 2) unrolled (i, j) = (row = y, col = x) indices (may be out of bounds)."""
+        xy = np.atleast_2d(np.asarray(xy, dtype=np.float64))
+        k = np.floor(xy / self.resolution).astype(np.int64)
+        return np.stack([k[:, 1] - self._k0[1], k[:, 0] - self._k0[0]], axis=1)
+
+    # -- state ----------------------------------------------------------------------------------------------
+    def clear(self) -> None:
+        """Mark every cell unknown."""
+        for name, a in self._layers.items():
+            a.fill(0 if name == "observations" else np.nan)
+
+    def _reset(self, rows: np.ndarray | slice, cols: np.ndarray | slice) -> None:
+        for name, a in self._layers.items():
+            a[rows, cols] = 0 if name == "observations" else np.nan
+
+    def move_to(self, x: float, y: float) -> None:
+        """Re-centre the window on (x, y) by whole cells; cells entering the window become unknown."""
+        new = self._window_start(x, y)
+        n = self.n
+        for axis in (0, 1):  # 0 = x (columns), 1 = y (rows)
+            old0, new0 = self._k0[axis], new[axis]
+            d = new0 - old0
+            if d == 0:
+                continue
+            if abs(d) >= n:
+                self.clear()
+                break
+            entering = np.arange(old0 + n, new0 + n) if d > 0 else np.arange(new0, old0)
+            idx = entering % n
+            if axis == 0:
+                self._reset(slice(None), idx)
+            else:
+                self._reset(idx, slice(None))
+        self._k0 = new
+
+    def update(
+        self, points_xy: np.ndarray, obstacle_height: np.ndarray, ground_height: np.ndarray, t: float
+    ) -> int:
+        """Fuse one scan: ``points_xy`` (N, 2) odom metres, ``obstacle_height`` (N,) height above the
+        cloth, ``ground_height`` (N,) cloth height at each point. Points with a non-finite value or outside
+        the window are dropped. Every cell with at least ``min_points_per_cell`` points is overwritten:
+        obstacle height = max over its points, ground = mean. Returns the number of cells updated."""
+        xy = np.asarray(points_xy, dtype=np.float64).reshape(-1, 2)
+        h = np.asarray(obstacle_height, dtype=np.float32).reshape(-1)
+        g = np.asarray(ground_height, dtype=np.float32).reshape(-1)
+        if not (len(xy) == len(h) == len(g)):
+            raise ValueError(f"length mismatch: {len(xy)} points, {len(h)} heights, {len(g)} ground heights")
+        n = self.n
+        ok = np.isfinite(h) & np.isfinite(g) & np.isfinite(xy).all(axis=1)
+        if self.config.max_obstacle_height is not None:
+            ok &= h <= self.config.max_obstacle_height
+        if not ok.all():
+            xy, h, g = xy[ok], h[ok], g[ok]
+        k = np.floor(xy / self.resolution).astype(np.int64)
+        kx, ky = k[:, 0], k[:, 1]
+        inside = (kx >= self._k0[0]) & (kx < self._k0[0] + n) & (ky >= self._k0[1]) & (ky < self._k0[1] + n)
+        if not inside.all():
+            kx, ky, h, g = kx[inside], ky[inside], h[inside], g[inside]
+        if len(h) == 0:
+            return 0
+        flat = (ky % n) * n + (kx % n)
+        counts = np.bincount(flat, minlength=n * n)
+        cells = np.flatnonzero(counts >= self.config.min_points_per_cell)
+        hmax = np.full(n * n, -np.inf, dtype=np.float32)
+        np.maximum.at(hmax, flat, h)
+        gsum = np.bincount(flat, weights=g, minlength=n * n)
+        f = self._flat
+        f["obstacle_height"][cells] = hmax[cells]
+        f["ground_height"][cells] = gsum[cells] / counts[cells]
+        f["last_observed"][cells] = t
+        f["observations"][cells] += 1
+        return len(cells)
+
+    def layer(self, name: LayerName) -> np.ndarray:
+        """A copy of one layer unrolled to (ny, nx): row i = y index, column j = x index from ``origin``."""
+        if name not in self._layers:
+            raise KeyError(f"unknown layer {name!r}; layers: {', '.join(LAYERS)}")
+        r0, c0 = self.start_index
+        return np.roll(self._layers[name], (-r0, -c0), axis=(0, 1))
+
+    def storage(self, name: LayerName) -> np.ndarray:
+        """The raw circular storage of a layer (read it with ``start_index``; for tests and tools)."""
+        return self._layers[name]

@@ -1,0 +1,65 @@
+"""Global obstacle-height grid (100 x 100 m in odom by default) merged from the robot-centric map.
+
+It shares the local map's lattice (same resolution, cells at ``floor(xy / resolution)``), so a merge is a
+slice copy. It stores obstacle heights, not costs, so a live change of the thresholds re-levels it as well.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Literal
+
+import numpy as np
+
+MergeMode = Literal["overwrite", "max"]
+
+
+class GlobalHeightMap:
+    """A fixed square of ``length`` metres around ``center``, NaN = never observed.
+
+    Merge rules (``merge``): ``"overwrite"``: every known cell of the local window replaces the global
+    cell, so a lethal cell persists while it is out of view and clears when the robot re-observes it free
+    (the elevation map's own rule); ``"max"``: the global keeps the highest obstacle ever seen. Cells of the
+    local window outside the global square are ignored.
+    """
+
+    def __init__(self, resolution: float, length: float, center: tuple[float, float] = (0.0, 0.0)):
+        self.resolution = float(resolution)
+        self.n = max(1, round(length / self.resolution))
+        half = self.n // 2
+        self._k0 = (
+            math.floor(center[0] / self.resolution) - half,
+            math.floor(center[1] / self.resolution) - half,
+        )
+        self.heights = np.full((self.n, self.n), np.nan, dtype=np.float32)
+
+    @property
+    def origin(self) -> tuple[float, float]:
+        """(x, y) of the lower-left corner of cell (0, 0), metres."""
+        return self._k0[0] * self.resolution, self._k0[1] * self.resolution
+
+    @property
+    def window_index(self) -> tuple[int, int]:
+        """Absolute lattice index (kx0, ky0) of cell (0, 0)."""
+        return self._k0
+
+    def merge(self, local: np.ndarray, local_index: tuple[int, int], mode: MergeMode = "overwrite") -> None:
+        """Merge an unrolled local obstacle-height layer (ny, nx) whose cell (0, 0) has absolute lattice
+        index ``local_index`` = (kx0, ky0)."""
+        ny, nx = local.shape
+        gx0, gy0 = self._k0
+        x0, x1 = max(local_index[0], gx0), min(local_index[0] + nx, gx0 + self.n)
+        y0, y1 = max(local_index[1], gy0), min(local_index[1] + ny, gy0 + self.n)
+        if x0 >= x1 or y0 >= y1:
+            return
+        src = local[y0 - local_index[1] : y1 - local_index[1], x0 - local_index[0] : x1 - local_index[0]]
+        dst = self.heights[y0 - gy0 : y1 - gy0, x0 - gx0 : x1 - gx0]
+        if mode == "max":
+            np.fmax(dst, src, out=dst)
+        else:
+            known = ~np.isnan(src)
+            dst[known] = src[known]
+
+    def clear(self) -> None:
+        """Forget everything."""
+        self.heights.fill(np.nan)

@@ -1,0 +1,188 @@
+"""The mapping stage: CSF ground segmentation -> elevation map -> local and global costmaps."""
+
+from __future__ import annotations
+
+import logging
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from stack.core.messages import Costmap, PointCloud
+from stack.core.transforms import Pose3D
+from stack.mapping.config import CostmapConfig, ElevationMapConfig
+from stack.mapping.costmap import finalize_unknown, inflate, obstacle_costs
+from stack.mapping.elevation import ElevationMap
+from stack.mapping.global_map import GlobalHeightMap
+
+if TYPE_CHECKING:
+    from stack.ground import CSFConfig
+
+log = logging.getLogger(__name__)
+
+#: ``f(points (N, 3), config, *, warm_start) -> result`` with ``height_above_cloth (N,)``,
+#: ``ground_mask (N,)`` and ``cloth``: the contract of ``stack.ground.cloth_simulation_filter``.
+GroundFilter = Callable[..., Any]
+
+
+@dataclass(frozen=True)
+class MappingOutput:
+    """One mapping update. ``local``: raw (uninflated) robot-centric costmap; ``local_inflated``: the same
+    inflated; ``global_``: the inflated global costmap (odom, fixed); ``obstacle_height`` / ``ground_height``:
+    unrolled (ny, nx) layers aligned with ``local``; ``points`` / ``ground_mask``: the cropped cloud that was
+    segmented; ``timings``: milliseconds of ``csf``, ``map``, ``costmap`` and ``total``."""
+
+    t: float
+    local: Costmap
+    local_inflated: Costmap
+    global_: Costmap
+    obstacle_height: np.ndarray
+    ground_height: np.ndarray
+    points: np.ndarray
+    ground_mask: np.ndarray
+    cloth: Any = None
+    timings: dict[str, float] = field(default_factory=dict)
+
+    @property
+    def elevation(self) -> dict[str, np.ndarray]:
+        """The elevation layers by name."""
+        return {"obstacle_height": self.obstacle_height, "ground_height": self.ground_height}
+
+
+def _default_filter() -> tuple[GroundFilter, type]:
+    from stack.ground import CSFConfig, cloth_simulation_filter
+
+    return cloth_simulation_filter, CSFConfig
+
+
+class MappingPipeline:
+    """Runs CSF (warm-started from the previous cloth) on the cloud cropped to the map window, fuses the
+    per-point heights into the elevation map and derives the costmaps.
+
+    ``ground_filter`` replaces ``stack.ground.cloth_simulation_filter`` (tests, other segmenters); with it,
+    ``csf_cfg`` is passed through untouched. Configs change between updates with :meth:`set_config`.
+    """
+
+    def __init__(
+        self,
+        elevation_cfg: ElevationMapConfig | None = None,
+        costmap_cfg: CostmapConfig | None = None,
+        csf_cfg: CSFConfig | None = None,
+        *,
+        ground_filter: GroundFilter | None = None,
+    ):
+        if ground_filter is None:
+            ground_filter, csf_type = _default_filter()
+            csf_cfg = csf_cfg if csf_cfg is not None else csf_type()
+        self._filter = ground_filter
+        self.elevation_cfg = elevation_cfg if elevation_cfg is not None else ElevationMapConfig()
+        self.costmap_cfg = costmap_cfg if costmap_cfg is not None else CostmapConfig()
+        self.csf_cfg = csf_cfg
+        self.map: ElevationMap | None = None
+        self.global_map: GlobalHeightMap | None = None
+        self._cloth = None
+
+    def set_config(
+        self,
+        *,
+        elevation: ElevationMapConfig | None = None,
+        costmap: CostmapConfig | None = None,
+        csf: CSFConfig | None = None,
+    ) -> None:
+        """Apply new configs before the next update. A new map length or resolution rebuilds the local map
+        (memory lost); a new resolution or ``global_length`` rebuilds the global map around the robot; a new
+        CSF config drops the warm start. Thresholds and inflation apply to the stored heights directly."""
+        if elevation is not None:
+            if (elevation.length, elevation.resolution) != (
+                self.elevation_cfg.length,
+                self.elevation_cfg.resolution,
+            ):
+                self.map = None
+                if elevation.resolution != self.elevation_cfg.resolution:
+                    self.global_map = None
+                    self._cloth = None
+            elif self.map is not None:
+                self.map.config = elevation
+            self.elevation_cfg = elevation
+        if costmap is not None:
+            if costmap.global_length != self.costmap_cfg.global_length:
+                self.global_map = None
+            self.costmap_cfg = costmap
+        if csf is not None:
+            self.csf_cfg = csf
+            self._cloth = None
+
+    def reset(self) -> None:
+        """Forget the maps and the cloth (next update starts fresh around the robot)."""
+        self.map, self.global_map, self._cloth = None, None, None
+
+    def _crop(self, points: np.ndarray) -> np.ndarray:
+        assert self.map is not None
+        ox, oy = self.map.origin
+        length = self.map.n * self.map.resolution
+        xy = points[:, :2]
+        keep = np.isfinite(points).all(axis=1)
+        keep &= (xy[:, 0] >= ox) & (xy[:, 0] < ox + length) & (xy[:, 1] >= oy) & (xy[:, 1] < oy + length)
+        return points if keep.all() else points[keep]
+
+    def _costmap(self, t: float, frame: str, data: np.ndarray, origin: tuple[float, float]) -> Costmap:
+        return Costmap(t=t, frame=frame, data=data, resolution=self.elevation_cfg.resolution, origin=origin)
+
+    def update(self, cloud: PointCloud, robot_pose: Pose3D) -> MappingOutput:
+        """Fuse one cloud (``cloud.points`` (N, 3) in odom) seen from ``robot_pose`` (base_link in odom)."""
+        t_start = time.perf_counter()
+        res = self.elevation_cfg.resolution
+        if self.map is None:
+            self.map = ElevationMap(self.elevation_cfg, center=(robot_pose.x, robot_pose.y))
+        if self.global_map is None:
+            self.global_map = GlobalHeightMap(
+                res, self.costmap_cfg.global_length, (robot_pose.x, robot_pose.y)
+            )
+        emap, gmap, ccfg = self.map, self.global_map, self.costmap_cfg
+        emap.move_to(robot_pose.x, robot_pose.y)
+        pts = self._crop(np.asarray(cloud.points, dtype=np.float32).reshape(-1, 3))
+
+        t0 = time.perf_counter()
+        if len(pts) >= 3:
+            result = self._filter(pts, self.csf_cfg, warm_start=self._cloth)
+            self._cloth = result.cloth
+            above = np.asarray(result.height_above_cloth, dtype=np.float32)
+            ground_mask = np.asarray(result.ground_mask, dtype=bool)
+        else:
+            above = np.zeros(len(pts), dtype=np.float32)
+            ground_mask = np.ones(len(pts), dtype=bool)
+        t1 = time.perf_counter()
+        emap.update(pts[:, :2], above, pts[:, 2] - above, cloud.t)
+        heights = emap.layer("obstacle_height")
+        ground = emap.layer("ground_height")
+        gmap.merge(heights, emap.window_index, ccfg.global_merge)
+        t2 = time.perf_counter()
+
+        raw = obstacle_costs(heights, ccfg.thresholds)
+        local_inflated = finalize_unknown(inflate(raw, res, ccfg), ccfg.unknown_cost)
+        global_inflated = finalize_unknown(
+            inflate(obstacle_costs(gmap.heights, ccfg.thresholds), res, ccfg), ccfg.unknown_cost
+        )
+        raw = finalize_unknown(raw, ccfg.unknown_cost)
+        t3 = time.perf_counter()
+
+        frame = cloud.frame
+        return MappingOutput(
+            t=cloud.t,
+            local=self._costmap(cloud.t, frame, raw, emap.origin),
+            local_inflated=self._costmap(cloud.t, frame, local_inflated, emap.origin),
+            global_=self._costmap(cloud.t, frame, global_inflated, gmap.origin),
+            obstacle_height=heights,
+            ground_height=ground,
+            points=pts,
+            ground_mask=ground_mask,
+            cloth=self._cloth,
+            timings={
+                "csf": (t1 - t0) * 1e3,
+                "map": (t2 - t1) * 1e3,
+                "costmap": (t3 - t2) * 1e3,
+                "total": (t3 - t_start) * 1e3,
+            },
+        )

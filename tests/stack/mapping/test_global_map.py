@@ -1,0 +1,55 @@
+"""GlobalHeightMap merge rules."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from stack.mapping import ElevationMap, ElevationMapConfig, GlobalHeightMap
+
+
+def _scan(emap: ElevationMap, xy: list[tuple[float, float]], h: list[float], t: float) -> None:
+    emap.update(np.array(xy), np.array(h), np.zeros(len(h)), t)
+
+
+def test_overwrite_keeps_out_of_view_lethal_and_clears_reobserved_free() -> None:
+    emap = ElevationMap(ElevationMapConfig(length=10.0, resolution=0.5))
+    gmap = GlobalHeightMap(0.5, 40.0)
+    assert gmap.n == 80 and gmap.origin == (-20.0, -20.0)
+    _scan(emap, [(3.0, 0.0), (-3.0, 1.0)], [1.0, 0.8], 0.0)
+    gmap.merge(emap.layer("obstacle_height"), emap.window_index)
+    emap.move_to(12.0, 0.0)  # both obstacles leave the local window
+    _scan(emap, [(12.0, 2.0)], [0.1], 1.0)
+    gmap.merge(emap.layer("obstacle_height"), emap.window_index)
+    i, j = 40, 46  # (3.0, 0.0)
+    assert gmap.heights[i, j] == 1.0 and gmap.heights[42, 34] == np.float32(0.8)
+    assert gmap.heights[44, 64] == np.float32(0.1)
+    emap.move_to(0.0, 0.0)
+    _scan(emap, [(3.1, 0.1)], [0.0], 2.0)
+    gmap.merge(emap.layer("obstacle_height"), emap.window_index)
+    assert gmap.heights[i, j] == 0.0  # re-observed free: cleared
+    assert gmap.heights[42, 34] == np.float32(0.8)  # never re-observed: persists
+    assert np.count_nonzero(~np.isnan(gmap.heights)) == 3
+
+
+def test_max_merge_keeps_the_highest_obstacle() -> None:
+    gmap = GlobalHeightMap(1.0, 10.0)
+    local = np.full((4, 4), np.nan, np.float32)
+    local[1, 1] = 2.0
+    gmap.merge(local, (0, 0), "max")
+    local[1, 1] = 0.1
+    local[2, 2] = 0.5
+    gmap.merge(local, (0, 0), "max")
+    assert gmap.heights[6, 6] == 2.0 and gmap.heights[7, 7] == 0.5
+    gmap.merge(local, (0, 0), "overwrite")
+    assert gmap.heights[6, 6] == np.float32(0.1)
+
+
+def test_local_window_partly_outside_is_clipped() -> None:
+    gmap = GlobalHeightMap(1.0, 10.0)  # absolute cells -5 .. 4
+    local = np.arange(36, dtype=np.float32).reshape(6, 6)
+    gmap.merge(local, (2, -8))  # x cells 2..7, y cells -8..-3
+    known = ~np.isnan(gmap.heights)
+    assert known.sum() == 3 * 3
+    assert gmap.heights[0, 7] == local[3, 0] and gmap.heights[2, 9] == local[5, 2]
+    gmap.merge(local, (50, 50))
+    assert (~np.isnan(gmap.heights)).sum() == 9

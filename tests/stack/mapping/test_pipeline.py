@@ -1,0 +1,111 @@
+"""MappingPipeline with a stand-in ground filter (flat ground at z = 0) and, when present, the real CSF."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pytest
+
+from stack.core.messages import INSCRIBED, LETHAL, UNKNOWN, PointCloud
+from stack.core.transforms import Pose3D
+from stack.mapping import CostmapConfig, ElevationMapConfig, MappingPipeline
+
+
+@dataclass
+class _Result:
+    height_above_cloth: np.ndarray
+    ground_mask: np.ndarray
+    cloth: object
+
+
+class FlatGround:
+    """Ground filter stand-in: the cloth is the plane z = 0; records the warm starts it receives."""
+
+    def __init__(self) -> None:
+        self.warm_starts: list[object] = []
+
+    def __call__(self, points: np.ndarray, config: object, *, warm_start: object = None) -> _Result:
+        self.warm_starts.append(warm_start)
+        h = points[:, 2].astype(np.float32)
+        return _Result(h, h < 0.05, cloth=("cloth", len(self.warm_starts)))
+
+
+def _scene(center: tuple[float, float], box: tuple[float, float] | None, radius: float = 8.0) -> np.ndarray:
+    """Ground points on a disc around ``center`` at 0.1 m spacing plus a 0.4 x 0.4 x 1 m box."""
+    g = np.arange(-radius, radius, 0.1)
+    gx, gy = np.meshgrid(g + center[0], g + center[1])
+    pts = [np.stack([gx.ravel(), gy.ravel(), np.zeros(gx.size)], axis=1)]
+    if box is not None:
+        b = np.arange(-0.2, 0.2, 0.05)
+        bx, by, bz = np.meshgrid(b + box[0], b + box[1], np.arange(0.0, 1.0, 0.1))
+        pts.append(np.stack([bx.ravel(), by.ravel(), bz.ravel()], axis=1))
+    pts.append(np.array([[np.nan, 0.0, 0.0], [1e6, 0.0, 5.0]]))  # dropped: NaN and outside the map
+    return np.concatenate(pts).astype(np.float32)
+
+
+def _cloud(points: np.ndarray, t: float) -> PointCloud:
+    return PointCloud(t=t, frame="odom", points=points)
+
+
+def test_box_becomes_lethal_inflated_and_persists_in_the_global_map() -> None:
+    flt = FlatGround()
+    costmap = CostmapConfig(inflation_radius=1.0, cost_scaling_factor=3.0)
+    pipe = MappingPipeline(ElevationMapConfig(resolution=0.15), costmap, None, ground_filter=flt)
+    out = pipe.update(_cloud(_scene((0.0, 0.0), (4.0, 1.0)), 0.1), Pose3D())
+    assert out.local.data.dtype == np.uint8 and out.local.shape == (200, 200)
+    assert out.local.origin == pytest.approx((-15.0, -15.0)) and out.global_.shape == (667, 667)
+    ((i, j),) = out.local.world_to_cell([[4.0, 1.0]])
+    assert out.local.data[i, j] == LETHAL
+    assert set(np.unique(out.local.data).tolist()) == {0, LETHAL, UNKNOWN}  # raw: not inflated
+    assert out.obstacle_height[i, j] == pytest.approx(0.9, abs=1e-5)
+    edge = int(np.flatnonzero(out.local.data[i] == LETHAL).max())  # easternmost lethal column of the box
+    row = out.local_inflated.data[i]
+    assert row[edge + 4] == INSCRIBED  # 0.60 m
+    assert row[edge + 5] == int(252 * np.exp(-3.0 * 0.15))  # 0.75 m, decay band
+    assert row[edge + 6] == int(252 * np.exp(-3.0 * 0.30)) and row[edge + 7] == 0  # 0.90 m; 1.05 m
+    ((gi, gj),) = out.global_.world_to_cell([[4.0, 1.0]])
+    assert out.global_.data[gi, gj] == LETHAL
+    assert out.local.data[0, 0] == UNKNOWN and out.global_.data[0, 0] == UNKNOWN
+    assert out.ground_mask.shape == (len(out.points),) and np.isfinite(out.points).all()
+    assert set(out.timings) == {"csf", "map", "costmap", "total"}
+
+    # Drive 25 m east: the box leaves the 30 m window but stays in the global costmap.
+    out2 = pipe.update(_cloud(_scene((25.0, 0.0), None), 0.2), Pose3D(x=25.0))
+    assert flt.warm_starts == [None, ("cloth", 1)]
+    assert out2.local.origin == pytest.approx((9.9, -15.0))  # floor(25 / 0.15) - 100 = 66 cells
+    assert out2.global_.origin == out.global_.origin
+    assert out2.global_.data[gi, gj] == LETHAL
+    assert (out2.local.data != LETHAL).all()
+
+    # Come back and see the spot free: the global cell clears (overwrite rule).
+    pipe.update(_cloud(_scene((0.0, 0.0), None), 0.3), Pose3D())
+    out3 = pipe.update(_cloud(_scene((0.0, 0.0), None), 0.4), Pose3D())
+    assert out3.global_.data[gi, gj] == 0
+
+
+def test_live_threshold_and_inflation_changes() -> None:
+    pipe = MappingPipeline(
+        ElevationMapConfig(resolution=0.5), CostmapConfig(), None, ground_filter=FlatGround()
+    )
+    pts = _scene((0.0, 0.0), (3.0, 0.0))
+    out = pipe.update(_cloud(pts, 0.0), Pose3D())
+    ((i, j),) = out.local.world_to_cell([[3.0, 0.0]])
+    assert out.local.data[i, j] == LETHAL
+    pipe.set_config(costmap=CostmapConfig(thresholds=[0.5, 1.5], inflation_radius=0.0))
+    out = pipe.update(_cloud(pts, 0.1), Pose3D())
+    assert out.local.data[i, j] == 126 and out.global_.data.max() == UNKNOWN
+    assert (out.local_inflated.data == out.local.data).all()
+    pipe.set_config(elevation=ElevationMapConfig(resolution=0.15))
+    out = pipe.update(_cloud(pts, 0.2), Pose3D())
+    assert out.local.resolution == 0.15 and out.local.shape == (200, 200)
+
+
+def test_with_the_real_cloth_simulation_filter() -> None:
+    ground = pytest.importorskip("stack.ground")
+    pipe = MappingPipeline(ElevationMapConfig(resolution=0.5), CostmapConfig(), ground.CSFConfig())
+    out = pipe.update(_cloud(_scene((0.0, 0.0), (3.0, 1.0)), 0.0), Pose3D())
+    ((i, j),) = out.local.world_to_cell([[3.0, 1.0]])
+    assert out.local.data[i, j] == LETHAL
+    known = out.local.data != UNKNOWN
+    assert np.count_nonzero(out.local.data[known] == LETHAL) <= 4
