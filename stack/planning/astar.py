@@ -1,0 +1,379 @@
+"""Cost-aware 8-connected grid A* on the inflated global costmap (Nav2 value convention).
+
+Moving into a cell costs ``step_length * (neutral_cost + cost_factor * cell_cost)`` (in cells), as Nav2's
+planners do; inscribed (253) and lethal (254) cells are impassable, unknown (255) cells cost
+``unknown_cost`` when ``allow_unknown``. Diagonal moves never cut the corner of an impassable cell.
+
+Speed without compiled code: the grid is flattened (one border of impassable cells so neighbours need
+no bounds checks), costs and the octile heuristic are precomputed with numpy and the inner loop runs on
+plain Python lists with ``heapq``. A tiny tie-breaking weight on the heuristic (``tie_breaking``) makes the
+search expand roughly the cells of one optimal path in open terrain; the returned cost is within a factor
+``1 + tie_breaking`` of the optimum.
+"""
+
+from __future__ import annotations
+
+import heapq
+import logging
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict, Field
+
+from stack.core.messages import INSCRIBED, LETHAL, UNKNOWN, Costmap
+from stack.planning.smoothing import smooth_path
+
+log = logging.getLogger(__name__)
+
+_SQRT2 = math.sqrt(2.0)
+
+
+class AStarConfig(BaseModel):
+    """Global planner settings (``planning.astar`` in the presets)."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    neutral_cost: float = Field(
+        50.0, ge=1.0, le=252.0, description="cost of one free cell step (Nav2 NavFn: 50)"
+    )
+    cost_factor: float = Field(
+        0.8, ge=0.0, le=10.0, description="weight of the cell's costmap value added to the neutral cost"
+    )
+    allow_unknown: bool = Field(
+        True, description="plan through unknown (255) cells (the paper: unknown allowed)"
+    )
+    unknown_cost: float = Field(
+        50.0, ge=0.0, le=252.0, description="costmap value used for unknown cells when allow_unknown"
+    )
+    goal_tolerance: float = Field(
+        1.0,
+        ge=0.0,
+        le=10.0,
+        description="m; an impassable goal is moved to the nearest free cell within this",
+    )
+    tie_breaking: float = Field(
+        1e-3, ge=0.0, le=0.1, description="heuristic inflation (cost stays within 1 + this of the optimum)"
+    )
+    start_escape_radius: float = Field(
+        1.5,
+        ge=0.0,
+        le=5.0,
+        description="m; inscribed (not lethal) cells this close to the start are passable",
+    )
+    smooth: bool = Field(True, description="shortcut the cell path where the straight line stays as safe")
+    path_resolution: float = Field(
+        0.15, gt=0.0, le=2.0, description="m; spacing of the returned (smoothed, resampled) path points"
+    )
+    search_margin: float = Field(
+        6.0,
+        ge=0.0,
+        le=100.0,
+        description="m; first search window around start and goal (whole map if needed)",
+    )
+    replan_rate_hz: float = Field(2.0, ge=1.0, le=5.0, description="periodic replanning rate (paper: 1-5 Hz)")
+    max_expansions: int = Field(
+        2_000_000, ge=1000, le=50_000_000, description="safety cap on expanded cells before giving up"
+    )
+
+
+@dataclass(frozen=True)
+class GlobalPlan:
+    """A global path in the costmap's frame.
+
+    ``path``: (N, 2) metres, start first; ``cells``: (K, 2) (i, j) raw A* cells; ``cost``: accumulated step
+    cost (neutral-cost units times metres); ``reaches_goal``: whether the path ends within the goal
+    tolerance of the requested goal (False when the goal lay outside the map and the path ends at the border).
+    """
+
+    t: float
+    frame: str
+    path: np.ndarray
+    cells: np.ndarray
+    cost: float
+    length: float
+    expanded: int
+    goal: tuple[float, float]
+    reaches_goal: bool
+
+
+def step_costs(costmap: Costmap, config: AStarConfig) -> np.ndarray:
+    """(ny, nx) float cost of entering each cell per unit step; ``inf`` where impassable."""
+    data = costmap.data
+    c = data.astype(np.float64)
+    unknown = data == UNKNOWN
+    c[unknown] = config.unknown_cost
+    out = config.neutral_cost + config.cost_factor * c
+    blocked = (data >= INSCRIBED) & ~unknown
+    if not config.allow_unknown:
+        blocked |= unknown
+    out[blocked] = np.inf
+    return out
+
+
+def _nearest_passable(cost: np.ndarray, ij: tuple[int, int], radius_cells: int) -> tuple[int, int] | None:
+    """The passable cell closest to ``ij`` within ``radius_cells`` (None when there is none)."""
+    ny, nx = cost.shape
+    i0, j0 = ij
+    ilo, ihi = max(0, i0 - radius_cells), min(ny, i0 + radius_cells + 1)
+    jlo, jhi = max(0, j0 - radius_cells), min(nx, j0 + radius_cells + 1)
+    if ilo >= ihi or jlo >= jhi:
+        return None
+    ii, jj = np.mgrid[ilo:ihi, jlo:jhi]
+    d2 = (ii - i0) ** 2 + (jj - j0) ** 2
+    ok = np.isfinite(cost[ilo:ihi, jlo:jhi]) & (d2 <= radius_cells**2)
+    if not ok.any():
+        return None
+    k = np.argmin(np.where(ok, d2, np.iinfo(np.int64).max))
+    return int(ii.flat[k]), int(jj.flat[k])
+
+
+def astar_grid(
+    cost: np.ndarray,
+    start: tuple[int, int],
+    goal: tuple[int, int],
+    *,
+    tie_breaking: float = 0.0,
+    max_expansions: int = 10_000_000,
+) -> tuple[list[tuple[int, int]] | None, float, int]:
+    """A* over an (ny, nx) per-cell entry cost grid (``inf`` = impassable), 8-connected, no corner cutting.
+
+    Returns (cells from start to goal or None, path cost, number of expanded cells). The start cell itself
+    may be impassable (the robot is already there).
+    """
+    ny, nx = cost.shape
+    w = nx + 2
+    pad = np.full((ny + 2, w), np.inf)
+    pad[1:-1, 1:-1] = cost
+    finite = np.isfinite(pad)
+    neutral = float(np.min(pad[finite])) if finite.any() else 1.0
+    s = (start[0] + 1) * w + start[1] + 1
+    g_idx = (goal[0] + 1) * w + goal[1] + 1
+    # Octile heuristic in neutral-cost units, slightly inflated to break ties towards the goal.
+    gi, gj = goal[0] + 1, goal[1] + 1
+    di = np.abs(np.arange(ny + 2) - gi)[:, None]
+    dj = np.abs(np.arange(w) - gj)[None, :]
+    hgrid = neutral * (1.0 + tie_breaking) * (np.maximum(di, dj) + (_SQRT2 - 1.0) * np.minimum(di, dj))
+    # memoryviews index like lists (Python floats out) without the copy of tolist().
+    h = memoryview(np.ascontiguousarray(hgrid).ravel())
+    c = memoryview(pad.ravel())
+    # Diagonal entry costs indexed by the cell left (inf when a corner cell is impassable: no corner cutting).
+    diag_offsets = (w + 1, w - 1, -w + 1, -w - 1)
+    diag_costs = []
+    for off in diag_offsets:
+        di_, dj_ = (1 if off > 0 else -1), (1 if off in (w + 1, -w + 1) else -1)
+        dc = np.full_like(pad, np.inf)
+        core = (slice(1, -1), slice(1, -1))
+        tgt = pad[1 + di_ : pad.shape[0] - 1 + di_, 1 + dj_ : w - 1 + dj_]
+        ca = pad[1 + di_ : pad.shape[0] - 1 + di_, 1:-1]
+        cb = pad[1:-1, 1 + dj_ : w - 1 + dj_]
+        dc[core] = np.where(np.isfinite(ca) & np.isfinite(cb), tgt * _SQRT2, np.inf)
+        diag_costs.append(memoryview(dc.ravel()))
+    d0, d1, d2, d3 = diag_costs
+    o0, o1, o2, o3 = diag_offsets
+    inf = math.inf
+    n = len(c)
+    g_arr = np.full(n, np.inf)
+    parent_arr = np.full(n, -1, dtype=np.int64)
+    g = memoryview(g_arr)
+    parent = memoryview(parent_arr)
+    g[s] = 0.0
+    heap = [(h[s], s)]
+    push, pop = heapq.heappush, heapq.heappop
+    expanded = 0
+    while heap:
+        f, u = pop(heap)
+        gu = g[u]
+        if f > gu + h[u] + 1e-9:
+            continue  # stale heap entry
+        if u == g_idx:
+            break
+        expanded += 1
+        if expanded > max_expansions:
+            return None, inf, expanded
+        for v, cv in (
+            (u + 1, c[u + 1]),
+            (u - 1, c[u - 1]),
+            (u + w, c[u + w]),
+            (u - w, c[u - w]),
+            (u + o0, d0[u]),
+            (u + o1, d1[u]),
+            (u + o2, d2[u]),
+            (u + o3, d3[u]),
+        ):
+            if cv == inf:
+                continue
+            ng = gu + cv
+            if ng < g[v]:
+                g[v] = ng
+                parent[v] = u
+                push(heap, (ng + h[v], v))
+    if g[g_idx] == inf:
+        return None, inf, expanded
+    cells = []
+    v = g_idx
+    while v != -1:
+        cells.append((v // w - 1, v % w - 1))
+        v = parent[v]
+    cells.reverse()
+    return cells, g[g_idx], expanded
+
+
+class AStarPlanner:
+    """Grid A* global planner with goal tolerance, smoothing and replanning triggers."""
+
+    def __init__(self, config: AStarConfig | None = None) -> None:
+        self.config = config if config is not None else AStarConfig()
+
+    def plan(
+        self, costmap: Costmap, start_xy: tuple[float, float], goal_xy: tuple[float, float]
+    ) -> GlobalPlan | None:
+        """Plan from ``start_xy`` to ``goal_xy`` (metres, costmap frame); None when no path exists.
+
+        A goal outside the map is replaced by the closest border cell (``reaches_goal`` False); an impassable
+        goal by the nearest passable cell within ``goal_tolerance``.
+        """
+        cfg = self.config
+        cost = step_costs(costmap, cfg)
+        ny, nx = cost.shape
+        res = costmap.resolution
+        s_ij = costmap.world_to_cell(np.asarray(start_xy))[0]
+        g_ij = costmap.world_to_cell(np.asarray(goal_xy))[0]
+        if not costmap.in_bounds(s_ij)[0]:
+            log.warning("A*: start %s outside the costmap", start_xy)
+            return None
+        inside = bool(costmap.in_bounds(g_ij)[0])
+        g_ij = np.array([np.clip(g_ij[0], 0, ny - 1), np.clip(g_ij[1], 0, nx - 1)])
+        self._open_start(cost, costmap.data, (int(s_ij[0]), int(s_ij[1])), res)
+        goal_cell = tuple(int(v) for v in g_ij)
+        if not np.isfinite(cost[goal_cell]):
+            tol_cells = int(math.ceil(cfg.goal_tolerance / res)) if inside else int(math.ceil(3.0 / res))
+            goal_cell = _nearest_passable(cost, goal_cell, tol_cells)
+            if goal_cell is None:
+                log.info("A*: goal %s impassable and no free cell within tolerance", goal_xy)
+                return None
+        cells, total, expanded = self._search(cost, (int(s_ij[0]), int(s_ij[1])), goal_cell, res)
+        if cells is None:
+            return None
+        cells_arr = np.asarray(cells, dtype=int)
+        pts = costmap.cell_to_world(cells_arr)
+        pts[0] = start_xy
+        end_dist = float(np.hypot(*(pts[-1] - np.asarray(goal_xy, dtype=float))))
+        if inside and np.isfinite(cost[tuple(costmap.world_to_cell(np.asarray(goal_xy))[0])]):
+            pts[-1] = goal_xy
+            end_dist = 0.0
+        if cfg.smooth:
+            pts = smooth_path(costmap, pts, cost=cost)
+        pts = resample_path(pts, cfg.path_resolution)
+        length = float(np.sum(np.hypot(*np.diff(pts, axis=0).T))) if len(pts) > 1 else 0.0
+        return GlobalPlan(
+            t=costmap.t,
+            frame=costmap.frame,
+            path=pts,
+            cells=cells_arr,
+            cost=float(total) * res,
+            length=length,
+            expanded=expanded,
+            goal=(float(goal_xy[0]), float(goal_xy[1])),
+            reaches_goal=end_dist <= cfg.goal_tolerance + 1e-9,
+        )
+
+    def _search(
+        self, cost: np.ndarray, s: tuple[int, int], g: tuple[int, int], res: float
+    ) -> tuple[list[tuple[int, int]] | None, float, int]:
+        """A* first inside a window around start and goal (``search_margin``), then on the whole grid when the
+        window holds no path or the path touches the window's border (it may have been cut short)."""
+        cfg = self.config
+        ny, nx = cost.shape
+        m = int(math.ceil(max(cfg.search_margin, 0.3 * res * math.hypot(s[0] - g[0], s[1] - g[1])) / res))
+        ilo, ihi = max(0, min(s[0], g[0]) - m), min(ny, max(s[0], g[0]) + m + 1)
+        jlo, jhi = max(0, min(s[1], g[1]) - m), min(nx, max(s[1], g[1]) + m + 1)
+        if (ihi - ilo) * (jhi - jlo) < 0.8 * ny * nx:
+            cells, total, expanded = astar_grid(
+                cost[ilo:ihi, jlo:jhi],
+                (s[0] - ilo, s[1] - jlo),
+                (g[0] - ilo, g[1] - jlo),
+                tie_breaking=cfg.tie_breaking,
+                max_expansions=cfg.max_expansions,
+            )
+            if cells is not None:
+                arr = np.asarray(cells)
+                on_border = (
+                    (ilo > 0 and arr[:, 0].min() == 0)
+                    or (ihi < ny and arr[:, 0].max() == ihi - ilo - 1)
+                    or (jlo > 0 and arr[:, 1].min() == 0)
+                    or (jhi < nx and arr[:, 1].max() == jhi - jlo - 1)
+                )
+                if not on_border:
+                    return [(i + ilo, j + jlo) for i, j in cells], total, expanded
+        return astar_grid(cost, s, g, tie_breaking=cfg.tie_breaking, max_expansions=cfg.max_expansions)
+
+    def _open_start(self, cost: np.ndarray, data: np.ndarray, s_ij: tuple[int, int], res: float) -> None:
+        """Let the robot leave an inscribed zone: inscribed cells near the start become passable."""
+        if np.isfinite(cost[s_ij]):
+            return
+        rc = int(math.ceil(self.config.start_escape_radius / res))
+        ny, nx = cost.shape
+        i0, j0 = s_ij
+        ilo, ihi = max(0, i0 - rc), min(ny, i0 + rc + 1)
+        jlo, jhi = max(0, j0 - rc), min(nx, j0 + rc + 1)
+        ii, jj = np.mgrid[ilo:ihi, jlo:jhi]
+        escape = ((ii - i0) ** 2 + (jj - j0) ** 2 <= rc**2) & (data[ilo:ihi, jlo:jhi] == INSCRIBED)
+        high = self.config.neutral_cost + self.config.cost_factor * 252.0
+        cost[ilo:ihi, jlo:jhi][escape] = high
+        if data[s_ij] == LETHAL:
+            cost[s_ij] = high
+
+    def needs_replan(
+        self,
+        plan: GlobalPlan | None,
+        costmap: Costmap,
+        t: float,
+        goal_xy: tuple[float, float],
+        robot_xy: tuple[float, float] | None = None,
+    ) -> bool:
+        """Whether to replan: no plan, a new goal, the periodic ``replan_rate_hz`` tick or a blocked path."""
+        if plan is None:
+            return True
+        if math.hypot(plan.goal[0] - goal_xy[0], plan.goal[1] - goal_xy[1]) > 1e-6:
+            return True
+        if t - plan.t >= 1.0 / self.config.replan_rate_hz - 1e-9:
+            return True
+        return path_blocked(costmap, plan.path, from_xy=robot_xy)
+
+
+def resample_path(path: np.ndarray, spacing: float) -> np.ndarray:
+    """Resample a polyline (N, 2) at ``spacing`` metres (keeps both ends)."""
+    path = np.asarray(path, dtype=float)
+    if len(path) < 2:
+        return path.copy()
+    seg = np.hypot(*np.diff(path, axis=0).T)
+    s = np.concatenate([[0.0], np.cumsum(seg)])
+    if s[-1] <= 1e-12:
+        return path[[0, -1]].copy()
+    n = max(2, int(math.ceil(s[-1] / spacing)) + 1)
+    q = np.linspace(0.0, s[-1], n)
+    return np.stack([np.interp(q, s, path[:, 0]), np.interp(q, s, path[:, 1])], axis=1)
+
+
+def path_blocked(
+    costmap: Costmap,
+    path: np.ndarray,
+    *,
+    from_xy: tuple[float, float] | None = None,
+    threshold: int = INSCRIBED,
+) -> bool:
+    """Whether a point of ``path`` (N, 2) ahead of ``from_xy`` lies on a cell >= ``threshold`` (not unknown).
+
+    Points outside the costmap are ignored (the map says nothing there).
+    """
+    path = np.asarray(path, dtype=float)
+    if len(path) == 0:
+        return False
+    if from_xy is not None:
+        k = int(np.argmin(np.hypot(path[:, 0] - from_xy[0], path[:, 1] - from_xy[1])))
+        path = path[k:]
+    ij = costmap.world_to_cell(path)
+    ok = costmap.in_bounds(ij)
+    vals = costmap.data[ij[ok, 0], ij[ok, 1]]
+    return bool(np.any((vals >= threshold) & (vals != UNKNOWN)))
