@@ -1,0 +1,69 @@
+"""The stage framework and the two runners that schedule the same stages.
+
+``SteppedRunner`` (simulated time, deterministic: benchmarks and tests) and ``ThreadedRunner`` (one
+thread per stage, wall clock: the service). See DESIGN.md section 1.
+"""
+
+from stack.runtime.build import build_stages
+from stack.runtime.mailbox import Bus, Mailbox, Sample
+from stack.runtime.mission import (
+    CancelGoal,
+    CancelMission,
+    MissionManager,
+    MissionStage,
+    SetGoal,
+    StartMission,
+)
+from stack.runtime.snapshots import (
+    GlobalPlanSnapshot,
+    GoalState,
+    GoalStatus,
+    LocalPlanSnapshot,
+    MapSnapshot,
+    MissionStatus,
+)
+from stack.runtime.stage import Inputs, ResetStage, SetConfig, Stage
+from stack.runtime.stages import (
+    CommandGate,
+    GlobalPlannerStage,
+    LocalPlannerStage,
+    MappingStage,
+    PerceptionStage,
+    SimSource,
+)
+from stack.runtime.stats import HealthSnapshot, StageHealth, StageMeter
+from stack.runtime.stepped import RunResult, SteppedRunner
+
+__all__ = [
+    "Bus",
+    "CancelGoal",
+    "CancelMission",
+    "CommandGate",
+    "GlobalPlanSnapshot",
+    "GlobalPlannerStage",
+    "GoalState",
+    "GoalStatus",
+    "HealthSnapshot",
+    "Inputs",
+    "LocalPlanSnapshot",
+    "LocalPlannerStage",
+    "Mailbox",
+    "MapSnapshot",
+    "MappingStage",
+    "MissionManager",
+    "MissionStage",
+    "MissionStatus",
+    "PerceptionStage",
+    "ResetStage",
+    "RunResult",
+    "Sample",
+    "SetConfig",
+    "SetGoal",
+    "SimSource",
+    "Stage",
+    "StageHealth",
+    "StageMeter",
+    "StartMission",
+    "SteppedRunner",
+    "build_stages",
+]

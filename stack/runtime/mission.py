@@ -1,0 +1,282 @@
+"""Goal and mission manager: Nav2 NavigateToPose-like states, reason, distance and time remaining.
+
+``MissionManager`` is pure (no threads, explicit time); ``MissionStage`` schedules it and publishes the
+current ``GoalStatus`` on the ``goal`` mailbox and every mission on ``missions``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+from typing import Any
+
+import numpy as np
+
+from stack.config import SafetyConfig, StackConfig
+from stack.core import RobotState
+from stack.runtime.snapshots import GlobalPlanSnapshot, GoalStatus, LocalPlanSnapshot, MissionStatus
+from stack.runtime.stage import Inputs, ResetStage, Stage
+
+#: TEB statuses that mean the local planner is making progress (anything else counts as a recovery).
+OK_LOCAL_STATUS = frozenset({"ok", "running", "goal_reached", "reached", "success", "succeeded"})
+
+
+@dataclass(frozen=True)
+class SetGoal:
+    """Navigate to (x, y); replaces the current goal (and cancels a running mission unless it is its own)."""
+
+    goal_id: str
+    x: float
+    y: float
+    frame: str = "odom"
+    tolerance: float | None = None
+    mission_id: str | None = None
+    waypoint_index: int | None = None
+
+
+@dataclass(frozen=True)
+class CancelGoal:
+    """Cancel the current goal (and the mission it belongs to)."""
+
+    reason: str = "canceled by operator"
+
+
+@dataclass(frozen=True)
+class StartMission:
+    """Run ``waypoints`` in order; ``loop`` starts over after the last one."""
+
+    mission_id: str
+    waypoints: tuple[tuple[float, float], ...]
+    loop: bool = False
+    frame: str = "odom"
+    tolerance: float | None = None
+
+
+@dataclass(frozen=True)
+class CancelMission:
+    mission_id: str
+
+
+def path_length(path: np.ndarray) -> float:
+    """Length (m) of an (N, 2) polyline."""
+    return float(np.linalg.norm(np.diff(path, axis=0), axis=1).sum()) if len(path) > 1 else 0.0
+
+
+def remaining_along(path: np.ndarray | None, xy: np.ndarray, goal: np.ndarray) -> float:
+    """Distance left: from the path vertex nearest ``xy`` to the path's end, else straight to ``goal``."""
+    if path is None or len(path) < 2:
+        return float(np.linalg.norm(goal - xy))
+    k = int(np.argmin(np.linalg.norm(path - xy, axis=1)))
+    return (
+        float(np.linalg.norm(path[k] - xy)) + path_length(path[k:]) + float(np.linalg.norm(goal - path[-1]))
+    )
+
+
+class MissionManager:
+    """Tracks one goal at a time and the missions that feed it goals."""
+
+    def __init__(self, safety: SafetyConfig, default_tolerance: float = 1.0):
+        self.safety = safety
+        self.default_tolerance = default_tolerance
+        self.goal: GoalStatus | None = None
+        self.missions: dict[str, MissionStatus] = {}
+        self._speed = 0.0
+        self._last_global_t: float | None = None
+        self._local_bad = False
+        self._ids = 0
+
+    # -- commands ---------------------------------------------------------------------------------
+    def set_goal(self, cmd: SetGoal, t: float) -> None:
+        if self.goal is not None and self.goal.state == "active":
+            self.goal = self._finish(self.goal, "canceled", t, "preempted by a new goal")
+        if cmd.mission_id is None:
+            self._end_mission(t, "canceled", "preempted by a new goal")
+        tol = cmd.tolerance if cmd.tolerance is not None else self.default_tolerance
+        self.goal = GoalStatus(
+            cmd.goal_id,
+            float(cmd.x),
+            float(cmd.y),
+            cmd.frame,
+            float(tol),
+            "active",
+            t,
+            mission_id=cmd.mission_id,
+            waypoint_index=cmd.waypoint_index,
+        )
+        self._last_global_t = None
+        self._local_bad = False
+
+    def cancel(self, t: float, reason: str = "canceled by operator") -> None:
+        if self.goal is not None and self.goal.state == "active":
+            self.goal = self._finish(self.goal, "canceled", t, reason)
+        self._end_mission(t, "canceled", reason)
+
+    def start_mission(self, cmd: StartMission, t: float) -> None:
+        self.cancel(t, "preempted by a new mission")
+        m = MissionStatus(cmd.mission_id, tuple(cmd.waypoints), cmd.loop, "active")
+        self.missions[m.id] = m
+        self._mission_frame = (cmd.frame, cmd.tolerance)
+        self._next_waypoint(m, t)
+
+    def cancel_mission(self, mission_id: str, t: float) -> None:
+        m = self.missions.get(mission_id)
+        if m is None or m.state != "active":
+            return
+        self.cancel(t, "mission canceled")
+
+    # -- progress ---------------------------------------------------------------------------------
+    def update(
+        self,
+        t: float,
+        state: RobotState | None,
+        global_plan: GlobalPlanSnapshot | None,
+        local_plan: LocalPlanSnapshot | None,
+        collision: Any = None,
+    ) -> GoalStatus | None:
+        """Advance the current goal's state from the newest robot state and plans."""
+        g = self.goal
+        if g is None or g.state != "active" or state is None:
+            return g
+        xy = np.array([state.pose.x, state.pose.y])
+        goal_xy = np.array([g.x, g.y])
+        self._speed = 0.8 * self._speed + 0.2 * abs(state.v)
+        recoveries = g.recoveries
+        path = None
+        if global_plan is not None and global_plan.goal_id == g.id:
+            path = global_plan.path
+            if global_plan.t != self._last_global_t:
+                self._last_global_t = global_plan.t
+                if global_plan.status != "ok":
+                    recoveries += 1
+        if local_plan is not None and local_plan.goal_id == g.id:
+            bad = local_plan.status not in OK_LOCAL_STATUS
+            if bad and not self._local_bad:
+                recoveries += 1
+            self._local_bad = bad
+        dist = remaining_along(path, xy, goal_xy)
+        direct = float(np.linalg.norm(goal_xy - xy))
+        eta = dist / self._speed if self._speed > 0.05 else None
+        g = replace(
+            g,
+            distance_remaining=round(dist, 3),
+            eta_s=None if eta is None else round(eta, 2),
+            recoveries=recoveries,
+        )
+        if direct <= g.tolerance:
+            g = self._finish(g, "succeeded", t, "")
+            g = replace(g, distance_remaining=round(direct, 3), eta_s=0.0)
+        elif collision is not None:
+            g = self._finish(
+                g, "aborted", t, f"collision with {getattr(collision, 'obstacle_id', collision)}"
+            )
+        elif recoveries > self.safety.max_recoveries:
+            why = (
+                global_plan.reason or global_plan.status
+                if global_plan is not None and global_plan.status != "ok"
+                else ""
+            )
+            g = self._finish(
+                g, "aborted", t, f"too many recoveries ({recoveries}){': ' + why if why else ''}"
+            )
+        elif t - g.t_start > self.safety.goal_timeout_s:
+            g = self._finish(g, "aborted", t, "timeout")
+        self.goal = g
+        if g.state != "active" and g.mission_id is not None:
+            self._advance_mission(g, t)
+        return self.goal
+
+    # -- internals --------------------------------------------------------------------------------
+    @staticmethod
+    def _finish(g: GoalStatus, state: str, t: float, reason: str) -> GoalStatus:
+        return replace(g, state=state, reason=reason, t_end=t)
+
+    def _active_mission(self) -> MissionStatus | None:
+        return next((m for m in self.missions.values() if m.state == "active"), None)
+
+    def _end_mission(self, t: float, state: str, reason: str) -> None:
+        m = self._active_mission()
+        if m is not None:
+            self.missions[m.id] = replace(m, state=state, reason=reason)
+
+    def _next_waypoint(self, m: MissionStatus, t: float) -> None:
+        self._ids += 1
+        gid = f"{m.id}-{len(m.goal_ids)}"
+        x, y = m.waypoints[m.index]
+        frame, tol = getattr(self, "_mission_frame", ("odom", None))
+        self.missions[m.id] = replace(m, goal_ids=(*m.goal_ids, gid))
+        self.set_goal(SetGoal(gid, x, y, frame, tol, mission_id=m.id, waypoint_index=m.index), t)
+
+    def _advance_mission(self, g: GoalStatus, t: float) -> None:
+        m = self.missions.get(g.mission_id)
+        if m is None or m.state != "active":
+            return
+        if g.state != "succeeded":
+            self.missions[m.id] = replace(m, state=g.state, reason=f"waypoint {m.index}: {g.reason}")
+            return
+        index, laps = m.index + 1, m.laps
+        if index >= len(m.waypoints):
+            if not m.loop:
+                self.missions[m.id] = replace(m, state="succeeded", index=len(m.waypoints) - 1)
+                return
+            index, laps = 0, laps + 1
+        m = replace(m, index=index, laps=laps)
+        self.missions[m.id] = m
+        self._next_waypoint(m, t)
+
+
+class MissionStage(Stage):
+    """Schedules the :class:`MissionManager` and publishes ``goal`` and ``missions``."""
+
+    name = "mission"
+    inputs = ("state", "global_plan", "local_plan", "collision")
+    outputs = ("goal", "missions")
+
+    def __init__(self, config: StackConfig):
+        super().__init__(config)
+        self.manager = self._new_manager()
+        self._dirty = True
+
+    def _new_manager(self) -> MissionManager:
+        tol = getattr(self.config.planning.teb, "xy_goal_tolerance", 1.0)
+        return MissionManager(self.config.safety, float(tol))
+
+    def rate_hz(self) -> float:
+        return self.config.runner.mission_hz
+
+    def configure(self, old: StackConfig, new: StackConfig) -> None:
+        self.manager.safety = new.safety
+        self.manager.default_tolerance = float(getattr(new.planning.teb, "xy_goal_tolerance", 1.0))
+
+    def on_reset(self, command: ResetStage) -> None:
+        self.manager.cancel(self.now, "simulation reset")
+        self._dirty = True
+
+    def reset(self) -> None:
+        """A restart keeps the goals (the manager holds no derived state worth dropping)."""
+
+    def handle(self, command: Any) -> None:
+        t = self.now
+        if isinstance(command, SetGoal):
+            self.manager.set_goal(command, t)
+        elif isinstance(command, CancelGoal):
+            self.manager.cancel(t, command.reason)
+        elif isinstance(command, StartMission):
+            self.manager.start_mission(command, t)
+        elif isinstance(command, CancelMission):
+            self.manager.cancel_mission(command.mission_id, t)
+        else:
+            super().handle(command)
+            return
+        self._dirty = True
+
+    def step(self, inputs: Inputs, t: float) -> dict[str, Any] | None:
+        before = self.manager.goal
+        goal = self.manager.update(
+            t, inputs["state"], inputs["global_plan"], inputs["local_plan"], inputs["collision"]
+        )
+        out: dict[str, Any] = {}
+        if goal is not None and (goal is not before or self._dirty or goal.state == "active"):
+            out["goal"] = goal
+        if self._dirty or (goal is not before):
+            out["missions"] = dict(self.manager.missions)
+        self._dirty = False
+        return out or None

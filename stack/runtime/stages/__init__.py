@@ -1,0 +1,18 @@
+"""The pipeline's concrete stages."""
+
+from stack.runtime.stages.command import CommandGate
+from stack.runtime.stages.mapping import MappingStage
+from stack.runtime.stages.perception import PerceptionStage, make_depth_model
+from stack.runtime.stages.planning import GlobalPlannerStage, LocalPlannerStage, path_blocked
+from stack.runtime.stages.source import SimSource
+
+__all__ = [
+    "CommandGate",
+    "GlobalPlannerStage",
+    "LocalPlannerStage",
+    "MappingStage",
+    "PerceptionStage",
+    "SimSource",
+    "make_depth_model",
+    "path_blocked",
+]

@@ -1,0 +1,159 @@
+"""Planning stages: A* on the inflated global costmap, TEB on the local costmap."""
+
+from __future__ import annotations
+
+import logging
+from typing import Any
+
+import numpy as np
+
+from stack.config import StackConfig
+from stack.core import LETHAL
+from stack.runtime.mission import path_length
+from stack.runtime.snapshots import GlobalPlanSnapshot, GoalStatus, LocalPlanSnapshot, MapSnapshot
+from stack.runtime.stage import Inputs, ResetStage, Stage
+
+log = logging.getLogger(__name__)
+
+
+def path_blocked(path: np.ndarray, costmap: Any) -> bool:
+    """True when a vertex of ``path`` (N, 2) lies on a lethal cell of ``costmap`` (unknown is not lethal)."""
+    ij = costmap.world_to_cell(path)
+    ok = costmap.in_bounds(ij)
+    if not ok.any():
+        return False
+    vals = costmap.data[ij[ok, 0], ij[ok, 1]]
+    return bool(((vals >= LETHAL) & (vals != 255)).any())
+
+
+def _as_path(plan: Any) -> np.ndarray | None:
+    if plan is None:
+        return None
+    path = getattr(plan, "path", plan)
+    path = np.asarray(path, dtype=float)
+    return path[:, :2] if path.ndim == 2 and len(path) else None
+
+
+class GlobalPlannerStage(Stage):
+    """Publishes ``global_plan`` for the active goal: on a new goal, every ``1 / global_replan_hz`` s, and
+    as soon as the newest costmap blocks the current path."""
+
+    name = "global_planner"
+    inputs = ("map", "state", "goal")
+    outputs = ("global_plan",)
+
+    def __init__(self, config: StackConfig):
+        super().__init__(config)
+        self.planner = None
+        self._goal_id: str | None = None
+        self._path: np.ndarray | None = None
+        self._last_plan_t = -np.inf
+        self.replans = 0
+        self.blocked_replans = 0
+
+    def rate_hz(self) -> float:
+        return self.config.runner.global_tick_hz
+
+    def latency_s(self) -> float:
+        return self.config.runner.global_latency_s
+
+    def setup(self) -> None:
+        from stack.planning import AStarPlanner
+
+        self.planner = AStarPlanner(self.config.planning.astar)
+        self._goal_id, self._path, self._last_plan_t = None, None, -np.inf
+
+    def configure(self, old: StackConfig, new: StackConfig) -> None:
+        if new.planning.astar != old.planning.astar and self.planner is not None:
+            from stack.planning import AStarPlanner
+
+            self.planner = AStarPlanner(new.planning.astar)
+            self._last_plan_t = -np.inf
+
+    def on_reset(self, command: ResetStage) -> None:
+        self.setup()
+
+    def step(self, inputs: Inputs, t: float) -> dict[str, Any] | None:
+        goal: GoalStatus | None = inputs["goal"]
+        snap: MapSnapshot | None = inputs["map"]
+        state = inputs["state"]
+        if goal is None or goal.state != "active" or state is None:
+            self._goal_id = None
+            return None
+        new_goal = goal.id != self._goal_id
+        due = t - self._last_plan_t >= 1.0 / self.config.runner.global_replan_hz - 1e-9
+        blocked = (
+            self._path is not None
+            and snap is not None
+            and inputs.is_fresh("map")
+            and path_blocked(self._path, snap.global_)
+        )
+        if not (new_goal or due or blocked):
+            return None
+        self._goal_id = goal.id
+        self._last_plan_t = t
+        if snap is None:
+            return {"global_plan": GlobalPlanSnapshot(t, goal.id, None, "no_map", reason="no costmap yet")}
+        self.replans += 1
+        self.blocked_replans += int(blocked)
+        start = np.array([state.pose.x, state.pose.y])
+        path = _as_path(self.planner.plan(snap.global_, start, np.array([goal.x, goal.y])))
+        self._path = path
+        if path is None:
+            return {"global_plan": GlobalPlanSnapshot(t, goal.id, None, "no_path", reason="A* found no path")}
+        return {"global_plan": GlobalPlanSnapshot(t, goal.id, path, "ok", path_length(path))}
+
+    def info(self) -> dict[str, Any]:
+        return {"replans": self.replans, "blocked_replans": self.blocked_replans}
+
+
+class LocalPlannerStage(Stage):
+    """Publishes ``local_plan`` (TEB) for the active goal at ``runner.planning_hz``."""
+
+    name = "local_planner"
+    inputs = ("state", "map", "global_plan", "goal")
+    outputs = ("local_plan",)
+
+    def __init__(self, config: StackConfig):
+        super().__init__(config)
+        self.planner = None
+        self.last_status = ""
+
+    def rate_hz(self) -> float:
+        return self.config.runner.planning_hz
+
+    def latency_s(self) -> float:
+        return self.config.runner.planning_latency_s
+
+    def setup(self) -> None:
+        from stack.planning import TEBPlanner
+
+        self.planner = TEBPlanner(self.config.planning.teb)
+
+    def configure(self, old: StackConfig, new: StackConfig) -> None:
+        if new.planning.teb != old.planning.teb and self.planner is not None:
+            if hasattr(self.planner, "set_config"):
+                self.planner.set_config(new.planning.teb)
+            else:
+                from stack.planning import TEBPlanner
+
+                self.planner = TEBPlanner(new.planning.teb)
+
+    def on_reset(self, command: ResetStage) -> None:
+        self.setup()
+
+    def step(self, inputs: Inputs, t: float) -> dict[str, Any] | None:
+        goal: GoalStatus | None = inputs["goal"]
+        plan: GlobalPlanSnapshot | None = inputs["global_plan"]
+        snap: MapSnapshot | None = inputs["map"]
+        state = inputs["state"]
+        if goal is None or goal.state != "active" or state is None or snap is None:
+            return None
+        if plan is None or plan.goal_id != goal.id or plan.path is None:
+            return None
+        local = self.planner.step(state, plan.path, snap.local, t=t)
+        self.last_status = str(getattr(local, "status", ""))
+        return {"local_plan": LocalPlanSnapshot(t, goal.id, local)}
+
+    def info(self) -> dict[str, Any]:
+        return {"status": self.last_status or None}

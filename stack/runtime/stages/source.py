@@ -1,0 +1,134 @@
+"""The simulator as the pipeline's source: physics at ``runner.physics_hz``, LiDAR and camera at their rates.
+
+The source integrates the simulator up to the runner's clock on every tick (sub-steps of at most one
+physics period), so it works unchanged under the stepped runner (exact ticks) and the threaded runner
+(wall-clock ticks that may arrive late). It applies the command gate's velocity only while it is fresh.
+"""
+
+from __future__ import annotations
+
+import logging
+from dataclasses import replace
+from typing import Any, Literal
+
+from stack.config import StackConfig
+from stack.core import VelocityCommand
+from stack.runtime.stage import Inputs, ResetStage, Stage
+
+log = logging.getLogger(__name__)
+
+#: Longest stretch (s) integrated in one tick: a source that fell far behind jumps instead of spiralling.
+MAX_CATCH_UP_S = 0.5
+
+
+def _load_world(world: Any):
+    if isinstance(world, str | bytes) or hasattr(world, "__fspath__"):
+        from stack.worlds import load_world
+
+        return load_world(world)
+    return world
+
+
+def _next_due(due: float, period: float, t: float) -> float:
+    """The next sensor time on the fixed grid ``due + k * period``; a late sensor skips, never bursts."""
+    due += period
+    return due if due > t + 1e-9 else t + period
+
+
+class SimSource(Stage):
+    """Publishes ``state`` (every tick), ``scan`` and ``frame`` (at the sensor rates), ``collision`` and
+    ``world`` (once per reset). ``sensors="auto"`` renders only what the active perception mode reads."""
+
+    name = "source"
+    inputs = ("cmd",)
+    outputs = ("state", "scan", "frame", "collision", "world")
+
+    def __init__(
+        self,
+        config: StackConfig,
+        world: Any,
+        *,
+        seed: int = 0,
+        sim_config: Any = None,
+        sensors: Literal["auto", "both", "lidar", "camera", "none"] = "auto",
+    ):
+        super().__init__(config)
+        self.world_ref = world
+        self.seed = seed
+        self.sim_config = sim_config
+        self.sensors = sensors
+        self.sim = None
+        self.world = None
+        self._offset = 0.0
+        self._next_scan = 0.0
+        self._next_frame = 0.0
+        self._announce = True
+        self._reported_collision = False
+
+    def rate_hz(self) -> float:
+        return self.config.runner.physics_hz
+
+    def setup(self) -> None:
+        from stack.sim import Simulator
+
+        self.world = _load_world(self.world_ref)
+        self.sim = Simulator(self.world, self.sim_config, seed=self.seed)
+        self._offset = self.now
+        self._next_scan = self._next_frame = self.now
+        self._announce = True
+        self._reported_collision = False
+
+    def reset(self) -> None:
+        """A restart after a failure keeps the robot where it is (only a ResetStage reloads the world)."""
+        if self.sim is None:
+            self.setup()
+
+    def on_reset(self, command: ResetStage) -> None:
+        if command.world is not None:
+            self.world_ref = command.world
+        if command.seed is not None:
+            self.seed = command.seed
+        self.setup()
+
+    def _wants(self, sensor: Literal["lidar", "camera"]) -> bool:
+        if self.sensors in ("both", sensor):
+            return True
+        if self.sensors != "auto":
+            return False
+        if self.config.runner.render_inactive_sensor:
+            return True
+        return (self.config.perception.mode == "lidar") == (sensor == "lidar")
+
+    def step(self, inputs: Inputs, t: float) -> dict[str, Any]:
+        sim = self.sim
+        out: dict[str, Any] = {}
+        if self._announce:
+            out["world"] = self.world
+            self._announce = False
+        cmd: VelocityCommand | None = inputs["cmd"]
+        v = omega = 0.0
+        if cmd is not None and inputs.age("cmd") <= self.config.safety.cmd_timeout_s:
+            v, omega = float(cmd.v), float(cmd.omega)
+        target = t - self._offset
+        if target - sim.t > MAX_CATCH_UP_S:
+            log.debug("source %.3f s behind: skipping ahead", target - sim.t)
+            sim.step(v, omega, MAX_CATCH_UP_S)
+            self._offset = t - sim.t
+        else:
+            period = 1.0 / self.config.runner.physics_hz
+            while target - sim.t > 1e-9:
+                sim.step(v, omega, min(period, target - sim.t))
+        out["state"] = replace(sim.state, t=t)
+        if sim.collision is not None and not self._reported_collision:
+            out["collision"] = sim.collision
+            self._reported_collision = True
+        if t >= self._next_scan - 1e-9 and self._wants("lidar"):
+            out["scan"] = replace(sim.lidar_scan(), t=t)
+            self._next_scan = _next_due(self._next_scan, 1.0 / self.config.runner.lidar_hz, t)
+        if t >= self._next_frame - 1e-9 and self._wants("camera"):
+            out["frame"] = replace(sim.camera_frame(), t=t)
+            self._next_frame = _next_due(self._next_frame, 1.0 / self.config.runner.camera_hz, t)
+        return out
+
+    def info(self) -> dict[str, Any]:
+        return {"world": None if self.world is None else self.world.name, "seed": self.seed}

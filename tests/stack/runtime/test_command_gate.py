@@ -1,0 +1,83 @@
+"""The command / safety gate: every zero-velocity rule and the cancel latch."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from stack.config import StackConfig
+from stack.core import Pose3D, RobotState, VelocityCommand
+from stack.runtime import (
+    CancelGoal,
+    CommandGate,
+    GoalStatus,
+    HealthSnapshot,
+    LocalPlanSnapshot,
+    SetGoal,
+    StageHealth,
+)
+from stack.runtime.mailbox import Sample
+from stack.runtime.stage import Inputs
+
+
+@dataclass(frozen=True)
+class _Plan:
+    cmd: VelocityCommand
+    status: str = "ok"
+
+
+def _goal(gid: str = "g", state: str = "active") -> GoalStatus:
+    return GoalStatus(gid, 5.0, 0.0, "odom", 1.0, state, 0.0)
+
+
+def _inputs(
+    t: float, *, plan_t=0.9, cloud_t=0.9, state_t=0.95, goal=None, plan_goal="g", health=None
+) -> Inputs:
+    samples = {
+        "local_plan": None
+        if plan_t is None
+        else Sample(
+            LocalPlanSnapshot(plan_t, plan_goal, _Plan(VelocityCommand(plan_t, 1.2, 0.3))), plan_t, 1
+        ),
+        "goal": Sample(goal or _goal(), 0.9, 1),
+        "cloud": None if cloud_t is None else Sample(object(), cloud_t, 1),
+        "state": Sample(RobotState(state_t, Pose3D()), state_t, 1),
+        "health": None if health is None else Sample(health, 0.0, 1),
+    }
+    return Inputs(samples, t, frozenset())
+
+
+def _run(gate: CommandGate, inputs: Inputs) -> VelocityCommand:
+    gate.apply_pending(inputs.t)
+    return gate.step(inputs, inputs.t)["cmd"]
+
+
+def test_tracks_a_fresh_plan():
+    cmd = _run(CommandGate(StackConfig()), _inputs(1.0))
+    assert (cmd.v, cmd.omega) == (1.2, 0.3)
+
+
+def test_zero_rules():
+    gate = CommandGate(StackConfig())
+    failed = HealthSnapshot(0.0, {"mapping": StageHealth("failed", 1, "boom")})
+    cases = {
+        "stale_plan": _inputs(1.0, plan_t=0.4),
+        "stale_perception": _inputs(2.0, plan_t=1.9, state_t=1.95, cloud_t=0.5),
+        "stale_state": _inputs(1.0, state_t=0.3),
+        "stage_failed:mapping": _inputs(1.0, health=failed),
+        "succeeded": _inputs(1.0, goal=_goal(state="succeeded")),
+    }
+    for reason, inputs in cases.items():
+        cmd = _run(gate, inputs)
+        assert (cmd.v, cmd.omega, cmd.reason) == (0.0, 0.0, reason)
+    assert _run(gate, _inputs(1.0, plan_goal="other")).reason == "stale_plan"
+    assert _run(gate, _inputs(1.0, plan_t=None)).reason == "stale_plan"
+
+
+def test_cancel_stops_at_once_until_a_new_goal():
+    gate = CommandGate(StackConfig())
+    assert _run(gate, _inputs(1.0)).v == 1.2
+    gate.submit(CancelGoal())
+    assert _run(gate, _inputs(1.0)).reason == "canceled"  # mission manager has not confirmed yet
+    assert _run(gate, _inputs(1.0)).reason == "canceled"
+    gate.submit(SetGoal("h", 1.0, 1.0))
+    assert _run(gate, _inputs(1.0, goal=_goal("h"), plan_goal="h")).v == 1.2
