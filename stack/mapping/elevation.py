@@ -111,25 +111,30 @@ class ElevationMap:
         cloth, ``ground_height`` (N,) cloth height at each point. Points with a non-finite value or outside
         the window are dropped. Every cell with at least ``min_points_per_cell`` points is overwritten:
         obstacle height = max over its points, ground = mean. Returns the number of cells updated."""
-        xy = np.asarray(points_xy, dtype=np.float64).reshape(-1, 2)
+        xy = np.asarray(points_xy).reshape(-1, 2)
         h = np.asarray(obstacle_height, dtype=np.float32).reshape(-1)
         g = np.asarray(ground_height, dtype=np.float32).reshape(-1)
         if not (len(xy) == len(h) == len(g)):
             raise ValueError(f"length mismatch: {len(xy)} points, {len(h)} heights, {len(g)} ground heights")
-        n = self.n
-        ok = np.isfinite(h) & np.isfinite(g) & np.isfinite(xy).all(axis=1)
+        n, res = self.n, self.resolution
+        kx0, ky0 = self._k0
+        # Unrolled column/row as floats: NaN or inf coordinates fail the bounds test and are dropped.
+        # float64 per column (converting a strided float32 (N, 2) view at once is ~10x slower)
+        j = np.floor(xy[:, 0].astype(np.float64) / res) - kx0
+        i = np.floor(xy[:, 1].astype(np.float64) / res) - ky0
+        ok = (j >= 0) & (j < n) & (i >= 0) & (i < n) & np.isfinite(h) & np.isfinite(g)
         if self.config.max_obstacle_height is not None:
             ok &= h <= self.config.max_obstacle_height
         if not ok.all():
-            xy, h, g = xy[ok], h[ok], g[ok]
-        k = np.floor(xy / self.resolution).astype(np.int64)
-        kx, ky = k[:, 0], k[:, 1]
-        inside = (kx >= self._k0[0]) & (kx < self._k0[0] + n) & (ky >= self._k0[1]) & (ky < self._k0[1] + n)
-        if not inside.all():
-            kx, ky, h, g = kx[inside], ky[inside], h[inside], g[inside]
+            i, j, h, g = i[ok], j[ok], h[ok], g[ok]
         if len(h) == 0:
             return 0
-        flat = (ky % n) * n + (kx % n)
+        r0, c0 = self.start_index
+        row = i.astype(np.int64) + r0
+        col = j.astype(np.int64) + c0
+        row[row >= n] -= n
+        col[col >= n] -= n
+        flat = row * n + col
         counts = np.bincount(flat, minlength=n * n)
         cells = np.flatnonzero(counts >= self.config.min_points_per_cell)
         hmax = np.full(n * n, -np.inf, dtype=np.float32)

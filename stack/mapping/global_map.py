@@ -11,6 +11,9 @@ from typing import Literal
 
 import numpy as np
 
+from stack.mapping.config import CostmapConfig
+from stack.mapping.costmap import inflate, obstacle_costs
+
 MergeMode = Literal["overwrite", "max"]
 
 
@@ -21,6 +24,9 @@ class GlobalHeightMap:
     cell, so a lethal cell persists while it is out of view and clears when the robot re-observes it free
     (the elevation map's own rule); ``"max"``: the global keeps the highest obstacle ever seen. Cells of the
     local window outside the global square are ignored.
+
+    :meth:`inflated_costs` caches the inflated costmap and recomputes only the region a merge touched
+    (plus two inflation radii), so a 667 x 667 global map costs about as much as the local window.
     """
 
     def __init__(self, resolution: float, length: float, center: tuple[float, float] = (0.0, 0.0)):
@@ -32,6 +38,9 @@ class GlobalHeightMap:
             math.floor(center[1] / self.resolution) - half,
         )
         self.heights = np.full((self.n, self.n), np.nan, dtype=np.float32)
+        self._inflated: np.ndarray | None = None
+        self._key: tuple | None = None
+        self._dirty: tuple[int, int, int, int] | None = None  # (y0, y1, x0, x1) touched since last costs
 
     @property
     def origin(self) -> tuple[float, float]:
@@ -59,7 +68,37 @@ class GlobalHeightMap:
         else:
             known = ~np.isnan(src)
             dst[known] = src[known]
+        box = (y0 - gy0, y1 - gy0, x0 - gx0, x1 - gx0)
+        d = self._dirty
+        self._dirty = (
+            box if d is None else (min(d[0], box[0]), max(d[1], box[1]), min(d[2], box[2]), max(d[3], box[3]))
+        )
 
     def clear(self) -> None:
         """Forget everything."""
         self.heights.fill(np.nan)
+        self._inflated = None
+
+    def inflated_costs(self, config: CostmapConfig) -> np.ndarray:
+        """The inflated uint8 costmap of the whole square (255 unknown; a fresh copy each call)."""
+        key = (
+            tuple(config.thresholds),
+            config.inscribed_radius,
+            config.inflation_radius,
+            config.cost_scaling_factor,
+            config.inflate_unknown,
+        )
+        if self._inflated is None or key != self._key:
+            self._inflated = inflate(obstacle_costs(self.heights, config.thresholds), self.resolution, config)
+        elif self._dirty is not None:
+            r = math.ceil(config.inflation_radius / self.resolution) + 1  # reach of one lethal cell, cells
+            y0, y1, x0, x1 = self._dirty
+            inner = (max(y0 - r, 0), min(y1 + r, self.n), max(x0 - r, 0), min(x1 + r, self.n))
+            outer = (max(y0 - 2 * r, 0), min(y1 + 2 * r, self.n), max(x0 - 2 * r, 0), min(x1 + 2 * r, self.n))
+            src = self.heights[outer[0] : outer[1], outer[2] : outer[3]]
+            patch = inflate(obstacle_costs(src, config.thresholds), self.resolution, config)
+            self._inflated[inner[0] : inner[1], inner[2] : inner[3]] = patch[
+                inner[0] - outer[0] : inner[1] - outer[0], inner[2] - outer[2] : inner[3] - outer[2]
+            ]
+        self._key, self._dirty = key, None
+        return self._inflated.copy()

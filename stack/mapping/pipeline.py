@@ -119,13 +119,13 @@ class MappingPipeline:
         self.map, self.global_map, self._cloth = None, None, None
 
     def _crop(self, points: np.ndarray) -> np.ndarray:
+        """Points inside the map window with finite coordinates (NaN/inf x, y fail the bounds test)."""
         assert self.map is not None
         ox, oy = self.map.origin
         length = self.map.n * self.map.resolution
-        xy = points[:, :2]
-        keep = np.isfinite(points).all(axis=1)
-        keep &= (xy[:, 0] >= ox) & (xy[:, 0] < ox + length) & (xy[:, 1] >= oy) & (xy[:, 1] < oy + length)
-        return points if keep.all() else points[keep]
+        x, y = points[:, 0], points[:, 1]
+        keep = (x >= ox) & (x < ox + length) & (y >= oy) & (y < oy + length) & np.isfinite(points[:, 2])
+        return points if keep.all() else np.compress(keep, points, axis=0)
 
     def _costmap(self, t: float, frame: str, data: np.ndarray, origin: tuple[float, float]) -> Costmap:
         return Costmap(t=t, frame=frame, data=data, resolution=self.elevation_cfg.resolution, origin=origin)
@@ -162,10 +162,7 @@ class MappingPipeline:
 
         raw = obstacle_costs(heights, ccfg.thresholds)
         local_inflated = finalize_unknown(inflate(raw, res, ccfg), ccfg.unknown_cost)
-        global_inflated = finalize_unknown(
-            inflate(obstacle_costs(gmap.heights, ccfg.thresholds), res, ccfg), ccfg.unknown_cost
-        )
-        raw = finalize_unknown(raw, ccfg.unknown_cost)
+        global_inflated = finalize_unknown(gmap.inflated_costs(ccfg), ccfg.unknown_cost)
         t3 = time.perf_counter()
 
         frame = cloud.frame

@@ -3,8 +3,16 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
-from stack.mapping import ElevationMap, ElevationMapConfig, GlobalHeightMap
+from stack.mapping import (
+    CostmapConfig,
+    ElevationMap,
+    ElevationMapConfig,
+    GlobalHeightMap,
+    inflate,
+    obstacle_costs,
+)
 
 
 def _scan(emap: ElevationMap, xy: list[tuple[float, float]], h: list[float], t: float) -> None:
@@ -53,3 +61,22 @@ def test_local_window_partly_outside_is_clipped() -> None:
     assert gmap.heights[0, 7] == local[3, 0] and gmap.heights[2, 9] == local[5, 2]
     gmap.merge(local, (50, 50))
     assert (~np.isnan(gmap.heights)).sum() == 9
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_incremental_inflation_equals_full_recompute(seed: int) -> None:
+    rng = np.random.default_rng(seed)
+    cfg = CostmapConfig(inflation_radius=1.5, cost_scaling_factor=2.0, thresholds=[0.2, 0.5])
+    gmap = GlobalHeightMap(0.25, 20.0)  # 80 x 80 cells
+    for step in range(6):
+        local = rng.choice(
+            np.array([np.nan, 0.0, 0.3, 1.0], np.float32), size=(16, 16), p=[0.3, 0.5, 0.1, 0.1]
+        )
+        gmap.merge(local, tuple(rng.integers(-44, 36, size=2)), "overwrite" if step % 2 else "max")
+        got = gmap.inflated_costs(cfg)
+        expect = inflate(obstacle_costs(gmap.heights, cfg.thresholds), 0.25, cfg)
+        np.testing.assert_array_equal(got, expect)
+    other = cfg.model_copy(update={"inflation_radius": 0.5})
+    np.testing.assert_array_equal(
+        gmap.inflated_costs(other), inflate(obstacle_costs(gmap.heights, other.thresholds), 0.25, other)
+    )

@@ -1,0 +1,173 @@
+"""Full mapping update (CSF + elevation map + costmaps) on a 128 x 512 LiDAR scan, at 0.5 m and 0.15 m.
+
+Targets (issue 4): median <= 25 ms at 0.5 m (real-params) and <= 60 ms at 0.15 m (sim-tuned). The scans
+come from the built-in simulator when ``stack.sim`` is importable (a short straight drive in one world),
+otherwise from a synthetic 128 x 512 dome scan of a rolling heightfield with boxes; the output says which.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from app.perf._timing import median
+from stack.core.messages import PointCloud
+from stack.core.transforms import Pose3D, transform_points
+from stack.mapping import CostmapConfig, ElevationMapConfig, MappingPipeline
+
+PRESETS = Path(__file__).resolve().parents[2] / "settings" / "presets"
+CASES = {"0.5": "real-params", "0.15": "sim-tuned"}
+TARGETS_MS = {"0.5": 25.0, "0.15": 60.0}
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--repeats", type=int, default=30, help="timed updates per resolution")
+    parser.add_argument("--scans", type=int, default=10, help="scans along the drive (cycled)")
+    parser.add_argument("--source", choices=["auto", "sim", "synthetic"], default="auto")
+    parser.add_argument("--world", default="medium", help="simulator world for --source sim/auto")
+
+
+def _sim_scans(world: str, count: int) -> list[tuple[PointCloud, Pose3D]]:
+    from stack.sim import Simulator
+    from stack.worlds import load_world
+
+    sim = Simulator(load_world(world), seed=0)
+    out = []
+    for _ in range(count):
+        scan = sim.lidar_scan()
+        pts = transform_points(scan.sensor_pose.matrix(), scan.points).astype(np.float32)
+        out.append((PointCloud(t=sim.t, frame="odom", points=pts), sim.state.pose))
+        for _ in range(5):
+            sim.step(1.0, 0.0, 0.02)  # 0.1 m between scans
+    return out
+
+
+def _terrain(x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    return 0.4 * np.sin(x / 6.0) * np.cos(y / 9.0) + 0.02 * x
+
+
+def _synthetic_scans(count: int) -> list[tuple[PointCloud, Pose3D]]:
+    """128 x 512 dome (elevations -45..45 deg) over a heightfield; ranges found by marching the rays."""
+    rng = np.random.default_rng(0)
+    az = np.linspace(-np.pi, np.pi, 512, endpoint=False)
+    el = np.radians(np.linspace(-45.0, 45.0, 128))
+    a, e = np.meshgrid(az, el)
+    dirs = np.stack([np.cos(e) * np.cos(a), np.cos(e) * np.sin(a), np.sin(e)], axis=-1).reshape(-1, 3)
+    boxes = rng.uniform(-12.0, 12.0, size=(25, 2))
+    out = []
+    for k in range(count):
+        origin = np.array([0.1 * k, 0.0, _terrain(np.array(0.1 * k), np.array(0.0)) + 1.0])
+        r = np.linspace(0.5, 40.0, 400)[None, :, None]
+        p = origin + dirs[:, None, :] * r  # (N, 400, 3)
+        z = _terrain(p[..., 0], p[..., 1])
+        inbox = (np.abs(p[..., None, 0] - boxes[:, 0]) < 0.5).any(-1) & (
+            np.abs(p[..., None, 1] - boxes[:, 1]) < 0.5
+        )
+        hit = (p[..., 2] <= z) | (inbox.any(-1) & (p[..., 2] <= z + 1.0))
+        first = np.where(hit.any(1), hit.argmax(1), -1)
+        pts = p[np.arange(len(p)), first][first >= 0] + rng.normal(
+            0.0, 0.01, size=(int((first >= 0).sum()), 3)
+        )
+        out.append((PointCloud(t=0.1 * k, frame="odom", points=pts.astype(np.float32)), Pose3D(*origin)))
+    return out
+
+
+@dataclass
+class _Scans:
+    frames: list[tuple[PointCloud, Pose3D]]
+    source: str
+
+
+def _scans(args: argparse.Namespace) -> _Scans:
+    if args.source in ("auto", "sim"):
+        try:
+            return _Scans(_sim_scans(args.world, args.scans), f"simulator ({args.world} world)")
+        except ImportError:
+            if args.source == "sim":
+                raise
+    return _Scans(_synthetic_scans(args.scans), "synthetic 128 x 512 dome scan")
+
+
+def _stand_in_filter(points: np.ndarray, config: object, *, warm_start: object = None):
+    """Used only when stack.ground is missing: height above the lowest point of each 2 m cell."""
+    k = np.floor(points[:, :2] / 2.0).astype(np.int64)
+    _, inv = np.unique(k[:, 0] * 100003 + k[:, 1], return_inverse=True)
+    low = np.full(inv.max() + 1, np.inf, np.float32)
+    np.minimum.at(low, inv, points[:, 2])
+    h = points[:, 2] - low[inv]
+
+    @dataclass
+    class _R:
+        height_above_cloth: np.ndarray
+        ground_mask: np.ndarray
+        cloth: object = None
+
+    return _R(h, h < 0.05)
+
+
+def _pipeline(preset: str) -> tuple[MappingPipeline, str]:
+    cfg = yaml.safe_load((PRESETS / f"{preset}.yaml").read_text())
+    elevation = ElevationMapConfig(**cfg["mapping"]["elevation"])
+    costmap = CostmapConfig(**cfg["mapping"]["costmap"])
+    try:
+        from stack.ground import CSFConfig
+    except ImportError:
+        return MappingPipeline(
+            elevation, costmap, None, ground_filter=_stand_in_filter
+        ), "stand-in (no stack.ground)"
+    return MappingPipeline(elevation, costmap, CSFConfig(**cfg["ground"]["csf"])), "stack.ground CSF"
+
+
+def run(args: argparse.Namespace) -> dict:
+    scans = _scans(args)
+    result: dict = {
+        "source": scans.source,
+        "points_per_scan": int(median([len(c.points) for c, _ in scans.frames])),
+        "repeats": args.repeats,
+    }
+    for res, preset in CASES.items():
+        pipe, ground = _pipeline(preset)
+        timings: list[dict[str, float]] = []
+        for k in range(args.repeats + 2):
+            cloud, pose = scans.frames[k % len(scans.frames)]
+            out = pipe.update(cloud, pose)
+            if k >= 2:  # two warm-up updates
+                timings.append(out.timings)
+        result["ground_filter"] = ground
+        result[f"mapping_ms_{res}"] = median([t["total"] for t in timings])
+        for part in ("csf", "map", "costmap"):
+            result[f"{part}_ms_{res}"] = median([t[part] for t in timings])
+        result[f"target_ms_{res}"] = TARGETS_MS[res]
+        result[f"preset_{res}"] = preset
+        result[f"lethal_cells_{res}"] = int(np.count_nonzero(out.local.data == 254))
+    return result
+
+
+def format_text(result: dict) -> str:
+    lines = [
+        f"mapping update (CSF + map + costmaps), {result['source']}, "
+        f"{result['points_per_scan']} points/scan, ground filter: {result['ground_filter']}, "
+        f"median of {result['repeats']}",
+        f"{'resolution':>10} {'preset':>12} {'total ms':>9} {'csf':>7} {'map':>7} {'costmap':>8} "
+        f"{'target':>7}",
+    ]
+    for res in CASES:
+        total = result[f"mapping_ms_{res}"]
+        ok = "ok" if total <= result[f"target_ms_{res}"] else "SLOW"
+        lines.append(
+            f"{res + ' m':>10} {result[f'preset_{res}']:>12} {total:9.1f} {result[f'csf_ms_{res}']:7.1f} "
+            f"{result[f'map_ms_{res}']:7.1f} {result[f'costmap_ms_{res}']:8.1f} "
+            f"{result[f'target_ms_{res}']:6.0f} {ok}"
+        )
+    if not math.isnan(result.get("mapping_ms_0.5", math.nan)) and result["ground_filter"].startswith(
+        "stand-in"
+    ):
+        lines.append(
+            "note: stack.ground is missing; csf column times a stand-in, not the cloth simulation filter"
+        )
+    return "\n".join(lines)
