@@ -1,0 +1,104 @@
+"""LiDAR path: a sensor-frame scan -> a cleaned metric point cloud in the odom frame."""
+
+from __future__ import annotations
+
+import logging
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict, Field
+
+from stack.core import LidarScan, PointCloud, Pose3D, invert_transform, transform_points
+
+logger = logging.getLogger(__name__)
+
+
+class LidarPerceptionConfig(BaseModel):
+    """Cropping and filtering of LiDAR returns (DESIGN.md section 3: range 0.5-200 m)."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    min_range: float = Field(0.5, ge=0.0, le=10.0, description="drop returns closer to the sensor (m)")
+    max_range: float = Field(200.0, gt=0.0, le=500.0, description="drop returns farther from the sensor (m)")
+    min_height: float = Field(
+        -5.0, ge=-50.0, le=50.0, description="drop points below this z in base_link (m)"
+    )
+    max_height: float = Field(5.0, ge=-50.0, le=50.0, description="drop points above this z in base_link (m)")
+    self_box_half_length: float = Field(0.95, ge=0.0, le=5.0, description="robot box half length along x (m)")
+    self_box_half_width: float = Field(0.6, ge=0.0, le=5.0, description="robot box half width along y (m)")
+    self_box_z_min: float = Field(-0.46, ge=-5.0, le=5.0, description="robot box bottom in base_link (m)")
+    self_box_z_max: float = Field(0.6, ge=-5.0, le=5.0, description="robot box top in base_link (m)")
+    self_box_margin: float = Field(
+        0.1, ge=0.0, le=1.0, description="margin added on every side of the robot box (self-returns) (m)"
+    )
+    voxel_size: float | None = Field(
+        None, gt=0.0, le=2.0, description="voxel edge for downsampling (one point per voxel); None = off (m)"
+    )
+
+
+def voxel_downsample(points: np.ndarray, voxel_size: float) -> np.ndarray:
+    """Indices of one point (the first) per occupied voxel of edge ``voxel_size``. ``points``: (N, 3)."""
+    if len(points) == 0:
+        return np.zeros(0, dtype=np.int64)
+    keys = np.floor(points / voxel_size).astype(np.int64)
+    _, first = np.unique(keys, axis=0, return_index=True)
+    return np.sort(first)
+
+
+class LidarPerception:
+    """Transforms a scan to odom and drops invalid, self, out-of-range and out-of-height returns."""
+
+    def __init__(self, config: LidarPerceptionConfig | None = None) -> None:
+        self.config = config or LidarPerceptionConfig()
+
+    def process(self, scan: LidarScan, T_odom_sensor: np.ndarray, *, robot_pose: Pose3D) -> PointCloud:
+        """``scan.points`` (N, 3) sensor frame -> PointCloud (M, 3) float32 in odom, labels carried through.
+
+        ``T_odom_sensor``: 4x4 sensor -> odom; ``robot_pose``: base_link in odom (for the self box and the
+        height crop). ``info`` reports the counts dropped at each step.
+        """
+        cfg = self.config
+        pts = np.asarray(scan.points, dtype=np.float32).reshape(-1, 3)
+        labels = None if scan.labels is None else np.asarray(scan.labels).reshape(-1)
+        info: dict = {"n_in": int(len(pts))}
+        if len(pts) == 0:
+            info["empty"] = "scan has no points"
+            logger.debug("empty LiDAR scan at t=%.3f", scan.t)
+            return self._cloud(
+                scan.t, np.zeros((0, 3), np.float32), None if labels is None else labels[:0], info
+            )
+
+        finite = np.all(np.isfinite(pts), axis=1)
+        rng = np.linalg.norm(pts, axis=1)
+        keep = finite & (rng >= cfg.min_range) & (rng <= cfg.max_range)
+        info["dropped_invalid"] = int((~finite).sum())
+        info["dropped_range"] = int((finite & ~keep).sum())
+
+        T_base_sensor = invert_transform(robot_pose.matrix()) @ np.asarray(T_odom_sensor, dtype=float)
+        base = transform_points(T_base_sensor, np.where(finite[:, None], pts, 0.0).astype(np.float64))
+        m = cfg.self_box_margin
+        inside = (
+            (np.abs(base[:, 0]) <= cfg.self_box_half_length + m)
+            & (np.abs(base[:, 1]) <= cfg.self_box_half_width + m)
+            & (base[:, 2] >= cfg.self_box_z_min - m)
+            & (base[:, 2] <= cfg.self_box_z_max + m)
+        )
+        info["dropped_self"] = int((keep & inside).sum())
+        keep &= ~inside
+        height_ok = (base[:, 2] >= cfg.min_height) & (base[:, 2] <= cfg.max_height)
+        info["dropped_height"] = int((keep & ~height_ok).sum())
+        keep &= height_ok
+
+        idx = np.flatnonzero(keep)
+        out = transform_points(robot_pose.matrix(), base[idx]).astype(np.float32)
+        if cfg.voxel_size is not None and len(out):
+            sel = voxel_downsample(out, cfg.voxel_size)
+            info["dropped_voxel"] = int(len(out) - len(sel))
+            out, idx = out[sel], idx[sel]
+        info["n_out"] = int(len(out))
+        if len(out) == 0:
+            info["empty"] = "no point survived the filters"
+        return self._cloud(scan.t, out, None if labels is None else labels[idx], info)
+
+    @staticmethod
+    def _cloud(t: float, points: np.ndarray, labels: np.ndarray | None, info: dict) -> PointCloud:
+        return PointCloud(t=t, frame="odom", points=points, source="lidar", labels=labels, info=info)
