@@ -133,9 +133,10 @@ def convert_world(name: str, w: dict) -> tuple[dict, np.ndarray | None]:
     return spec, heights
 
 
-def main(src: Path = DEFAULT_SRC) -> None:
+def main(src: Path = DEFAULT_SRC, out: Path = OUT) -> None:
+    """Write the world files (and heightfields, LICENSE) generated from ``src`` into ``out``."""
     data = json.loads(src.read_text())
-    OUT.mkdir(parents=True, exist_ok=True)
+    out.mkdir(parents=True, exist_ok=True)
     for name, w in data["worlds"].items():
         spec, heights = convert_world(name, w)
         header = (
@@ -143,10 +144,10 @@ def main(src: Path = DEFAULT_SRC) -> None:
             f"@ {data['source']['commit'][:7]}).\n"
             "# MIT licence: see LICENSE in this folder. Frame: odom (see README.md).\n"
         )
-        (OUT / f"{name}.yaml").write_text(header + yaml.safe_dump(spec, sort_keys=False, width=120))
+        (out / f"{name}.yaml").write_text(header + yaml.safe_dump(spec, sort_keys=False, width=120))
         if heights is not None:
-            np.save(OUT / f"{name}_heightfield.npy", heights)
-    shutil.copy(src.parent / "LICENSE", OUT / "LICENSE")
+            np.save(out / f"{name}_heightfield.npy", heights)
+    shutil.copy(src.parent / "LICENSE", out / "LICENSE")
 
 
 if __name__ == "__main__":

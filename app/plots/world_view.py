@@ -395,6 +395,7 @@ def world_figure(
     reference_paths: bool = True,
     only_goals: Sequence[str] | None = None,
     title: str | None = None,
+    legend: bool = True,
     width_in: float = 10.0,
 ) -> Figure:
     """A ready ``Figure`` (Agg canvas attached) with the world's top view."""
@@ -409,6 +410,7 @@ def world_figure(
         goals=goals,
         reference_paths=reference_paths,
         only_goals=only_goals,
+        legend=legend,
         trajectories=trajectories or (),
     )
     ax.set_title(title if title is not None else f"world '{world.name}'", fontsize=12)
@@ -424,6 +426,7 @@ def save_world_png(
     reference_paths: bool = True,
     only_goals: Sequence[str] | None = None,
     title: str | None = None,
+    legend: bool = True,
     dpi: int = 150,
 ) -> Path:
     """Render the top view to a PNG at ``path`` (parent folders created); returns the path."""
@@ -436,6 +439,7 @@ def save_world_png(
         reference_paths=reference_paths,
         only_goals=only_goals,
         title=title,
+        legend=legend,
     )
     fig.savefig(path, dpi=dpi, bbox_inches="tight", pad_inches=0.15)
     return path

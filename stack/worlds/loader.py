@@ -130,11 +130,34 @@ def resolve_world_path(name_or_path: str | Path) -> Path:
     )
 
 
-def _format_validation_error(path: Path, err: ValidationError) -> str:
+def _field_path(data: object, loc: tuple) -> tuple[str, str]:
+    """Dotted field path of a pydantic error location, without the discriminator tags pydantic inserts
+    (``obstacles.3.cube.size`` -> ``obstacles.3.size``), and the id of the enclosing item if any."""
+    parts: list[str] = []
+    node = data
+    item_id = ""
+    for key in loc:
+        if isinstance(node, dict) and key not in node and node.get("kind") == key:
+            continue  # tag of a discriminated union
+        parts.append(str(key))
+        try:
+            node = node[key]
+        except (KeyError, IndexError, TypeError):
+            node = None
+        if isinstance(node, dict) and isinstance(node.get("id"), str):
+            item_id = node["id"]
+    return ".".join(parts), item_id
+
+
+def _format_validation_error(path: Path, err: ValidationError, data: object) -> str:
     lines = []
     for e in err.errors():
-        loc = ".".join(str(x) for x in e["loc"])
-        lines.append(f"  {loc or '(root)'}: {e['msg']}")
+        field_path, item_id = _field_path(data, tuple(e["loc"]))
+        msg = e["msg"].removeprefix("Value error, ")
+        if e["type"] in ("union_tag_invalid", "union_tag_not_found"):
+            field_path = f"{field_path}.kind" if field_path else "kind"
+        where = f" (id {item_id!r})" if item_id else ""
+        lines.append(f"  {field_path or '(root)'}{where}: {msg}")
     return f"{path}: invalid world file:\n" + "\n".join(lines)
 
 
@@ -144,7 +167,7 @@ def parse_world(data: dict, *, path: Path | None = None, base_dir: Path | None =
     try:
         spec = WorldSpec.model_validate(data)
     except ValidationError as err:
-        raise WorldFileError(_format_validation_error(label, err)) from None
+        raise WorldFileError(_format_validation_error(label, err, data)) from None
     heights = None
     if spec.terrain.kind == "heightfield":
         hpath = Path(spec.terrain.file)

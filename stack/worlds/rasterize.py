@@ -95,6 +95,20 @@ def _expand_kinds(include: tuple[IncludeKind, ...]) -> tuple[FootprintKind, ...]
     return tuple(kinds)
 
 
+def _bounds(world: World, footprints: list) -> tuple[float, float, float, float]:
+    """The terrain's extent grown to hold every footprint (the arena walls stick out of the terrain)."""
+    xmin, xmax, ymin, ymax = world.extent()
+    for _oid, _kind, shape in footprints:
+        if isinstance(shape, tuple):
+            lo = np.array(shape[:2]) - shape[2]
+            hi = np.array(shape[:2]) + shape[2]
+        else:
+            lo, hi = shape.min(axis=0), shape.max(axis=0)
+        xmin, ymin = min(xmin, float(lo[0])), min(ymin, float(lo[1]))
+        xmax, ymax = max(xmax, float(hi[0])), max(ymax, float(hi[1]))
+    return xmin, xmax, ymin, ymax
+
+
 def rasterize_colliders(
     world: World,
     resolution: float,
@@ -107,21 +121,23 @@ def rasterize_colliders(
 ) -> OccupancyGrid:
     """Mark the cells covered by the footprints of ``include`` (``"solid"`` = cube, box, wall, trunk, rock).
 
-    ``extent``: xmin, xmax, ymin, ymax (m, odom), default the terrain's; the grid has
+    ``extent``: xmin, xmax, ymin, ymax (m, odom), default the terrain's grown to hold every included
+    footprint (so that the arena walls are whole); the grid has
     ceil(width / resolution) columns from xmin. ``margin``: grow every footprint by this distance (m), e.g.
     the robot's inscribed radius. ``max_slope_deg``: also mark cells whose terrain slope at the centre
     exceeds this angle (heightfield terrain only). Rock footprints are used through their convex hull.
     """
     if resolution <= 0:
         raise ValueError("resolution must be > 0")
-    xmin, xmax, ymin, ymax = extent if extent is not None else world.extent()
+    footprints = obstacle_footprints(world, include=_expand_kinds(include))
+    xmin, xmax, ymin, ymax = extent if extent is not None else _bounds(world, footprints)
     nx = max(1, math.ceil((xmax - xmin) / resolution - 1e-9))
     ny = max(1, math.ceil((ymax - ymin) / resolution - 1e-9))
     occ = np.zeros((ny, nx), dtype=bool)
     h = 0.5 * resolution if coverage == "any" else 0.0
     square = np.array([[h, h], [-h, h], [-h, -h], [h, -h]])
 
-    for _oid, _kind, shape in obstacle_footprints(world, include=_expand_kinds(include)):
+    for _oid, _kind, shape in footprints:
         if isinstance(shape, tuple):
             cx, cy, r = shape
             lo = np.array([cx - r, cy - r]) - h - margin
