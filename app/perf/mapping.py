@@ -52,27 +52,36 @@ def _terrain(x: np.ndarray, y: np.ndarray) -> np.ndarray:
 
 
 def _synthetic_scans(count: int) -> list[tuple[PointCloud, Pose3D]]:
-    """128 x 512 dome (elevations -45..45 deg) over a heightfield; ranges found by marching the rays."""
+    """128 x 512 dome (elevations -65..25 deg) over a heightfield with 1 m boxes (first hits, ray march)."""
     rng = np.random.default_rng(0)
     az = np.linspace(-np.pi, np.pi, 512, endpoint=False)
-    el = np.radians(np.linspace(-45.0, 45.0, 128))
+    el = np.radians(np.linspace(-65.0, 25.0, 128))
     a, e = np.meshgrid(az, el)
     dirs = np.stack([np.cos(e) * np.cos(a), np.cos(e) * np.sin(a), np.sin(e)], axis=-1).reshape(-1, 3)
-    boxes = rng.uniform(-12.0, 12.0, size=(25, 2))
+    boxes = np.round(rng.uniform(-12.0, 12.0, size=(25, 2)))
+    box_grid = np.zeros((60, 60), bool)  # 0.5 m occupancy of the boxes (1 x 1 m footprints) over +-15 m
+    for bx, by in boxes:
+        box_grid[
+            int((by + 15) * 2) - 1 : int((by + 15) * 2) + 1, int((bx + 15) * 2) - 1 : int((bx + 15) * 2) + 1
+        ] = 1
+    r = np.linspace(0.5, 40.0, 320)[None, :, None]
     out = []
     for k in range(count):
-        origin = np.array([0.1 * k, 0.0, _terrain(np.array(0.1 * k), np.array(0.0)) + 1.0])
-        r = np.linspace(0.5, 40.0, 400)[None, :, None]
-        p = origin + dirs[:, None, :] * r  # (N, 400, 3)
-        z = _terrain(p[..., 0], p[..., 1])
-        inbox = (np.abs(p[..., None, 0] - boxes[:, 0]) < 0.5).any(-1) & (
-            np.abs(p[..., None, 1] - boxes[:, 1]) < 0.5
-        )
-        hit = (p[..., 2] <= z) | (inbox.any(-1) & (p[..., 2] <= z + 1.0))
-        first = np.where(hit.any(1), hit.argmax(1), -1)
-        pts = p[np.arange(len(p)), first][first >= 0] + rng.normal(
-            0.0, 0.01, size=(int((first >= 0).sum()), 3)
-        )
+        x0 = 0.1 * k
+        origin = np.array([x0, 0.0, float(_terrain(np.array(x0), np.array(0.0))) + 1.0])
+        chunks = []
+        for d in np.array_split(dirs, 16):
+            p = origin + d[:, None, :] * r  # (M, 320, 3)
+            z = _terrain(p[..., 0], p[..., 1])
+            gi = np.clip(((p[..., 1] + 15.0) * 2.0).astype(int), 0, 59)
+            gj = np.clip(((p[..., 0] + 15.0) * 2.0).astype(int), 0, 59)
+            in_box = box_grid[gi, gj] & (np.abs(p[..., 0]) < 15.0) & (np.abs(p[..., 1]) < 15.0)
+            hit = (p[..., 2] <= z) | (in_box & (p[..., 2] <= z + 1.0))
+            first = hit.argmax(axis=1)
+            found = hit.any(axis=1)
+            chunks.append(p[np.flatnonzero(found), first[found]])
+        pts = np.concatenate(chunks)
+        pts += rng.normal(0.0, 0.01, size=pts.shape)
         out.append((PointCloud(t=0.1 * k, frame="odom", points=pts.astype(np.float32)), Pose3D(*origin)))
     return out
 
