@@ -96,6 +96,9 @@ def test_live_threshold_and_inflation_changes() -> None:
     out = pipe.update(_cloud(pts, 0.1), Pose3D())
     assert out.local.data[i, j] == 126 and out.global_.data.max() == UNKNOWN
     assert (out.local_inflated.data == out.local.data).all()
+    kept = pipe.map
+    pipe.set_config(elevation=ElevationMapConfig(resolution=0.5, min_points_per_cell=2))
+    assert pipe.map is kept and pipe.map.config.min_points_per_cell == 2  # no geometry change: memory kept
     pipe.set_config(elevation=ElevationMapConfig(resolution=0.15))
     out = pipe.update(_cloud(pts, 0.2), Pose3D())
     assert out.local.resolution == 0.15 and out.local.shape == (200, 200)
