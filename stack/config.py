@@ -94,7 +94,6 @@ class RunnerConfig(_Section):
     mapping_lidar_hz: float = Field(16.0, ge=0.5, le=100.0, description="mapping rate, LiDAR mode")
     mapping_mono_hz: float = Field(6.0, ge=0.5, le=100.0, description="mapping rate, mono mode")
     planning_hz: float = Field(12.0, ge=1.0, le=50.0, description="local planner (TEB) rate")
-    global_replan_hz: float = Field(2.0, ge=1.0, le=5.0, description="global A* replanning rate")
     global_tick_hz: float = Field(10.0, ge=1.0, le=50.0, description="global stage check rate (blocked path)")
     command_hz: float = Field(25.0, ge=5.0, le=200.0, description="command / safety gate rate")
     mission_hz: float = Field(10.0, ge=1.0, le=50.0, description="goal / mission manager rate")

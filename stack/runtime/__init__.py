@@ -14,6 +14,7 @@ from stack.runtime.mission import (
     SetGoal,
     StartMission,
 )
+from stack.runtime.navstack import NavStack, plain
 from stack.runtime.snapshots import (
     GlobalPlanSnapshot,
     GoalState,
@@ -33,6 +34,7 @@ from stack.runtime.stages import (
 )
 from stack.runtime.stats import HealthSnapshot, StageHealth, StageMeter
 from stack.runtime.stepped import RunResult, SteppedRunner
+from stack.runtime.threaded import ThreadedRunner
 
 __all__ = [
     "Bus",
@@ -65,5 +67,8 @@ __all__ = [
     "StageMeter",
     "StartMission",
     "SteppedRunner",
+    "ThreadedRunner",
+    "NavStack",
+    "plain",
     "build_stages",
 ]

@@ -145,7 +145,7 @@ class MissionManager:
             path = global_plan.path
             if global_plan.t != self._last_global_t:
                 self._last_global_t = global_plan.t
-                if global_plan.status != "ok":
+                if global_plan.status == "no_path":
                     recoveries += 1
         if local_plan is not None and local_plan.goal_id == g.id:
             bad = local_plan.status not in OK_LOCAL_STATUS

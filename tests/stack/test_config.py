@@ -41,7 +41,7 @@ def test_apply_params_sets_values_and_returns_a_new_config():
         ({"nope": 1}, "nope"),
         ({"runner": 1}, "runner"),
         ({"runner.planning_hz": 0.0}, "runner.planning_hz"),
-        ({"runner.global_replan_hz": 9}, "runner.global_replan_hz"),
+        ({"runner.global_tick_hz": 99}, "runner.global_tick_hz"),
         ({"perception.mode": "radar"}, "perception.mode"),
         ({"safety.cmd_timeout_s": "soon"}, "safety.cmd_timeout_s"),
         ({"name": "x"}, "name"),
@@ -73,8 +73,8 @@ def test_tunables_carry_bounds_choices_and_descriptions():
     by_key = {t.key: t for t in tunables(cfg)}
     mode = by_key["perception.mode"]
     assert mode.type == "choice" and mode.choices == ("lidar", "mono") and mode.value == "lidar"
-    hz = by_key["runner.global_replan_hz"]
-    assert (hz.type, hz.ge, hz.le) == ("float", 1.0, 5.0)
+    hz = by_key["safety.cmd_timeout_s"]
+    assert (hz.type, hz.ge, hz.le) == ("float", 0.0, 5.0)
     assert hz.description
     assert by_key["safety.max_recoveries"].type == "int"
     assert by_key["runner.render_inactive_sensor"].type == "bool"

@@ -8,7 +8,6 @@ from typing import Any
 import numpy as np
 
 from stack.config import StackConfig
-from stack.core import LETHAL
 from stack.runtime.mission import path_length
 from stack.runtime.snapshots import GlobalPlanSnapshot, GoalStatus, LocalPlanSnapshot, MapSnapshot
 from stack.runtime.stage import Inputs, ResetStage, Stage
@@ -16,14 +15,11 @@ from stack.runtime.stage import Inputs, ResetStage, Stage
 log = logging.getLogger(__name__)
 
 
-def path_blocked(path: np.ndarray, costmap: Any) -> bool:
-    """True when a vertex of ``path`` (N, 2) lies on a lethal cell of ``costmap`` (unknown is not lethal)."""
-    ij = costmap.world_to_cell(path)
-    ok = costmap.in_bounds(ij)
-    if not ok.any():
-        return False
-    vals = costmap.data[ij[ok, 0], ij[ok, 1]]
-    return bool(((vals >= LETHAL) & (vals != 255)).any())
+def path_blocked(path: np.ndarray, costmap: Any, robot_xy: np.ndarray | None = None) -> bool:
+    """True when ``path`` (N, 2) ahead of the robot crosses a lethal / inscribed cell (unknown is not)."""
+    from stack.planning import path_blocked as blocked
+
+    return bool(blocked(costmap, path, from_xy=None if robot_xy is None else tuple(robot_xy)))
 
 
 def _as_path(plan: Any) -> np.ndarray | None:
@@ -35,7 +31,7 @@ def _as_path(plan: Any) -> np.ndarray | None:
 
 
 class GlobalPlannerStage(Stage):
-    """Publishes ``global_plan`` for the active goal: on a new goal, every ``1 / global_replan_hz`` s, and
+    """Publishes ``global_plan`` for the active goal: on a new goal, every ``1 / astar.replan_rate_hz`` s, and
     as soon as the newest costmap blocks the current path."""
 
     name = "global_planner"
@@ -81,12 +77,14 @@ class GlobalPlannerStage(Stage):
             self._goal_id = None
             return None
         new_goal = goal.id != self._goal_id
-        due = t - self._last_plan_t >= 1.0 / self.config.runner.global_replan_hz - 1e-9
+        start = np.array([state.pose.x, state.pose.y])
+        rate = float(getattr(self.config.planning.astar, "replan_rate_hz", 2.0))
+        due = t - self._last_plan_t >= 1.0 / rate - 1e-9
         blocked = (
             self._path is not None
             and snap is not None
             and inputs.is_fresh("map")
-            and path_blocked(self._path, snap.global_)
+            and path_blocked(self._path, snap.global_, start)
         )
         if not (new_goal or due or blocked):
             return None
@@ -96,7 +94,6 @@ class GlobalPlannerStage(Stage):
             return {"global_plan": GlobalPlanSnapshot(t, goal.id, None, "no_map", reason="no costmap yet")}
         self.replans += 1
         self.blocked_replans += int(blocked)
-        start = np.array([state.pose.x, state.pose.y])
         path = _as_path(self.planner.plan(snap.global_, start, np.array([goal.x, goal.y])))
         self._path = path
         if path is None:

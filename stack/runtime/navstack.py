@@ -1,0 +1,305 @@
+"""``NavStack``: the running stack behind one small command surface (REST, viewer and tests use it).
+
+Every method only validates and enqueues commands for the owning stages (or reads mailboxes); nothing
+here computes or blocks on a stage. Config changes go through :func:`stack.config.apply_params`, so the
+REST API, the viewer's sliders and presets share one validation path.
+"""
+
+from __future__ import annotations
+
+import itertools
+import logging
+import math
+import secrets
+import threading
+from collections.abc import Sequence
+from dataclasses import asdict, is_dataclass
+from typing import Any, Literal
+
+from stack.config import StackConfig, apply_params, get_param, load_preset
+from stack.runtime.build import build_stages
+from stack.runtime.mission import CancelGoal, CancelMission, SetGoal, StartMission
+from stack.runtime.snapshots import GoalStatus, MissionStatus
+from stack.runtime.stage import ResetStage, SetConfig, Stage
+from stack.runtime.stepped import SteppedRunner
+from stack.runtime.threaded import ThreadedRunner
+
+log = logging.getLogger(__name__)
+
+#: Inputs whose age ``status()`` reports, with the safety timeout that applies to each.
+_WATCHED = {
+    "state": "state_timeout_s",
+    "cloud": "perception_timeout_s",
+    "local_plan": "cmd_timeout_s",
+}
+
+
+def plain(obj: Any) -> Any:
+    """A dataclass / numpy-free copy of ``obj`` for JSON (arrays become lists)."""
+    import numpy as np
+
+    if is_dataclass(obj) and not isinstance(obj, type):
+        return {k: plain(v) for k, v in asdict(obj).items()}
+    if isinstance(obj, dict):
+        return {str(k): plain(v) for k, v in obj.items()}
+    if isinstance(obj, list | tuple):
+        return [plain(v) for v in obj]
+    if isinstance(obj, np.ndarray):
+        return obj.tolist()
+    if isinstance(obj, np.generic):
+        return obj.item()
+    if isinstance(obj, float) and math.isnan(obj):  # NaN is not JSON
+        return None
+    return obj
+
+
+class NavStack:
+    """The stack's stages under a runner, plus the operator's command surface.
+
+    ``runner="threaded"`` for the service (``start()`` / ``stop()``), ``"stepped"`` for deterministic use
+    (advance with ``self.runner.run_for(dt)``). ``stages`` replaces the standard pipeline (tests).
+    """
+
+    def __init__(
+        self,
+        config: StackConfig,
+        *,
+        world: Any = "easy",
+        seed: int = 0,
+        runner: Literal["threaded", "stepped"] = "threaded",
+        depth_model_name: Literal["simulated", "depth-anything-v2"] = "simulated",
+        sim_config: Any = None,
+        stages: Sequence[Stage] | None = None,
+    ):
+        self._lock = threading.Lock()  # guards config / version / pending, never held while a stage runs
+        self._config = config
+        self._version = 0
+        self.world_name = world if isinstance(world, str) else getattr(world, "name", str(world))
+        self.seed = seed
+        self.depth_model_name = depth_model_name
+        if stages is None:
+            stages = build_stages(
+                config, world=world, seed=seed, sim_config=sim_config, depth_model_name=depth_model_name
+            )
+        self.stages = list(stages)
+        kind = ThreadedRunner if runner == "threaded" else SteppedRunner
+        self.runner: ThreadedRunner | SteppedRunner = kind(self.stages, config)
+        self.bus = self.runner.bus
+        self._ids = itertools.count(1)
+        self._pending_goal: GoalStatus | None = None
+        self._pending_missions: dict[str, MissionStatus] = {}
+
+    # -- lifecycle --------------------------------------------------------------------------------
+    def start(self, *, timeout: float = 60.0) -> None:
+        if isinstance(self.runner, ThreadedRunner):
+            self.runner.start(timeout=timeout)
+
+    def stop(self) -> None:
+        if isinstance(self.runner, ThreadedRunner):
+            self.runner.stop()
+
+    def now(self) -> float:
+        return self.runner.now() if isinstance(self.runner, ThreadedRunner) else self.runner.t
+
+    def _has(self, name: str) -> bool:
+        return any(s.name == name for s in self.stages)
+
+    def _submit(self, name: str, command: Any) -> None:
+        if self._has(name):
+            self.runner.submit(name, command)
+
+    def _new_id(self, prefix: str) -> str:
+        return f"{prefix}{next(self._ids)}-{secrets.token_hex(3)}"
+
+    # -- config -----------------------------------------------------------------------------------
+    @property
+    def config(self) -> StackConfig:
+        return self._config
+
+    @property
+    def config_version(self) -> int:
+        return self._version
+
+    def _set_config(self, new: StackConfig) -> StackConfig:
+        with self._lock:
+            self._version += 1
+            self._config = new
+            version = self._version
+        self.runner.config = new
+        self.runner.broadcast(SetConfig(new, version))
+        return new
+
+    def patch_params(self, params: dict[str, Any]) -> StackConfig:
+        """Validate and apply dotted-key params, all or nothing (``ParamError`` names the key)."""
+        with self._lock:
+            new = apply_params(self._config, params)
+        return self._set_config(new)
+
+    def param(self, key: str) -> Any:
+        return get_param(self._config, key)
+
+    def use_preset(self, name: str) -> StackConfig:
+        """Load a preset (with this world's overrides), keeping the current perception mode."""
+        new = load_preset(name, world=self.world_name, mode=self._config.perception.mode)
+        return self._set_config(new)
+
+    @property
+    def mode(self) -> str:
+        return self._config.perception.mode
+
+    def set_mode(self, mode: Literal["lidar", "mono"]) -> StackConfig:
+        """Switch perception; applied by the perception stage before its next cycle."""
+        return self.patch_params({"perception.mode": mode})
+
+    # -- goals and missions -----------------------------------------------------------------------
+    def set_goal(self, x: float, y: float, *, frame: str = "odom", tolerance: float | None = None) -> str:
+        """Navigate to (x, y) in ``frame`` (map -> odom is the identity here); returns the goal id."""
+        gid = self._new_id("g")
+        cmd = SetGoal(gid, float(x), float(y), frame, tolerance)
+        tol = (
+            tolerance
+            if tolerance is not None
+            else float(getattr(self._config.planning.teb, "xy_goal_tolerance", 1.0))
+        )
+        with self._lock:
+            self._pending_goal = GoalStatus(gid, float(x), float(y), frame, tol, "active", self.now())
+        self._submit("command", cmd)
+        self._submit("mission", cmd)
+        return gid
+
+    def current_goal(self) -> GoalStatus | None:
+        """The newest goal: the mission manager's view, or the just-submitted one it has not seen yet."""
+        published: GoalStatus | None = self.bus.latest("goal")
+        with self._lock:
+            pending = self._pending_goal
+        if pending is not None and (published is None or published.t_start < pending.t_start - 1e-9):
+            return pending
+        return published
+
+    def cancel_goal(self, reason: str = "canceled by operator") -> GoalStatus | None:
+        """Stop the robot now (command gate) and cancel the goal and its mission; returns the goal."""
+        cmd = CancelGoal(reason)
+        with self._lock:
+            self._pending_goal = None
+            self._pending_missions.clear()
+        self._submit("command", cmd)
+        self._submit("mission", cmd)
+        return self.current_goal()
+
+    def start_mission(
+        self,
+        waypoints: Sequence[tuple[float, float]],
+        *,
+        loop: bool = False,
+        frame: str = "odom",
+        tolerance: float | None = None,
+    ) -> str:
+        mid = self._new_id("m")
+        wps = tuple((float(x), float(y)) for x, y in waypoints)
+        with self._lock:
+            self._pending_missions[mid] = MissionStatus(mid, wps, loop, "active")
+            self._pending_goal = None
+        self._submit("command", SetGoal(f"{mid}-0", *wps[0]))
+        self._submit("mission", StartMission(mid, wps, loop, frame, tolerance))
+        return mid
+
+    def missions(self) -> dict[str, MissionStatus]:
+        out = dict(self.bus.latest("missions") or {})
+        with self._lock:
+            for mid, m in list(self._pending_missions.items()):
+                if mid in out:
+                    del self._pending_missions[mid]
+                else:
+                    out[mid] = m
+        return out
+
+    def mission(self, mission_id: str) -> MissionStatus | None:
+        return self.missions().get(mission_id)
+
+    def cancel_mission(self, mission_id: str) -> bool:
+        m = self.mission(mission_id)
+        if m is None:
+            return False
+        if m.state == "active":
+            self._submit("command", CancelGoal("mission canceled"))
+            self._submit("mission", CancelMission(mission_id))
+            with self._lock:
+                self._pending_missions.pop(mission_id, None)
+        return True
+
+    # -- simulation -------------------------------------------------------------------------------
+    def reset_sim(self, world: str | None = None, seed: int | None = None) -> None:
+        """Reload the world (validated here, ``WorldFileError`` if unknown) and reset every stage; a new
+        world reloads the preset with that world's overrides (keeping the perception mode)."""
+        loaded = None
+        if world is not None:
+            from stack.worlds import load_world
+
+            loaded = load_world(world)
+        if seed is not None:
+            self.seed = seed
+        with self._lock:
+            self._pending_goal = None
+            self._pending_missions.clear()
+        self._submit("command", CancelGoal("simulation reset"))
+        self._submit("mission", CancelGoal("simulation reset"))
+        if loaded is not None and loaded.name != self.world_name:
+            self.world_name = loaded.name
+            try:
+                self._set_config(load_preset(self._config.name, world=loaded.name, mode=self.mode))
+            except FileNotFoundError:
+                pass
+        self.runner.broadcast(ResetStage(world=loaded, seed=seed))
+
+    # -- observation ------------------------------------------------------------------------------
+    def latest(self, name: str) -> Any:
+        return self.bus.latest(name)
+
+    def status(self) -> dict[str, Any]:
+        """Plain-data status: stages (measured Hz, latency, health), robot, command, goal, inputs."""
+        now = self.now()
+        cfg = self._config
+        stages = self.runner.stats()
+        state = self.bus.latest("state")
+        cmd = self.bus.latest("cmd")
+        inputs = {}
+        sensor = "scan" if cfg.perception.mode == "lidar" else "frame"
+        watched = dict(_WATCHED)
+        watched[sensor] = "perception_timeout_s"
+        for name, timeout_key in watched.items():
+            sample = self.bus[name].latest()
+            timeout = getattr(cfg.safety, timeout_key)
+            age = None if sample is None else round(now - sample.stamp, 3)
+            inputs[name] = {"age_s": age, "timeout_s": timeout, "stale": age is None or age > timeout}
+        robot = None
+        if state is not None:
+            p = state.pose
+            robot = {
+                "t": state.t,
+                "x": p.x,
+                "y": p.y,
+                "z": p.z,
+                "yaw": p.yaw,
+                "v": state.v,
+                "omega": state.omega,
+            }
+        goal = self.current_goal()
+        perception = stages.get("perception", {})
+        collision = self.bus.latest("collision")
+        return plain(
+            {
+                "t": round(now, 3),
+                "world": self.world_name,
+                "seed": self.seed,
+                "mode": cfg.perception.mode,
+                "preset": cfg.name,
+                "config_version": self._version,
+                "depth_model": perception.get("depth_model", self.depth_model_name),
+                "stages": stages,
+                "robot": robot,
+                "command": None if cmd is None else {"v": cmd.v, "omega": cmd.omega, "reason": cmd.reason},
+                "goal": goal,
+                "inputs": inputs,
+                "collision": collision,
+            }
+        )
