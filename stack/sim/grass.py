@@ -1,0 +1,146 @@
+"""High grass as a penetrable volume: analytic ray/box slab tests and random returns inside the volume.
+
+A ray that travels inside a grass box terminates there at a constant rate per metre (a Poisson process),
+so returns scatter through the volume and some rays pass through to the ground behind. Boxes are treated
+independently; for disjoint boxes the minimum of per-box exponential draws is exactly the first event of
+the process along the ray.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from stack.worlds import GrassPatch
+
+
+@dataclass(frozen=True)
+class GrassVolumes:
+    """Oriented grass boxes: ``centre`` (G, 3), ``half`` (G, 3) half sizes, ``cos``/``sin`` (G,) of yaw."""
+
+    centre: np.ndarray
+    half: np.ndarray
+    cos: np.ndarray
+    sin: np.ndarray
+
+    @property
+    def count(self) -> int:
+        return len(self.centre)
+
+    @classmethod
+    def from_patches(cls, patches: list[GrassPatch], ground_height, *, bottom_margin: float) -> GrassVolumes:
+        """Boxes from world patches; the bottom goes ``bottom_margin`` below the lowest ground under each
+        patch (``ground_height(x, y)`` vectorised), the top is ``ground_z + height``."""
+        centre, half, cos, sin = [], [], [], []
+        for g in patches:
+            c, s = np.cos(g.yaw), np.sin(g.yaw)
+            hx, hy = 0.5 * g.size[0], 0.5 * g.size[1]
+            u = np.array([-1.0, -0.5, 0.0, 0.5, 1.0])
+            gx, gy = np.meshgrid(u * hx, u * hy)
+            px = g.x + c * gx - s * gy
+            py = g.y + s * gx + c * gy
+            bottom = min(float(np.min(ground_height(px, py))), g.ground_z) - bottom_margin
+            top = g.ground_z + g.height
+            centre.append((g.x, g.y, 0.5 * (bottom + top)))
+            half.append((hx, hy, 0.5 * (top - bottom)))
+            cos.append(c)
+            sin.append(s)
+        shape = (len(patches), 3)
+        return cls(
+            centre=np.asarray(centre, dtype=float).reshape(shape),
+            half=np.asarray(half, dtype=float).reshape(shape),
+            cos=np.asarray(cos, dtype=float),
+            sin=np.asarray(sin, dtype=float),
+        )
+
+    def slab(self, g: int, origins: np.ndarray, dirs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Entry and exit ray parameters (N,) of box ``g`` (entry > exit when the ray misses it)."""
+        c, s = self.cos[g], self.sin[g]
+        rel = origins - self.centre[g]
+        o = np.stack([c * rel[..., 0] + s * rel[..., 1], -s * rel[..., 0] + c * rel[..., 1], rel[..., 2]], -1)
+        d = np.stack([c * dirs[:, 0] + s * dirs[:, 1], -s * dirs[:, 0] + c * dirs[:, 1], dirs[:, 2]], -1)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            inv = 1.0 / d
+            t1 = (-self.half[g] - o) * inv
+            t2 = (self.half[g] - o) * inv
+        t_in = np.nanmax(np.fmin(t1, t2), axis=1)
+        t_out = np.nanmin(np.fmax(t1, t2), axis=1)
+        return t_in, t_out
+
+    def corners(self, g: int) -> np.ndarray:
+        """The 8 corners (8, 3) of box ``g`` in odom."""
+        sx, sy, sz = np.meshgrid([-1.0, 1.0], [-1.0, 1.0], [-1.0, 1.0], indexing="ij")
+        local = np.stack([sx.ravel(), sy.ravel(), sz.ravel()], axis=1) * self.half[g]
+        c, s = self.cos[g], self.sin[g]
+        R = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+        return local @ R.T + self.centre[g]
+
+    def bounding_radius(self) -> np.ndarray:
+        """Radius (G,) of each box's bounding sphere around its centre."""
+        return np.linalg.norm(self.half, axis=1)
+
+    def candidates(self, origin: np.ndarray, dirs: np.ndarray) -> list[np.ndarray]:
+        """For rays from one ``origin`` (3,), the indices of the rays whose line passes within each box's
+        bounding sphere (a cone test in direction space, one pass over the rays per box)."""
+        radius = self.bounding_radius()
+        out = []
+        for g in range(self.count):
+            rel = self.centre[g] - origin
+            dist = float(np.linalg.norm(rel))
+            if dist <= radius[g]:
+                out.append(np.arange(len(dirs)))
+                continue
+            u = (rel / dist).astype(np.float32)
+            cos_max = np.float32(np.sqrt(1.0 - (radius[g] / dist) ** 2))
+            dot = dirs[:, 0] * u[0]
+            dot += dirs[:, 1] * u[1]
+            dot += dirs[:, 2] * u[2]
+            out.append(np.flatnonzero(dot >= cos_max))
+        return out
+
+
+def grass_returns(
+    volumes: GrassVolumes,
+    origins: np.ndarray,
+    dirs: np.ndarray,
+    limit: np.ndarray,
+    *,
+    rate: float,
+    rng: np.random.Generator,
+    candidates: list[np.ndarray] | None = None,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Where rays terminate inside grass before ``limit`` (their solid hit or max range).
+
+    ``origins``: (3,) shared or (N, 3); ``dirs``: (N, 3) unit; ``limit``: (N,). Returns ``(distance (N,),
+    grass_index (N,) int32)`` with inf / -1 where a ray crosses no grass or passes through it.
+    ``candidates[g]``: indices of the rays that may meet box ``g`` (a superset; sensors derive it from their
+    ray pattern); by default a cone test for a shared origin, every ray otherwise.
+    """
+    n = len(dirs)
+    dist = np.full(n, np.inf)
+    index = np.full(n, -1, dtype=np.int32)
+    if volumes.count == 0 or rate <= 0.0 or n == 0:
+        return dist, index
+    shared = np.ndim(origins) == 1
+    if candidates is not None:
+        cand = candidates
+    elif shared:
+        cand = volumes.candidates(np.asarray(origins, dtype=float), dirs)
+    else:
+        cand = [np.arange(n)] * volumes.count
+    for g in range(volumes.count):
+        rays = cand[g]
+        if len(rays) == 0:
+            continue
+        o = np.asarray(origins, dtype=float) if shared else origins[rays]
+        t_in, t_out = volumes.slab(g, o, dirs[rays].astype(float))
+        t_in = np.maximum(t_in, 0.0)
+        t_out = np.minimum(t_out, limit[rays])
+        crossing = t_in < t_out
+        rays, t_in, t_out = rays[crossing], t_in[crossing], t_out[crossing]
+        t = t_in + rng.exponential(1.0 / rate, len(rays))
+        hit = (t < t_out) & (t < dist[rays])
+        dist[rays[hit]] = t[hit]
+        index[rays[hit]] = g
+    return dist, index

@@ -1,0 +1,96 @@
+"""Skid-steer kinematics of the Barakuda and its pose on the terrain.
+
+The planar state (x, y, yaw, v, omega) of base_link follows the commanded (v, omega) through velocity
+limits, a first-order lag and acceleration limits. Height, roll and pitch come from the terrain under the
+four wheels: a least-squares plane through the wheel contact heights, with base_link ``base_height`` above
+the contact plane along its normal, so each wheel's contact point lies on that plane.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from stack.core import Pose3D, wrap_angle
+from stack.sim.config import RobotConfig
+from stack.worlds import World
+
+
+@dataclass(frozen=True)
+class PlanarState:
+    """Planar kinematic state: base_link (x, y) in odom (m), yaw (rad), v (m/s), omega (rad/s)."""
+
+    x: float = 0.0
+    y: float = 0.0
+    yaw: float = 0.0
+    v: float = 0.0
+    omega: float = 0.0
+
+
+def _approach(value: float, target: float, h: float, tau: float, acc: float) -> float:
+    """One sub-step of a first-order lag towards ``target`` with the change clipped to ``acc * h``."""
+    alpha = 1.0 if tau <= 0.0 else 1.0 - np.exp(-h / tau)
+    return value + float(np.clip((target - value) * alpha, -acc * h, acc * h))
+
+
+def advance(s: PlanarState, v_cmd: float, omega_cmd: float, h: float, cfg: RobotConfig) -> PlanarState:
+    """Integrate one sub-step of length ``h`` (s): limits, response, then an exact arc for the motion."""
+    v_target = float(np.clip(v_cmd, -cfg.max_v_backwards, cfg.max_v))
+    w_target = float(np.clip(omega_cmd, -cfg.max_omega, cfg.max_omega))
+    v = _approach(s.v, v_target, h, cfg.time_constant, cfg.acc_lim_v)
+    w = _approach(s.omega, w_target, h, cfg.time_constant, cfg.acc_lim_omega)
+    dyaw = w * h
+    if abs(dyaw) < 1e-9:
+        dx, dy = v * h * np.cos(s.yaw), v * h * np.sin(s.yaw)
+    else:
+        r = v / w
+        dx = r * (np.sin(s.yaw + dyaw) - np.sin(s.yaw))
+        dy = -r * (np.cos(s.yaw + dyaw) - np.cos(s.yaw))
+    return PlanarState(s.x + float(dx), s.y + float(dy), float(wrap_angle(s.yaw + dyaw)), v, w)
+
+
+def stopped(s: PlanarState) -> PlanarState:
+    """The same pose at rest."""
+    return replace(s, v=0.0, omega=0.0)
+
+
+@dataclass(frozen=True)
+class TerrainPose:
+    """The robot on the terrain: base_link ``pose`` (odom), wheel contact points (4, 3) and the tilt (rad)."""
+
+    pose: Pose3D
+    contacts: np.ndarray
+    tilt: float
+
+
+def wheel_offsets(cfg: RobotConfig) -> np.ndarray:
+    """Wheel contact offsets (4, 2) in base_link: front-left, front-right, rear-left, rear-right."""
+    wx, wy = cfg.wheel_x, cfg.wheel_y
+    return np.array([[wx, wy], [wx, -wy], [-wx, wy], [-wx, -wy]])
+
+
+def terrain_pose(world: World, x: float, y: float, yaw: float, cfg: RobotConfig) -> TerrainPose:
+    """Place base_link at planar (x, y, yaw) on the terrain (two fixed-point passes of the contact plane)."""
+    offsets = wheel_offsets(cfg)
+    c, s = np.cos(yaw), np.sin(yaw)
+    heading = np.array([[c, -s], [s, c]])
+    centre = np.array([x, y], dtype=float)  # ground point under base_link along the plane normal
+    for _ in range(2):
+        xy = centre + offsets @ heading.T
+        h = np.asarray(world.ground_height(xy[:, 0], xy[:, 1]), dtype=float)
+        # plane h = a + b*u + c*v in the heading frame (u forward, v left), least squares on 4 wheels
+        A = np.c_[np.ones(4), offsets]
+        a, b, cc = np.linalg.lstsq(A, h, rcond=None)[0]
+        pitch = float(np.arctan(-b))
+        roll = float(np.arcsin(cc / np.sqrt(1.0 + b * b + cc * cc)))
+        n_body = np.array([np.sin(pitch) * np.cos(roll), -np.sin(roll), np.cos(pitch) * np.cos(roll)])
+        n_xy = heading @ n_body[:2]
+        centre = np.array([x, y]) - cfg.base_height * n_xy
+    z = a + cfg.base_height * n_body[2]
+    pose = Pose3D(float(x), float(y), float(z), roll, pitch, float(yaw))
+    R = pose.rotation()
+    local = np.c_[offsets, np.full(4, -cfg.base_height)]
+    contacts = local @ R.T + np.array([x, y, z])
+    tilt = float(np.arccos(np.clip(n_body[2], -1.0, 1.0)))
+    return TerrainPose(pose, contacts, tilt)
