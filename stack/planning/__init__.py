@@ -9,13 +9,22 @@ from stack.planning.astar import (
     resample_path,
     step_costs,
 )
+from stack.planning.costmaps import footprint_collides, footprint_samples, inflated_costmap
 from stack.planning.smoothing import segment_max_cost, smooth_path
+from stack.planning.teb import Candidate, LocalPlan, TEBConfig, TEBPlanner
 
 __all__ = [
     "AStarConfig",
     "AStarPlanner",
+    "Candidate",
     "GlobalPlan",
+    "LocalPlan",
+    "TEBConfig",
+    "TEBPlanner",
     "astar_grid",
+    "footprint_collides",
+    "footprint_samples",
+    "inflated_costmap",
     "path_blocked",
     "resample_path",
     "segment_max_cost",

@@ -1,0 +1,236 @@
+"""TEB soft constraints as weighted hinge residuals with analytic Jacobians, vectorised over a batch of bands.
+
+All candidate bands are concatenated into one pose sequence; each pose owns four variables
+``[x, y, theta, dt]`` (``dt`` = time gap to the next pose; the last pose's is a fixed dummy), so every
+residual touches a contiguous window of variables starting at ``4 k``:
+
+- edge k -> k+1 (window 7): velocity and yaw-rate limits, non-holonomic kinematics
+  ``(cos th_k + cos th_k+1) dy - (sin th_k + sin th_k+1) dx = 0``, forward drive, time optimality, shortest
+  path, start / goal acceleration (with the measured start velocity);
+- triple k, k+1, k+2 (window 11): linear and angular acceleration limits;
+- pose k (window 3): obstacle distance of each footprint circle from the signed distance field
+  (``min_obstacle_dist`` and ``inflation_dist`` hinges);
+- via-point (window 2): distance of its associated pose to a point of the global plan.
+
+Residuals that would join two different bands are masked to zero. Squared residuals sum to the TEB cost.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from stack.planning.teb.obstacles import ObstacleField
+
+
+@dataclass
+class Block:
+    """Residuals sharing a window: ``r`` (R, m), ``J`` (R, m, W), window ``start`` (R,), ``band`` (R,)."""
+
+    r: np.ndarray
+    J: np.ndarray
+    start: np.ndarray
+    band: np.ndarray
+
+
+@dataclass
+class Batch:
+    """The concatenated bands' structure (fixed during one outer iteration)."""
+
+    band: np.ndarray  # (P,) band id of each pose
+    n_bands: int
+    free: np.ndarray  # (4P,) 1.0 for optimised variables, 0.0 for fixed
+    edge_valid: np.ndarray  # (P-1,)
+    triple_valid: np.ndarray  # (P-2,)
+    first_edge: np.ndarray  # (P-1,)
+    last_edge: np.ndarray  # (P-1,)
+    v0: np.ndarray  # (P-1,) measured start speed per edge's band
+    w0: np.ndarray  # (P-1,) measured start yaw rate
+    via_xy: np.ndarray  # (V, 2)
+    via_idx: np.ndarray  # (V,) associated pose index
+
+
+@dataclass
+class Weights:
+    """Square roots of the TEB weights and the limits used by the residuals."""
+
+    vel: float
+    omega: float
+    acc: float
+    acc_theta: float
+    nh: float
+    fwd: float
+    time: float
+    short: float
+    obst: float
+    infl: float
+    via: float
+    v_lo: float
+    v_hi: float
+    w_hi: float
+    a_hi: float
+    aw_hi: float
+    min_dist: float
+    infl_dist: float
+    goal_acc: bool
+    circle_x: np.ndarray  # (C,) footprint circle centres along x (m)
+    circle_r: float
+
+
+def _hinge(x: np.ndarray, lo: float, hi: float) -> tuple[np.ndarray, np.ndarray]:
+    """Penalty outside [lo, hi] and its slope (-1, 0 or +1)."""
+    over = x > hi
+    under = x < lo
+    e = np.where(over, x - hi, np.where(under, lo - x, 0.0))
+    return e, over.astype(float) - under.astype(float)
+
+
+def evaluate(X: np.ndarray, b: Batch, w: Weights, field: ObstacleField) -> tuple[list[Block], np.ndarray]:
+    """Residual blocks at state ``X`` (P, 4) and the cost of each band (n_bands,)."""
+    x, y, th, dt_all = X[:, 0], X[:, 1], X[:, 2], X[:, 3]
+    P = len(X)
+    E = P - 1
+    dx, dy = x[1:] - x[:-1], y[1:] - y[:-1]
+    dist = np.sqrt(dx * dx + dy * dy + 1e-12)
+    c, s = np.cos(th), np.sin(th)
+    c0, s0, c1, s1 = c[:-1], s[:-1], c[1:], s[1:]
+    dth = (th[1:] - th[:-1] + np.pi) % (2.0 * np.pi) - np.pi
+    dt = dt_all[:-1]
+    proj = dx * c0 + dy * s0
+    sgn = np.where(proj >= 0.0, 1.0, -1.0)
+    inv_dt = 1.0 / dt
+    v = sgn * dist * inv_dt
+    om = dth * inv_dt
+    ux, uy = dx / dist, dy / dist
+    zero = np.zeros(E)
+    k = sgn * inv_dt
+    Jv = np.stack([-ux * k, -uy * k, zero, -v * inv_dt, ux * k, uy * k, zero], axis=1)
+    Jw = np.stack([zero, zero, -inv_dt, -om * inv_dt, zero, zero, inv_dt], axis=1)
+
+    ev, sv = _hinge(v, w.v_lo, w.v_hi)
+    ew, sw = _hinge(om, -w.w_hi, w.w_hi)
+    cs, ss = c0 + c1, s0 + s1
+    e_nh = cs * dy - ss * dx
+    J_nh = np.stack([ss, -cs, -s0 * dy - c0 * dx, zero, -ss, cs, -s1 * dy - c1 * dx], axis=1)
+    fwd_on = proj < 0.0
+    e_fw = np.where(fwd_on, -proj, 0.0)
+    J_fw = -fwd_on[:, None].astype(float) * np.stack(
+        [-c0, -s0, -dx * s0 + dy * c0, zero, c0, s0, zero], axis=1
+    )
+    J_t = np.zeros((E, 7))
+    J_t[:, 3] = 1.0
+    J_sp = np.stack([-ux, -uy, zero, zero, ux, uy, zero], axis=1)
+    # Start and goal accelerations on the first / last edge of each band.
+    a_s = (v - b.v0) * inv_dt
+    J_as = Jv * inv_dt[:, None]
+    J_as[:, 3] -= a_s * inv_dt
+    aw_s = (om - b.w0) * inv_dt
+    J_aws = Jw * inv_dt[:, None]
+    J_aws[:, 3] -= aw_s * inv_dt
+    e_as, s_as = _hinge(a_s, -w.a_hi, w.a_hi)
+    e_aws, s_aws = _hinge(aw_s, -w.aw_hi, w.aw_hi)
+    fe = b.first_edge
+    le = b.last_edge if w.goal_acc else np.zeros(E)
+    a_g = -v * inv_dt
+    J_ag = -Jv * inv_dt[:, None]
+    J_ag[:, 3] -= a_g * inv_dt
+    aw_g = -om * inv_dt
+    J_awg = -Jw * inv_dt[:, None]
+    J_awg[:, 3] -= aw_g * inv_dt
+    e_ag, s_ag = _hinge(a_g, -w.a_hi, w.a_hi)
+    e_awg, s_awg = _hinge(aw_g, -w.aw_hi, w.aw_hi)
+
+    r_e = np.stack(
+        [
+            w.vel * ev,
+            w.omega * ew,
+            w.nh * e_nh,
+            w.fwd * e_fw,
+            w.time * dt,
+            w.short * dist,
+            w.acc * e_as * fe,
+            w.acc_theta * e_aws * fe,
+            w.acc * e_ag * le,
+            w.acc_theta * e_awg * le,
+        ],
+        axis=1,
+    )
+    J_e = np.stack(
+        [
+            (w.vel * sv)[:, None] * Jv,
+            (w.omega * sw)[:, None] * Jw,
+            w.nh * J_nh,
+            w.fwd * J_fw,
+            w.time * J_t,
+            w.short * J_sp,
+            (w.acc * s_as * fe)[:, None] * J_as,
+            (w.acc_theta * s_aws * fe)[:, None] * J_aws,
+            (w.acc * s_ag * le)[:, None] * J_ag,
+            (w.acc_theta * s_awg * le)[:, None] * J_awg,
+        ],
+        axis=1,
+    )
+    ev_mask = b.edge_valid
+    r_e *= ev_mask[:, None]
+    J_e *= ev_mask[:, None, None]
+    blocks = [Block(r_e, J_e, 4 * np.arange(E), b.band[:-1])]
+
+    if P >= 3:
+        dsum = dt[:-1] + dt[1:]
+        inv_s = 1.0 / dsum
+        T = P - 2
+        acc = 2.0 * (v[1:] - v[:-1]) * inv_s
+        Ja = np.zeros((T, 11))
+        Ja[:, 0:7] -= Jv[:-1]
+        Ja[:, 4:11] += Jv[1:]
+        Ja *= (2.0 * inv_s)[:, None]
+        Ja[:, 3] -= acc * inv_s
+        Ja[:, 7] -= acc * inv_s
+        aw = 2.0 * (om[1:] - om[:-1]) * inv_s
+        Jaw = np.zeros((T, 11))
+        Jaw[:, 0:7] -= Jw[:-1]
+        Jaw[:, 4:11] += Jw[1:]
+        Jaw *= (2.0 * inv_s)[:, None]
+        Jaw[:, 3] -= aw * inv_s
+        Jaw[:, 7] -= aw * inv_s
+        ea, sa = _hinge(acc, -w.a_hi, w.a_hi)
+        eaw, saw = _hinge(aw, -w.aw_hi, w.aw_hi)
+        tv = b.triple_valid
+        r_t = np.stack([w.acc * ea * tv, w.acc_theta * eaw * tv], axis=1)
+        J_t3 = np.stack([(w.acc * sa * tv)[:, None] * Ja, (w.acc_theta * saw * tv)[:, None] * Jaw], axis=1)
+        blocks.append(Block(r_t, J_t3, 4 * np.arange(T), b.band[:-2]))
+
+    # Obstacles: footprint circles at x offsets along the heading.
+    ox = w.circle_x[None, :]
+    px = x[:, None] + ox * c[:, None]
+    py = y[:, None] + ox * s[:, None]
+    d, gx, gy = field.query(np.stack([px, py], axis=-1))
+    d = d - w.circle_r
+    gth = gx * (-ox * s[:, None]) + gy * (ox * c[:, None])
+    grad = np.stack([gx, gy, gth], axis=-1)  # (P, C, 3)
+    on1 = d < w.min_dist
+    r_o = [w.obst * np.where(on1, w.min_dist - d, 0.0)]
+    J_o = [-(w.obst * on1.astype(float))[..., None] * grad]
+    if w.infl_dist > w.min_dist and w.infl > 0.0:
+        on2 = d < w.infl_dist
+        r_o.append(w.infl * np.where(on2, w.infl_dist - d, 0.0))
+        J_o.append(-(w.infl * on2.astype(float))[..., None] * grad)
+    blocks.append(Block(np.concatenate(r_o, axis=1), np.concatenate(J_o, axis=1), 4 * np.arange(P), b.band))
+
+    if len(b.via_idx):
+        vi = b.via_idx
+        r_v = w.via * (X[vi, :2] - b.via_xy)
+        J_v = np.zeros((len(vi), 2, 2))
+        J_v[:, 0, 0] = w.via
+        J_v[:, 1, 1] = w.via
+        blocks.append(Block(r_v, J_v, 4 * vi, b.band[vi]))
+    return blocks, band_costs(blocks, b.n_bands)
+
+
+def band_costs(blocks: list[Block], n_bands: int) -> np.ndarray:
+    """Sum of squared residuals per band."""
+    out = np.zeros(n_bands)
+    for bl in blocks:
+        out += np.bincount(bl.band, weights=np.einsum("rm,rm->r", bl.r, bl.r), minlength=n_bands)
+    return out

@@ -1,0 +1,128 @@
+"""Homotopy classes for the TEB: a winding-angle signature and a keypoint graph that proposes paths in
+distinct topologies.
+
+Signature: for each obstacle cluster (a representative point inside it) the total angle the path sweeps
+around it. Two paths with the same ends are homotopic in the plane minus those points exactly when every
+swept angle agrees (they then differ by a multiple of 2 pi otherwise); this is the winding form of the
+H-signature of Bhattacharya et al. that teb_local_planner uses.
+
+Exploration (like TEB's distinctive-topology graph): keypoints left and right of the clusters near the
+start-goal corridor, edges forward along the corridor between collision-free keypoints, depth-first
+enumeration of start-goal paths, one (the shortest) per class.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from stack.planning.teb.obstacles import ObstacleField
+
+
+def winding_signature(path: np.ndarray, reps: np.ndarray) -> np.ndarray:
+    """(M,) angle (rad) that the polyline ``path`` (K, 2) sweeps around each point of ``reps`` (M, 2)."""
+    if len(reps) == 0 or len(path) < 2:
+        return np.zeros(len(reps))
+    rel = path[:, None, :] - reps[None, :, :]
+    ang = np.arctan2(rel[..., 1], rel[..., 0])
+    d = np.diff(ang, axis=0)
+    d = (d + np.pi) % (2.0 * np.pi) - np.pi
+    return d.sum(axis=0)
+
+
+def same_class(a: np.ndarray, b: np.ndarray) -> bool:
+    """Whether two signatures (same obstacle set) denote the same homotopy class."""
+    if a.shape != b.shape:
+        return False
+    return bool(np.all(np.abs(a - b) < np.pi))
+
+
+def _segments_clear(
+    field: ObstacleField,
+    a: np.ndarray,
+    b: np.ndarray,
+    clearance: float,
+    *,
+    skip_near: np.ndarray,
+    skip_r: float,
+) -> np.ndarray:
+    """(A, B) whether the segments a_i -> b_j keep ``clearance`` from obstacles (samples within ``skip_r`` of
+    ``skip_near`` are not checked: the robot may start close to an obstacle)."""
+    t = np.linspace(0.0, 1.0, 12)
+    pts = a[:, None, None, :] + t[None, None, :, None] * (b[None, :, None, :] - a[:, None, None, :])
+    d = field.distance(pts)
+    near = np.hypot(pts[..., 0] - skip_near[0], pts[..., 1] - skip_near[1]) < skip_r
+    return np.all((d >= clearance) | near, axis=2)
+
+
+def explore_paths(
+    start: np.ndarray,
+    goal: np.ndarray,
+    field: ObstacleField,
+    *,
+    clearance: float,
+    keypoint_offset: float,
+    corridor_width: float,
+    max_obstacles: int,
+    max_paths: int = 64,
+) -> list[np.ndarray]:
+    """Candidate polylines (K, 2) from ``start`` to ``goal`` (2,) through keypoints beside the obstacle
+    clusters, shortest first, one per homotopy class."""
+    if len(field.centroids) == 0 or max_obstacles == 0:
+        return [np.vstack([start, goal])]
+    axis = goal - start
+    length = float(np.hypot(*axis))
+    if length < 1e-6:
+        return [np.vstack([start, goal])]
+    u = axis / length
+    n = np.array([-u[1], u[0]])
+    rel = field.centroids - start
+    along = rel @ u
+    lateral = rel @ n
+    # Distance from each cluster (disc) to the start-goal segment.
+    seg_d = np.hypot(lateral, np.clip(along, 0.0, length) - along) - field.radii
+    cand = np.nonzero((seg_d < corridor_width) & (along > -1.0) & (along < length + 1.0))[0]
+    cand = cand[np.argsort(seg_d[cand])][:max_obstacles]
+    if len(cand) == 0:
+        return [np.vstack([start, goal])]
+    off = (field.radii[cand] + keypoint_offset)[:, None]
+    kps = np.concatenate([field.centroids[cand] + off * n, field.centroids[cand] - off * n])
+    ok = field.distance(kps) >= clearance
+    kps = kps[ok]
+    nodes = np.vstack([start, kps, goal])
+    proj = (nodes - start) @ u
+    proj[0], proj[-1] = -np.inf, np.inf
+    clear = _segments_clear(field, nodes, nodes, clearance, skip_near=start, skip_r=1.2 * clearance + 0.5)
+    forward = proj[None, :] > proj[:, None]
+    adj = clear & forward
+    goal_i = len(nodes) - 1
+    paths: list[list[int]] = []
+    order = np.argsort(proj)
+
+    def dfs(i: int, trail: list[int]) -> None:
+        if len(paths) >= max_paths:
+            return
+        if i == goal_i:
+            paths.append(trail.copy())
+            return
+        for j in order:
+            if adj[i, j]:
+                trail.append(int(j))
+                dfs(int(j), trail)
+                trail.pop()
+
+    reach = np.zeros(len(nodes), dtype=bool)
+    reach[goal_i] = True
+    for i in order[::-1]:
+        reach[i] = reach[i] or bool(np.any(adj[i] & reach))
+    adj &= reach[None, :]
+    dfs(0, [0])
+    polys = [nodes[p] for p in paths]
+    polys.sort(key=lambda p: float(np.sum(np.hypot(*np.diff(p, axis=0).T))))
+    out: list[np.ndarray] = []
+    sigs: list[np.ndarray] = []
+    for p in polys:
+        s = winding_signature(p, field.reps)
+        if not any(same_class(s, q) for q in sigs):
+            out.append(p)
+            sigs.append(s)
+    return out

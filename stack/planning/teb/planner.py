@@ -1,0 +1,405 @@
+"""``TEBPlanner``: one local-planning cycle — local goal and via-points from the global plan, obstacle field
+from the local costmap, warm-started candidate bands in distinct homotopy classes, joint LM optimisation,
+selection with hysteresis, footprint feasibility check, command extraction and failure handling."""
+
+from __future__ import annotations
+
+import logging
+import math
+import time
+from dataclasses import dataclass, field
+from typing import Literal
+
+import numpy as np
+
+from stack.core.messages import Costmap, RobotState, VelocityCommand
+from stack.core.transforms import wrap_angle
+from stack.planning.costmaps import footprint_collides, footprint_samples
+from stack.planning.teb.band import Band, band_from_path, update_band
+from stack.planning.teb.config import TEBConfig
+from stack.planning.teb.homotopy import explore_paths, same_class, winding_signature
+from stack.planning.teb.obstacles import ObstacleField, build_obstacle_field
+from stack.planning.teb.optimizer import optimize
+from stack.planning.teb.recovery import OscillationDetector, RecoveryState
+
+log = logging.getLogger(__name__)
+
+PlanStatus = Literal["ok", "goal_reached", "failed", "recovering", "aborted"]
+FailureReason = Literal["", "no_feasible_trajectory", "goal_unreachable", "oscillating", "timeout"]
+
+
+@dataclass(frozen=True)
+class Candidate:
+    """One optimised band: poses (n, 3), time gaps (n-1,), cost, winding signature, footprint feasibility."""
+
+    band: np.ndarray
+    dts: np.ndarray
+    cost: float
+    signature: np.ndarray
+    feasible: bool
+
+
+@dataclass(frozen=True)
+class LocalPlan:
+    """The local planner's output for one cycle.
+
+    ``cmd``: (v, omega) to apply (zero with a ``reason`` on failure); ``band`` (M, 3) and ``dts`` (M-1,) of
+    the selected candidate (empty when none); ``candidates``: every optimised band; ``status`` and ``reason``
+    (one of ``no_feasible_trajectory``, ``goal_unreachable``, ``oscillating``, ``timeout``, or empty).
+    """
+
+    t: float
+    cmd: VelocityCommand
+    band: np.ndarray
+    dts: np.ndarray
+    candidates: list[Candidate] = field(default_factory=list)
+    status: PlanStatus = "ok"
+    reason: str = ""
+    local_goal: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    selected: int = -1
+    planning_time: float = 0.0
+    recovery: str = "none"
+
+
+def local_goal_and_vias(
+    plan: np.ndarray, robot_xy: np.ndarray, lookahead: float, sep: float, costmap: Costmap
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, bool]:
+    """The local goal pose (3,) at ``lookahead`` m along the plan from its point closest to the robot (kept
+    inside the costmap), the via-points (V, 2) every ``sep`` m before it, the pruned plan (K, 2), and
+    whether the local goal is the plan's end."""
+    k0 = int(np.argmin(np.hypot(plan[:, 0] - robot_xy[0], plan[:, 1] - robot_xy[1])))
+    seg = plan[k0:]
+    if len(seg) == 1:
+        seg = np.vstack([robot_xy, seg])
+    s = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(seg, axis=0).T))])
+    inside = costmap.in_bounds(costmap.world_to_cell(seg))
+    limit = lookahead
+    if not inside.all():
+        first_out = int(np.argmin(inside)) if not inside[0] else int(np.argmax(~inside))
+        limit = min(limit, s[max(first_out - 1, 0)]) if first_out > 0 else limit
+    is_end = s[-1] <= limit + 1e-9
+    s_goal = min(s[-1], limit)
+    gx, gy = np.interp(s_goal, s, seg[:, 0]), np.interp(s_goal, s, seg[:, 1])
+    ds = 0.3
+    a = np.array(
+        [np.interp(max(s_goal - ds, 0.0), s, seg[:, 0]), np.interp(max(s_goal - ds, 0.0), s, seg[:, 1])]
+    )
+    b = np.array(
+        [np.interp(min(s_goal + ds, s[-1]), s, seg[:, 0]), np.interp(min(s_goal + ds, s[-1]), s, seg[:, 1])]
+    )
+    d = b - a
+    yaw = math.atan2(d[1], d[0]) if np.hypot(*d) > 1e-6 else math.atan2(gy - robot_xy[1], gx - robot_xy[0])
+    q = np.arange(sep, s_goal - 0.5 * sep, sep)
+    vias = (
+        np.stack([np.interp(q, s, seg[:, 0]), np.interp(q, s, seg[:, 1])], axis=1)
+        if len(q)
+        else np.zeros((0, 2))
+    )
+    keep = s <= s_goal
+    pruned = np.vstack([seg[keep], [gx, gy]])
+    return np.array([gx, gy, yaw]), vias, pruned, is_end
+
+
+class TEBPlanner:
+    """Timed-Elastic-Band local planner with homotopy-class exploration (stateful: warm starts)."""
+
+    def __init__(self, config: TEBConfig | None = None) -> None:
+        self.config = config if config is not None else TEBConfig()
+        self.bands: list[Band] = []
+        self._goal: np.ndarray | None = None
+        self._osc = OscillationDetector(self.config)
+        self.recovery = RecoveryState()
+        self._samples = footprint_samples(
+            self.config.footprint_half_length, self.config.footprint_half_width, 0.1
+        )
+        self._backup_start: np.ndarray | None = None
+
+    def set_config(self, config: TEBConfig) -> None:
+        """Apply a new config between cycles, keeping the warm-start bands."""
+        self.config = config
+        self._osc = OscillationDetector(config)
+        self._samples = footprint_samples(config.footprint_half_length, config.footprint_half_width, 0.1)
+
+    def reset(self) -> None:
+        """Forget the bands and the failure history (new goal or new episode)."""
+        self.bands = []
+        self._goal = None
+        self._osc.clear()
+        self.recovery.reset()
+
+    # ------------------------------------------------------------------ cycle
+    def step(
+        self, state: RobotState, global_plan: np.ndarray, local_costmap: Costmap, *, t: float
+    ) -> LocalPlan:
+        """One planning cycle. ``global_plan``: (N, 2) metres in the costmap frame, start first."""
+        cfg = self.config
+        t0 = time.perf_counter()
+        deadline = t0 + cfg.max_planning_time
+        robot = np.array([state.pose.x, state.pose.y, state.pose.yaw])
+        plan = np.asarray(global_plan, dtype=float).reshape(-1, 2)
+        if len(plan) == 0:
+            return self._fail(t, t0, robot, "goal_unreachable")
+        if math.hypot(*(plan[-1] - robot[:2])) <= cfg.xy_goal_tolerance:
+            self.bands = []
+            self._osc.clear()
+            self.recovery.reset()
+            return LocalPlan(
+                t,
+                VelocityCommand(t, 0.0, 0.0, "goal_reached"),
+                robot[None, :],
+                np.zeros(0),
+                status="goal_reached",
+                local_goal=np.append(plan[-1], robot[2]),
+                planning_time=time.perf_counter() - t0,
+            )
+        stage = self.recovery.stage
+        if stage == "aborted":
+            return self._fail(t, t0, robot, self.recovery.reason or "no_feasible_trajectory")
+        if stage in ("rotate", "back_up"):
+            return self._recovery_motion(t, t0, robot, plan, local_costmap)
+        lookahead = cfg.max_global_plan_lookahead_dist
+        if stage in ("shrink_horizon", "retry"):
+            lookahead *= cfg.recovery_horizon_factor
+        goal, vias, pruned, is_end = local_goal_and_vias(
+            plan, robot[:2], lookahead, cfg.global_plan_viapoint_sep, local_costmap
+        )
+        radius = lookahead + cfg.obstacle_window_margin + cfg.footprint_half_length
+        fld = build_obstacle_field(
+            local_costmap,
+            (robot[0], robot[1]),
+            robot[2],
+            radius,
+            behind_dist=cfg.costmap_obstacles_behind_robot_dist,
+        )
+        if is_end and float(fld.distance(goal[None, :2])[0]) < 0.0:
+            return self._fail(t, t0, robot, "goal_unreachable")
+        self._prepare_bands(robot, goal, pruned, fld, state.v)
+        costs, done = optimize(self.bands, cfg, fld, v0=state.v, w0=state.omega, via=vias, deadline=deadline)
+        if done == 0:
+            return self._fail(t, t0, robot, "timeout")
+        for b, c in zip(self.bands, costs, strict=True):
+            b.cost = float(c)
+            b.signature = winding_signature(b.poses[:, :2], fld.reps)
+        self._dedupe()
+        order = self._selection_order()
+        cands, chosen = [], -1
+        for i in order:
+            b = self.bands[i]
+            ok = self._feasible(b, local_costmap)
+            if ok and chosen < 0:
+                chosen = i
+        for i, b in enumerate(self.bands):
+            cands.append(
+                Candidate(
+                    b.poses.copy(),
+                    b.dts.copy(),
+                    b.cost,
+                    b.signature,
+                    i == chosen or self._feasible(b, local_costmap),
+                )
+            )
+        if chosen < 0:
+            return self._fail(t, t0, robot, "no_feasible_trajectory", cands=cands, goal=goal)
+        for i, b in enumerate(self.bands):
+            b.selected = i == chosen
+        best = self.bands[chosen]
+        v, w = self._command(best)
+        if self._osc.update(v, w):
+            self._osc.clear()
+            return self._fail(t, t0, robot, "oscillating", cands=cands, goal=goal)
+        self.recovery.reset()
+        return LocalPlan(
+            t,
+            VelocityCommand(t, v, w),
+            best.poses.copy(),
+            best.dts.copy(),
+            cands,
+            "ok",
+            "",
+            goal,
+            chosen,
+            time.perf_counter() - t0,
+        )
+
+    # --------------------------------------------------------------- helpers
+    def _prepare_bands(
+        self, robot: np.ndarray, goal: np.ndarray, pruned: np.ndarray, fld: ObstacleField, v0: float
+    ) -> None:
+        cfg = self.config
+        if (
+            self._goal is not None
+            and math.hypot(*(goal[:2] - self._goal[:2])) > cfg.force_reinit_new_goal_dist
+        ):
+            self.bands = []
+        self._goal = goal.copy()
+        kept = [b for b in self.bands if update_band(b, robot, goal, cfg.min_samples)]
+        # Keep one band per class, the selected one first, then by last cost.
+        kept.sort(key=lambda b: (not b.selected, b.cost))
+        sigs: list[np.ndarray] = []
+        bands: list[Band] = []
+        for b in kept:
+            s = winding_signature(b.poses[:, :2], fld.reps)
+            if not any(same_class(s, q) for q in sigs) and len(bands) < self._max_classes():
+                bands.append(b)
+                sigs.append(s)
+        spacing = max(0.2, min(cfg.max_vel_x * cfg.dt_ref, 0.5))
+        paths = [pruned[1:-1]]
+        if self._max_classes() > 1:
+            half = cfg.footprint_half_width
+            for p in explore_paths(
+                robot[:2],
+                goal[:2],
+                fld,
+                clearance=half + 0.5 * cfg.min_obstacle_dist,
+                keypoint_offset=half + cfg.min_obstacle_dist + cfg.homotopy_keypoint_clearance,
+                corridor_width=cfg.homotopy_corridor_width,
+                max_obstacles=cfg.homotopy_max_obstacles,
+            ):
+                paths.append(p[1:-1])
+        for p in paths:
+            if len(bands) >= self._max_classes():
+                break
+            nb = band_from_path(
+                p,
+                robot,
+                goal,
+                spacing=spacing,
+                max_vel_x=cfg.max_vel_x,
+                max_vel_theta=cfg.max_vel_theta,
+                min_samples=cfg.min_samples,
+            )
+            s = winding_signature(nb.poses[:, :2], fld.reps)
+            if not any(same_class(s, q) for q in sigs):
+                bands.append(nb)
+                sigs.append(s)
+        self.bands = bands
+
+    def _max_classes(self) -> int:
+        cfg = self.config
+        return cfg.max_number_classes if cfg.enable_homotopy_class_planning else 1
+
+    def _dedupe(self) -> None:
+        """After optimisation two bands may have slid into the same class: keep the cheaper one."""
+        out: list[Band] = []
+        for b in sorted(self.bands, key=lambda b: (not b.selected, b.cost)):
+            dup = next((o for o in out if same_class(o.signature, b.signature)), None)
+            if dup is None:
+                out.append(b)
+            elif b.cost < dup.cost and not dup.selected:
+                out[out.index(dup)] = b
+        self.bands = out
+
+    def _selection_order(self) -> list[int]:
+        """Band indices by cost, except that the previously selected band keeps first place unless another is
+        cheaper than ``selection_cost_hysteresis`` times its cost."""
+        costs = np.array([b.cost for b in self.bands])
+        order = [int(i) for i in np.argsort(costs)]
+        prev = next((i for i, b in enumerate(self.bands) if b.selected), None)
+        if (
+            prev is not None
+            and order[0] != prev
+            and costs[order[0]] >= self.config.selection_cost_hysteresis * costs[prev]
+        ):
+            order.remove(prev)
+            order.insert(0, prev)
+        return order
+
+    def _feasible(self, band: Band, costmap: Costmap) -> bool:
+        """Footprint check of the first ``feasibility_check_no_poses`` poses (interpolated every 0.1 m / 0.1
+        rad), the robot's own start pose excluded."""
+        p = band.poses[: self.config.feasibility_check_no_poses + 1]
+        pts = []
+        for a, b in zip(p[:-1], p[1:], strict=True):
+            dyaw = wrap_angle(b[2] - a[2])
+            k = max(1, int(math.ceil(max(math.hypot(b[0] - a[0], b[1] - a[1]) / 0.1, abs(dyaw) / 0.1))))
+            f = np.arange(1, k + 1)[:, None] / k
+            pts.append(np.column_stack([a[:2] + f * (b[:2] - a[:2]), a[2] + f[:, 0] * dyaw]))
+        if not pts:
+            return True
+        return not bool(footprint_collides(costmap, np.vstack(pts), self._samples).any())
+
+    def _command(self, band: Band) -> tuple[float, float]:
+        """(v, omega) of the first edge, saturated to the limits."""
+        cfg = self.config
+        a, b = band.poses[0], band.poses[1]
+        dt = max(float(band.dts[0]), 1e-3)
+        d = b[:2] - a[:2]
+        sgn = 1.0 if d[0] * math.cos(a[2]) + d[1] * math.sin(a[2]) >= 0.0 else -1.0
+        v = sgn * math.hypot(*d) / dt
+        w = wrap_angle(float(b[2] - a[2])) / dt
+        v = float(np.clip(v, -cfg.max_vel_x_backwards, cfg.max_vel_x))
+        w = float(np.clip(w, -cfg.max_vel_theta, cfg.max_vel_theta))
+        return v, w
+
+    def _fail(
+        self,
+        t: float,
+        t0: float,
+        robot: np.ndarray,
+        reason: str,
+        *,
+        cands: list[Candidate] | None = None,
+        goal: np.ndarray | None = None,
+    ) -> LocalPlan:
+        cands = cands or []
+        stage = self.recovery.on_failure(reason, self.config)
+        status: PlanStatus = (
+            "aborted" if stage == "aborted" else ("recovering" if stage != "none" else "failed")
+        )
+        log.info("TEB: %s (recovery stage %s)", reason, stage)
+        return LocalPlan(
+            t,
+            VelocityCommand(t, 0.0, 0.0, reason),
+            np.zeros((0, 3)),
+            np.zeros(0),
+            cands,
+            status,
+            reason,
+            goal if goal is not None else robot.copy(),
+            -1,
+            time.perf_counter() - t0,
+            stage,
+        )
+
+    def _recovery_motion(
+        self, t: float, t0: float, robot: np.ndarray, plan: np.ndarray, costmap: Costmap
+    ) -> LocalPlan:
+        """Recovery stage 2: rotate in place towards the plan, then back up a little while the footprint
+        behind stays free; each for at most ``recovery_stage_cycles`` cycles."""
+        cfg = self.config
+        rec = self.recovery
+        rec.cycles += 1
+        v = w = 0.0
+        if rec.stage == "rotate":
+            goal, _, _, _ = local_goal_and_vias(
+                plan, robot[:2], cfg.max_global_plan_lookahead_dist, 1e9, costmap
+            )
+            err = wrap_angle(math.atan2(goal[1] - robot[1], goal[0] - robot[0]) - robot[2])
+            turned = robot + np.array([0.0, 0.0, math.copysign(0.2, err)])
+            if abs(err) > 0.1 and not footprint_collides(costmap, turned, self._samples)[0]:
+                w = math.copysign(min(cfg.recovery_rotate_vel, cfg.max_vel_theta), err)
+        else:
+            if rec.cycles == 1:
+                self._backup_start = robot.copy()
+            start = self._backup_start if self._backup_start is not None else robot
+            back = robot - np.array([0.3 * math.cos(robot[2]), 0.3 * math.sin(robot[2]), 0.0])
+            gone = math.hypot(*(robot[:2] - start[:2]))
+            if gone < cfg.recovery_backup_dist and not footprint_collides(costmap, back, self._samples)[0]:
+                v = -cfg.recovery_backup_vel
+        stage = rec.stage
+        if (v == 0.0 and w == 0.0) or rec.cycles >= cfg.recovery_stage_cycles:
+            rec.next_motion_stage()
+        self.bands = []
+        return LocalPlan(
+            t,
+            VelocityCommand(t, v, w, f"recovery_{stage}"),
+            robot[None, :],
+            np.zeros(0),
+            [],
+            "recovering",
+            rec.reason,
+            robot.copy(),
+            -1,
+            time.perf_counter() - t0,
+            stage,
+        )
