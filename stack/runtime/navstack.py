@@ -13,7 +13,7 @@ import math
 import secrets
 import threading
 from collections.abc import Sequence
-from dataclasses import asdict, is_dataclass
+from dataclasses import asdict, is_dataclass, replace
 from typing import Any, Literal
 
 from stack.config import StackConfig, apply_params, get_param, load_preset
@@ -224,7 +224,10 @@ class NavStack:
             self._submit("command", CancelGoal("mission canceled"))
             self._submit("mission", CancelMission(mission_id))
             with self._lock:
-                self._pending_missions.pop(mission_id, None)
+                if mission_id in self._pending_missions:  # not seen by the mission stage yet
+                    self._pending_missions[mission_id] = replace(
+                        m, state="canceled", reason="mission canceled"
+                    )
         return True
 
     # -- simulation -------------------------------------------------------------------------------

@@ -1,0 +1,118 @@
+"""The FastAPI application: routes, error shapes, CORS, the static page, and the stack's lifespan."""
+
+from __future__ import annotations
+
+import asyncio
+import logging
+from collections.abc import AsyncIterator, Callable
+from contextlib import asynccontextmanager
+from pathlib import Path
+from typing import Any
+
+from fastapi import FastAPI, Request, status
+from fastapi.exceptions import RequestValidationError
+from fastapi.middleware.cors import CORSMiddleware
+from fastapi.responses import FileResponse, JSONResponse
+from fastapi.staticfiles import StaticFiles
+
+from app.api.routes import costmap, goals, missions, params
+from app.api.routes import status as status_routes
+from app.service.frames import FrameCache
+from app.service.settings import ServiceSettings
+from stack.config import ParamError
+from stack.runtime import NavStack
+
+log = logging.getLogger(__name__)
+
+STATIC_DIR = Path(__file__).resolve().parents[2] / "static"
+
+
+def _field(loc: tuple | list) -> str:
+    parts = [str(p) for p in loc if p not in ("body", "query", "path")]
+    return ".".join(parts) or "body"
+
+
+async def _validation_error(request: Request, exc: RequestValidationError) -> JSONResponse:
+    errors = [{"field": _field(e["loc"]), "message": e["msg"]} for e in exc.errors()]
+    detail = "; ".join(f"{e['field']}: {e['message']}" for e in errors)
+    return JSONResponse(
+        {"detail": detail, "field": errors[0]["field"] if errors else None, "errors": errors},
+        status_code=status.HTTP_422_UNPROCESSABLE_CONTENT,
+    )
+
+
+async def _param_error(request: Request, exc: ParamError) -> JSONResponse:
+    errors = [{"field": k, "message": m} for k, m in exc.errors]
+    return JSONResponse(
+        {"detail": str(exc), "field": exc.key, "errors": errors},
+        status_code=status.HTTP_422_UNPROCESSABLE_CONTENT,
+    )
+
+
+def create_app(
+    nav: NavStack,
+    settings: ServiceSettings | None = None,
+    *,
+    manage_stack: bool = True,
+    viewer_factory: Callable[[NavStack, ServiceSettings], Any] | None = None,
+) -> FastAPI:
+    """The console's app over ``nav``. With ``manage_stack`` the lifespan starts the stack's threads (and
+    the viewer from ``viewer_factory``) and stops and joins them at shutdown."""
+    settings = settings or ServiceSettings()
+
+    @asynccontextmanager
+    async def lifespan(app: FastAPI) -> AsyncIterator[None]:
+        viewer = None
+        if manage_stack:
+            await asyncio.to_thread(nav.start)
+        try:
+            if viewer_factory is not None and settings.viewer:
+                viewer = await asyncio.to_thread(viewer_factory, nav, settings)
+                app.state.viewer = viewer
+            yield
+        finally:
+            if viewer is not None:
+                await asyncio.to_thread(viewer.stop)
+            if manage_stack:
+                await asyncio.to_thread(nav.stop)
+
+    app = FastAPI(
+        title="offroad-nav console",
+        description="Goals, missions, live mode switching and tuning, status and costmap streaming. "
+        "Commanding endpoints need `Authorization: Bearer <token>` (printed by `offroad-nav serve`).",
+        version="0.1.0",
+        lifespan=lifespan,
+    )
+    app.state.nav = nav
+    app.state.settings = settings
+    app.state.frames = FrameCache(nav)
+    app.state.viewer = None
+    app.add_exception_handler(RequestValidationError, _validation_error)
+    app.add_exception_handler(ParamError, _param_error)
+    app.add_middleware(
+        CORSMiddleware,
+        allow_origins=settings.origins(),
+        allow_methods=["GET", "POST", "PUT", "PATCH", "DELETE"],
+        allow_headers=["Authorization", "Content-Type"],
+    )
+    for module in (goals, missions, params, status_routes, costmap):
+        app.include_router(module.router)
+
+    @app.get("/console", tags=["status"])
+    def console_info(request: Request) -> dict[str, Any]:
+        """Where the 3D view is (the page links to it) and the stream path."""
+        viewer = request.app.state.viewer
+        return {
+            "viser_port": getattr(viewer, "port", None),
+            "ws_path": "/ws/costmap",
+            "ws_hz": settings.ws_hz,
+        }
+
+    if STATIC_DIR.is_dir():
+        app.mount("/static", StaticFiles(directory=STATIC_DIR), name="static")
+
+        @app.get("/", include_in_schema=False)
+        def index() -> FileResponse:
+            return FileResponse(STATIC_DIR / "index.html")
+
+    return app

@@ -1,0 +1,116 @@
+"""Request and response models of the REST API (pydantic; OpenAPI at ``/docs``)."""
+
+from __future__ import annotations
+
+from typing import Any, Literal
+
+from pydantic import BaseModel, ConfigDict, Field
+
+
+class _Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+
+
+class GoalRequest(_Strict):
+    """A navigation goal (map -> odom is the identity: both frames give the same point)."""
+
+    x: float = Field(ge=-1e4, le=1e4, description="goal x (m)")
+    y: float = Field(ge=-1e4, le=1e4, description="goal y (m)")
+    frame: Literal["odom", "map"] = Field("odom", description="frame of x, y")
+    tolerance: float | None = Field(
+        None, gt=0.0, le=50.0, description="success radius (m); default TEB xy tolerance"
+    )
+
+
+class Accepted(BaseModel):
+    id: str
+    state: str = "active"
+
+
+class GoalResponse(BaseModel):
+    """NavigateToPose-like result and feedback."""
+
+    id: str
+    x: float
+    y: float
+    frame: str
+    tolerance: float
+    state: Literal["active", "succeeded", "aborted", "canceled"]
+    reason: str = ""
+    distance_remaining: float | None = None
+    eta_s: float | None = Field(None, description="estimated time remaining (s)")
+    recoveries: int = 0
+    t_start: float | None = None
+    t_end: float | None = None
+    mission_id: str | None = None
+    waypoint_index: int | None = None
+
+
+class Waypoint(_Strict):
+    x: float = Field(ge=-1e4, le=1e4)
+    y: float = Field(ge=-1e4, le=1e4)
+
+
+class MissionRequest(_Strict):
+    waypoints: list[Waypoint] = Field(min_length=1, max_length=1000, description="visited in order")
+    loop: bool = Field(False, description="start over after the last waypoint")
+    frame: Literal["odom", "map"] = "odom"
+    tolerance: float | None = Field(None, gt=0.0, le=50.0)
+
+
+class MissionResponse(BaseModel):
+    id: str
+    waypoints: list[tuple[float, float]]
+    loop: bool
+    state: Literal["active", "succeeded", "aborted", "canceled"]
+    index: int
+    laps: int
+    reason: str = ""
+    goal_ids: list[str] = []
+
+
+class ModeRequest(_Strict):
+    perception: Literal["lidar", "mono"]
+
+
+class ModeResponse(BaseModel):
+    perception: Literal["lidar", "mono"]
+    depth_model: str | None = None
+
+
+class ParamsResponse(BaseModel):
+    """Every tunable as a dotted key; ``version`` increases with each accepted change."""
+
+    preset: str
+    version: int
+    values: dict[str, Any]
+
+
+class TunableModel(BaseModel):
+    key: str
+    type: str
+    value: Any
+    default: Any
+    description: str
+    ge: float | None = None
+    le: float | None = None
+    choices: list[Any] | None = None
+
+
+class PresetRequest(_Strict):
+    name: str = Field(min_length=1, max_length=100, description="preset name (see GET /params/presets)")
+
+
+class ResetRequest(_Strict):
+    world: str | None = Field(None, min_length=1, max_length=300, description="built-in name or world file")
+    seed: int | None = Field(None, ge=0, le=2**31 - 1)
+
+
+class WorldsResponse(BaseModel):
+    worlds: list[str]
+    current: str
+
+
+class ErrorResponse(BaseModel):
+    detail: str
+    field: str | None = None

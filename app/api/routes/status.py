@@ -1,0 +1,48 @@
+"""``/status``, ``/worlds`` and ``/sim/reset``."""
+
+from __future__ import annotations
+
+import threading
+import time
+from typing import Any
+
+from fastapi import APIRouter, HTTPException, Request, status
+
+from app.api.deps import Command, Nav, Read
+from app.api.models import Accepted, ResetRequest, WorldsResponse
+from stack.worlds import WorldFileError, list_worlds
+
+router = APIRouter(tags=["status"])
+
+#: /status is cached this long: 50 clients polling cost one snapshot per interval, not 50.
+STATUS_CACHE_S = 0.05
+_cache_lock = threading.Lock()
+
+
+@router.get("/status", dependencies=[Read])
+def get_status(request: Request, nav: Nav) -> dict[str, Any]:
+    """Measured output frequency and latency of every stage, robot pose and velocity, goal state, the age
+    and staleness of each input, the active depth model."""
+    state = request.app.state
+    with _cache_lock:
+        cached = getattr(state, "status_cache", None)
+        now = time.monotonic()
+        if cached is None or now - cached[0] > STATUS_CACHE_S:
+            cached = (now, nav.status())
+            state.status_cache = cached
+    return cached[1]
+
+
+@router.get("/worlds", dependencies=[Read])
+def get_worlds(nav: Nav) -> WorldsResponse:
+    return WorldsResponse(worlds=list_worlds(), current=nav.world_name)
+
+
+@router.post("/sim/reset", status_code=status.HTTP_202_ACCEPTED, dependencies=[Command])
+def reset_sim(body: ResetRequest, nav: Nav) -> Accepted:
+    """Reload a world (or the current one) with a seed; cancels the goal and clears the maps."""
+    try:
+        nav.reset_sim(body.world, body.seed)
+    except WorldFileError as err:
+        raise HTTPException(status.HTTP_422_UNPROCESSABLE_CONTENT, f"world: {err}") from None
+    return Accepted(id=f"reset-{nav.world_name}-{nav.seed}", state="accepted")

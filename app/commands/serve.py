@@ -1,0 +1,84 @@
+"""`offroad-nav serve`: the operator console (REST API + page + Viser 3D view) over the running stack."""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import signal
+import threading
+
+log = logging.getLogger(__name__)
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("serve", help="run the stack as a service with the operator console")
+    p.add_argument("--world", default="easy", help="built-in world name or world file (default: easy)")
+    p.add_argument("--mode", choices=["lidar", "mono"], default="lidar", help="perception path at start")
+    p.add_argument("--preset", default="sim-tuned", help="parameter preset (sim-tuned | real-params)")
+    p.add_argument(
+        "--host", default="127.0.0.1", help="interface to listen on (0.0.0.0 for the robot's WiFi)"
+    )
+    p.add_argument("--port", type=int, default=8000, help="REST API and page port")
+    p.add_argument("--viser-port", type=int, default=8080, help="Viser 3D view port")
+    p.add_argument("--no-viewer", action="store_true", help="do not start the Viser 3D view")
+    p.add_argument("--seed", type=int, default=0, help="simulator seed")
+    p.add_argument(
+        "--depth-model",
+        choices=["simulated", "depth-anything-v2"],
+        default="simulated",
+        help="monocular depth network (simulated stand-in by default)",
+    )
+    p.add_argument("--cors-origin", action="append", default=None, help="extra allowed origin (repeatable)")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from app.service import Service, ServiceSettings
+    from stack.config import load_preset
+    from stack.runtime import NavStack
+    from stack.worlds import load_world
+
+    world = load_world(args.world)
+    config = load_preset(args.preset, world=world.name, mode=args.mode)
+    settings = ServiceSettings(
+        host=args.host,
+        port=args.port,
+        viser_port=args.viser_port,
+        viewer=not args.no_viewer,
+        cors_origins=None
+        if args.cors_origin is None
+        else [*ServiceSettings(host=args.host, port=args.port).origins(), *args.cors_origin],
+    )
+    nav = NavStack(config, world=world, seed=args.seed, depth_model_name=args.depth_model)
+    service = Service(nav, settings)
+    stop = threading.Event()
+
+    def _on_signal(signum, frame) -> None:  # noqa: ARG001
+        log.info("signal %d: shutting down", signum)
+        stop.set()
+
+    previous = {s: signal.signal(s, _on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        service.start()
+        print(f"console:  {service.url}/#token={settings.token}", flush=True)
+        print(f"REST API: {service.url}/docs", flush=True)
+        if service.viser_port is not None:
+            host = settings.host if settings.host != "0.0.0.0" else "127.0.0.1"
+            print(f"3D view:  http://{host}:{service.viser_port}", flush=True)
+        print(f"token:    {settings.token}", flush=True)
+        print(
+            f"world {world.name}, mode {args.mode}, preset {config.name}, seed {args.seed}; Ctrl-C stops",
+            flush=True,
+        )
+        while not stop.wait(0.5):
+            pass
+    finally:
+        service.stop()
+        for s, h in previous.items():
+            signal.signal(s, h)
+    alive = [t.name for t in threading.enumerate() if t.name.startswith("stage-")]
+    print(
+        "stopped" + (f" (threads still alive: {alive})" if alive else ": all stage threads joined"),
+        flush=True,
+    )
+    return 0

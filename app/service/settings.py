@@ -1,0 +1,43 @@
+"""The service's own settings (network, access, streaming); the stack's are ``stack.config.StackConfig``."""
+
+from __future__ import annotations
+
+import os
+import secrets
+
+from pydantic import BaseModel, ConfigDict, Field
+
+TOKEN_ENV = "OFFROAD_NAV_TOKEN"
+
+
+def default_token() -> str:
+    """The bearer token from ``$OFFROAD_NAV_TOKEN``, else a fresh random one (printed at start)."""
+    return os.environ.get(TOKEN_ENV) or secrets.token_urlsafe(18)
+
+
+class ServiceSettings(BaseModel):
+    """How the console is served."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    host: str = Field("127.0.0.1", description="interface the REST API and the page listen on")
+    port: int = Field(8000, ge=0, le=65535, description="REST API / page port (0 = any free port)")
+    viser_port: int = Field(8080, ge=0, le=65535, description="Viser 3D view port (0 = any free port)")
+    viewer: bool = Field(True, description="start the Viser 3D scene")
+    token: str = Field(default_factory=default_token, min_length=8, description="bearer token for commands")
+    protect_reads: bool = Field(False, description="also require the token on read-only endpoints")
+    cors_origins: list[str] | None = Field(None, description="allowed origins (default: the console's own)")
+    ws_hz: float = Field(10.0, gt=0.0, le=30.0, description="default costmap stream rate (frames per second)")
+    ws_send_timeout_s: float = Field(
+        1.0, gt=0.0, le=10.0, description="a send slower than this drops the client"
+    )
+
+    def origins(self, port: int | None = None) -> list[str]:
+        """CORS origins: the configured ones, else the page's own origin (with localhost for loopback)."""
+        if self.cors_origins is not None:
+            return list(self.cors_origins)
+        p = port or self.port
+        hosts = {self.host}
+        if self.host in ("127.0.0.1", "localhost", "0.0.0.0"):
+            hosts |= {"127.0.0.1", "localhost"}
+        return sorted(f"http://{h}:{p}" for h in hosts if h != "0.0.0.0")

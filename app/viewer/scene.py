@@ -1,0 +1,291 @@
+"""The Viser 3D scene of the running stack.
+
+Scene nodes are created once under hierarchical names (``/world/...``, ``/robot``, ``/map/costmap``,
+``/plan/global``...) and updated in place inside ``server.atomic()`` by one update thread; a click on the
+ground becomes a goal (``NavStack.set_goal``), the panel is generated from the config models.
+"""
+
+from __future__ import annotations
+
+import logging
+import threading
+from collections import deque
+from typing import Any
+
+import numpy as np
+
+from app.service.encoding import band_and_candidates, costmap_rgba
+from app.viewer.controls import ParamPanel
+from stack.core import SemanticClass
+from stack.runtime import NavStack
+
+log = logging.getLogger(__name__)
+
+CLASS_COLOURS = {
+    SemanticClass.TERRAIN: (150, 130, 95),
+    SemanticClass.CUBE: (200, 120, 60),
+    SemanticClass.WALL: (160, 160, 155),
+    SemanticClass.TRUNK: (100, 70, 40),
+    SemanticClass.CROWN: (50, 110, 50),
+    SemanticClass.ROCK: (130, 125, 120),
+}
+STAGES_PLOTTED = ("perception", "mapping", "global_planner", "local_planner", "command")
+MAX_POINTS = 60_000
+
+
+def _segments(path: np.ndarray | list | None, z: float) -> np.ndarray:
+    """(N, 2) polyline -> (N-1, 2, 3) segments at height ``z`` ((1, 2, 3) degenerate when empty)."""
+    if path is None or len(path) < 2:
+        return np.zeros((1, 2, 3), dtype=np.float32)
+    p = np.asarray(path, dtype=np.float32)[:, :2]
+    p3 = np.concatenate([p, np.full((len(p), 1), z, np.float32)], axis=1)
+    return np.stack([p3[:-1], p3[1:]], axis=1)
+
+
+def height_colours(above: np.ndarray, ground_mask: np.ndarray | None) -> np.ndarray:
+    """Points coloured by height above the cloth: ground green, then yellow -> red up to 1 m."""
+    a = np.clip(np.nan_to_num(above, nan=0.0) / 1.0, 0.0, 1.0)[:, None]
+    col = (1 - a) * np.array([240, 220, 60]) + a * np.array([220, 40, 30])
+    if ground_mask is not None:
+        col[np.asarray(ground_mask, bool)] = (60, 170, 70)
+    return col.astype(np.uint8)
+
+
+class Viewer:
+    """Viser server + update thread; ``start()`` / ``stop()``; ``port`` is the bound port."""
+
+    def __init__(self, nav: NavStack, *, host: str = "127.0.0.1", port: int = 8080, hz: float = 5.0):
+        self.nav = nav
+        self.host = host
+        self.requested_port = port
+        self.hz = hz
+        self.server = None
+        self.port: int | None = None
+        self._stop = threading.Event()
+        self._thread: threading.Thread | None = None
+        self._seen: dict[str, int] = {}
+        self._world_name: str | None = None
+        self._hz_history: deque = deque(maxlen=120)
+
+    # -- lifecycle --------------------------------------------------------------------------------
+    def start(self) -> None:
+        import viser
+
+        self.server = viser.ViserServer(host=self.host, port=self.requested_port, verbose=False)
+        self.port = int(self.server.get_port())
+        self.server.scene.set_up_direction("+z")
+        self._build()
+        self._thread = threading.Thread(target=self._loop, name="viewer", daemon=True)
+        self._thread.start()
+
+    def stop(self) -> None:
+        self._stop.set()
+        if self._thread is not None:
+            self._thread.join(5.0)
+            self._thread = None
+        if self.server is not None:
+            self.server.stop()
+            self.server = None
+
+    # -- scene ------------------------------------------------------------------------------------
+    def _build(self) -> None:
+        s = self.server.scene
+        gui = self.server.gui
+        self.h: dict[str, Any] = {}
+        self.h["cloud"] = s.add_point_cloud(
+            "/perception/cloud", np.zeros((1, 3), np.float32), (0, 0, 0), point_size=0.06
+        )
+        self.h["elevation"] = s.add_point_cloud(
+            "/map/elevation", np.zeros((1, 3), np.float32), (0, 0, 0), point_size=0.12, visible=False
+        )
+        blank = np.zeros((2, 2, 4), np.uint8)
+        self.h["costmap"] = s.add_image("/map/costmap", blank, 1.0, 1.0, format="png", visible=False)
+        self.h["robot"] = s.add_frame("/robot", axes_length=0.8, axes_radius=0.03)
+        s.add_box(
+            "/robot/footprint",
+            color=(40, 90, 200),
+            dimensions=(1.9, 1.2, 0.5),
+            position=(0.0, 0.0, -0.21),
+            opacity=0.6,
+        )
+        self.h["global"] = s.add_line_segments(
+            "/plan/global", _segments(None, 0), (30, 100, 255), thickness=0.08
+        )
+        self.h["band"] = s.add_line_segments("/plan/teb", _segments(None, 0), (255, 40, 200), thickness=0.1)
+        self.h["candidates"] = s.add_line_segments(
+            "/plan/candidates", _segments(None, 0), (255, 170, 230), thickness=0.04
+        )
+        self.h["goal"] = s.add_icosphere("/goal", radius=0.4, color=(250, 200, 0), visible=False)
+
+        @s.on_pointer_event("click")
+        def _(event) -> None:
+            self._click(np.asarray(event.ray_origin, float), np.asarray(event.ray_direction, float))
+
+        with gui.add_folder("Goal"):
+            self.h["goal_md"] = gui.add_markdown("no goal")
+            cancel = gui.add_button("Cancel goal")
+            cancel.on_click(lambda _e: self.nav.cancel_goal())
+            gui.add_markdown("Click on the ground to send a goal.")
+        with gui.add_folder("Layers"):
+            for key, label in (
+                ("cloud", "point cloud"),
+                ("elevation", "elevation map"),
+                ("costmap", "costmap"),
+            ):
+                cb = gui.add_checkbox(label, self.h[key].visible)
+
+                @cb.on_update
+                def _(_e, key=key, cb=cb) -> None:
+                    self.h[key].visible = cb.value
+
+        from viser import uplot
+
+        data = (np.zeros(1), *[np.zeros(1) for _ in STAGES_PLOTTED])
+        series = (
+            uplot.Series(label="t"),
+            *[
+                uplot.Series(label=n, stroke=c, width=2)
+                for n, c in zip(
+                    STAGES_PLOTTED, ("#2a9d8f", "#e76f51", "#264653", "#e9c46a", "#8d99ae"), strict=True
+                )
+            ],
+        )
+        self.h["plot"] = gui.add_uplot(data, series, title="stage output (Hz)", aspect=1.6)
+        self.panel = ParamPanel(gui, self.nav)
+
+    def _build_world(self) -> None:
+        source = next((st for st in self.nav.stages if st.name == "source"), None)
+        sim = getattr(source, "sim", None)
+        if sim is None:
+            return
+        scene = sim.scene
+        s = self.server.scene
+        s.remove_by_name("/world")
+        labels = scene.tri_label[:-1]
+        for cls, colour in CLASS_COLOURS.items():
+            sel = labels == int(cls)
+            if not sel.any():
+                continue
+            faces = scene.faces[sel]
+            used, inv = np.unique(faces.ravel(), return_inverse=True)
+            s.add_mesh_simple(
+                f"/world/{cls.name.lower()}",
+                scene.vertices[used],
+                inv.reshape(-1, 3).astype(np.uint32),
+                color=colour,
+                side="double",
+                opacity=0.35 if cls == SemanticClass.CROWN else None,
+            )
+        self._world_name = sim.world.name
+
+    def _click(self, origin: np.ndarray, direction: np.ndarray) -> None:
+        """Intersect the click ray with the ground plane under the robot; send the point as a goal."""
+        state = self.nav.latest("state")
+        z0 = 0.0 if state is None else state.pose.z - 0.46
+        if abs(direction[2]) < 1e-6:
+            return
+        s = (z0 - origin[2]) / direction[2]
+        if s <= 0:
+            return
+        p = origin + s * direction
+        gid = self.nav.set_goal(float(p[0]), float(p[1]))
+        log.info("viewer goal %s at (%.2f, %.2f)", gid, p[0], p[1])
+
+    # -- updates ----------------------------------------------------------------------------------
+    def _fresh(self, name: str) -> Any:
+        sample = self.nav.bus[name].latest()
+        if sample is None or self._seen.get(name) == sample.version:
+            return None
+        self._seen[name] = sample.version
+        return sample.value
+
+    def _update(self) -> None:
+        nav, h = self.nav, self.h
+        world = self._fresh("world")
+        if world is not None or self._world_name is None:
+            self._build_world()
+        state = nav.latest("state")
+        snap = self._fresh("map")
+        gp = self._fresh("global_plan")
+        lp = self._fresh("local_plan")
+        goal = nav.current_goal()
+        z = 0.0 if state is None else float(state.pose.z) - 0.4
+        with self.server.atomic():
+            if state is not None:
+                p = state.pose
+                h["robot"].position = (p.x, p.y, p.z)
+                h["robot"].wxyz = (np.cos(p.yaw / 2), 0.0, 0.0, np.sin(p.yaw / 2))
+            if snap is not None:
+                self._update_map(snap, z)
+            if gp is not None:
+                h["global"].points = _segments(gp.path, z + 0.15)
+            if lp is not None:
+                band, cands = band_and_candidates(lp)
+                h["band"].points = _segments(band, z + 0.25)
+                segs = [_segments(c, z + 0.2) for c in cands]
+                h["candidates"].points = np.concatenate(segs) if segs else _segments(None, 0)
+            if goal is not None:
+                h["goal"].position = (goal.x, goal.y, z + 0.4)
+                h["goal"].visible = goal.state == "active"
+                md = f"**{goal.state}** ({goal.x:.1f}, {goal.y:.1f})"
+                if goal.distance_remaining is not None:
+                    md += f" — {goal.distance_remaining:.1f} m left"
+                if goal.reason:
+                    md += f"  \n{goal.reason}"
+                h["goal_md"].content = md
+        self._update_plot()
+
+    def _update_map(self, snap: Any, z: float) -> None:
+        h = self.h
+        out = snap.output
+        pts = np.asarray(getattr(out, "points", np.zeros((0, 3))), np.float32)
+        if len(pts):
+            gm = getattr(out, "ground_mask", None)
+            cloth = getattr(out, "cloth", None)
+            above = None
+            if cloth is not None and hasattr(cloth, "height_at"):
+                above = pts[:, 2] - np.asarray(cloth.height_at(pts[:, :2]), np.float32)
+            if above is None:
+                above = np.where(np.asarray(gm, bool), 0.0, 0.5) if gm is not None else np.zeros(len(pts))
+            step = max(1, len(pts) // MAX_POINTS)
+            h["cloud"].points = pts[::step]
+            h["cloud"].colors = height_colours(above[::step], None if gm is None else np.asarray(gm)[::step])
+        cm = snap.local
+        ny, nx = cm.data.shape
+        res = cm.resolution
+        h["costmap"].image = costmap_rgba(cm)
+        h["costmap"].position = (cm.origin[0] + nx * res / 2, cm.origin[1] + ny * res / 2, z + 0.05)
+        h["costmap"].render_width = nx * res
+        h["costmap"].render_height = ny * res
+        ground = np.asarray(getattr(out, "ground_height", None), dtype=np.float32)
+        obstacle = np.asarray(getattr(out, "obstacle_height", None), dtype=np.float32)
+        if ground.shape == (ny, nx) and obstacle.shape == (ny, nx):
+            ok = np.isfinite(ground)
+            ii, jj = np.nonzero(ok)
+            xy = cm.cell_to_world(np.stack([ii, jj], 1))
+            ob = np.nan_to_num(obstacle[ii, jj])
+            top = ground[ii, jj] + ob
+            h["elevation"].points = (
+                np.concatenate([xy, top[:, None]], 1).astype(np.float32)
+                if len(xy)
+                else np.zeros((1, 3), np.float32)
+            )
+            h["elevation"].colors = height_colours(ob, ob < 0.05) if len(xy) else np.zeros((1, 3), np.uint8)
+
+    def _update_plot(self) -> None:
+        stats = self.nav.runner.stats()
+        self._hz_history.append((self.nav.now(), *[stats.get(n, {}).get("hz", 0.0) for n in STAGES_PLOTTED]))
+        arr = np.asarray(self._hz_history, dtype=float)
+        self.h["plot"].data = tuple(arr[:, k] for k in range(arr.shape[1]))
+
+    def _loop(self) -> None:
+        period = 1.0 / self.hz
+        k = 0
+        while not self._stop.wait(period):
+            try:
+                self._update()
+                k += 1
+                if k % 5 == 0:
+                    self.panel.sync()
+            except Exception:  # noqa: BLE001 - the viewer must never take the service down
+                log.exception("viewer update failed")
