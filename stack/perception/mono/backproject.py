@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from stack.core import CameraIntrinsics, transform_points
+from stack.core import CameraIntrinsics
 
 
 def backproject(
@@ -32,8 +32,10 @@ def backproject(
     rows = rows * stride
     cols = cols * stride
     z = depth[rows, cols].astype(np.float32)
-    x = (cols.astype(np.float32) - np.float32(intrinsics.cx)) * z / np.float32(intrinsics.fx)
-    y = (rows.astype(np.float32) - np.float32(intrinsics.cy)) * z / np.float32(intrinsics.fy)
-    cam = np.stack([x, y, z], axis=1)
-    pts = transform_points(np.asarray(T_odom_cam, dtype=np.float32), cam)
-    return pts.astype(np.float32, copy=False), rows * w + cols
+    a = (cols.astype(np.float32) - np.float32(intrinsics.cx)) / np.float32(intrinsics.fx)
+    b = (rows.astype(np.float32) - np.float32(intrinsics.cy)) / np.float32(intrinsics.fy)
+    T = np.asarray(T_odom_cam, dtype=np.float32)
+    pts = np.empty((len(z), 3), np.float32)
+    for k in range(3):  # odom = R @ (z * (a, b, 1)) + t, column by column (faster than a BLAS call here)
+        pts[:, k] = z * (T[k, 0] * a + T[k, 1] * b + T[k, 2]) + T[k, 3]
+    return pts, rows * w + cols

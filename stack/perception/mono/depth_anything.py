@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import logging
 import math
+import warnings
 from pathlib import Path
 
 import cv2
@@ -179,6 +180,13 @@ def export_onnx(network, out: str | Path, *, width: int, height: int, opset: int
     out.parent.mkdir(parents=True, exist_ok=True)
     net = network.float().cpu().eval()
     x = torch.zeros(1, 3, height, width)
+    with warnings.catch_warnings():  # the tracer's notes on shape-dependent Python branches (fixed size here)
+        warnings.simplefilter("ignore")
+        _export(torch, net, x, out, opset)
+    return out
+
+
+def _export(torch, net, x, out: Path, opset: int) -> None:
     torch.onnx.export(
         net,
         (x,),
@@ -188,7 +196,6 @@ def export_onnx(network, out: str | Path, *, width: int, height: int, opset: int
         output_names=["predicted_depth"],
         opset_version=opset,
     )
-    return out
 
 
 class DepthAnythingOnnx:

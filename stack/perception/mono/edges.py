@@ -15,11 +15,26 @@ def _to_u8(disparity: np.ndarray) -> np.ndarray:
     finite = np.isfinite(d)
     if not finite.any():
         return np.zeros(d.shape, np.uint8)
-    lo, hi = np.percentile(d[finite], [1.0, 99.9])
+    sub = d[::2, ::2][finite[::2, ::2]]
+    lo, hi = np.percentile(sub if len(sub) else d[finite], [1.0, 99.9])
     if hi <= lo:
         return np.zeros(d.shape, np.uint8)
     d = np.where(finite, d, lo)
     return np.clip((d - lo) * (255.0 / (hi - lo)), 0, 255).astype(np.uint8)
+
+
+def _log(disparity: np.ndarray) -> np.ndarray:
+    """log of the disparity, floored at a small positive value (sky / non-positive disparities)."""
+    d = np.asarray(disparity, dtype=np.float32)
+    finite = np.isfinite(d)
+    sub = d[::4, ::4]
+    pos = sub[np.isfinite(sub) & (sub > 0)]
+    if len(pos) == 0:
+        pos = d[finite & (d > 0)]
+    if len(pos) == 0:
+        return np.where(finite, 0.0, np.nan).astype(np.float32)
+    floor = max(float(np.percentile(pos, 1.0)), 1e-6)
+    return np.where(finite, np.log(np.maximum(d, floor)), np.nan).astype(np.float32)
 
 
 def edge_mask(
@@ -27,20 +42,28 @@ def edge_mask(
     *,
     detector: Literal["sobel", "canny"] = "sobel",
     dilation_px: int = 5,
+    log_disparity: bool = True,
 ) -> np.ndarray:
     """Boolean (H, W) mask of depth-discontinuity pixels of ``disparity`` (H, W).
 
-    ``sobel`` (the paper's choice): Sobel gradient magnitude of the 5x5-Gaussian-smoothed disparity, binarised
-    by Otsu's threshold. ``canny``: Canny with thresholds 0.66 / 1.33 x the median of the 8-bit disparity (the
-    released code's setting). The edges are then dilated by a disc of radius ``dilation_px`` pixels.
+    ``sobel`` (the paper's choice): Sobel gradient magnitude of the 5x5-Gaussian-smoothed disparity (scaled
+    to 8 bits by its 99.5th percentile), binarised by Otsu's threshold. ``canny``: Canny with thresholds
+    0.66 / 1.33 x the median of the 8-bit disparity (the released code's setting). The edges are
+    then dilated by a disc of radius ``dilation_px`` pixels.
+
+    ``log_disparity`` (default) runs the detector on log(disparity), a relative gradient: the disparity of a
+    flat ground plane rises linearly towards the bottom of the image, so near the robot its smooth ramp is
+    as steep as a far object's border and plain disparity gradients mark the whole foreground as edges.
     """
-    img = _to_u8(disparity)
+    img = _to_u8(_log(disparity) if log_disparity else disparity)
     if detector == "sobel":
         blurred = cv2.GaussianBlur(img.astype(np.float32), (5, 5), 0)
         gx = cv2.Sobel(blurred, cv2.CV_32F, 1, 0, ksize=3)
         gy = cv2.Sobel(blurred, cv2.CV_32F, 0, 1, ksize=3)
         mag = cv2.magnitude(gx, gy)
-        top = float(mag.max())
+        # scale by a high percentile, not the max: one very strong edge (an object against the sky) would
+        # otherwise squash every other gradient into the lowest bins and drag Otsu's threshold to ~0
+        top = float(np.percentile(mag[::4, ::4], 99.5))
         if top <= 0.0:
             return np.zeros(img.shape, bool)
         mag8 = np.clip(mag * (255.0 / top), 0, 255).astype(np.uint8)

@@ -38,6 +38,9 @@ class MonoPerceptionConfig(BaseModel):
     edge_mask: bool = Field(True, description="exclude depth-discontinuity pixels from the fit and the cloud")
     edge_detector: Literal["sobel", "canny"] = Field("sobel", description="edge detector on the disparity")
     edge_dilation_px: int = Field(5, ge=0, le=30, description="dilation radius of the edge mask (px)")
+    edge_log_disparity: bool = Field(
+        True, description="detect edges on log(disparity) (relative gradient) instead of the raw disparity"
+    )
     smoothing: bool = Field(True, description="EMA on (scale, shift) across frames")
     smoothing_alpha: float = Field(
         0.8, ge=0.0, lt=1.0, description="EMA weight of the PREVIOUS value: new = a*prev + (1-a)*fit"
@@ -60,6 +63,8 @@ class MonoPerception:
         self.ema = ScaleShiftEMA(self.config.smoothing_alpha)
         self.last: tuple[float, float] | None = None
         self._smoothing_was = self.config.smoothing
+        #: metric depth (H, W) of the last processed frame (inf = no point), for viewers and evaluation
+        self.last_depth: np.ndarray | None = None
         self._rng = np.random.default_rng(0)
 
     def reset(self) -> None:
@@ -124,7 +129,10 @@ class MonoPerception:
         edges = None
         if cfg.edge_mask:
             edges = edge_mask(
-                np.where(bad, np.nan, disparity), detector=cfg.edge_detector, dilation_px=cfg.edge_dilation_px
+                np.where(bad, np.nan, disparity),
+                detector=cfg.edge_detector,
+                dilation_px=cfg.edge_dilation_px,
+                log_disparity=cfg.edge_log_disparity,
             )
             info["edge_frac"] = float(edges.mean())
         info.update(self.fit(disparity, sparse, edges))
@@ -147,6 +155,7 @@ class MonoPerception:
         """
         cfg = self.config
         depth, info = self.depth(frame, sparse)
+        self.last_depth = depth
         if depth is None:
             logger.debug("mono frame t=%.3f: %s", frame.t, info.get("reason"))
             return PointCloud(frame.t, "odom", np.zeros((0, 3), np.float32), "mono", None, info)

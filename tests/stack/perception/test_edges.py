@@ -1,0 +1,33 @@
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from stack.perception.mono import edge_mask
+
+
+@pytest.mark.parametrize("detector", ["sobel", "canny"])
+def test_mask_covers_a_step_edge_and_not_a_smooth_ramp(detector):
+    h, w = 120, 200
+    v, u = np.mgrid[0:h, 0:w]
+    disp = 5.0 + 0.02 * v  # a smooth ramp (the ground)
+    disp = disp + np.where((u >= 80) & (u < 140) & (v < 70), 4.0, 0.0)  # a near box
+    mask = edge_mask(disp.astype(np.float32), detector=detector, dilation_px=3)
+    assert mask[30:60, 78:82].mean() > 0.9  # left border of the box
+    assert mask[30:60, 138:142].mean() > 0.9  # right border
+    assert mask[90:, :].mean() < 0.02  # ramp only
+    assert mask[20:50, 95:125].mean() < 0.02  # inside the box
+
+
+def test_dilation_radius_widens_the_mask():
+    disp = np.zeros((60, 100), np.float32)
+    disp[:, 50:] = 10.0
+    disp += 1.0
+    narrow = edge_mask(disp, dilation_px=0).sum(axis=1).mean()
+    wide = edge_mask(disp, dilation_px=5).sum(axis=1).mean()
+    assert wide == pytest.approx(narrow + 10, abs=1.0)
+
+
+def test_constant_and_nan_disparities_give_empty_masks():
+    assert not edge_mask(np.ones((40, 40), np.float32)).any()
+    assert not edge_mask(np.full((40, 40), np.nan, np.float32)).any()
