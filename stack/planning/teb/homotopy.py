@@ -63,7 +63,7 @@ def explore_paths(
     keypoint_offset: float,
     corridor_width: float,
     max_obstacles: int,
-    max_paths: int = 64,
+    max_paths: int = 200,
 ) -> list[np.ndarray]:
     """Candidate polylines (K, 2) from ``start`` to ``goal`` (2,) through keypoints beside the obstacle
     clusters, shortest first, one per homotopy class."""
@@ -84,8 +84,13 @@ def explore_paths(
     cand = cand[np.argsort(seg_d[cand])][:max_obstacles]
     if len(cand) == 0:
         return [np.vstack([start, goal])]
+    # Three keypoints per side (before, beside, after the cluster) so that the straight edges can bend
+    # around it instead of cutting its corner.
     off = (field.radii[cand] + keypoint_offset)[:, None]
-    kps = np.concatenate([field.centroids[cand] + off * n, field.centroids[cand] - off * n])
+    c = field.centroids[cand]
+    kps = np.concatenate(
+        [c + side * off * n + f * off * u for side in (1.0, -1.0) for f in (-0.75, 0.0, 0.75)]
+    )
     ok = field.distance(kps) >= clearance
     kps = kps[ok]
     nodes = np.vstack([start, kps, goal])
@@ -97,6 +102,7 @@ def explore_paths(
     goal_i = len(nodes) - 1
     paths: list[list[int]] = []
     order = np.argsort(proj)
+    far_first = order[::-1]  # few keypoints first: more distinct paths before the cap
 
     def dfs(i: int, trail: list[int]) -> None:
         if len(paths) >= max_paths:
@@ -104,7 +110,7 @@ def explore_paths(
         if i == goal_i:
             paths.append(trail.copy())
             return
-        for j in order:
+        for j in far_first:
             if adj[i, j]:
                 trail.append(int(j))
                 dfs(int(j), trail)

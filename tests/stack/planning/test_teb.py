@@ -1,0 +1,273 @@
+"""Timed-Elastic-Band local planner on synthetic costmaps: free space, obstacle clearance, homotopy classes,
+blocked corridor, selection hysteresis, goal handling, recovery and the analytic Jacobians."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+from stack.core import LETHAL, Costmap, Pose3D, RobotState
+from stack.planning import TEBConfig, TEBPlanner
+from stack.planning.teb import Band, explore_paths, resize_band, same_class, winding_signature
+from stack.planning.teb.costs import evaluate
+from stack.planning.teb.obstacles import build_obstacle_field
+from stack.planning.teb.optimizer import make_weights, pack
+from stack.planning.teb.recovery import OscillationDetector
+
+PRESETS = Path(__file__).resolve().parents[3] / "settings" / "presets"
+RES = 0.1
+ORIGIN = (-10.0, -10.0)
+
+
+def preset(name: str, **overrides: object) -> TEBConfig:
+    data = yaml.safe_load((PRESETS / f"{name}.yaml").read_text())["planning"]["teb"]
+    data.update(overrides)
+    return TEBConfig(**data)
+
+
+def grid(
+    *discs: tuple[float, float, float], boxes: tuple[tuple[float, float, float, float], ...] = ()
+) -> Costmap:
+    """A 20 m x 20 m costmap with lethal discs (x, y, r) and boxes (xmin, xmax, ymin, ymax)."""
+    n = int(20 / RES)
+    yy, xx = np.mgrid[0:n, 0:n]
+    x = ORIGIN[0] + (xx + 0.5) * RES
+    y = ORIGIN[1] + (yy + 0.5) * RES
+    data = np.zeros((n, n), dtype=np.uint8)
+    for cx, cy, r in discs:
+        data[(x - cx) ** 2 + (y - cy) ** 2 <= r * r] = LETHAL
+    for x0, x1, y0, y1 in boxes:
+        data[(x >= x0) & (x <= x1) & (y >= y0) & (y <= y1)] = LETHAL
+    return Costmap(t=0.0, frame="odom", data=data, resolution=RES, origin=ORIGIN)
+
+
+def straight_plan(length: float = 9.0) -> np.ndarray:
+    return np.stack(
+        [np.linspace(0.0, length, int(length / 0.1) + 1), np.zeros(int(length / 0.1) + 1)], axis=1
+    )
+
+
+def state(x: float = 0.0, y: float = 0.0, yaw: float = 0.0, v: float = 0.0) -> RobotState:
+    return RobotState(t=0.0, pose=Pose3D(x=x, y=y, yaw=yaw), v=v)
+
+
+def footprint_clearance(band: np.ndarray, cx: float, cy: float, r: float) -> float:
+    """Smallest distance (m) from the footprint rectangles at the band's poses to a disc obstacle."""
+    hx, hy = 0.95, 0.6
+    s = np.linspace(-1.0, 1.0, 21)
+    edge = np.concatenate(
+        [
+            np.stack([hx * s, np.full_like(s, hy)], 1),
+            np.stack([hx * s, np.full_like(s, -hy)], 1),
+            np.stack([np.full_like(s, hx), hy * s], 1),
+            np.stack([np.full_like(s, -hx), hy * s], 1),
+        ]
+    )
+    best = math.inf
+    for x, y, th in band:
+        c, si = math.cos(th), math.sin(th)
+        px = x + c * edge[:, 0] - si * edge[:, 1]
+        py = y + si * edge[:, 0] + c * edge[:, 1]
+        best = min(best, float(np.min(np.hypot(px - cx, py - cy))) - r)
+    return best
+
+
+def run(planner: TEBPlanner, cm: Costmap, st: RobotState, cycles: int = 3, plan: np.ndarray | None = None):
+    plan = straight_plan() if plan is None else plan
+    out = None
+    for _ in range(cycles):
+        out = planner.step(st, plan, cm, t=0.0)
+    return out
+
+
+def test_presets_load_into_config() -> None:
+    for name in ("sim-tuned", "real-params"):
+        data = yaml.safe_load((PRESETS / f"{name}.yaml").read_text())["planning"]["teb"]
+        cfg = TEBConfig(**data)
+        assert cfg.dt_ref == 0.3 and cfg.xy_goal_tolerance == 1.0
+    assert preset("sim-tuned").max_number_classes == 3
+    assert preset("real-params").max_number_classes == 2
+
+
+def test_free_space_reaches_local_goal_near_max_speed_with_nonholonomic_band() -> None:
+    cfg = preset("real-params", max_global_plan_lookahead_dist=8.0, free_goal_vel=True)
+    planner = TEBPlanner(cfg)
+    out = run(planner, grid(), state(v=cfg.max_vel_x), cycles=3)
+    assert out.status == "ok" and out.reason == ""
+    band, dts = out.band, out.dts
+    assert np.allclose(band[-1, :2], [8.0, 0.0], atol=1e-6)  # ends at the local goal
+    seg = np.hypot(*np.diff(band[:, :2], axis=0).T)
+    v = seg / dts
+    assert float(np.sum(seg) / np.sum(dts)) >= 0.9 * cfg.max_vel_x
+    assert np.all(v <= cfg.max_vel_x + 0.05)
+    th = band[:, 2]
+    d = np.diff(band[:, :2], axis=0)
+    nh = (np.cos(th[:-1]) + np.cos(th[1:])) * d[:, 1] - (np.sin(th[:-1]) + np.sin(th[1:])) * d[:, 0]
+    assert np.all(np.abs(nh) <= 0.02 * seg + 1e-6)
+    assert out.cmd.v == pytest.approx(cfg.max_vel_x, rel=0.1)
+    assert abs(out.cmd.omega) < 0.05
+
+
+@pytest.mark.parametrize("name", ["sim-tuned", "real-params"])
+def test_single_obstacle_on_the_line_is_avoided_with_clearance(name: str) -> None:
+    cfg = preset(name, max_global_plan_lookahead_dist=7.0)
+    obstacle = (3.5, 0.1, 0.4)
+    planner = TEBPlanner(cfg)
+    out = run(planner, grid(obstacle), state(v=1.0), cycles=4)
+    assert out.status == "ok"
+    clearance = footprint_clearance(out.band, *obstacle)
+    assert clearance >= cfg.min_obstacle_dist - 0.05
+    assert out.cmd.v > 0.0
+    lateral = out.band[np.argmin(np.abs(out.band[:, 0] - obstacle[0])), 1]
+    assert abs(lateral) > obstacle[2] + cfg.footprint_half_width
+
+
+def test_two_obstacles_with_a_gap_give_distinct_homotopy_classes() -> None:
+    cfg = preset("sim-tuned", max_global_plan_lookahead_dist=6.0)
+    planner = TEBPlanner(cfg)
+    out = run(planner, grid((3.0, 1.6, 0.4), (3.0, -1.6, 0.4)), state(v=1.0), cycles=2)
+    assert out.status == "ok"
+    assert len(out.candidates) >= 2
+    sigs = [c.signature for c in out.candidates]
+    for i in range(len(sigs)):
+        for j in range(i + 1, len(sigs)):
+            assert not same_class(sigs[i], sigs[j])
+    # The candidates pass the obstacle pair at different lateral positions (left / through / right).
+    at = [c.band[np.argmin(np.abs(c.band[:, 0] - 3.0)), 1] for c in out.candidates]
+    assert max(at) - min(at) > 1.5
+
+
+def test_winding_signature_tells_left_from_right() -> None:
+    reps = np.array([[2.0, 0.0]])
+    left = np.array([[0.0, 0.0], [2.0, 1.0], [4.0, 0.0]])
+    right = np.array([[0.0, 0.0], [2.0, -1.0], [4.0, 0.0]])
+    other = np.array([[0.0, 0.0], [2.0, 2.0], [4.0, 0.0]])
+    sl, sr = winding_signature(left, reps), winding_signature(right, reps)
+    assert sl[0] == pytest.approx(-math.pi, abs=1e-6) and sr[0] == pytest.approx(math.pi, abs=1e-6)
+    assert not same_class(sl, sr)
+    assert same_class(sl, winding_signature(other, reps))
+
+
+def test_explore_paths_finds_left_right_and_through() -> None:
+    cm = grid((3.0, 1.8, 0.4), (3.0, -1.8, 0.4))
+    fld = build_obstacle_field(cm, (0.0, 0.0), 0.0, 9.0)
+    paths = explore_paths(
+        np.zeros(2),
+        np.array([6.0, 0.0]),
+        fld,
+        clearance=0.7,
+        keypoint_offset=1.2,
+        corridor_width=3.0,
+        max_obstacles=6,
+    )
+    assert len(paths) >= 3
+
+
+def test_blocked_corridor_gives_zero_command_and_reason() -> None:
+    cfg = preset("sim-tuned")
+    cm = grid(boxes=((-10.0, 10.0, 2.0, 2.6), (-10.0, 10.0, -2.6, -2.0), (2.0, 2.4, -10.0, 10.0)))
+    planner = TEBPlanner(cfg)
+    out = run(planner, cm, state(v=0.5), cycles=2)
+    assert out.status == "failed"
+    assert out.reason == "no_feasible_trajectory"
+    assert out.cmd.v == 0.0 and out.cmd.omega == 0.0 and out.cmd.reason == "no_feasible_trajectory"
+
+
+def test_selection_hysteresis_keeps_the_class_over_20_noisy_cycles() -> None:
+    cfg = preset("sim-tuned", max_global_plan_lookahead_dist=6.0)
+    cm = grid((3.0, 0.0, 0.4))
+    planner = TEBPlanner(cfg)
+    rng = np.random.default_rng(4)
+    sides = []
+    for _ in range(20):
+        st = state(y=float(rng.normal(0, 0.03)), yaw=float(rng.normal(0, 0.02)), v=1.0)
+        out = planner.step(st, straight_plan(), cm, t=0.0)
+        assert out.status == "ok"
+        assert len(out.candidates) >= 2
+        sides.append(np.sign(out.band[np.argmin(np.abs(out.band[:, 0] - 3.0)), 1]))
+    assert len(set(sides)) == 1
+
+
+def test_goal_reached_and_goal_unreachable() -> None:
+    planner = TEBPlanner(preset("sim-tuned"))
+    out = planner.step(state(x=8.5), straight_plan(9.0), grid(), t=0.0)
+    assert out.status == "goal_reached" and out.cmd.v == 0.0
+    out = planner.step(state(), np.zeros((0, 2)), grid(), t=0.0)
+    assert out.reason == "goal_unreachable" and out.cmd.v == 0.0
+    out = planner.step(state(x=-0.5), straight_plan(1.5), grid((1.5, 0.0, 0.5)), t=0.0)
+    assert out.reason == "goal_unreachable"
+
+
+def test_recovery_sequence_then_abort() -> None:
+    cfg = preset("sim-tuned", recovery_enabled=True, recovery_after_failures=2, recovery_stage_cycles=2)
+    # The wall is close enough that even the shrunk horizon (1 m) cannot be driven.
+    cm = grid(boxes=((-10.0, 10.0, 2.0, 2.6), (-10.0, 10.0, -2.6, -2.0), (1.5, 1.9, -10.0, 10.0)))
+    planner = TEBPlanner(cfg)
+    stages, cmds = [], []
+    for _ in range(16):
+        out = planner.step(state(v=0.0), straight_plan(), cm, t=0.0)
+        stages.append(out.recovery)
+        cmds.append((out.cmd.v, out.cmd.omega))
+    assert "shrink_horizon" in stages and "back_up" in stages
+    assert stages[-1] == "aborted" and out.status == "aborted" and out.reason == "no_feasible_trajectory"
+    assert any(v < 0 for v, _ in cmds)  # it backed up at some point (the space behind is free)
+    off = TEBPlanner(preset("sim-tuned"))
+    for _ in range(6):
+        out = off.step(state(), straight_plan(), cm, t=0.0)
+    assert out.status == "failed" and out.recovery == "none"
+
+
+def test_oscillation_detector() -> None:
+    cfg = preset("sim-tuned")
+    det = OscillationDetector(cfg)
+    flags = [det.update(0.01, 0.5 * (-1) ** k) for k in range(cfg.oscillation_window)]
+    assert flags[-1]
+    det.clear()
+    assert not any(det.update(1.0, 0.1) for _ in range(cfg.oscillation_window))
+
+
+def test_resize_keeps_gaps_near_dt_ref() -> None:
+    poses = np.column_stack([np.linspace(0, 6, 4), np.zeros(4), np.zeros(4)])
+    band = Band(poses=poses, dts=np.array([1.0, 0.9, 0.05]))
+    for _ in range(4):
+        resize_band(band, 0.3, 0.1, 3, 100)
+    assert np.all(band.dts <= 0.4 + 1e-9)
+    assert band.poses[0, 0] == 0.0 and band.poses[-1, 0] == 6.0
+
+
+def test_analytic_jacobian_matches_finite_differences() -> None:
+    cfg = preset("real-params", weight_shortest_path=1.0, weight_viapoint=2.0)
+    rng = np.random.default_rng(1)
+    cm = grid((2.0, 0.6, 0.5))
+    fld = build_obstacle_field(cm, (0.0, 0.0), 0.0, 8.0)
+    bands = []
+    for k in range(2):
+        n = 7 + k
+        xy = np.column_stack([np.linspace(0, 4, n), rng.normal(0, 0.3, n)])
+        th = rng.normal(0, 0.3, n)
+        bands.append(Band(poses=np.column_stack([xy, th]), dts=rng.uniform(0.2, 0.5, n - 1)))
+    X, batch = pack(bands, 0.7, 0.1, np.array([[1.0, 0.2], [3.0, -0.1]]), 0.3)
+    w = make_weights(cfg, 2.0)
+    blocks, _ = evaluate(X, batch, w, fld)
+    free = batch.free.reshape(X.shape)
+    h = 1e-6
+    for var in [(2, 0), (2, 1), (2, 2), (3, 3), (9, 1), (10, 2)]:
+        Xp, Xm = X.copy(), X.copy()
+        Xp[var] += h
+        Xm[var] -= h
+        bp, _ = evaluate(Xp, batch, w, fld)
+        bm, _ = evaluate(Xm, batch, w, fld)
+        col = 4 * var[0] + var[1]
+        assert free[var] == 1.0
+        for bl, blp, blm in zip(blocks, bp, bm, strict=True):
+            num = (blp.r - blm.r) / (2 * h)
+            W = bl.J.shape[2]
+            local = col - bl.start
+            inside = (local >= 0) & (local < W)
+            ana = np.zeros_like(bl.r)
+            ana[inside] = bl.J[inside, :, local[inside]]
+            assert np.allclose(ana, num, atol=1e-4 * max(1.0, float(np.abs(num).max()))), (var, bl.J.shape)
