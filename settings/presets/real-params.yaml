@@ -16,6 +16,15 @@ mapping:
   costmap:
     thresholds: [0.30]
 planning:
+  # Grid A* on the inflated global costmap (DESIGN.md section 3: unknown allowed, replanning at 1-5 Hz).
+  astar:
+    neutral_cost: 50.0
+    cost_factor: 0.8
+    allow_unknown: true
+    unknown_cost: 50.0
+    goal_tolerance: 1.0
+    path_resolution: 0.5
+    replan_rate_hz: 2.0
   teb:
     max_vel_x: 1.5
     max_vel_x_backwards: 0.0
