@@ -1,5 +1,11 @@
-"""Simulated pinhole camera: one Embree ray per pixel, Lambert shading with precomputed per-triangle colours,
-a procedural texture on natural surfaces, metric z-depth and a label image.
+"""Simulated pinhole camera: ray-cast z-depth and labels, Lambert shading with precomputed per-triangle
+colours, a procedural texture on natural surfaces.
+
+Rendering is coarse to fine: Embree traces every second pixel in each direction; a pixel whose neighbouring
+traced samples (2 or 4 of them) all hit the same triangle (or all miss) takes that triangle and its exact
+distance from the triangle's plane; only the remaining pixels (silhouettes, small triangles, image border)
+are traced. Depth stays exact on every surface; only objects narrower than two pixels between samples
+can be missed.
 
 Texture: blocky value noise (0.18 m cells plus 0.72 m cells, baked into one periodic 256 x 256 table indexed
 by (x + z, y - z) so vertical rock faces are textured too) so that corner detectors find features on terrain,
@@ -12,7 +18,7 @@ import numpy as np
 
 from stack.core import CameraFrame, CameraIntrinsics, Pose3D, SemanticClass
 from stack.sim.config import CameraConfig, GrassConfig
-from stack.sim.scene import Scene, rotate_directions
+from stack.sim.scene import Scene
 
 #: Base colour (RGB 0-1) per SemanticClass.
 ALBEDO = {
@@ -62,6 +68,9 @@ class CameraModel:
         self.intrinsics = CameraIntrinsics(cfg.width, cfg.height, cfg.fx, cfg.fy, cfg.cx, cfg.cy)
         self.directions, self.dz = pixel_directions(cfg)
         self._soa = np.ascontiguousarray(self.directions.T)
+        H, W = cfg.height, cfg.width
+        self._coarse = (np.arange(0, H, 2)[:, None] * W + np.arange(0, W, 2)[None, :]).ravel()
+        self._coarse_shape = ((H + 1) // 2, (W + 1) // 2)
         self._noise = _noise_table()
         self._colour = self._triangle_colours(scene)
         self._sky_row = scene.n_triangles  # the scene's sentinel row
@@ -86,11 +95,11 @@ class CameraModel:
         grass = np.asarray(ALBEDO[SemanticClass.GRASS]) * 255.0 * light
         return np.concatenate([colour, grass[None]]).astype(np.float32)
 
-    def _texture(self, p: np.ndarray) -> np.ndarray:
-        """Multiplicative texture factor (M,) float32 at surface points (M, 3)."""
+    def _texture(self, x: np.ndarray, y: np.ndarray, z: np.ndarray) -> np.ndarray:
+        """Multiplicative texture factor (M,) float32 at surface points (x, y, z each (M,))."""
         k = np.float32(1.0 / TEXTURE_CELL)
-        a = np.floor((p[:, 0] + p[:, 2]) * k).astype(np.int32)
-        b = np.floor((p[:, 1] - p[:, 2]) * k).astype(np.int32)
+        a = np.floor((x + z) * k).astype(np.int32)
+        b = np.floor((y - z) * k).astype(np.int32)
         a &= 255
         b &= 255
         b <<= 8
@@ -125,17 +134,60 @@ class CameraModel:
             out.append((np.arange(v0, v1 + 1)[:, None] * cfg.width + np.arange(u0, u1 + 1)[None, :]).ravel())
         return out
 
+    def _solid_image(self, scene: Scene, origin: np.ndarray, ws: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Solid hits (distance, triangle) of every pixel, coarse to fine (see the module docstring).
+
+        ``ws``: (3, H*W) float32 unit directions in odom."""
+        cfg = self.cfg
+        H, W = cfg.height, cfg.width
+        n = H * W
+        unknown = np.int32(-2)
+
+        def trace(idx: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+            d = np.ascontiguousarray(ws[:, idx].T)
+            o = np.empty_like(d)
+            o[:] = origin
+            return scene.solid_cast(o, d, cfg.max_range)
+
+        dist_c, tri_c = trace(self._coarse)
+        Tc = tri_c.reshape(self._coarse_shape)
+        tri = np.full((H, W), unknown, dtype=np.int32)
+        tri[0::2, 0::2] = Tc
+        hc, wc = Tc.shape
+        same_h = Tc[:, :-1] == Tc[:, 1:]
+        same_v = Tc[:-1, :] == Tc[1:, :]
+        tri[0::2, 1::2][:, : wc - 1] = np.where(same_h, Tc[:, :-1], unknown)
+        tri[1::2, 0::2][: hc - 1, :] = np.where(same_v, Tc[:-1, :], unknown)
+        same_d = same_h[:-1] & same_h[1:] & same_v[:, :-1]
+        tri[1::2, 1::2][: hc - 1, : wc - 1] = np.where(same_d, Tc[:-1, :-1], unknown)
+        tri = tri.ravel()
+        dist = np.full(n, np.inf, dtype=np.float32)
+        dist[self._coarse] = dist_c
+        traced = np.zeros(n, dtype=bool)
+        traced[self._coarse] = True
+        rest = np.flatnonzero(tri == unknown)
+        if len(rest):
+            dist[rest], tri[rest] = trace(rest)
+            traced[rest] = True
+        fill = np.flatnonzero(~traced & (tri >= 0))
+        if len(fill):
+            dist[fill] = scene.plane_distance(origin, ws[:, fill], tri[fill])
+        return dist, tri
+
     def render(
         self, scene: Scene, T_odom_optical: np.ndarray, t: float, rng: np.random.Generator
     ) -> CameraFrame:
         """RGB (H, W, 3) uint8, z-depth (H, W) float32 (inf = sky) and labels (H, W) uint8 of one frame."""
         cfg = self.cfg
-        origin = T_odom_optical[:3, 3]
-        dirs = rotate_directions(self._soa, T_odom_optical[:3, :3])
+        origin = T_odom_optical[:3, 3].astype(np.float32)
+        ws = T_odom_optical[:3, :3].astype(np.float32) @ self._soa  # (3, N) unit directions in odom
+        dist, tri = self._solid_image(scene, origin, ws)
         rate = self.grass.camera_opacity_per_m
-        hits = scene.cast(
+        hits = scene.finish(
+            dist,
+            tri,
             origin,
-            dirs,
+            ws.T,
             cfg.max_range,
             grass_rate=rate,
             rng=rng,
@@ -145,15 +197,13 @@ class CameraModel:
         rows = hits.triangle.copy()  # -1 = sky or grass
         rows[rows < 0] = self._sky_row
         rows[grass] = self._grass_row
-        idx = np.flatnonzero(np.take(self._textured, rows))
-        shade = np.ones(len(rows), dtype=np.float32)
-        if len(idx):
-            p = dirs[idx] * hits.distance[idx, None]
-            p += origin.astype(np.float32)
-            shade[idx] = self._texture(p)
+        # texture everywhere (cheaper than gathering the textured pixels), then keep it where it applies
+        with np.errstate(invalid="ignore", over="ignore"):
+            r = np.where(np.isfinite(hits.distance), hits.distance, np.float32(0.0))
+            p = [origin[i] + ws[i] * r for i in range(3)]
+            shade = np.where(np.take(self._textured, rows), self._texture(*p), np.float32(1.0))
         rgb = np.take(self._colour, rows, axis=0)
-        rgb *= shade[:, None]
-        np.clip(rgb, 0.0, 255.0, out=rgb)
+        rgb *= shade[:, None]  # stays in 0-255: textured albedos are <= 0.5 and the factor in [0, 2]
         h, w = cfg.height, cfg.width
         depth = (hits.distance * self.dz).reshape(h, w)
         return CameraFrame(

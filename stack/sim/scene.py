@@ -121,6 +121,11 @@ class Scene:
         self.tri_label = np.concatenate([*labels, [SemanticClass.NONE]]).astype(np.uint8)
         self.tri_obstacle = np.concatenate([*obstacles, [-1]]).astype(np.int32)
         self.tri_normal = np.concatenate([*normals, np.zeros((1, 3))]).astype(np.float32)
+        #: Triangle planes n . x = c as separate float32 columns (nx, ny, nz, c), for analytic re-hits.
+        plane_c = np.sum(self.tri_normal[:-1] * self.vertices[self.faces[:, 0]], axis=1)
+        self.tri_plane = tuple(
+            np.ascontiguousarray(a, dtype=np.float32) for a in (*self.tri_normal.T, np.r_[plane_c, 0.0])
+        )
         self._embree = EmbreeScene()
         self._mesh = TriangleMesh(self._embree, self.vertices, self.faces)
         self.grass = GrassVolumes.from_patches(
@@ -129,8 +134,12 @@ class Scene:
         self.build_seconds = time.perf_counter() - t0
         logger.debug("scene %s: %d triangles in %.3f s", world.name, len(self.faces), self.build_seconds)
 
-    def _run(self, origins: np.ndarray, dirs: np.ndarray, max_range: float) -> tuple[np.ndarray, np.ndarray]:
-        """Embree closest hits, split over the thread pool (embreex releases the GIL while tracing)."""
+    def solid_cast(
+        self, origins: np.ndarray, dirs: np.ndarray, max_range: float
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Closest triangle hits (no grass): ``(distance (N,) float32, inf = none; triangle (N,) int32, -1 =
+        none)`` for C-contiguous float32 ``origins`` and ``dirs`` (N, 3). Embree runs split over the thread
+        pool (embreex releases the GIL while tracing)."""
         n = len(dirs)
         tfar = np.full(n, max_range, dtype=np.float32)
         tri = np.empty(n, dtype=np.int32)
@@ -148,6 +157,18 @@ class Scene:
                 f.result()
         tfar[tri < 0] = np.inf
         return tfar, tri
+
+    def plane_distance(self, origin: np.ndarray, dirs_soa: np.ndarray, tri: np.ndarray) -> np.ndarray:
+        """Distance (M,) float32 along unit rays from ``origin`` (3,) with directions ``dirs_soa`` (3, M) to
+        the planes of triangles ``tri`` (M,) (which the rays are known to hit)."""
+        nx, ny, nz, c = (np.take(a, tri) for a in self.tri_plane)
+        o = np.asarray(origin, dtype=np.float32)
+        num = c - (nx * o[0] + ny * o[1] + nz * o[2])
+        den = nx * dirs_soa[0]
+        den += ny * dirs_soa[1]
+        den += nz * dirs_soa[2]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            return (num / den).astype(np.float32)
 
     @property
     def n_triangles(self) -> int:
@@ -181,14 +202,40 @@ class Scene:
             o_full[:] = o
         else:
             o_full = np.ascontiguousarray(o, dtype=np.float32)
-        dist, tri = self._run(o_full, d, max_range)
+        dist, tri = self.solid_cast(o_full, d, max_range)
+        return self.finish(
+            dist,
+            tri,
+            o if shared else o_full,
+            d,
+            max_range,
+            grass_rate=grass_rate,
+            rng=rng,
+            grass_rays=grass_rays,
+        )
+
+    def finish(
+        self,
+        dist: np.ndarray,
+        tri: np.ndarray,
+        origins: np.ndarray,
+        dirs: np.ndarray,
+        max_range: float,
+        *,
+        grass_rate: float = 0.0,
+        rng: np.random.Generator | None = None,
+        grass_rays: list[np.ndarray] | None = None,
+    ) -> RayHits:
+        """Add grass returns to solid hits (``solid_cast`` output, modified in place) and look up labels."""
+        n = len(dist)
+        shared = np.ndim(origins) == 1
         grass_index = np.full(n, -1, dtype=np.int32)
         if grass_rate > 0.0 and self.grass.count:
             limit = np.minimum(dist, np.float32(max_range))
             g_dist, grass_index = grass_returns(
                 self.grass,
-                o.astype(float) if shared else o_full,
-                d,
+                np.asarray(origins, dtype=float) if shared else origins,
+                dirs,
                 limit,
                 rate=grass_rate,
                 rng=rng if rng is not None else np.random.default_rng(0),

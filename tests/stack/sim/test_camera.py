@@ -70,3 +70,20 @@ def test_grass_is_seen_by_the_camera(world_factory) -> None:
     assert g.sum() > 5000
     d = frame.depth[g]
     assert d.min() > 3.0 - 0.9 and d.max() < 6.5 + 0.9  # from the entry face (x = 3.5) into the volume
+
+
+def test_coarse_to_fine_matches_a_full_per_pixel_cast() -> None:
+    from stack.worlds import load_world
+
+    sim = Simulator(load_world("medium"))
+    sim.reset(Pose2D(15.0, -5.0, -0.3))
+    frame = sim.camera_frame()
+    T = frame.sensor_pose.matrix()
+    cam = sim._camera
+    dirs = np.ascontiguousarray((cam.directions.astype(float) @ T[:3, :3].T).astype(np.float32))
+    full = sim.scene.cast(T[:3, 3], dirs, sim.config.camera.max_range)
+    labels = full.label.reshape(frame.labels.shape)
+    depth = (full.distance * cam.dz).reshape(frame.depth.shape)
+    assert np.mean(labels == frame.labels) > 0.999
+    same = (labels == frame.labels) & np.isfinite(depth)
+    np.testing.assert_allclose(frame.depth[same], depth[same], rtol=1e-3)
