@@ -1,0 +1,173 @@
+"""Running a list of episodes, in this process or in ``jobs`` single-threaded worker processes.
+
+Workers use the ``spawn`` start method and one thread each for every numerical library (OpenMP, MKL,
+OpenBLAS, torch, the simulator's ray casting), so ``--jobs 2`` on a 2-core machine neither oversubscribes
+nor changes any result. Results are returned in the order of ``specs`` whatever order they finish in.
+"""
+
+from __future__ import annotations
+
+import logging
+import multiprocessing as mp
+import os
+import traceback
+from collections.abc import Callable, Sequence
+from pathlib import Path
+
+from stack.bench import (
+    EpisodeHooks,
+    EpisodeResult,
+    EpisodeSpec,
+    OraclePath,
+    Protocol,
+    oracle_path,
+    run_episode,
+)
+from stack.worlds import World, load_world
+
+log = logging.getLogger(__name__)
+
+THREAD_VARS = ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS", "NUMEXPR_NUM_THREADS")
+
+_WORLDS: dict[str, World] = {}
+
+
+def _world(name: str) -> World:
+    if name not in _WORLDS:
+        _WORLDS[name] = load_world(name)
+    return _WORLDS[name]
+
+
+def references(specs: Sequence[EpisodeSpec]) -> dict[tuple[str, str], OraclePath]:
+    """The oracle path of every (world, goal) in ``specs`` (computed once, cached on disk)."""
+    out: dict[tuple[str, str], OraclePath] = {}
+    for s in specs:
+        key = (s.world, s.goal)
+        if key not in out:
+            w = _world(s.world)
+            if s.goal not in w.spec.goals:
+                raise ValueError(f"world {s.world!r} has no goal {s.goal!r} (goals: {list(w.spec.goals)})")
+            g = w.spec.goals[s.goal]
+            out[key] = oracle_path(w, (g.x, g.y))
+    return out
+
+
+def _single_thread() -> None:
+    for var in THREAD_VARS:
+        os.environ[var] = "1"
+    try:
+        import torch
+
+        torch.set_num_threads(1)
+        torch.set_num_interop_threads(1)
+    except (ImportError, RuntimeError):
+        pass
+
+
+def _init_worker(log_level: int) -> None:
+    _single_thread()
+    logging.basicConfig(
+        level=log_level, format="%(asctime)s %(levelname)s %(name)s[%(process)d]: %(message)s"
+    )
+
+
+def _error_result(spec: EpisodeSpec, ref: OraclePath, exc: BaseException) -> EpisodeResult:
+    g = _world(spec.world).spec.goals[spec.goal]
+    s = _world(spec.world).spec.start
+    return EpisodeResult(
+        config=spec.config,
+        label=spec.label,
+        world=spec.world,
+        goal=spec.goal,
+        run=spec.run,
+        seed=spec.seed,
+        goal_xy=(g.x, g.y),
+        start=(s.x, s.y, s.yaw),
+        outcome="error",
+        success=False,
+        reason=f"{type(exc).__name__}: {exc}"[:300],
+        obstacle_id=None,
+        path_length=0.0,
+        reference_length=round(ref.length, 4),
+        final_xy=(s.x, s.y),
+        final_distance=float("nan"),
+        t_end=0.0,
+        timeout_s=0.0,
+        spl=0.0,
+        spl_standard=0.0,
+        dr=0.0,
+        edge_mask=spec.edge_mask,
+        smoothing=spec.smoothing,
+    )
+
+
+Task = tuple[int, EpisodeSpec, OraclePath, Protocol, EpisodeHooks | None]
+
+
+def _run_one(task: Task) -> tuple[int, EpisodeResult]:
+    index, spec, ref, protocol, hooks = task
+    try:
+        world = _world(spec.world)
+        return index, run_episode(spec, protocol=protocol, world=world, reference=ref, hooks=hooks)
+    except Exception as exc:  # noqa: BLE001 - one broken run must not stop the benchmark
+        log.error("run %s failed: %s\n%s", spec, exc, traceback.format_exc())
+        return index, _error_result(spec, ref, exc)
+
+
+def _cost_estimate(spec: EpisodeSpec, ref: OraclePath) -> float:
+    """Relative cost for scheduling (longest first keeps both workers busy to the end)."""
+    return ref.length * (2.0 if spec.config.startswith("mono") else 1.0)
+
+
+def run_specs(
+    specs: Sequence[EpisodeSpec],
+    *,
+    protocol: Protocol | None = None,
+    jobs: int = 1,
+    on_result: Callable[[int, EpisodeResult], None] | None = None,
+    partial_path: Path | None = None,
+    hooks: EpisodeHooks | None = None,
+) -> list[EpisodeResult]:
+    """Run every spec; ``on_result(done_count, result)`` after each; ``partial_path`` receives the lines as
+    they finish (in finishing order) so an interrupted benchmark keeps what it did. ``hooks`` (picklable for
+    ``jobs > 1``) go to every episode (tests)."""
+    protocol = protocol or Protocol()
+    refs = references(specs)
+    tasks: list[Task] = [(k, s, refs[(s.world, s.goal)], protocol, hooks) for k, s in enumerate(specs)]
+    order = sorted(tasks, key=lambda t: -_cost_estimate(t[1], t[2]))
+    results: list[EpisodeResult | None] = [None] * len(tasks)
+    partial = partial_path.open("w") if partial_path is not None else None
+
+    def accept(done: int, index: int, result: EpisodeResult) -> None:
+        results[index] = result
+        if partial is not None:
+            partial.write(result.to_json() + "\n")
+            partial.flush()
+        if on_result is not None:
+            on_result(done, result)
+
+    try:
+        if jobs <= 1:
+            _single_thread()
+            for done, task in enumerate(order, 1):
+                accept(done, *_run_one(task))
+        else:
+            saved = {v: os.environ.get(v) for v in THREAD_VARS}
+            for v in THREAD_VARS:
+                os.environ[v] = "1"  # inherited by the spawned workers before they import numpy
+            try:
+                ctx = mp.get_context("spawn")
+                level = logging.getLogger().getEffectiveLevel()
+                with ctx.Pool(jobs, initializer=_init_worker, initargs=(level,), maxtasksperchild=20) as pool:
+                    for done, (index, result) in enumerate(pool.imap_unordered(_run_one, order), 1):
+                        accept(done, index, result)
+            finally:
+                for v, old in saved.items():
+                    if old is None:
+                        os.environ.pop(v, None)
+                    else:
+                        os.environ[v] = old
+    finally:
+        if partial is not None:
+            partial.close()
+    return [r for r in results if r is not None]

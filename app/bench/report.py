@@ -1,0 +1,221 @@
+"""``report.md``: Table I (SR / SPL / DR, ours beside the paper's), Table IV (ablation), reference lengths,
+failure reasons and timings, from the benchmark's records and summary."""
+
+from __future__ import annotations
+
+import math
+from collections import Counter, defaultdict
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+
+from app.bench.paper import REFERENCE_LENGTHS, TABLE_I_AVERAGE, TABLE_IV_SPL
+from stack.bench import EpisodeResult, OraclePath, polyline_length
+from stack.worlds import World
+
+
+def _fmt(v: float | None, digits: int = 2) -> str:
+    return "–" if v is None or (isinstance(v, float) and math.isnan(v)) else f"{v:.{digits}f}"
+
+
+def _triple(m: dict[str, Any] | None) -> str:
+    if not m:
+        return "–"
+    return f"{_fmt(m['sr'])} / {_fmt(m['spl'])} / {_fmt(m['dr'])}"
+
+
+def _paper_triple(config: str, goal: str) -> str:
+    p = TABLE_I_AVERAGE.get((config, goal))
+    return "–" if p is None else " / ".join(f"{v:.2f}" for v in p)
+
+
+def reference_table(
+    worlds: dict[str, World], refs: dict[tuple[str, str], OraclePath], goals: Sequence[str]
+) -> list[str]:
+    """Oracle l* beside the straight-line distance and the world file's hand-drawn polyline."""
+    lines = [
+        "| world | goal | oracle ℓ* (m) | straight line (m) | hand-drawn polyline (m) | paper's ℓ* (m) |",
+        "|---|---|---|---|---|---|",
+    ]
+    for (world, goal), ref in sorted(refs.items(), key=lambda kv: (list(worlds).index(kv[0][0]), kv[0][1])):
+        if goal not in goals:
+            continue
+        w = worlds[world]
+        g = w.spec.goals[goal]
+        s = w.spec.start
+        straight = math.hypot(g.x - s.x, g.y - s.y)
+        hand = w.spec.reference_paths.get(goal)
+        hand_s = "–"
+        if hand is not None:
+            hand_s = f"{polyline_length(np.asarray(hand.points)):.2f}" + (
+                "" if hand.reliable else " (unreliable)"
+            )
+        paper = REFERENCE_LENGTHS.get((w.name, goal))
+        lines.append(f"| {world} | {goal} | {ref.length:.2f} | {straight:.2f} | {hand_s} | {_fmt(paper)} |")
+    return lines
+
+
+def table_i(summary: dict[str, Any]) -> list[str]:
+    """Rows: goal x configuration; columns: each world, our average, the paper's average (SR / SPL / DR)."""
+    worlds, goals = summary["worlds"], summary["goals"]
+    cells = {(c["label"], c["world"], c["goal"]): c for c in summary["cells"]}
+    avg = {(c["label"], c["goal"]): c for c in summary["by_goal"]}
+    head = "| goal | configuration | " + " | ".join(worlds) + " | average (ours) | average (paper) |"
+    lines = [head, "|---|---|" + "---|" * (len(worlds) + 2)]
+    for goal in goals:
+        for label in summary["labels"]:
+            if (label, goal) not in avg:
+                continue
+            row = [_triple(cells.get((label, w, goal))) for w in worlds]
+            lines.append(
+                f"| {goal} | {label} | "
+                + " | ".join(row)
+                + f" | **{_triple(avg[(label, goal)])}** | {_paper_triple(label, goal)} |"
+            )
+    return lines
+
+
+def spl_standard_table(summary: dict[str, Any]) -> list[str]:
+    """The standard SPL (with max(ℓ̂, ℓ*)) averaged over worlds, beside the paper-style SPL."""
+    goals = summary["goals"]
+    avg = {(c["label"], c["goal"]): c for c in summary["by_goal"]}
+    lines = ["| configuration | " + " | ".join(goals) + " |", "|---|" + "---|" * len(goals)]
+    for label in summary["labels"]:
+        vals = []
+        for g in goals:
+            c = avg.get((label, g))
+            vals.append("–" if c is None else f"{_fmt(c['spl_standard'])} (paper-style {_fmt(c['spl'])})")
+        lines.append(f"| {label} | " + " | ".join(vals) + " |")
+    return lines
+
+
+def table_iv(results: Sequence[EpisodeResult], summary: dict[str, Any]) -> list[str] | None:
+    """Edge mask x smoothing, average SPL (mono), when all four variants ran."""
+    by_label = {c["label"]: c for c in summary["by_label"]}
+    variants: dict[tuple[bool, bool], str] = {}
+    for r in results:
+        if r.config.startswith("mono") and r.edge_mask is not None and r.smoothing is not None:
+            variants[(r.edge_mask, r.smoothing)] = r.label
+    if len(variants) < 4:
+        return None
+    lines = [
+        "| edge mask | smoothing | SPL (ours) | SR (ours) | standard SPL (ours) | SPL (paper) |",
+        "|---|---|---|---|---|---|",
+    ]
+    for key in ((False, False), (False, True), (True, False), (True, True)):
+        c = by_label[variants[key]]
+        lines.append(
+            f"| {'on' if key[0] else 'off'} | {'on' if key[1] else 'off'} "
+            f"| {_fmt(c['spl'])} | {_fmt(c['sr'])} "
+            f"| {_fmt(c['spl_standard'])} | {TABLE_IV_SPL[key]:.2f} |"
+        )
+    return lines
+
+
+def failure_classes(results: Sequence[EpisodeResult]) -> list[str]:
+    """Counts of failure kinds per configuration (reason with the obstacle id / numbers stripped)."""
+    counts: dict[str, Counter] = defaultdict(Counter)
+    for r in results:
+        if r.success:
+            continue
+        reason = r.reason
+        if r.outcome == "collision":
+            reason = "collision with " + (r.obstacle_id or "?").split("_")[0]
+        elif r.outcome == "abort":
+            reason = reason.split(":")[0].split("(")[0].strip() or "abort"
+        elif r.outcome == "timeout":
+            reason = "timeout"
+        counts[r.label][f"{r.outcome}: {reason}"] += 1
+    lines = ["| configuration | failure class | runs |", "|---|---|---|"]
+    for label in sorted(counts):
+        for k, n in counts[label].most_common():
+            lines.append(f"| {label} | {k} | {n} |")
+    return lines if len(lines) > 2 else ["No failures."]
+
+
+def failure_list(results: Sequence[EpisodeResult]) -> list[str]:
+    rows = [r for r in results if not r.success]
+    if not rows:
+        return ["No failures."]
+    lines = [
+        "| configuration | world | goal | run | seed | outcome | reason | final distance (m) | DR |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
+    for r in sorted(rows, key=lambda x: (x.label, x.world, x.goal, x.run)):
+        reason = r.reason.replace("|", "/")
+        lines.append(
+            f"| {r.label} | {r.world} | {r.goal} | {r.run} | {r.seed} | {r.outcome} | {reason} "
+            f"| {_fmt(r.final_distance)} | {_fmt(r.dr)} |"
+        )
+    return lines
+
+
+def timing_table(results: Sequence[EpisodeResult]) -> list[str]:
+    """Median wall seconds per episode and per stage, per configuration (this machine, per worker)."""
+    by: dict[str, list[EpisodeResult]] = defaultdict(list)
+    for r in results:
+        if r.wall:
+            by[r.label].append(r)
+    if not by:
+        return []
+    stages = sorted(
+        {k for r in results for k in r.wall if k.endswith("_s") and k not in ("setup_s", "total_s")}
+    )
+    head = "| configuration | runs | episode wall (s, median) | sim s / wall s | " + " | ".join(
+        s.removesuffix("_s") for s in stages
+    )
+    lines = [head + " |", "|---|---|---|---|" + "---|" * len(stages)]
+    for label, rs in sorted(by.items()):
+
+        def med(k: str, rs: list[EpisodeResult] = rs) -> float:
+            return float(np.median([r.wall.get(k, 0.0) for r in rs]))
+
+        lines.append(
+            f"| {label} | {len(rs)} | {med('total_s'):.1f} | {med('sim_per_wall'):.2f} | "
+            + " | ".join(f"{med(s):.1f}" for s in stages)
+            + " |"
+        )
+    return lines
+
+
+def write_report(
+    results: Sequence[EpisodeResult],
+    summary: dict[str, Any],
+    worlds: dict[str, World],
+    refs: dict[tuple[str, str], OraclePath],
+    *,
+    figures: Sequence[str] = (),
+    header: Sequence[str] = (),
+) -> str:
+    """The whole report as markdown text."""
+    out = ["# Benchmark report", ""]
+    out += list(header)
+    out += [
+        "",
+        "Metrics as in the paper: success = final position within 2 m of the goal (no collision); "
+        "SPL = (1/N) Σ S_i ℓ*/ℓ̂_i (no max, so a run that stops inside the 1 m goal tolerance before the "
+        "goal can score above 1); DR = 1 for a success, else the largest reference progress over the "
+        "robot's positions within δ = 2 m of the reference. ℓ* is our oracle's shortest collision-free path "
+        "for the robot (colliders grown by its 0.6 m inscribed radius), shorter than the paper's hand-drawn "
+        "paths, so our SPL is stricter than the paper's for the same driving.",
+        "",
+        "## Table I: SR / SPL / DR",
+        "",
+    ]
+    out += table_i(summary)
+    out += ["", "Standard SPL (ℓ*/max(ℓ̂, ℓ*)), average over worlds:", ""]
+    out += spl_standard_table(summary)
+    t4 = table_iv(results, summary)
+    if t4:
+        out += ["", "## Table IV: mono ablation (average SPL over every world and goal)", ""] + t4
+    out += ["", "## Reference paths", ""] + reference_table(worlds, refs, summary["goals"])
+    out += ["", "## Failures", "", "By class:", ""] + failure_classes(results)
+    out += ["", "Every failed run:", ""] + failure_list(results)
+    timing = timing_table(results)
+    if timing:
+        out += ["", "## Wall time on this machine (seconds per episode, median per worker)", ""] + timing
+    if figures:
+        out += ["", "## Trajectories", ""]
+        out += [f"![{f}]({f})" for f in figures]
+    return "\n".join(out) + "\n"

@@ -1,0 +1,110 @@
+"""A whole benchmark invocation: options -> episodes -> ``runs.jsonl``, ``summary.json``, ``report.md``,
+PNGs."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from app.bench.execute import _world, references, run_specs
+from app.bench.progress import ProgressBar
+from app.bench.report import write_report
+from stack.bench import ABLATION_VARIANTS, CONFIG_NAMES, EpisodeResult, Protocol, episode_specs, summarize
+
+RUNS_FILE = "runs.jsonl"
+
+
+@dataclass
+class BenchOptions:
+    """What to run (the CLI's options)."""
+
+    configs: list[str] = field(default_factory=lambda: list(CONFIG_NAMES))
+    edge_mask: bool | None = None
+    smoothing: bool | None = None
+    ablation: bool = False
+    ablation_only: bool = True  # with ablation: drop the configs that were not asked for explicitly
+    worlds: list[str] = field(default_factory=lambda: ["easy", "medium", "hard"])
+    goals: list[str] = field(default_factory=lambda: ["10m", "20m", "30m"])
+    runs: int = 10
+    seed: int = 0
+    jobs: int = 1
+    out: Path = Path("out/bench")
+    timeout_factor: float = 3.0
+    figures: bool = True
+    progress: bool = True
+
+
+def config_list(opts: BenchOptions) -> list[tuple[str, bool | None, bool | None]]:
+    """(configuration, edge mask, smoothing) of every configuration to run."""
+    out: list[tuple[str, bool | None, bool | None]] = []
+    for c in opts.configs:
+        if c not in CONFIG_NAMES:
+            raise ValueError(f"unknown configuration {c!r}; known: {', '.join(CONFIG_NAMES)}")
+        if c.startswith("mono"):
+            if not opts.ablation:
+                out.append((c, opts.edge_mask, opts.smoothing))
+        elif not (opts.ablation and opts.ablation_only):
+            out.append((c, None, None))
+    if opts.ablation:
+        out += [("mono-stcd", e, s) for e, s in ABLATION_VARIANTS]
+    return out
+
+
+def _git_commit() -> str:
+    try:
+        return subprocess.run(
+            ["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True, check=True, timeout=5
+        ).stdout.strip()
+    except (OSError, subprocess.SubprocessError):
+        return "unknown"
+
+
+def run_benchmark(opts: BenchOptions, *, command: str = "") -> dict:
+    """Run the benchmark and write its outputs under ``opts.out``; returns the summary (with ``wall_s``)."""
+    out = Path(opts.out)
+    out.mkdir(parents=True, exist_ok=True)
+    protocol = Protocol(timeout_factor=opts.timeout_factor)
+    specs = episode_specs(config_list(opts), opts.worlds, opts.goals, opts.runs, opts.seed)
+    refs = references(specs)
+    bar = ProgressBar(len(specs), enabled=opts.progress)
+    bar.update(0, f"{len(specs)} runs, {opts.jobs} job(s)")
+
+    def on_result(done: int, r: EpisodeResult) -> None:
+        verdict = "ok" if r.success else f"FAIL {r.outcome}"
+        bar.update(done, f"{r.label} {r.world} {r.goal} #{r.run}: {verdict}")
+
+    t0 = time.perf_counter()
+    results = run_specs(
+        specs, protocol=protocol, jobs=opts.jobs, on_result=on_result, partial_path=out / "runs.partial.jsonl"
+    )
+    wall_s = time.perf_counter() - t0
+    (out / RUNS_FILE).write_text("".join(r.to_json() + "\n" for r in results))
+    (out / "runs.partial.jsonl").unlink(missing_ok=True)
+    summary = summarize(results)
+    summary["references"] = [
+        {"world": w, "goal": g, "length": round(ref.length, 4), "points": ref.as_dict()["points"]}
+        for (w, g), ref in refs.items()
+    ]
+    summary["protocol"] = protocol.__dict__ | {"runs": opts.runs, "seed": opts.seed}
+    wall = {"total_s": round(wall_s, 1), "jobs": opts.jobs, "episodes": len(results)}
+    (out / "summary.json").write_text(json.dumps(summary | {"wall": wall}, indent=1, allow_nan=True) + "\n")
+
+    worlds = {w: _world(w) for w in opts.worlds}
+    figures: list[str] = []
+    if opts.figures:
+        from app.bench.figures import save_run_figures  # matplotlib only when drawing
+
+        figures = [p.name for p in save_run_figures(results, worlds, refs, out)]
+    header = [
+        f"Command: `{command or 'offroad-nav bench'}`  ",
+        f"Commit {_git_commit()}; {len(results)} runs ({opts.runs} per cell, base seed {opts.seed}); "
+        f"{opts.jobs} job(s); wall time {wall_s / 60:.1f} min. Runs use the stepped runner (simulated "
+        "time; stage rates and latencies from the paper's Jetson figures), so the numbers do not depend on "
+        "this machine's speed.",
+    ]
+    report = write_report(results, summary, worlds, refs, figures=figures, header=header)
+    (out / "report.md").write_text(report)
+    return summary | {"wall": wall}

@@ -1,0 +1,191 @@
+"""One benchmark run in the stepped runner (simulated time): build the stack, drive to the goal, score it.
+
+The run ends on the first of: the goal reached (the mission manager's goal tolerance, i.e. TEB's
+``xy_goal_tolerance``, met; the run then waits up to ``settle_s`` for the robot to stop), a collision
+(with the obstacle's id), a planner abort (too many failed replans or blocked bands, with the reason) or
+the timeout (3 x l* / 1 m/s + 30 s). Success is the paper's: final position within 2 m of the goal and no
+collision. Each run's seed drives the simulator's sensor noise, the mono stand-in's drift and the start
+jitter.
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from stack.bench.metrics import distance_ratio, is_success, polyline_length, spl_term
+from stack.bench.oracle import OracleConfig, OraclePath, oracle_path
+from stack.bench.protocol import EpisodeSpec, Protocol, stack_config, start_jitter
+from stack.bench.results import EpisodeResult
+from stack.worlds import World, load_world
+from stack.worlds.schema import StartPose
+
+log = logging.getLogger(__name__)
+
+GOAL_ID = "bench"
+
+
+@dataclass(frozen=True)
+class EpisodeHooks:
+    """Test and profiling hooks: ``sim_config`` for the simulator (default: one ray-casting thread),
+    ``ground_filter`` replacing CSF, ``params`` (dotted keys) applied on top of the configuration,
+    ``on_runner`` called with the runner before it starts."""
+
+    sim_config: Any = None
+    ground_filter: Any = None
+    params: dict[str, Any] | None = None
+    on_runner: Callable[[Any], None] | None = None
+
+
+def jittered_world(world: World, seed: int, protocol: Protocol) -> tuple[World, tuple[float, float, float]]:
+    """A copy of ``world`` whose start pose carries the run's jitter; returns it and the start (x, y, yaw)."""
+    dx, dy, dyaw = start_jitter(seed, protocol)
+    s = world.spec.start
+    start = StartPose(x=s.x + dx, y=s.y + dy, yaw=s.yaw + dyaw)
+    spec = world.spec.model_copy(update={"start": start})
+    return World(spec=spec, path=world.path, heights=world.heights), (start.x, start.y, start.yaw)
+
+
+def _time_steps(stage: Any, busy: dict[str, float]) -> None:
+    """Accumulate the wall time of ``stage.step`` into ``busy[stage.name]`` (where the time goes)."""
+    step = stage.step
+
+    def timed(inputs: Any, t: float) -> Any:
+        t0 = time.perf_counter()
+        try:
+            return step(inputs, t)
+        finally:
+            busy[stage.name] += time.perf_counter() - t0
+
+    stage.step = timed
+
+
+def _default_sim_config() -> Any:
+    from stack.sim import SimConfig
+
+    return SimConfig(threads=1)
+
+
+def run_episode(
+    spec: EpisodeSpec,
+    *,
+    protocol: Protocol | None = None,
+    world: World | None = None,
+    reference: OraclePath | None = None,
+    oracle_config: OracleConfig | None = None,
+    hooks: EpisodeHooks | None = None,
+) -> EpisodeResult:
+    """Run one episode (see the module docstring). ``world``/``reference``: pre-loaded to save time."""
+    from stack.config import apply_params
+    from stack.runtime import SetGoal, SteppedRunner, build_stages
+
+    protocol = protocol or Protocol()
+    hooks = hooks or EpisodeHooks()
+    w0 = time.perf_counter()
+    base = world if world is not None else load_world(spec.world)
+    if spec.goal not in base.spec.goals:
+        raise ValueError(f"world {base.name!r} has no goal {spec.goal!r} (goals: {list(base.spec.goals)})")
+    g = base.spec.goals[spec.goal]
+    goal_xy = (float(g.x), float(g.y))
+    ref = reference or oracle_path(base, goal_xy, config=oracle_config)
+    timeout = protocol.timeout_s(ref.length)
+    run_world, start = jittered_world(base, spec.seed, protocol)
+
+    cfg = stack_config(spec.config, base.name, edge_mask=spec.edge_mask, smoothing=spec.smoothing)
+    params = {"safety.goal_timeout_s": min(timeout + 60.0, 36000.0), **(hooks.params or {})}
+    cfg = apply_params(cfg, params)
+    sim_config = hooks.sim_config if hooks.sim_config is not None else _default_sim_config()
+    stages = build_stages(cfg, world=run_world, seed=spec.seed, sim_config=sim_config)
+    if hooks.ground_filter is not None:
+        for s in stages:
+            if s.name == "mapping":
+                s.ground_filter = hooks.ground_filter
+    busy = {s.name: 0.0 for s in stages}
+    for s in stages:
+        _time_steps(s, busy)
+    runner = SteppedRunner(stages, cfg, record_dt=protocol.record_dt)
+    if hooks.on_runner is not None:
+        hooks.on_runner(runner)
+    runner.submit("mission", SetGoal(GOAL_ID, goal_xy[0], goal_xy[1]))
+    w_setup = time.perf_counter() - w0
+
+    def ended(r: Any) -> bool:
+        if r.bus.latest("collision") is not None:
+            return True
+        goal = r.bus.latest("goal")
+        return goal is not None and goal.id == GOAL_ID and goal.state != "active"
+
+    result = runner.run_until(ended, t_max=timeout)
+    collision = runner.bus.latest("collision")
+    goal = runner.bus.latest("goal")
+    obstacle_id = None
+    if collision is not None:
+        outcome, obstacle_id = "collision", str(getattr(collision, "obstacle_id", collision))
+        reason = f"collision with {obstacle_id}"
+    elif goal is not None and goal.id == GOAL_ID and goal.state == "succeeded":
+        outcome, reason = "goal_reached", ""
+        # the command gate now holds zero velocity: let the robot come to rest (or collide while braking)
+
+        def stopped(r: Any) -> bool:
+            state = r.bus.latest("state")
+            return r.bus.latest("collision") is not None or (
+                state is not None and abs(state.v) < protocol.stop_speed
+            )
+
+        runner.run_for(protocol.settle_s, stopped)
+        collision = runner.bus.latest("collision")
+        if collision is not None:
+            outcome, obstacle_id = "collision", str(getattr(collision, "obstacle_id", collision))
+            reason = f"collision with {obstacle_id} while stopping"
+    elif goal is not None and goal.id == GOAL_ID and goal.state in ("aborted", "canceled"):
+        outcome, reason = "abort", goal.reason or goal.state
+    else:
+        outcome, reason = "timeout", f"no goal after {timeout:.0f} s"
+    traj = np.asarray(runner._traj, dtype=float).reshape(-1, 5)  # noqa: SLF001 - full run incl. settling
+    state = runner.bus.latest("state")
+    final = (float(state.pose.x), float(state.pose.y)) if state is not None else start[:2]
+    xy = traj[:, 1:3] if len(traj) else np.array([start[:2]])
+    if len(traj) == 0 or np.hypot(*(xy[-1] - np.asarray(final))) > 1e-9:
+        xy = np.vstack([xy, final])
+    driven = polyline_length(xy)
+    success = outcome != "collision" and is_success(final, goal_xy, protocol.success_radius)
+    errors = [f"{t:.2f}s {stage}: {msg}" for t, stage, msg in result.errors]
+    wall_total = time.perf_counter() - w0
+    return EpisodeResult(
+        config=spec.config,
+        label=spec.label,
+        world=spec.world,
+        goal=spec.goal,
+        run=spec.run,
+        seed=spec.seed,
+        goal_xy=goal_xy,
+        start=tuple(round(v, 6) for v in start),
+        outcome=outcome,
+        success=bool(success),
+        reason=reason,
+        obstacle_id=obstacle_id,
+        path_length=round(driven, 4),
+        reference_length=round(ref.length, 4),
+        final_xy=(round(final[0], 4), round(final[1], 4)),
+        final_distance=round(float(np.hypot(final[0] - goal_xy[0], final[1] - goal_xy[1])), 4),
+        t_end=round(runner.t, 4),
+        timeout_s=round(timeout, 3),
+        spl=round(spl_term(success, ref.length, driven), 6),
+        spl_standard=round(spl_term(success, ref.length, driven, clip=True), 6),
+        dr=round(distance_ratio(success, ref.points, xy, delta=protocol.dr_delta), 6),
+        edge_mask=spec.edge_mask,
+        smoothing=spec.smoothing,
+        stage_errors=errors[:20],
+        trajectory=[[round(r[0], 3), round(r[1], 3), round(r[2], 3)] for r in traj],
+        wall={
+            "setup_s": round(w_setup, 3),
+            "total_s": round(wall_total, 3),
+            "sim_per_wall": round(runner.t / max(wall_total, 1e-9), 3),
+            **{f"{name}_s": round(v, 3) for name, v in busy.items()},
+        },
+    )

@@ -1,0 +1,146 @@
+"""Benchmark records: one ``EpisodeResult`` per run (a JSONL line) and their summary per cell.
+
+A JSONL line holds everything that is deterministic for a seed; wall-clock measurements live under the
+single key ``wall`` so that determinism checks drop exactly that key.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections import defaultdict
+from collections.abc import Iterable
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any, Literal
+
+from stack.bench.metrics import CellMetrics, RunScore, aggregate, mean_metrics
+
+Outcome = Literal["goal_reached", "collision", "abort", "timeout", "error"]
+
+#: Key of the non-deterministic (wall-clock) fields of a record.
+WALL_KEY = "wall"
+
+
+@dataclass(frozen=True)
+class EpisodeResult:
+    """One benchmark run.
+
+    ``outcome``: how the run ended (``goal_reached``: the planner's goal tolerance was met and the robot
+    stopped); ``success``: the paper's criterion (final position within 2 m of the goal, no collision);
+    ``trajectory``: [[t, x, y], ...] every ``record_dt`` s (odom metres); ``path_length``: its length;
+    ``reference_length``: l* of the oracle path; ``spl`` / ``spl_standard`` / ``dr``: this run's terms.
+    """
+
+    config: str
+    label: str
+    world: str
+    goal: str
+    run: int
+    seed: int
+    goal_xy: tuple[float, float]
+    start: tuple[float, float, float]
+    outcome: Outcome
+    success: bool
+    reason: str
+    obstacle_id: str | None
+    path_length: float
+    reference_length: float
+    final_xy: tuple[float, float]
+    final_distance: float
+    t_end: float
+    timeout_s: float
+    spl: float
+    spl_standard: float
+    dr: float
+    edge_mask: bool | None = None
+    smoothing: bool | None = None
+    stage_errors: list[str] = field(default_factory=list)
+    trajectory: list[list[float]] = field(default_factory=list)
+    wall: dict[str, float] = field(default_factory=dict)
+
+    def score(self) -> RunScore:
+        return RunScore(self.success, self.path_length, self.reference_length, self.dr)
+
+    def to_json(self) -> str:
+        """One JSONL line (keys sorted, so equal records give equal lines)."""
+        return json.dumps(asdict(self), sort_keys=True, allow_nan=True)
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> EpisodeResult:
+        d = dict(data)
+        d["goal_xy"] = tuple(d["goal_xy"])
+        d["start"] = tuple(d["start"])
+        d["final_xy"] = tuple(d["final_xy"])
+        return cls(**d)
+
+
+def deterministic_line(line: str) -> str:
+    """A JSONL line without its wall-clock fields (for determinism checks)."""
+    data = json.loads(line)
+    data.pop(WALL_KEY, None)
+    return json.dumps(data, sort_keys=True)
+
+
+def read_jsonl(path: str | Path) -> list[EpisodeResult]:
+    """All records of a results file."""
+    out = []
+    for line in Path(path).read_text().splitlines():
+        if line.strip():
+            out.append(EpisodeResult.from_dict(json.loads(line)))
+    return out
+
+
+def _f(v: float) -> float | None:
+    return None if v is None or (isinstance(v, float) and math.isnan(v)) else round(float(v), 4)
+
+
+def _cell_dict(m: CellMetrics) -> dict[str, Any]:
+    return {k: (_f(v) if k != "n" else v) for k, v in m.as_dict().items()}
+
+
+def summarize(results: Iterable[EpisodeResult]) -> dict[str, Any]:
+    """Metrics per (label, world, goal), per (label, goal) averaged over worlds (the paper's Table I
+    averages), and per label averaged over every (world, goal) cell (Table IV's average SPL); outcome counts
+    and failure reasons per cell."""
+    cells: dict[tuple[str, str, str], list[EpisodeResult]] = defaultdict(list)
+    for r in results:
+        cells[(r.label, r.world, r.goal)].append(r)
+    per_cell: dict[tuple[str, str, str], CellMetrics] = {
+        k: aggregate(r.score() for r in sorted(v, key=lambda x: x.run)) for k, v in cells.items()
+    }
+    labels = sorted({k[0] for k in cells})
+    worlds = list(dict.fromkeys(k[1] for k in cells))
+    goals = list(dict.fromkeys(k[2] for k in cells))
+    out: dict[str, Any] = {"labels": labels, "worlds": worlds, "goals": goals, "cells": [], "by_goal": []}
+    for (label, world, goal), m in sorted(per_cell.items()):
+        runs = cells[(label, world, goal)]
+        outcomes: dict[str, int] = defaultdict(int)
+        for r in runs:
+            outcomes[r.outcome] += 1
+        failures = [
+            {"run": r.run, "seed": r.seed, "outcome": r.outcome, "reason": r.reason}
+            for r in sorted(runs, key=lambda x: x.run)
+            if not r.success
+        ]
+        out["cells"].append(
+            {
+                "label": label,
+                "world": world,
+                "goal": goal,
+                "reference_length": _f(runs[0].reference_length),
+                **_cell_dict(m),
+                "outcomes": dict(sorted(outcomes.items())),
+                "failures": failures,
+            }
+        )
+    for label in labels:
+        for goal in goals:
+            ms = [per_cell[(label, w, goal)] for w in worlds if (label, w, goal) in per_cell]
+            if ms:
+                out["by_goal"].append({"label": label, "goal": goal, **_cell_dict(mean_metrics(ms))})
+    out["by_label"] = [
+        {"label": label, **_cell_dict(mean_metrics(m for k, m in per_cell.items() if k[0] == label))}
+        for label in labels
+    ]
+    return out
