@@ -44,7 +44,7 @@ class Service:
             port=self.settings.port,
             log_level="warning",
             lifespan="on",
-            ws="websockets",
+            ws="websockets-sansio",
             timeout_graceful_shutdown=3,
         )
         self.server = uvicorn.Server(config)

@@ -117,7 +117,7 @@ class Viewer:
         )
         self.h["goal"] = s.add_icosphere("/goal", radius=0.4, color=(250, 200, 0), visible=False)
 
-        @s.on_pointer_event("click")
+        @s.on_click()
         def _(event) -> None:
             self._click(np.asarray(event.ray_origin, float), np.asarray(event.ray_direction, float))
 

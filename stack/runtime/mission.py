@@ -164,6 +164,9 @@ class MissionManager:
         if direct <= g.tolerance:
             g = self._finish(g, "succeeded", t, "")
             g = replace(g, distance_remaining=round(direct, 3), eta_s=0.0)
+        elif local_plan is not None and local_plan.goal_id == g.id and local_plan.status == "aborted":
+            why = getattr(local_plan.plan, "reason", "") or "local planner gave up"
+            g = self._finish(g, "aborted", t, why)
         elif collision is not None:
             g = self._finish(
                 g, "aborted", t, f"collision with {getattr(collision, 'obstacle_id', collision)}"

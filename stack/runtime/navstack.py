@@ -300,7 +300,9 @@ class NavStack:
                 "depth_model": perception.get("depth_model", self.depth_model_name),
                 "stages": stages,
                 "robot": robot,
-                "command": None if cmd is None else {"v": cmd.v, "omega": cmd.omega, "reason": cmd.reason},
+                "command": None
+                if cmd is None
+                else {"t": cmd.t, "v": cmd.v, "omega": cmd.omega, "reason": cmd.reason},
                 "goal": goal,
                 "inputs": inputs,
                 "collision": collision,

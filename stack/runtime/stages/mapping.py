@@ -22,6 +22,8 @@ class MappingStage(Stage):
         self.ground_filter = ground_filter
         self.pipeline = None
         self.last_timings: dict[str, float] = {}
+        self.last_map_version: int | None = None
+        self.last_csf: dict[str, Any] = {}
 
     def rate_hz(self) -> float:
         r = self.config.runner
@@ -79,8 +81,15 @@ class MappingStage(Stage):
             return None
         output = self.pipeline.update(cloud, state.pose)
         self.last_timings = dict(getattr(output, "timings", {}) or {})
-        snap = MapSnapshot(t, output, self.params(), self.config_version, getattr(cloud, "source", "lidar"))
+        params = self.params()
+        snap = MapSnapshot(t, output, params, self.config_version, getattr(cloud, "source", "lidar"))
+        self.last_map_version = self.config_version
+        self.last_csf = {k: v for k, v in params.items() if k.startswith("ground.csf.")}
         return {"map": snap}
 
     def info(self) -> dict[str, Any]:
-        return {"timings_ms": {k: round(v, 2) for k, v in self.last_timings.items()}}
+        return {
+            "timings_ms": {k: round(v, 2) for k, v in self.last_timings.items()},
+            "map_config_version": self.last_map_version,
+            "map_csf": self.last_csf,
+        }
