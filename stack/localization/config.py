@@ -103,7 +103,12 @@ class NavSatConfig(BaseModel):
     model_config = ConfigDict(extra="forbid")
 
     datum: tuple[float, float, float] | None = Field(
-        None, description="(lat deg, lon deg, alt m) of the ENU origin; None = the first fix"
+        None,
+        description="(lat deg, lon deg, alt m) of the world frame's origin (as robot_localization's datum); "
+        "None = align the world frame from the first fix and the heading then",
+    )
+    datum_yaw: float = Field(
+        0.0, ge=-np.pi, le=np.pi, description="with a datum: world +x heading (rad from east)"
     )
     yaw_source: Literal["imu", "filter"] = Field(
         "imu",

@@ -33,8 +33,14 @@ class NavSatTransform:
         self, fix: GnssFix, world_position: np.ndarray, world_yaw: float, heading_enu: float
     ) -> None:
         """Fix the transform from the first fix, the robot's world position/yaw then and its ENU heading (rad,
-        CCW from east; declination and yaw offset are added here)."""
-        datum = self.config.datum or (fix.latitude, fix.longitude, fix.altitude)
+        CCW from east; declination and yaw offset are added here). With a configured datum the world frame is
+        ENU at the datum (rotated by ``datum_yaw``) and the arguments other than ``fix`` are unused."""
+        if self.config.datum is not None:  # the world frame is anchored at the datum: no alignment needed
+            self.plane = LocalTangentPlane(*self.config.datum)
+            self.R_world_enu = rot_z(-self.config.datum_yaw)
+            self.t_world_enu = np.zeros(3)
+            return
+        datum = (fix.latitude, fix.longitude, fix.altitude)
         self.plane = LocalTangentPlane(*datum)
         heading = heading_enu + self.config.magnetic_declination + self.config.yaw_offset
         self.R_world_enu = rot_z(float(wrap_angle(world_yaw - heading)))

@@ -10,7 +10,8 @@ from pathlib import Path
 from rosbags.highlevel import AnyReader
 
 from stack.core import CameraFrame, CameraIntrinsics, LidarScan
-from stack.localization.measurements import GnssFix, ImuMeasurement, OdometryMeasurement
+from stack.localization import EKF, EKFConfig, FilterState, run_filter
+from stack.localization.measurements import GnssFix, ImuMeasurement, Measurement, OdometryMeasurement
 from stack.replay.convert import (
     image_to_frame,
     imu_from_ros,
@@ -90,3 +91,36 @@ class BagReplay:
                 else:
                     item = image_to_frame(msg, intrinsics.get(msg.header.frame_id))
                 yield ReplayMessage(t_ns * 1e-9, conn.topic, item)
+
+
+@dataclass(frozen=True)
+class ReplayRun:
+    """Result of :func:`replay_through_ekf`: the 30 Hz (config rate) track, the filter and the raw fixes."""
+
+    track: list[FilterState]
+    ekf: EKF
+    fixes: list[GnssFix]
+
+
+def replay_through_ekf(path: str | Path, config: EKFConfig) -> ReplayRun:
+    """Replay a recording through a fresh :class:`EKF`: each configured sensor reads its ``topic``; GNSS
+    fixes on any NavSatFix topic are also returned (for plots and checks)."""
+    topic_to_sensor = {s.topic: name for name, s in config.sensors.items() if s.topic}
+    if not topic_to_sensor:
+        raise ValueError("no sensor of the EKF config names a topic")
+    replay = BagReplay(path)
+    types = replay.topic_types()
+    fix_topics = {t for t, ty in types.items() if ty == "sensor_msgs/msg/NavSatFix"}
+    replay.topics = sorted(set(topic_to_sensor) | fix_topics)
+    fixes: list[GnssFix] = []
+
+    def stream() -> Iterator[tuple[float, str, Measurement]]:
+        for m in replay:
+            if isinstance(m.item, GnssFix):
+                fixes.append(m.item)
+            if m.topic in topic_to_sensor:
+                yield m.arrival, topic_to_sensor[m.topic], m.item
+
+    ekf = EKF(config)
+    track = run_filter(stream(), ekf)
+    return ReplayRun(track, ekf, fixes)
