@@ -97,7 +97,14 @@ def run_episode(
     run_world, start = jittered_world(base, spec.seed, protocol)
 
     cfg = stack_config(spec.config, base.name, edge_mask=spec.edge_mask, smoothing=spec.smoothing)
-    params = {"safety.goal_timeout_s": min(timeout + 60.0, 36000.0), **(hooks.params or {})}
+    params = {
+        "safety.goal_timeout_s": min(timeout + 60.0, 36000.0),
+        # TEB stops optimising at a wall-clock budget: in simulated time that would make the outcome depend
+        # on this machine's speed and load. Its iteration counts bound the work; the runner's planning
+        # latency models the robot's compute time.
+        "planning.teb.max_planning_time": 5.0,
+        **(hooks.params or {}),
+    }
     cfg = apply_params(cfg, params)
     sim_config = hooks.sim_config if hooks.sim_config is not None else _default_sim_config()
     stages = build_stages(cfg, world=run_world, seed=spec.seed, sim_config=sim_config)
