@@ -37,31 +37,35 @@ def _build_seconds(name: str, repeats: int) -> float:
     return median(out)
 
 
-def _timed_sensor(sim: Simulator, render, repeats: int) -> list[float]:
-    """Milliseconds of ``render()`` at ``repeats`` successive poses (the robot moves, untimed, in between)."""
+def _timed_sensor(sim: Simulator, render, repeats: int) -> tuple[list[float], list[float]]:
+    """Wall and process-CPU milliseconds of ``render()`` at ``repeats`` successive poses (the robot moves,
+    untimed, in between). CPU time sums the ray-casting threads; it is the steadier figure on a busy host."""
     sim.reset()
     for _ in range(2):
         render()
-    out = []
+    wall, cpu = [], []
     for _ in range(repeats):
         sim.step(1.0, 0.1, 0.1)
-        t0 = time.perf_counter()
+        c0, t0 = time.process_time(), time.perf_counter()
         render()
-        out.append((time.perf_counter() - t0) * 1000.0)
-    return out
+        wall.append((time.perf_counter() - t0) * 1000.0)
+        cpu.append((time.process_time() - c0) * 1000.0)
+    return wall, cpu
 
 
 def _world(name: str, repeats: int) -> dict:
     sim = Simulator(load_world(name))
-    lidar = _timed_sensor(sim, sim.lidar_scan, repeats)
+    lidar, lidar_cpu = _timed_sensor(sim, sim.lidar_scan, repeats)
     points = len(sim.lidar_scan().points)
-    camera = _timed_sensor(sim, sim.camera_frame, repeats)
+    camera, camera_cpu = _timed_sensor(sim, sim.camera_frame, repeats)
     sim.reset()
     steps = time_ms(lambda: sim.step(1.0, 0.1, 0.1), repeats=repeats)
     return {
         "lidar_scan_ms": median(lidar),
         "camera_frame_ms": median(camera),
         "world_build_s": _build_seconds(name, repeats),
+        "lidar_scan_cpu_ms": median(lidar_cpu),
+        "camera_frame_cpu_ms": median(camera_cpu),
         "robot_step_ms": median(steps),
         "lidar_points": points,
         "triangles": sim.scene.n_triangles,
@@ -81,15 +85,16 @@ def run(args: argparse.Namespace) -> dict:
 
 
 def format_text(result: dict) -> str:
-    lines = [f"simulator (medians; targets on the {result['reference_world']} world)"]
+    lines = [f"simulator (medians; targets on the {result['reference_world']} world; cpu = process CPU time)"]
     lines.append(
-        f"{'world':>8} {'lidar ms':>9} {'camera ms':>10} {'build s':>8} "
+        f"{'world':>8} {'lidar ms':>9} {'(cpu)':>6} {'camera ms':>10} {'(cpu)':>6} {'build s':>8} "
         f"{'step ms':>8} {'points':>7} {'tris':>7}"
     )
     for name, w in result["worlds"].items():
         lines.append(
-            f"{name:>8} {w['lidar_scan_ms']:9.1f} {w['camera_frame_ms']:10.1f} {w['world_build_s']:8.3f} "
-            f"{w['robot_step_ms']:8.2f} {w['lidar_points']:7d} {w['triangles']:7d}"
+            f"{name:>8} {w['lidar_scan_ms']:9.1f} {w['lidar_scan_cpu_ms']:6.1f} {w['camera_frame_ms']:10.1f} "
+            f"{w['camera_frame_cpu_ms']:6.1f} {w['world_build_s']:8.3f} {w['robot_step_ms']:8.2f} "
+            f"{w['lidar_points']:7d} {w['triangles']:7d}"
         )
     for key, target in result["targets"].items():
         value = result[key]

@@ -79,9 +79,11 @@ def terrain_pose(world: World, x: float, y: float, yaw: float, cfg: RobotConfig)
     for _ in range(2):
         xy = centre + offsets @ heading.T
         h = np.asarray(world.ground_height(xy[:, 0], xy[:, 1]), dtype=float)
-        # plane h = a + b*u + c*v in the heading frame (u forward, v left), least squares on 4 wheels
-        A = np.c_[np.ones(4), offsets]
-        a, b, cc = np.linalg.lstsq(A, h, rcond=None)[0]
+        # least-squares plane h = a + b*u + c*v in the heading frame (u forward, v left) through the 4 wheels
+        # (FL, FR, RL, RR at u = +-wheel_x, v = +-wheel_y): closed form of the normal equations
+        a = 0.25 * float(h.sum())
+        b = (h[0] + h[1] - h[2] - h[3]) / (4.0 * cfg.wheel_x)
+        cc = (h[0] - h[1] + h[2] - h[3]) / (4.0 * cfg.wheel_y)
         pitch = float(np.arctan(-b))
         roll = float(np.arcsin(cc / np.sqrt(1.0 + b * b + cc * cc)))
         n_body = np.array([np.sin(pitch) * np.cos(roll), -np.sin(roll), np.cos(pitch) * np.cos(roll)])

@@ -7,6 +7,7 @@ entry at the end so that Embree's miss id ``-1`` indexes "nothing" without a bra
 from __future__ import annotations
 
 import logging
+import threading
 import time
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
@@ -51,6 +52,20 @@ class RayHits:
     grass_index: np.ndarray
 
 
+_POOLS: dict[int, ThreadPoolExecutor] = {}
+_POOLS_LOCK = threading.Lock()
+
+
+def _pool(threads: int) -> ThreadPoolExecutor | None:
+    """A process-wide pool per thread count (scenes share it, so building many scenes leaks no threads)."""
+    if threads <= 1:
+        return None
+    with _POOLS_LOCK:
+        if threads not in _POOLS:
+            _POOLS[threads] = ThreadPoolExecutor(threads, thread_name_prefix="embree")
+        return _POOLS[threads]
+
+
 def rotate_directions(soa: np.ndarray, R: np.ndarray) -> np.ndarray:
     """Rotate directions stored as (3, N) float32 by R (3x3) into a C-contiguous (N, 3) float32 array.
 
@@ -83,7 +98,7 @@ class Scene:
     def __init__(self, world: World, grass: GrassConfig | None = None, *, threads: int = 2) -> None:
         t0 = time.perf_counter()
         self.threads = max(1, int(threads))
-        self._pool = ThreadPoolExecutor(self.threads, "embree") if self.threads > 1 else None
+        self._pool = _pool(self.threads)
         self.world = world
         grass = grass or GrassConfig()
         parts: list[tuple[np.ndarray, np.ndarray, int, int, bool]] = []  # v, f, label, obstacle index, up
@@ -149,7 +164,8 @@ class Scene:
             tri[a:b] = res["primID"]
             tfar[a:b] = res["tfar"]
 
-        bounds = np.linspace(0, n, self.threads + 1).astype(int)
+        # several chunks per thread balance the load (e.g. the sky half of an image is cheaper than the rest)
+        bounds = np.linspace(0, n, 4 * self.threads + 1).astype(int)
         if self._pool is None or n < 4096:
             work(0, n)
         else:
