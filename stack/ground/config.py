@@ -1,0 +1,88 @@
+"""Configuration of the cloth simulation filter (field names follow the presets' ``ground.csf`` section)."""
+
+from __future__ import annotations
+
+from typing import Literal
+
+from pydantic import BaseModel, ConfigDict, Field
+
+# The authors' rigidness tables (CSF ``Particle.h``): fraction of the height gap a particle moves per
+# constraint, with the other end pinned (single) or movable too (double). Entry k is the closed form of
+# k repeated 0.3 moves: single = 1 - 0.7**k, double = 0.5 * (1 - 0.4**k).
+SINGLE_MOVE: tuple[float, ...] = (
+    0.0, 0.3, 0.51, 0.657, 0.7599, 0.83193, 0.88235, 0.91765, 0.94235, 0.95965, 0.97175, 0.98023,
+    0.98616, 0.99031, 0.99322,
+)  # fmt: skip
+DOUBLE_MOVE: tuple[float, ...] = (
+    0.0, 0.3, 0.42, 0.468, 0.4872, 0.4949, 0.498, 0.4992, 0.4997, 0.4999, 0.4999, 0.5, 0.5, 0.5, 0.5,
+)  # fmt: skip
+MAX_RIGIDNESS = len(SINGLE_MOVE) - 1
+
+
+class CSFConfig(BaseModel):
+    """Parameters of :func:`stack.ground.cloth_simulation_filter` (Zhang et al. 2016, the authors' code)."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    cloth_resolution: float = Field(
+        0.5, ge=0.02, le=10.0, description="cloth particle spacing in metres (grid cell size)"
+    )
+    rigidness: int = Field(
+        3,
+        ge=1,
+        le=MAX_RIGIDNESS,
+        description="index into the authors' spring-displacement tables: 1 soft (follows relief), "
+        "3 stiff (bridges it), up to 14 (the table's end)",
+    )
+    time_step: float = Field(0.65, gt=0.0, le=2.0, description="simulation time step (dimensionless)")
+    iterations: int = Field(100, ge=1, le=2000, description="maximum number of simulation iterations")
+    class_threshold: float = Field(
+        0.05, gt=0.0, le=5.0, description="a point is ground when |z - cloth z| is below this, metres"
+    )
+    slope_smooth: bool = Field(
+        False, description="the authors' bSloopSmooth post-processing: pin movable cloth regions on slopes"
+    )
+    slope_smooth_step: float = Field(
+        0.3,
+        gt=0.0,
+        le=5.0,
+        description="height step in metres below which slope smoothing joins two neighbouring particles "
+        "(hard-coded 0.3 in the reference)",
+    )
+    stop_threshold: float = Field(
+        0.005,
+        ge=0.0,
+        le=1.0,
+        description="early stop once the largest displacement of a movable particle in one iteration is "
+        "non-zero and below this, metres (the reference's 0.005)",
+    )
+    gravity_scaling: Literal["reference", "paper"] = Field(
+        "reference",
+        description="per-iteration gravity displacement: 'reference' = 0.2 * time_step**4, what the released "
+        "CSF computes (with time_step 0.3 that is 0.0016 m, below stop_threshold: the cloth stops after one "
+        "iteration as a flat sheet under the lowest point); 'paper' = 0.2 * time_step**2",
+    )
+    warm_start: bool = Field(
+        True,
+        description="start from the previous frame's cloth when the caller passes one (fewer iterations); "
+        "False ignores it and always starts cold as the reference does",
+    )
+    warm_start_margin: float = Field(
+        0.3,
+        ge=0.0,
+        le=10.0,
+        description="a warm-started particle starts this far below the previous cloth, metres, so it rises "
+        "onto the new terrain instead of being pinned above it",
+    )
+    max_particles: int = Field(
+        20_000_000,
+        ge=16,
+        le=200_000_000,
+        description="refuse clouds whose bounding box needs more cloth particles than this (crop first)",
+    )
+
+    @property
+    def gravity_displacement(self) -> float:
+        """Displacement added per iteration by gravity (0.2 as in the authors' code), metres."""
+        power = 4 if self.gravity_scaling == "reference" else 2
+        return 0.2 * self.time_step**power
