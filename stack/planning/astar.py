@@ -4,11 +4,10 @@ Moving into a cell costs ``step_length * (neutral_cost + cost_factor * cell_cost
 planners do; inscribed (253) and lethal (254) cells are impassable, unknown (255) cells cost
 ``unknown_cost`` when ``allow_unknown``. Diagonal moves never cut the corner of an impassable cell.
 
-Speed without compiled code: the grid is flattened (one border of impassable cells so neighbours need
-no bounds checks), costs and the octile heuristic are precomputed with numpy and the inner loop runs on
-plain Python lists with ``heapq``. A tiny tie-breaking weight on the heuristic (``tie_breaking``) makes the
-search expand roughly the cells of one optimal path in open terrain; the returned cost is within a factor
-``1 + tie_breaking`` of the optimum.
+The search (:func:`astar_grid`) is exact A* run in compiled code: scipy's Dijkstra on A*'s reduced edge
+costs inside an octile ellipse around start and goal (:mod:`stack.planning.grid_search`), so the returned
+cost is the optimum of the full grid. :func:`astar_grid_python` is the former pure-Python heap A* on the same
+graph, kept as an independent cross-check.
 """
 
 from __future__ import annotations
@@ -22,6 +21,7 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
 from stack.core.messages import INSCRIBED, LETHAL, UNKNOWN, Costmap
+from stack.planning.grid_search import reduced_cost_astar
 from stack.planning.smoothing import smooth_path
 
 log = logging.getLogger(__name__)
@@ -53,7 +53,10 @@ class AStarConfig(BaseModel):
         description="m; an impassable goal is moved to the nearest free cell within this",
     )
     tie_breaking: float = Field(
-        1e-3, ge=0.0, le=0.1, description="heuristic inflation (cost stays within 1 + this of the optimum)"
+        1e-3,
+        ge=0.0,
+        le=0.1,
+        description="heuristic inflation of astar_grid_python (the planner's exact search needs none)",
     )
     start_escape_radius: float = Field(
         1.5,
@@ -66,10 +69,10 @@ class AStarConfig(BaseModel):
         0.15, gt=0.0, le=2.0, description="m; spacing of the returned (smoothed, resampled) path points"
     )
     search_margin: float = Field(
-        6.0,
+        3.0,
         ge=0.0,
         le=100.0,
-        description="m; first search window around start and goal (whole map if needed)",
+        description="m; detour the first search ellipse admits (it grows x4 until it holds a path)",
     )
     replan_rate_hz: float = Field(2.0, ge=1.0, le=5.0, description="periodic replanning rate (paper: 1-5 Hz)")
     max_expansions: int = Field(
@@ -135,11 +138,33 @@ def astar_grid(
     *,
     tie_breaking: float = 0.0,
     max_expansions: int = 10_000_000,
+    search_margin_cells: float = 20.0,
 ) -> tuple[list[tuple[int, int]] | None, float, int]:
     """A* over an (ny, nx) per-cell entry cost grid (``inf`` = impassable), 8-connected, no corner cutting.
 
-    Returns (cells from start to goal or None, path cost, number of expanded cells). The start cell itself
-    may be impassable (the robot is already there).
+    Returns (cells from start to goal or None, path cost, number of settled cells). The start cell itself
+    may be impassable (the robot is already there). Runs the exact compiled search of
+    :mod:`stack.planning.grid_search` (the optimum, so ``tie_breaking`` is not needed; it is kept for
+    :func:`astar_grid_python`'s signature); ``search_margin_cells``: detour (cells) of the first ellipse.
+    """
+    del tie_breaking  # exact search: no heuristic inflation needed
+    return reduced_cost_astar(
+        cost, start, goal, first_excess_cells=search_margin_cells, max_settled=max_expansions
+    )
+
+
+def astar_grid_python(
+    cost: np.ndarray,
+    start: tuple[int, int],
+    goal: tuple[int, int],
+    *,
+    tie_breaking: float = 0.0,
+    max_expansions: int = 10_000_000,
+) -> tuple[list[tuple[int, int]] | None, float, int]:
+    """Pure-Python heap A* on the same graph as :func:`astar_grid` (independent cross-check, slower).
+
+    The octile heuristic is inflated by ``1 + tie_breaking`` (cost within that factor of the optimum).
+    Returns (cells or None, path cost, number of expanded cells).
     """
     ny, nx = cost.shape
     w = nx + 2
@@ -281,32 +306,11 @@ class AStarPlanner:
     def _search(
         self, cost: np.ndarray, s: tuple[int, int], g: tuple[int, int], res: float
     ) -> tuple[list[tuple[int, int]] | None, float, int]:
-        """A* first inside a window around start and goal (``search_margin``), then on the whole grid when the
-        window holds no path or the path touches the window's border (it may have been cut short)."""
+        """Exact search; the first ellipse admits a ``search_margin`` detour, grown until it holds a path."""
         cfg = self.config
-        ny, nx = cost.shape
-        m = int(math.ceil(max(cfg.search_margin, 0.3 * res * math.hypot(s[0] - g[0], s[1] - g[1])) / res))
-        ilo, ihi = max(0, min(s[0], g[0]) - m), min(ny, max(s[0], g[0]) + m + 1)
-        jlo, jhi = max(0, min(s[1], g[1]) - m), min(nx, max(s[1], g[1]) + m + 1)
-        if (ihi - ilo) * (jhi - jlo) < 0.8 * ny * nx:
-            cells, total, expanded = astar_grid(
-                cost[ilo:ihi, jlo:jhi],
-                (s[0] - ilo, s[1] - jlo),
-                (g[0] - ilo, g[1] - jlo),
-                tie_breaking=cfg.tie_breaking,
-                max_expansions=cfg.max_expansions,
-            )
-            if cells is not None:
-                arr = np.asarray(cells)
-                on_border = (
-                    (ilo > 0 and arr[:, 0].min() == 0)
-                    or (ihi < ny and arr[:, 0].max() == ihi - ilo - 1)
-                    or (jlo > 0 and arr[:, 1].min() == 0)
-                    or (jhi < nx and arr[:, 1].max() == jhi - jlo - 1)
-                )
-                if not on_border:
-                    return [(i + ilo, j + jlo) for i, j in cells], total, expanded
-        return astar_grid(cost, s, g, tie_breaking=cfg.tie_breaking, max_expansions=cfg.max_expansions)
+        return astar_grid(
+            cost, s, g, max_expansions=cfg.max_expansions, search_margin_cells=cfg.search_margin / res
+        )
 
     def _open_start(self, cost: np.ndarray, data: np.ndarray, s_ij: tuple[int, int], res: float) -> None:
         """Let the robot leave an inscribed zone: inscribed cells near the start become passable."""

@@ -45,10 +45,26 @@ def smooth_path(costmap: Costmap, path: np.ndarray, *, cost: np.ndarray | None =
     along[ok] = cost[ij[ok, 0], ij[ok, 1]]
     along[0] = min(along[0], np.min(along[1:]) if np.isfinite(along[1:]).any() else along[0])
     n = len(path)
+    # segment_max_cost inlined (same samples and cells) without the per-call array plumbing.
+    ox, oy = costmap.origin
+    res = costmap.resolution
+    ny, nx = cost.shape
+    flat = cost.ravel()
+    xs, ys = path[:, 0].tolist(), path[:, 1].tolist()
 
     def clear(a: int, b: int) -> bool:
-        limit = float(np.max(along[a : b + 1]))
-        return segment_max_cost(costmap, cost, path[a], path[b]) <= limit + 1e-9
+        limit = float(along[a : b + 1].max())
+        dx, dy = xs[b] - xs[a], ys[b] - ys[a]
+        k = max(2, int(math.ceil(math.hypot(dx, dy) / (0.25 * res))) + 1)
+        t = np.linspace(0.0, 1.0, k)
+        j = np.floor((xs[a] + t * dx - ox) / res).astype(np.int64)
+        i = np.floor((ys[a] + t * dy - oy) / res).astype(np.int64)
+        ok = (i >= 0) & (i < ny) & (j >= 0) & (j < nx)
+        if not ok.all():
+            i, j = i[ok], j[ok]
+            if len(i) == 0:
+                return math.inf <= limit + 1e-9
+        return float(flat[i * nx + j].max()) <= limit + 1e-9
 
     out = [path[0]]
     a = 0
