@@ -7,6 +7,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import cv2
 import numpy as np
 from scipy import ndimage
 
@@ -56,6 +57,14 @@ class ObstacleField:
         return self.query(xy)[0]
 
 
+def _edt(free: np.ndarray) -> np.ndarray:
+    """Exact Euclidean distance (cells) of each cell to the nearest ``False`` cell (OpenCV's exact
+    transform, about 3x faster than scipy's; scipy where there is no ``False`` cell at all)."""
+    if free.all():
+        return ndimage.distance_transform_edt(free)
+    return cv2.distanceTransform(free.astype(np.uint8), cv2.DIST_L2, cv2.DIST_MASK_PRECISE).astype(np.float64)
+
+
 def build_obstacle_field(
     costmap: Costmap,
     robot_xy: tuple[float, float],
@@ -87,8 +96,8 @@ def build_obstacle_field(
     if not mask.any():
         sdf = np.full(mask.shape, _FAR)
         return ObstacleField(sdf, origin, res, np.zeros((0, 2)), np.zeros((0, 2)), np.zeros(0))
-    out = ndimage.distance_transform_edt(~mask) * res - 0.5 * res
-    inn = ndimage.distance_transform_edt(mask) * res - 0.5 * res
+    out = _edt(~mask) * res - 0.5 * res
+    inn = _edt(mask) * res - 0.5 * res
     sdf = np.where(mask, -inn, out)
     labels, m = ndimage.label(mask, structure=np.ones((3, 3)))
     ii, jj = np.nonzero(labels)

@@ -114,22 +114,43 @@ def unpack(X: np.ndarray, batch: Batch, bands: list[Band]) -> None:
         k += n
 
 
+class _Assembler:
+    """Upper banded J^T J (U+1, N) and J^T r (N,) with the fixed variables' columns removed.
+
+    The blocks' structure (windows, widths, free mask) is fixed within an outer iteration, so the scatter
+    indices and column masks are computed once from the first blocks and reused every inner iteration.
+    """
+
+    def __init__(self, blocks: list[Block], free: np.ndarray, N: int) -> None:
+        self.N = N
+        self.masks, self.pairs = [], []
+        flat_idx, g_idx = [], []
+        for bl in blocks:
+            W = bl.J.shape[2]
+            cols = bl.start[:, None] + np.arange(W)[None, :]
+            self.masks.append(free[cols][:, None, :])
+            iu, ju = _PAIRS[W]
+            self.pairs.append((iu, ju))
+            flat_idx.append(((_U - (ju - iu))[None, :] * N + bl.start[:, None] + ju[None, :]).ravel())
+            g_idx.append(cols.ravel())
+        self.flat_idx = np.concatenate(flat_idx)
+        self.g_idx = np.concatenate(g_idx)
+
+    def __call__(self, blocks: list[Block]) -> tuple[np.ndarray, np.ndarray]:
+        N = self.N
+        flat_val, g_val = [], []
+        for bl, mask, (iu, ju) in zip(blocks, self.masks, self.pairs, strict=True):
+            J = bl.J * mask
+            flat_val.append(np.einsum("rmi,rmj->rij", J, J)[:, iu, ju].ravel())
+            g_val.append(np.einsum("rmi,rm->ri", J, bl.r).ravel())
+        ab = np.bincount(self.flat_idx, np.concatenate(flat_val), minlength=(_U + 1) * N)
+        g = np.bincount(self.g_idx, np.concatenate(g_val), minlength=N)
+        return ab[: (_U + 1) * N].reshape(_U + 1, N), g[:N]
+
+
 def _normal_equations(blocks: list[Block], free: np.ndarray, N: int) -> tuple[np.ndarray, np.ndarray]:
     """Upper banded J^T J (U+1, N) and J^T r (N,) with the fixed variables' columns removed."""
-    flat_idx, flat_val, g_idx, g_val = [], [], [], []
-    for bl in blocks:
-        W = bl.J.shape[2]
-        cols = bl.start[:, None] + np.arange(W)[None, :]
-        J = bl.J * free[cols][:, None, :]
-        iu, ju = _PAIRS[W]
-        H = np.einsum("rmi,rmj->rij", J, J)[:, iu, ju]
-        flat_idx.append(((_U - (ju - iu))[None, :] * N + bl.start[:, None] + ju[None, :]).ravel())
-        flat_val.append(H.ravel())
-        g_idx.append(cols.ravel())
-        g_val.append(np.einsum("rmi,rm->ri", J, bl.r).ravel())
-    ab = np.bincount(np.concatenate(flat_idx), np.concatenate(flat_val), minlength=(_U + 1) * N)
-    g = np.bincount(np.concatenate(g_idx), np.concatenate(g_val), minlength=N)
-    return ab[: (_U + 1) * N].reshape(_U + 1, N), g[:N]
+    return _Assembler(blocks, free, N)(blocks)
 
 
 def _mix(new: list[Block], old: list[Block], accept: np.ndarray) -> list[Block]:
@@ -167,8 +188,9 @@ def optimize(
         free = batch.free
         lam = np.full(len(bands), 1e-2)
         blocks, costs = evaluate(X, batch, w, field)
+        assemble = _Assembler(blocks, free, N)
         for _ in range(cfg.no_inner_iterations):
-            ab, g = _normal_equations(blocks, free, N)
+            ab, g = assemble(blocks)
             diag = ab[_U].copy()
             ab[_U] = diag + lam[band_var] * (diag + 1e-6) + (1.0 - free)
             try:
@@ -182,7 +204,9 @@ def optimize(
             blocks_t, costs_t = evaluate(Xt, batch, w, field)
             accept = costs_t < costs
             lam = np.clip(np.where(accept, lam / 3.0, lam * 4.0), 1e-7, 1e7)
-            if accept.any():
+            if accept.all():
+                X, blocks, costs = Xt, blocks_t, costs_t
+            elif accept.any():
                 X = np.where(accept[batch.band][:, None], Xt, X)
                 blocks = _mix(blocks_t, blocks, accept)
                 costs = np.where(accept, costs_t, costs)
