@@ -144,7 +144,7 @@ class CameraModel:
         unknown = np.int32(-2)
 
         def trace(idx: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-            d = np.ascontiguousarray(ws[:, idx].T)
+            d = np.ascontiguousarray(np.take(ws, idx, axis=1).T)
             o = np.empty_like(d)
             o[:] = origin
             return scene.solid_cast(o, d, cfg.max_range)
@@ -171,7 +171,7 @@ class CameraModel:
             traced[rest] = True
         fill = np.flatnonzero(~traced & (tri >= 0))
         if len(fill):
-            dist[fill] = scene.plane_distance(origin, ws[:, fill], tri[fill])
+            dist[fill] = scene.plane_distance(origin, np.take(ws, fill, axis=1), np.take(tri, fill))
         return dist, tri
 
     def render(

@@ -177,14 +177,15 @@ class Scene:
     def plane_distance(self, origin: np.ndarray, dirs_soa: np.ndarray, tri: np.ndarray) -> np.ndarray:
         """Distance (M,) float32 along unit rays from ``origin`` (3,) with directions ``dirs_soa`` (3, M) to
         the planes of triangles ``tri`` (M,) (which the rays are known to hit)."""
-        nx, ny, nz, c = (np.take(a, tri) for a in self.tri_plane)
+        nx, ny, nz, c = self.tri_plane
         o = np.asarray(origin, dtype=np.float32)
-        num = c - (nx * o[0] + ny * o[1] + nz * o[2])
-        den = nx * dirs_soa[0]
-        den += ny * dirs_soa[1]
-        den += nz * dirs_soa[2]
+        num = np.take(c - (nx * o[0] + ny * o[1] + nz * o[2]), tri)  # per triangle first: T << M
+        den = np.take(nx, tri) * dirs_soa[0]
+        den += np.take(ny, tri) * dirs_soa[1]
+        den += np.take(nz, tri) * dirs_soa[2]
         with np.errstate(divide="ignore", invalid="ignore"):
-            return (num / den).astype(np.float32)
+            num /= den
+        return num
 
     @property
     def n_triangles(self) -> int:
