@@ -79,15 +79,19 @@ class LidarModel:
         )
         r = hits.distance
         if cfg.range_noise_std > 0.0:
-            r = r + rng.normal(0.0, cfg.range_noise_std, len(r)).astype(np.float32)
+            noise = rng.standard_normal(len(r), dtype=np.float32)
+            noise *= np.float32(cfg.range_noise_std)
+            r += noise
         keep = np.isfinite(r) & (r >= cfg.min_range) & (r <= cfg.max_range)
         if cfg.dropout_prob > 0.0:
-            keep &= rng.random(len(r)) >= cfg.dropout_prob
-        points = (self.directions[keep] * r[keep, None]).astype(np.float32)
+            keep &= rng.random(len(r), dtype=np.float32) >= cfg.dropout_prob
+        idx = np.flatnonzero(keep)
+        points = np.take(self.directions, idx, axis=0)
+        points *= np.take(r, idx)[:, None]
         return LidarScan(
             t=t,
             frame="lidar",
             points=points,
-            labels=hits.label[keep],
+            labels=np.take(hits.label, idx),
             sensor_pose=Pose3D.from_matrix(T_odom_sensor),
         )
