@@ -1,5 +1,7 @@
-"""Planning: A* time for a 30 m plan on a 0.15 m grid and the TEB cycle time (homotopy classes on) in the
-medium world, closed loop in the simulator on the ground-truth costmap."""
+"""Planning: A* time for a 30 m plan on a 0.15 m grid in the medium and hard worlds (against scipy's plain
+Dijkstra on the same 8-connected graph and the former pure-Python A*, side by side), and the TEB cycle time
+(homotopy classes on): a synthetic 3-class gap case and a closed loop in the simulator on the ground-truth
+costmap."""
 
 from __future__ import annotations
 
@@ -8,12 +10,17 @@ import math
 import time
 
 import numpy as np
+from scipy.sparse import csr_matrix
+from scipy.sparse.csgraph import dijkstra
 
 from app.perf._timing import median, time_ms
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--world", default="medium", help="world for both measurements (default medium)")
+    parser.add_argument("--world", default="medium", help="world of the closed-loop TEB run (default medium)")
+    parser.add_argument(
+        "--astar-worlds", default="medium,hard", help="comma-separated worlds of the A* 30 m plan"
+    )
     parser.add_argument("--preset", default="sim-tuned", help="preset for the TEB (sim-tuned: 3 classes)")
     parser.add_argument("--goal", default="20m", help="goal of the closed-loop TEB run (default 20m)")
     parser.add_argument("--cycles", type=int, default=200, help="max TEB cycles in the closed loop")
@@ -26,15 +33,14 @@ def run(args: argparse.Namespace) -> dict:
     from stack.sim import Simulator
     from stack.worlds import load_world, rasterize_colliders
 
+    cfg = load_preset(args.preset)
+    astar = AStarPlanner(cfg.planning.astar)
+    astar_rows = {
+        name: _astar_world(name, astar, args.repeats) for name in args.astar_worlds.split(",") if name
+    }
     world = load_world(args.world)
     occ = rasterize_colliders(world, 0.15)
     costmap = inflated_costmap(occ.occupied, 0.15, occ.origin)
-    cfg = load_preset(args.preset)
-    astar = AStarPlanner(cfg.planning.astar)
-    g30 = world.spec.goals["30m"]
-    plan30 = astar.plan(costmap, (0.0, 0.0), (g30.x, g30.y))
-    a_ms = time_ms(lambda: astar.plan(costmap, (0.0, 0.0), (g30.x, g30.y)), repeats=args.repeats)
-
     teb = TEBPlanner(cfg.planning.teb)
     sim = Simulator(world, seed=0)
     g = world.spec.goals[args.goal]
@@ -58,13 +64,12 @@ def run(args: argparse.Namespace) -> dict:
             break
     synth_ms, synth_classes = _synthetic_three_classes(cfg.planning.teb)
     multi = [t for t, c in zip(t_ms, classes, strict=True) if c >= 2]
+    first = astar_rows.get("medium") or next(iter(astar_rows.values()), {})
     return {
         "world": args.world,
         "preset": args.preset,
-        "astar_ms": median(a_ms),
-        "astar_plan_length_m": plan30.length if plan30 else float("nan"),
-        "astar_expanded": plan30.expanded if plan30 else 0,
-        "astar_grid": list(costmap.shape),
+        "astar_ms": first.get("astar_ms", float("nan")),
+        "astar_worlds": astar_rows,
         "teb_ms": median(t_ms),
         "teb_p90_ms": float(np.percentile(t_ms, 90)) if t_ms else float("nan"),
         "teb_ms_multi_class": median(multi),
@@ -78,6 +83,78 @@ def run(args: argparse.Namespace) -> dict:
         "collision": sim.collision is not None,
         "final_dist_m": math.dist((st.pose.x, st.pose.y), goal),
         "statuses": statuses,
+    }
+
+
+def _reference_graph(cost: np.ndarray) -> csr_matrix:
+    """The 8-connected graph of ``cost`` (entry cost, x sqrt(2) diagonally, no corner cutting) as COO
+    triplets, built independently of the planner's search."""
+    ny, nx = cost.shape
+    idx = np.arange(ny * nx).reshape(ny, nx)
+    fin = np.isfinite(cost)
+    rows, cols, vals = [], [], []
+    for di in (-1, 0, 1):
+        for dj in (-1, 0, 1):
+            if not (di or dj):
+                continue
+            si = slice(max(0, -di), ny - max(0, di))
+            sj = slice(max(0, -dj), nx - max(0, dj))
+            ti = slice(max(0, di), ny - max(0, -di))
+            tj = slice(max(0, dj), nx - max(0, -dj))
+            ok = fin[ti, tj].copy()
+            if di and dj:
+                ok &= fin[ti, sj] & fin[si, tj]
+            rows.append(idx[si, sj][ok])
+            cols.append(idx[ti, tj][ok])
+            vals.append(cost[ti, tj][ok] * (math.sqrt(2.0) if di and dj else 1.0))
+    return csr_matrix(
+        (np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(ny * nx, ny * nx)
+    )
+
+
+def _astar_world(name: str, astar, repeats: int) -> dict:
+    """Planner (``plan``), its grid search, the pure-Python A* and scipy's Dijkstra on the whole grid."""
+    from stack.planning import astar_grid, astar_grid_python, inflated_costmap, step_costs
+    from stack.worlds import load_world, rasterize_colliders
+
+    world = load_world(name)
+    occ = rasterize_colliders(world, 0.15)
+    costmap = inflated_costmap(occ.occupied, 0.15, occ.origin)
+    g30 = world.spec.goals["30m"]
+    goal = (g30.x, g30.y)
+    plan = astar.plan(costmap, (0.0, 0.0), goal)
+    plan_ms = time_ms(lambda: astar.plan(costmap, (0.0, 0.0), goal), repeats=repeats)
+    cost = step_costs(costmap, astar.config)
+    s = tuple(int(v) for v in costmap.world_to_cell(np.array([0.0, 0.0]))[0])
+    g = tuple(int(v) for v in costmap.world_to_cell(np.array(goal))[0])
+    margin = astar.config.search_margin / costmap.resolution
+    search_ms = time_ms(lambda: astar_grid(cost, s, g, search_margin_cells=margin), repeats=repeats)
+    _, total, settled = astar_grid(cost, s, g, search_margin_cells=margin)
+    py = [None]
+
+    def python_astar() -> None:
+        py[0] = astar_grid_python(cost, s, g, tie_breaking=astar.config.tie_breaking)
+
+    py_ms = time_ms(python_astar, repeats=max(3, repeats // 3), warmup=1)
+    ref = [math.inf]
+    nx = cost.shape[1]
+
+    def reference() -> None:
+        d = dijkstra(_reference_graph(cost), directed=True, indices=s[0] * nx + s[1])
+        ref[0] = float(d[g[0] * nx + g[1]])
+
+    ref_ms = time_ms(reference, repeats=max(3, repeats // 3), warmup=1)
+    return {
+        "astar_ms": median(plan_ms),
+        "search_ms": median(search_ms),
+        "python_astar_ms": median(py_ms),
+        "reference_ms": median(ref_ms),
+        "cost_ratio": total / ref[0],
+        "python_cost_ratio": py[0][1] / ref[0],
+        "settled": settled,
+        "python_expanded": py[0][2],
+        "plan_length_m": plan.length if plan else float("nan"),
+        "grid": list(costmap.shape),
     }
 
 
@@ -108,19 +185,25 @@ def _synthetic_three_classes(teb_cfg) -> tuple[float, int]:
 
 def format_text(result: dict) -> str:
     r = result
-    return "\n".join(
-        [
-            f"planning perf ({r['world']}, {r['preset']})",
-            f"  A* 30 m plan, 0.15 m grid {r['astar_grid']}: {r['astar_ms']:.1f} ms median"
-            f" (target <= 20 ms), {r['astar_expanded']} cells expanded,"
-            f" path {r['astar_plan_length_m']:.1f} m",
-            f"  TEB cycle: {r['teb_ms']:.1f} ms median, p90 {r['teb_p90_ms']:.1f} ms (target <= 50 ms);"
-            f" with >= 2 classes {r['teb_ms_multi_class']:.1f} ms",
-            f"  synthetic gap (two discs, 6 m lookahead): {r['teb_ms_synthetic_gap']:.1f} ms median with"
-            f" {r['classes_synthetic_gap']} classes",
-            f"  classes explored: mean {r['classes']:.2f}, max {r['classes_max']}"
-            f" over {r['teb_cycles']} cycles",
-            f"  closed loop to {r['goal']}: reached={r['reached']} collision={r['collision']}"
-            f" final distance {r['final_dist_m']:.2f} m, statuses {r['statuses']}",
+    lines = [f"planning perf ({r['world']}, {r['preset']})"]
+    for name, a in r["astar_worlds"].items():
+        lines += [
+            f"  A* 30 m plan, {name}, 0.15 m grid {a['grid']}: {a['astar_ms']:.1f} ms median"
+            " (target <= 20 ms),"
+            f" search {a['search_ms']:.1f} ms, {a['settled']} cells settled, path {a['plan_length_m']:.1f} m",
+            f"    vs scipy Dijkstra on the whole graph: {a['reference_ms']:.1f} ms"
+            f" (x{a['reference_ms'] / a['search_ms']:.1f} the search's time),"
+            f" cost ratio {a['cost_ratio']:.6f};"
+            f" pure-Python A* {a['python_astar_ms']:.1f} ms (x{a['python_astar_ms'] / a['search_ms']:.1f}),"
+            f" cost ratio {a['python_cost_ratio']:.6f}",
         ]
-    )
+    lines += [
+        f"  TEB cycle (closed loop, {r['world']}): {r['teb_ms']:.1f} ms median, p90 {r['teb_p90_ms']:.1f} ms"
+        f" (target <= 50 ms); with >= 2 classes {r['teb_ms_multi_class']:.1f} ms",
+        f"  synthetic gap (two discs, 6 m lookahead): {r['teb_ms_synthetic_gap']:.1f} ms median with"
+        f" {r['classes_synthetic_gap']} classes (target <= 50 ms)",
+        f"  classes explored: mean {r['classes']:.2f}, max {r['classes_max']} over {r['teb_cycles']} cycles",
+        f"  closed loop to {r['goal']}: reached={r['reached']} collision={r['collision']}"
+        f" final distance {r['final_dist_m']:.2f} m, statuses {r['statuses']}",
+    ]
+    return "\n".join(lines)
