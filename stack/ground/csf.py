@@ -14,10 +14,13 @@ from dataclasses import dataclass
 import numpy as np
 
 from stack.core.transforms import Pose2D, Pose3D
+from stack.ground import pointops
 from stack.ground.cloth import ClothGrid, bilinear
-from stack.ground.config import CSFConfig
+from stack.ground.config import DOUBLE_MOVE, SINGLE_MOVE, CSFConfig
 from stack.ground.raster import fill_empty, nearest_point_heights
-from stack.ground.simulation import free_fall, simulate
+from stack.ground.serial import AVAILABLE as serial_available
+from stack.ground.serial import simulate_serial
+from stack.ground.simulation import DAMPING, free_fall, simulate
 from stack.ground.smoothing import smooth_slopes
 
 MARGIN = 2  # particles of cloth beyond the bounding box on each side (the reference's clothbuffer_d)
@@ -61,19 +64,22 @@ def cloth_simulation_filter(
     if not np.issubdtype(pts.dtype, np.floating):
         pts = pts.astype(np.float64)
     n = len(pts)
-    finite = np.isfinite(pts[:, :3]).all(axis=1)
-    all_finite = bool(finite.all())
-    xyz = pts[:, :3] if all_finite else pts[finite, :3]
-    hac = np.full(n, np.nan, dtype=np.float32)
-    ground = np.zeros(n, dtype=bool)
-    if len(xyz) == 0:
-        empty = ClothGrid(np.zeros((0, 0), np.float32), (0.0, 0.0), config.cloth_resolution)
-        return CSFResult(hac, ground, empty, 0)
-
     res = config.cloth_resolution
-    x, y, z = xyz[:, 0], xyz[:, 1], xyz[:, 2]
-    lo = xyz.min(axis=0)
-    hi = xyz.max(axis=0)
+    serial = _use_serial(config)
+    if serial:
+        finite, count, lo, hi = pointops.bounds(pts)
+    else:
+        finite = np.isfinite(pts[:, :3]).all(axis=1)
+        xyz = pts[:, :3] if finite.all() else pts[finite, :3]
+        count = len(xyz)
+        if count:
+            lo = xyz.min(axis=0).astype(np.float64)
+            hi = xyz.max(axis=0).astype(np.float64)
+    if count == 0:
+        empty = ClothGrid(np.zeros((0, 0), np.float32), (0.0, 0.0), res)
+        return CSFResult(np.full(n, np.nan, np.float32), np.zeros(n, bool), empty, 0)
+
+    dtype = np.float64 if serial else np.float32
     nx = int(np.floor((hi[0] - lo[0]) / res)) + 2 * MARGIN
     ny = int(np.floor((hi[1] - lo[1]) / res)) + 2 * MARGIN
     if nx * ny > config.max_particles:
@@ -82,49 +88,89 @@ def cloth_simulation_filter(
             f"at {res} m (max_particles={config.max_particles}): crop the cloud first"
         )
     origin = (float(lo[0]) - MARGIN * res, float(lo[1]) - MARGIN * res)
-    z0 = float(lo[2])
-    u = (x - origin[0]) / res
-    v = (y - origin[1]) / res
-    zr = (z - z0).astype(np.float32)
-    raw, _ = nearest_point_heights(u, v, zr, (ny, nx))
+    # Heights relative to z0: absolute in float64 for the serial solver (the reference's arithmetic),
+    # relative to the lowest point in float32 for the vectorised one.
+    z0 = 0.0 if serial else float(lo[2])
+    if serial:
+        raw = pointops.raster(pts, finite, origin, res, (ny, nx))
+    else:
+        u = ((xyz[:, 0] - origin[0]) / res).astype(dtype, copy=False)
+        v = ((xyz[:, 1] - origin[1]) / res).astype(dtype, copy=False)
+        zr = (xyz[:, 2] - z0).astype(dtype, copy=False)
+        raw, _ = nearest_point_heights(u, v, zr, (ny, nx))
     terrain = fill_empty(raw)
 
-    cold = np.float32(-START_OFFSET)
+    cold = float(lo[2]) - z0 - START_OFFSET
     if warm_start is not None and config.warm_start:
-        start = _warm_heights(
+        begin = _warm_heights(
             warm_start, motion, origin=origin, res=res, shape=(ny, nx), z0=z0, margin=config.warm_start_margin
         )
-        heights, movable, iterations = simulate(terrain, start, start, config, config.iterations)
+        begin = np.maximum(begin, cold)
+        heights, movable, iterations = _simulate(
+            terrain, begin, begin, config, config.iterations, serial=serial
+        )
     else:
-        h, old, done, stopped = free_fall(float(cold), float(terrain.min()), config)
+        h, old, done, stopped = free_fall(cold, float(terrain.min()), config)
         if stopped:
-            heights = np.full((ny, nx), h, dtype=np.float32)
+            heights = np.full((ny, nx), h, dtype=dtype)
             movable = np.ones((ny, nx), dtype=bool)
             iterations = done
         else:
-            heights, movable, run = simulate(
-                terrain,
-                np.full((ny, nx), h, np.float32),
-                np.full((ny, nx), old, np.float32),
-                config,
-                config.iterations - done,
+            full = np.full((ny, nx), h, dtype=dtype)
+            prev = np.full((ny, nx), old, dtype=dtype)
+            heights, movable, run = _simulate(
+                terrain, full, prev, config, config.iterations - done, serial=serial
             )
             iterations = done + run
     if config.slope_smooth:
         smooth_slopes(heights, movable, terrain, config.slope_smooth_step)
 
-    i0 = u.astype(np.intp)
-    j0 = v.astype(np.intp)
-    rel = zr - bilinear(heights, i0, j0, (u - i0).astype(np.float32), (v - j0).astype(np.float32))
-    is_ground = np.abs(rel) < config.class_threshold
-    if all_finite:
-        hac = rel.astype(np.float32, copy=False)
-        ground = is_ground
+    if serial:
+        hac, ground = pointops.classify(pts, finite, heights, origin, res, config.class_threshold)
     else:
+        hac = np.full(n, np.nan, dtype=np.float32)
+        ground = np.zeros(n, dtype=bool)
+        i0 = u.astype(np.intp)
+        j0 = v.astype(np.intp)
+        rel = zr - bilinear(heights, i0, j0, u - i0, v - j0)
         hac[finite] = rel
-        ground[finite] = is_ground
-    cloth = ClothGrid((heights + np.float32(z0)).astype(np.float32), origin, res, movable)
+        ground[finite] = np.abs(rel) < config.class_threshold
+    cloth = ClothGrid((heights + z0).astype(np.float32), origin, res, movable)
     return CSFResult(hac, ground, cloth, iterations)
+
+
+def _use_serial(config: CSFConfig) -> bool:
+    if config.solver == "serial":
+        if not serial_available:
+            raise RuntimeError("CSFConfig.solver='serial' needs numba, which is not installed")
+        return True
+    return config.solver == "auto" and serial_available
+
+
+def _simulate(
+    terrain: np.ndarray,
+    start: np.ndarray,
+    previous: np.ndarray,
+    config: CSFConfig,
+    budget: int,
+    *,
+    serial: bool,
+) -> tuple[np.ndarray, np.ndarray, int]:
+    if not serial:
+        return simulate(terrain, start, previous, config, budget)
+    double = DOUBLE_MOVE[config.rigidness]
+    single = SINGLE_MOVE[config.rigidness]
+    return simulate_serial(
+        terrain,
+        start,
+        previous,
+        double=double,
+        single=single,
+        disp=config.gravity_displacement,
+        keep=1.0 - DAMPING,
+        stop=config.stop_threshold,
+        max_iterations=budget,
+    )
 
 
 def _warm_heights(
@@ -137,7 +183,7 @@ def _warm_heights(
     z0: float,
     margin: float,
 ) -> np.ndarray:
-    """Start heights (relative to z0): ``margin`` below the previous cloth, never below a cold start."""
+    """Start heights relative to z0, ``margin`` below the previous cloth; -inf where it has none."""
     ny, nx = shape
     gx, gy = np.meshgrid(origin[0] + res * np.arange(nx), origin[1] + res * np.arange(ny))
     xy = np.column_stack([gx.ravel(), gy.ravel()])
@@ -152,5 +198,4 @@ def _warm_heights(
         Tinv = np.linalg.inv(T)
         xy = xy @ Tinv[:2, :2].T + Tinv[:2, 2]
     prev = previous.height_at(xy).reshape(ny, nx).astype(np.float64) + dz - z0 - margin
-    start = np.where(np.isnan(prev), -START_OFFSET, np.maximum(prev, -START_OFFSET))
-    return start.astype(np.float32)
+    return np.where(np.isnan(prev), -np.inf, prev)

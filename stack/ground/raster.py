@@ -28,7 +28,7 @@ def nearest_point_heights(
     """Raw raster: the nearest point's z per particle (NaN where none) and each point's flat cell index.
 
     ``u``, ``v``: (N,) point positions in cells from the grid origin (>= 0); ``z``: (N,) heights.
-    Returns ``(heights (ny, nx) float32, cell (N,) intp)``.
+    Returns ``(heights (ny, nx) of z's dtype, cell (N,) intp)``.
     """
     ny, nx = shape
     col = (u + 0.5).astype(np.intp)
@@ -40,7 +40,7 @@ def nearest_point_heights(
     best = np.full(ny * nx, np.inf, dtype=dist.dtype)
     np.minimum.at(best, cell, dist)
     winners = np.flatnonzero(dist == best[cell])[::-1]  # reversed: on an exact tie the first point wins
-    raw = np.full(ny * nx, np.nan, dtype=np.float32)
+    raw = np.full(ny * nx, np.nan, dtype=z.dtype)
     raw[cell[winners]] = z[winners]
     return raw.reshape(shape), cell
 
@@ -79,6 +79,11 @@ def fill_empty(raw: np.ndarray) -> np.ndarray:
 
 def _fill_isolated(raw: np.ndarray, out: np.ndarray, rr: np.ndarray, cc: np.ndarray) -> None:
     """Particles whose row and column hold no point: breadth-first search over the cloth neighbours."""
+    from stack.ground import pointops
+
+    if pointops.AVAILABLE:
+        pointops.neighbour_search(raw, out, rr, cc)
+        return
     if len(rr) > _MAX_BFS_CELLS:
         # Many isolated particles (a very sparse cloud): the nearest raw cell stands in for the search.
         idx = ndimage.distance_transform_cdt(np.isnan(raw), metric="chessboard", return_indices=True)[1]

@@ -1,0 +1,186 @@
+"""Per-point passes compiled with numba (bounds, rasterisation, bilinear classification).
+
+Each is one loop over the points in the reference's double arithmetic (``Rasterization.cpp``,
+``c2cdist.cpp``), replacing a dozen numpy passes; only used where numba is installed.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from stack.ground.serial import AVAILABLE, numba
+
+
+def _bounds(pts, finite):  # pragma: no cover - compiled
+    """Marks finite rows of pts (N, >=3); returns (count, lo (3,), hi (3,)) over them."""
+    lo = np.full(3, np.inf)
+    hi = np.full(3, -np.inf)
+    count = 0
+    for i in range(pts.shape[0]):
+        x = np.float64(pts[i, 0])
+        y = np.float64(pts[i, 1])
+        z = np.float64(pts[i, 2])
+        ok = np.isfinite(x) and np.isfinite(y) and np.isfinite(z)
+        finite[i] = ok
+        if ok:
+            count += 1
+            lo[0] = min(lo[0], x)
+            lo[1] = min(lo[1], y)
+            lo[2] = min(lo[2], z)
+            hi[0] = max(hi[0], x)
+            hi[1] = max(hi[1], y)
+            hi[2] = max(hi[2], z)
+    return count, lo, hi
+
+
+def _raster(pts, finite, ox, oy, res, nx, ny):  # noqa: PLR0917  # pragma: no cover - compiled
+    """Nearest point's z per particle (NaN where none); the first point wins a tie."""
+    raw = np.full(nx * ny, np.nan)
+    best = np.full(nx * ny, np.inf)
+    for i in range(pts.shape[0]):
+        if not finite[i]:
+            continue
+        x = np.float64(pts[i, 0])
+        y = np.float64(pts[i, 1])
+        col = int((x - ox) / res + 0.5)
+        row = int((y - oy) / res + 0.5)
+        k = row * nx + col
+        dx = x - (ox + col * res)
+        dy = y - (oy + row * res)
+        d = dx * dx + dy * dy
+        if d < best[k]:
+            best[k] = d
+            raw[k] = np.float64(pts[i, 2])
+    return raw.reshape(ny, nx)
+
+
+def _classify(pts, finite, heights, ox, oy, res, threshold, hac, ground):  # noqa: PLR0917  # pragma: no cover
+    """Bilinear cloth height under each point; hac = z - cloth, ground = |hac| < threshold."""
+    nx = heights.shape[1]
+    flat = heights.ravel()
+    for i in range(pts.shape[0]):
+        if not finite[i]:
+            hac[i] = np.nan
+            ground[i] = False
+            continue
+        dx = np.float64(pts[i, 0]) - ox
+        dy = np.float64(pts[i, 1]) - oy
+        col = int(dx / res)
+        row = int(dy / res)
+        sx = (dx - col * res) / res
+        sy = (dy - row * res) / res
+        k = row * nx + col
+        c = (
+            flat[k] * (1 - sx) * (1 - sy)
+            + flat[k + nx] * (1 - sx) * sy
+            + flat[k + nx + 1] * sx * sy
+            + flat[k + 1] * sx * (1 - sy)
+        )
+        rel = np.float64(pts[i, 2]) - c
+        hac[i] = rel
+        ground[i] = abs(rel) < threshold
+
+
+if AVAILABLE:
+    _bounds = numba.njit(cache=False, nogil=True)(_bounds)
+    _raster = numba.njit(cache=False, nogil=True)(_raster)
+    _classify = numba.njit(cache=False, nogil=True)(_classify)
+
+
+def bounds(pts: np.ndarray) -> tuple[np.ndarray, int, np.ndarray, np.ndarray]:
+    """(finite (N,) bool, finite count, lo (3,), hi (3,)) of ``pts`` (N, >=3)."""
+    finite = np.empty(len(pts), dtype=np.bool_)
+    count, lo, hi = _bounds(pts, finite)
+    return finite, int(count), lo, hi
+
+
+def raster(
+    pts: np.ndarray, finite: np.ndarray, origin: tuple[float, float], res: float, shape: tuple[int, int]
+):
+    """Raw raster (ny, nx) float64 of the nearest point's z per particle, NaN where none."""
+    return _raster(pts, finite, origin[0], origin[1], res, shape[1], shape[0])
+
+
+def classify(  # noqa: PLR0917
+    pts: np.ndarray,
+    finite: np.ndarray,
+    heights: np.ndarray,
+    origin: tuple[float, float],
+    res: float,
+    threshold: float,
+) -> tuple[np.ndarray, np.ndarray]:
+    """(height_above_cloth (N,) float32, ground (N,) bool); NaN / False for non-finite points."""
+    hac = np.empty(len(pts), dtype=np.float32)
+    ground = np.empty(len(pts), dtype=np.bool_)
+    _classify(
+        pts,
+        finite,
+        np.ascontiguousarray(heights, dtype=np.float64),
+        origin[0],
+        origin[1],
+        res,
+        threshold,
+        hac,
+        ground,
+    )
+    return hac, ground
+
+
+def _neighbour_search(raw, out, cells, nx, ny, dx, dy):  # noqa: PLR0917  # pragma: no cover - compiled
+    """The reference's breadth-first fill (``findHeightValByNeighbor``), its visited flags included."""
+    n = nx * ny
+    visited = np.zeros(n, dtype=np.bool_)
+    queue = np.empty(n + 16 * len(cells) + 16, dtype=np.int64)
+    back = np.empty(n + 16, dtype=np.int64)
+    for c in cells:
+        x0 = c % nx
+        y0 = c // nx
+        head = 0
+        tail = 0
+        nback = 0
+        visited[c] = True  # the reference never clears the start particle's flag
+        for k in range(16):
+            xn = x0 + dx[k]
+            yn = y0 + dy[k]
+            if 0 <= xn < nx and 0 <= yn < ny:
+                queue[tail] = yn * nx + xn
+                tail += 1
+        while head < tail:
+            q = queue[head]
+            head += 1
+            back[nback] = q
+            nback += 1
+            if not np.isnan(raw[q]):
+                out[c] = raw[q]
+                for b in range(nback):
+                    visited[back[b]] = False
+                for b in range(head, tail):
+                    visited[queue[b]] = False
+                break
+            qx = q % nx
+            qy = q // nx
+            for k in range(16):
+                xn = qx + dx[k]
+                yn = qy + dy[k]
+                if 0 <= xn < nx and 0 <= yn < ny:
+                    t = yn * nx + xn
+                    if not visited[t]:
+                        visited[t] = True
+                        queue[tail] = t
+                        tail += 1
+
+
+if AVAILABLE:
+    _neighbour_search = numba.njit(cache=False, nogil=True)(_neighbour_search)
+
+
+def neighbour_search(raw: np.ndarray, out: np.ndarray, rows: np.ndarray, cols: np.ndarray) -> None:
+    """Fill ``out`` in place at (rows, cols) by the reference's breadth-first search over ``raw``."""
+    from stack.ground.serial import _DX, _DY
+
+    ny, nx = raw.shape
+    flat_out = out.reshape(-1)
+    cells = np.sort(rows.astype(np.int64) * nx + cols)
+    filled = flat_out.astype(np.float64)
+    _neighbour_search(raw.reshape(-1).astype(np.float64), filled, cells, nx, ny, _DX, _DY)
+    flat_out[cells] = filled[cells]

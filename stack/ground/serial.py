@@ -1,0 +1,143 @@
+"""The authors' serial cloth update, compiled with numba: their loop order, so the same cloth.
+
+The reference relaxes the springs particle by particle in row-major order, each particle meeting its 16
+neighbours in the order its neighbour list was built (``Cloth.cpp``); the result depends strongly on that
+order (run backwards it labels 14 % of a KITTI scan differently), so this kernel keeps it exactly, in
+float64. It skips particles whose whole neighbourhood is pinned (they cannot move anything) and is
+single-threaded, hence deterministic. Heights are in original z: the cloth rises onto the terrain.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+try:
+    import numba
+except ImportError:  # pragma: no cover - exercised only where numba is missing
+    numba = None
+
+from stack.ground.raster import NEIGHBOUR_OFFSETS
+
+AVAILABLE = numba is not None
+_DX = np.array([o[0] for o in NEIGHBOUR_OFFSETS], dtype=np.int64)
+_DY = np.array([o[1] for o in NEIGHBOUR_OFFSETS], dtype=np.int64)
+PAD = 2  # absent particles around the cloth, so neighbour look-ups need no bounds checks
+ABSENT, PINNED, MOVABLE = 0, 1, 2
+
+
+def _refresh_active(state, active, offsets, stride, nx, ny):  # noqa: PLR0917  # pragma: no cover
+    """active[i]: particle i or one of its 16 neighbours is movable (state 2)."""
+    for y in range(ny):
+        for x in range(nx):
+            i = (y + PAD) * stride + x + PAD
+            a = state[i] == MOVABLE
+            if not a:
+                for k in range(16):
+                    if state[i + offsets[k]] == MOVABLE:
+                        a = True
+                        break
+            active[i] = a
+
+
+def _run(h, old, state, terrain, shape, params, max_iterations, offsets):  # noqa: PLR0917  # pragma: no cover
+    """Iterate in place on the padded grid; returns the iterations run.
+
+    ``state``: 0 outside the cloth, 1 pinned, 2 movable; params = (double, single, disp, keep, stop).
+    The factor tables make the reference's three cases branch-free: a pinned or absent end moves by 0.
+    """
+    ny, nx = shape[0], shape[1]
+    stride = nx + 2 * PAD
+    double, single, disp, keep, stop = params[0], params[1], params[2], params[3], params[4]
+    # own[si * 3 + sj]: fraction of the gap particle i moves towards j; other[...]: j towards i.
+    own = np.zeros(9)
+    other = np.zeros(9)
+    own[MOVABLE * 3 + MOVABLE] = double
+    other[MOVABLE * 3 + MOVABLE] = double
+    own[MOVABLE * 3 + PINNED] = single
+    other[PINNED * 3 + MOVABLE] = single
+    active = np.zeros(h.size, dtype=np.bool_)
+    for y in range(ny):
+        for x in range(nx):
+            i = (y + PAD) * stride + x + PAD
+            if h[i] > terrain[i]:
+                h[i] = terrain[i]
+                state[i] = PINNED
+    _refresh_active(state, active, offsets, stride, nx, ny)
+    it = 0
+    while it < max_iterations:
+        it += 1
+        for i in range(h.size):
+            if state[i] == MOVABLE:
+                t = h[i]
+                h[i] = h[i] + (h[i] - old[i]) * keep + disp
+                old[i] = t
+        for y in range(ny):
+            row = (y + PAD) * stride + PAD
+            for i in range(row, row + nx):
+                if not active[i]:
+                    continue
+                si = state[i] * 3
+                hi = h[i]
+                for k in range(16):
+                    j = i + offsets[k]
+                    code = si + state[j]
+                    if code == 4:  # both pinned (3 * PINNED + PINNED): nothing moves
+                        continue
+                    gap = h[j] - hi
+                    hi += gap * own[code]
+                    h[j] -= gap * other[code]
+                h[i] = hi
+        max_diff = 0.0
+        changed = False
+        for i in range(h.size):
+            if state[i] == MOVABLE:
+                d = abs(old[i] - h[i])
+                max_diff = max(max_diff, d)
+        for i in range(h.size):
+            if state[i] == MOVABLE and h[i] > terrain[i]:
+                h[i] += terrain[i] - h[i]  # the reference's offsetPos, rounding included
+                state[i] = PINNED
+                changed = True
+        if changed:
+            _refresh_active(state, active, offsets, stride, nx, ny)
+        if max_diff != 0.0 and max_diff < stop:
+            break
+    return it
+
+
+if AVAILABLE:
+    _refresh_active = numba.njit(cache=False, nogil=True)(_refresh_active)
+    _run = numba.njit(cache=False, nogil=True)(_run)
+
+
+def simulate_serial(
+    terrain: np.ndarray,
+    start: np.ndarray,
+    previous: np.ndarray,
+    *,
+    double: float,
+    single: float,
+    disp: float,
+    keep: float,
+    stop: float,
+    max_iterations: int,
+) -> tuple[np.ndarray, np.ndarray, int]:
+    """Serial counterpart of :func:`stack.ground.simulation.simulate` (float64 (ny, nx) arrays)."""
+    if not AVAILABLE:
+        raise RuntimeError("the serial CSF solver needs numba")
+    ny, nx = terrain.shape
+    padded = (ny + 2 * PAD, nx + 2 * PAD)
+    inner = (slice(PAD, PAD + ny), slice(PAD, PAD + nx))
+    h = np.zeros(padded)
+    h[inner] = start
+    old = np.zeros(padded)
+    old[inner] = previous
+    state = np.zeros(padded, dtype=np.int8)
+    state[inner] = MOVABLE
+    hv = np.full(padded, np.inf)
+    hv[inner] = terrain
+    offsets = _DY * padded[1] + _DX
+    params = np.array([double, single, disp, keep, stop], dtype=np.float64)
+    shape = np.array([ny, nx], dtype=np.int64)
+    it = _run(h.ravel(), old.ravel(), state.ravel(), hv.ravel(), shape, params, max_iterations, offsets)
+    return h[inner].copy(), state[inner] == MOVABLE, int(it)
