@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import logging
 import signal
+import sys
 import threading
 
 log = logging.getLogger(__name__)
@@ -24,22 +25,27 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--seed", type=int, default=0, help="simulator seed")
     p.add_argument(
         "--depth-model",
-        choices=["simulated", "depth-anything-v2"],
-        default="simulated",
-        help="monocular depth network (simulated stand-in by default)",
+        choices=["standin", "depth_anything_v2"],
+        default=None,
+        help="monocular depth network (default: the preset's perception.mono.depth_model)",
     )
     p.add_argument("--cors-origin", action="append", default=None, help="extra allowed origin (repeatable)")
+    p.add_argument("--switch-interval", type=float, default=0.001, help="Python GIL switch interval (s)")
     p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
     from app.service import Service, ServiceSettings
-    from stack.config import load_preset
+    from stack.config import apply_params, load_preset
     from stack.runtime import NavStack
     from stack.worlds import load_world
 
+    # Stage threads are CPU-bound Python: a short GIL switch interval keeps the API's event loop responsive.
+    sys.setswitchinterval(args.switch_interval)
     world = load_world(args.world)
     config = load_preset(args.preset, world=world.name, mode=args.mode)
+    if args.depth_model is not None:
+        config = apply_params(config, {"perception.mono.depth_model": args.depth_model})
     settings = ServiceSettings(
         host=args.host,
         port=args.port,
@@ -49,7 +55,7 @@ def run(args: argparse.Namespace) -> int:
         if args.cors_origin is None
         else [*ServiceSettings(host=args.host, port=args.port).origins(), *args.cors_origin],
     )
-    nav = NavStack(config, world=world, seed=args.seed, depth_model_name=args.depth_model)
+    nav = NavStack(config, world=world, seed=args.seed)
     service = Service(nav, settings)
     stop = threading.Event()
 

@@ -10,7 +10,7 @@ from stack.runtime.mission import MissionStage
 from stack.runtime.stage import Stage
 from stack.runtime.stages.command import CommandGate
 from stack.runtime.stages.mapping import MappingStage
-from stack.runtime.stages.perception import DepthModelName, PerceptionStage
+from stack.runtime.stages.perception import PerceptionStage
 from stack.runtime.stages.planning import GlobalPlannerStage, LocalPlannerStage
 from stack.runtime.stages.source import SimSource
 
@@ -22,14 +22,13 @@ def build_stages(
     seed: int = 0,
     sim_config: Any = None,
     depth_model: Any = None,
-    depth_model_name: DepthModelName = "simulated",
     sensors: Literal["auto", "both", "lidar", "camera", "none"] = "auto",
 ) -> list[Stage]:
     """Fresh stage objects for one run (``world``: a name, a path or a ``World``). Order matters only for
     ties in the stepped runner: upstream stages first."""
     return [
         SimSource(config, world, seed=seed, sim_config=sim_config, sensors=sensors),
-        PerceptionStage(config, depth_model=depth_model, depth_model_name=depth_model_name, seed=seed),
+        PerceptionStage(config, depth_model=depth_model, seed=seed),
         MappingStage(config),
         MissionStage(config),
         GlobalPlannerStage(config),

@@ -67,7 +67,6 @@ class NavStack:
         world: Any = "easy",
         seed: int = 0,
         runner: Literal["threaded", "stepped"] = "threaded",
-        depth_model_name: Literal["simulated", "depth-anything-v2"] = "simulated",
         sim_config: Any = None,
         stages: Sequence[Stage] | None = None,
     ):
@@ -76,11 +75,8 @@ class NavStack:
         self._version = 0
         self.world_name = world if isinstance(world, str) else getattr(world, "name", str(world))
         self.seed = seed
-        self.depth_model_name = depth_model_name
         if stages is None:
-            stages = build_stages(
-                config, world=world, seed=seed, sim_config=sim_config, depth_model_name=depth_model_name
-            )
+            stages = build_stages(config, world=world, seed=seed, sim_config=sim_config)
         self.stages = list(stages)
         kind = ThreadedRunner if runner == "threaded" else SteppedRunner
         self.runner: ThreadedRunner | SteppedRunner = kind(self.stages, config)
@@ -142,6 +138,14 @@ class NavStack:
         """Load a preset (with this world's overrides), keeping the current perception mode."""
         new = load_preset(name, world=self.world_name, mode=self._config.perception.mode)
         return self._set_config(new)
+
+    @property
+    def depth_model(self) -> str:
+        """The active depth model (as the perception stage reports it, else the config's choice)."""
+        for st in self.stages:
+            if st.name == "perception":
+                return str(st.info().get("depth_model"))
+        return str(self._config.perception.mono.depth_model)
 
     @property
     def mode(self) -> str:
@@ -297,7 +301,7 @@ class NavStack:
                 "mode": cfg.perception.mode,
                 "preset": cfg.name,
                 "config_version": self._version,
-                "depth_model": perception.get("depth_model", self.depth_model_name),
+                "depth_model": perception.get("depth_model", cfg.perception.mono.depth_model),
                 "stages": stages,
                 "robot": robot,
                 "command": None

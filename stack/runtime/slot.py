@@ -59,7 +59,10 @@ class StageSlot:
     def fail(self, t: float, exc: BaseException) -> None:
         """Record a failure (logged with its traceback)."""
         msg = f"{type(exc).__name__}: {exc}"
-        log.error("stage %s failed at t=%.2f: %s\n%s", self.name, t, msg, traceback.format_exc())
+        if msg[:500] == self.health.last_error:  # the same failure again: no second traceback
+            log.warning("stage %s failed again at t=%.2f: %s", self.name, t, msg)
+        else:
+            log.error("stage %s failed at t=%.2f: %s\n%s", self.name, t, msg, traceback.format_exc())
         self.health = StageHealth("failed", self.health.errors + 1, msg[:500], t)
 
     def restart(self) -> None:

@@ -55,10 +55,10 @@ async def ws_costmap(
     ws: WebSocket, layer: str = "local", format: str = "png", rate: float | None = None
 ) -> None:  # noqa: A002
     """JSON frames ``{type: "costmap", layer, width, height, resolution, origin, png | data, robot,
-    global_path, band, candidates, goal, cmd}`` at ``rate`` Hz (default the service's ``ws_hz``) whenever
-    the map changed. The client may send ``{"rate": hz, "layer": ..., "format": ...}`` at any time. A slow
-    client only ever gets the newest frame (nothing queues), and one slower than ``ws_send_timeout_s`` is
-    dropped: the stack never waits for a socket."""
+    global_path, band, candidates, goal, cmd}`` at ``rate`` Hz (default the service's ``ws_hz``); ``version``
+    tells whether the image changed. The client may send ``{"rate": hz, "layer": ..., "format": ...}`` at any
+    time. A slow client only ever gets the newest frame (nothing queues), and one slower than
+    ``ws_send_timeout_s`` is dropped: the stack never waits for a socket."""
     settings = ws.app.state.settings
     frames = ws.app.state.frames
     if settings.protect_reads and ws.query_params.get("token") != settings.token:
@@ -82,14 +82,13 @@ async def ws_costmap(
                 period[0] = 1.0 / min(max(float(msg["rate"]), 0.5), 30.0)
 
     reader = asyncio.create_task(receive())
-    sent_key = None
     loop = asyncio.get_running_loop()
     try:
         while not reader.done():
             t0 = loop.time()
-            entry = await asyncio.to_thread(frames.frame, opts["layer"], opts["format"])
-            if entry is not None and (entry[0], opts["layer"], opts["format"]) != sent_key:
-                sent_key = (entry[0], opts["layer"], opts["format"])
+            # cheap (the PNG is encoded once per map version, shared by all clients): no thread hop
+            entry = frames.frame(opts["layer"], opts["format"])
+            if entry is not None:  # the image is encoded once per map version; the overlay is always fresh
                 await asyncio.wait_for(ws.send_text(json.dumps(entry[1])), settings.ws_send_timeout_s)
             await asyncio.sleep(max(0.0, period[0] - (loop.time() - t0)))
     except (TimeoutError, WebSocketDisconnect, RuntimeError, ConnectionError) as err:

@@ -16,7 +16,7 @@ _PATCH_EXAMPLE = {"ground.csf.rigidness": 2, "mapping.costmap.inflation_radius":
 
 
 def _mode(nav) -> ModeResponse:
-    return ModeResponse(perception=nav.mode, depth_model=nav.depth_model_name)
+    return ModeResponse(perception=nav.mode, depth_model=nav.depth_model)
 
 
 @router.get("/mode", dependencies=[Read])

@@ -2,11 +2,11 @@
 
 from __future__ import annotations
 
-import threading
+import json
 import time
 from typing import Any
 
-from fastapi import APIRouter, HTTPException, Request, status
+from fastapi import APIRouter, HTTPException, Request, Response, status
 
 from app.api.deps import Command, Nav, Read
 from app.api.models import Accepted, ResetRequest, WorldsResponse
@@ -16,21 +16,22 @@ router = APIRouter(tags=["status"])
 
 #: /status is cached this long: 50 clients polling cost one snapshot per interval, not 50.
 STATUS_CACHE_S = 0.05
-_cache_lock = threading.Lock()
 
 
-@router.get("/status", dependencies=[Read])
-def get_status(request: Request, nav: Nav) -> dict[str, Any]:
+@router.get("/status", dependencies=[Read], response_model=dict[str, Any])
+async def get_status(request: Request, nav: Nav) -> Response:
     """Measured output frequency and latency of every stage, robot pose and velocity, goal state, the age
-    and staleness of each input, the active depth model."""
+    and staleness of each input, the active depth model.
+
+    Served from a snapshot at most ``STATUS_CACHE_S`` old, encoded once, on the event loop (no thread hop):
+    many pollers cost one snapshot per interval."""
     state = request.app.state
-    with _cache_lock:
-        cached = getattr(state, "status_cache", None)
-        now = time.monotonic()
-        if cached is None or now - cached[0] > STATUS_CACHE_S:
-            cached = (now, nav.status())
-            state.status_cache = cached
-    return cached[1]
+    now = time.monotonic()
+    cached = getattr(state, "status_cache", None)
+    if cached is None or now - cached[0] > STATUS_CACHE_S:
+        cached = (now, json.dumps(nav.status(), separators=(",", ":")).encode())
+        state.status_cache = cached
+    return Response(cached[1], media_type="application/json")
 
 
 @router.get("/worlds", dependencies=[Read])

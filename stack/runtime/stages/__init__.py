@@ -2,7 +2,7 @@
 
 from stack.runtime.stages.command import CommandGate
 from stack.runtime.stages.mapping import MappingStage
-from stack.runtime.stages.perception import PerceptionStage, make_depth_model
+from stack.runtime.stages.perception import PerceptionStage, depth_model_label
 from stack.runtime.stages.planning import GlobalPlannerStage, LocalPlannerStage, path_blocked
 from stack.runtime.stages.source import SimSource
 
@@ -13,6 +13,6 @@ __all__ = [
     "MappingStage",
     "PerceptionStage",
     "SimSource",
-    "make_depth_model",
+    "depth_model_label",
     "path_blocked",
 ]

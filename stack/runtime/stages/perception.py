@@ -15,18 +15,15 @@ from stack.runtime.stage import Inputs, Stage
 
 log = logging.getLogger(__name__)
 
-DepthModelName = Literal["simulated", "depth-anything-v2"]
+DepthModelName = Literal["standin", "depth_anything_v2"]
+
+#: Mono config fields that change the depth network itself (anything else only rebuilds the pipeline).
+_MODEL_FIELDS = ("depth_model", "model_path", "input_size")
 
 
-def make_depth_model(name: DepthModelName, *, seed: int = 0) -> Any:
-    """The monocular depth network (or its simulated stand-in) by name."""
-    if name == "simulated":
-        from stack.perception.mono.standin import SimulatedDepthConfig, SimulatedDepthModel
-
-        return SimulatedDepthModel(SimulatedDepthConfig(seed=seed))
-    from stack import perception
-
-    return perception.DepthAnythingV2()
+def depth_model_label(model: Any) -> str:
+    """A short name of a depth model for ``/status``."""
+    return str(getattr(model, "name", None) or type(model).__name__)
 
 
 class PerceptionStage(Stage):
@@ -36,18 +33,12 @@ class PerceptionStage(Stage):
     inputs = ("scan", "frame", "state")
     outputs = ("cloud",)
 
-    def __init__(
-        self,
-        config: StackConfig,
-        *,
-        depth_model: Any = None,
-        depth_model_name: DepthModelName = "simulated",
-        seed: int = 0,
-    ):
+    def __init__(self, config: StackConfig, *, depth_model: Any = None, seed: int = 0):
         super().__init__(config)
+        self._injected_model = depth_model is not None
         self._depth_model = depth_model
-        self.depth_model_name = depth_model_name if depth_model is None else type(depth_model).__name__
         self.seed = seed
+        self._vins = None
         self.lidar = None
         self.mono = None
         self._mode = config.perception.mode
@@ -79,9 +70,30 @@ class PerceptionStage(Stage):
             from stack.perception import MonoPerception
 
             if self._depth_model is None:
-                self._depth_model = make_depth_model(self.depth_model_name, seed=self.seed)
+                self._depth_model = self._build_model()
             self.mono = MonoPerception(self.config.perception.mono, self._depth_model)
         return self.mono
+
+    def _build_model(self) -> Any:
+        from stack.perception import SimulatedDepthConfig, SimulatedDepthModel, build_depth_model
+
+        cfg = self.config.perception.mono
+        if cfg.depth_model == "standin":  # seeded like the simulator, so a run replays identically
+            return SimulatedDepthModel(SimulatedDepthConfig(seed=self.seed))
+        return build_depth_model(cfg)
+
+    def _sparse(self, frame: Any) -> Any:
+        """Sparse metric depth for the fit, from the source the mono config names."""
+        from stack.perception import VinsSimConfig, VinsSimulatedSource, stcd_points
+
+        cfg = self.config.perception.mono
+        if frame.depth is None or cfg.sparse_source == "external":
+            return None  # a live source delivers SLAM points with the frame (not in simulation)
+        if cfg.sparse_source == "vins_sim":
+            if self._vins is None:
+                self._vins = VinsSimulatedSource(VinsSimConfig(seed=self.seed))
+            return self._vins.points(frame)
+        return stcd_points(frame, max_depth=cfg.max_depth)
 
     def _reset_mono_smoothing(self) -> None:
         if self.mono is None:
@@ -96,11 +108,12 @@ class PerceptionStage(Stage):
             from stack.perception import LidarPerception
 
             self.lidar = LidarPerception(new.perception.lidar)
-        if new.perception.mono != old.perception.mono and self.mono is not None:
-            if hasattr(self.mono, "set_config"):
-                self.mono.set_config(new.perception.mono)
-            else:
-                self.mono = None
+        if new.perception.mono != old.perception.mono:
+            if not self._injected_model and any(
+                getattr(new.perception.mono, f) != getattr(old.perception.mono, f) for f in _MODEL_FIELDS
+            ):
+                self._depth_model = None
+            self.mono = None  # rebuilt on the next mono frame with the new config
         if new.perception.mode != self._mode:
             log.info("perception: %s -> %s", self._mode, new.perception.mode)
             self._mode = new.perception.mode
@@ -121,11 +134,11 @@ class PerceptionStage(Stage):
             frame = inputs["frame"]
             if frame is None or frame.sensor_pose is None:
                 return None
-            from stack.perception.mono.sparse import stcd_points
-
-            sparse = stcd_points(frame) if frame.depth is not None else None
-            cloud = self._mono().process(frame, sparse, frame.sensor_pose.matrix())
+            cloud = self._mono().process(frame, self._sparse(frame), frame.sensor_pose.matrix())
         return {"cloud": cloud}
 
     def info(self) -> dict[str, Any]:
-        return {"mode": self._mode, "depth_model": self.depth_model_name, "switches": self.switches}
+        model = self.config.perception.mono.depth_model
+        if self._depth_model is not None:
+            model = depth_model_label(self._depth_model)
+        return {"mode": self._mode, "depth_model": model, "switches": self.switches}

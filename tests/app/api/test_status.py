@@ -21,7 +21,7 @@ def test_status_reports_stages_robot_and_inputs(client):
     assert s["inputs"]["state"]["stale"] is False and s["inputs"]["state"]["timeout_s"] == 0.5
     assert s["inputs"]["local_plan"]["stale"] is True  # no goal: no plan
     assert s["command"]["v"] == 0.0 and s["command"]["reason"] == "idle"
-    assert s["depth_model"] == "simulated"
+    assert s["depth_model"] == "standin"  # no perception stage here: the config's choice
 
 
 def test_costmap_png_and_raw(client):
@@ -56,8 +56,8 @@ def test_costmap_stream(client):
         while f["format"] != "raw":
             f = ws.receive_json()
         assert f["layer"] == "global" and "data" in f
-        f3 = ws.receive_json()
-        assert f3["version"] > f["version"]  # a new frame only for a new map
+        versions = [ws.receive_json()["version"] for _ in range(6)]
+        assert versions == sorted(versions) and versions[-1] > f1["version"]  # newer maps keep coming
 
 
 def test_sim_reset_and_worlds(client, nav):

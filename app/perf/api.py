@@ -1,0 +1,223 @@
+"""Console load check: GET /status p99 under concurrent clients, costmap stream rate, stage Hz loaded vs not.
+
+Starts ``offroad-nav serve`` on loopback in a subprocess (the service as deployed; the load generator here
+does not share its interpreter), lets the stack settle, samples each stage's measured output frequency,
+then runs ``--clients`` concurrent /status pollers and one /ws/costmap reader for ``--load-seconds`` and
+samples the frequencies again. Bounded loops, loopback only.
+"""
+
+from __future__ import annotations
+
+import argparse
+import asyncio
+import json
+import logging
+import os
+import secrets
+import signal
+import socket
+import subprocess
+import sys
+import time
+from typing import Any
+
+import httpx
+import numpy as np
+
+from app.perf._timing import median
+
+COMPARED = ("source", "perception", "mapping", "local_planner", "command")
+TARGETS = {"status_p99_ms": 50.0, "ws_hz": 5.0, "max_stage_drop_pct": 10.0}
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--world", default="easy")
+    parser.add_argument("--mode", choices=["lidar", "mono"], default="lidar")
+    parser.add_argument("--preset", default="sim-tuned")
+    parser.add_argument("--clients", type=int, default=50, help="concurrent /status clients")
+    parser.add_argument(
+        "--client-hz", type=float, default=2.0, help="polling rate of each client (open loop)"
+    )
+    parser.add_argument("--load-seconds", type=float, default=8.0, help="duration of the loaded phase")
+    parser.add_argument("--settle", type=float, default=8.0, help="seconds to let the stack settle first")
+    parser.add_argument(
+        "--goal", type=float, nargs=2, default=(25.0, 0.0), help="goal driven during the test"
+    )
+    parser.add_argument("--viewer", action="store_true", help="also run the Viser scene")
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+def _stage_hz(base: str) -> dict[str, float]:
+    stages = httpx.get(f"{base}/status", timeout=10).json()["stages"]
+    return {name: float(s["hz"]) for name, s in stages.items()}
+
+
+def _sample_hz(base: str, n: int = 3, every: float = 1.0) -> dict[str, float]:
+    """Median over ``n`` samples of each stage's (already windowed) measured frequency."""
+    samples = []
+    for k in range(n):
+        samples.append(_stage_hz(base))
+        if k + 1 < n:
+            time.sleep(every)
+    return {name: median([s[name] for s in samples]) for name in samples[0]}
+
+
+async def _load(
+    base: str, clients: int, client_hz: float, seconds: float
+) -> tuple[list[float], int, float, int]:
+    """``clients`` pollers at ``client_hz`` each (open loop, staggered) + one stream reader for ``seconds``:
+    (latencies ms, errors, ws Hz, ws frames)."""
+    ws_url = base.replace("http://", "ws://") + "/ws/costmap?rate=10"
+    deadline = time.perf_counter() + seconds
+    latencies: list[float] = []
+    errors = 0
+
+    async def poller(client: httpx.AsyncClient, k: int) -> None:
+        nonlocal errors
+        period = 1.0 / client_hz
+        due = time.perf_counter() + period * k / clients
+        for _ in range(100_000):  # bounded; the deadline ends it first
+            await asyncio.sleep(max(0.0, due - time.perf_counter()))
+            due += period
+            if time.perf_counter() >= deadline:
+                return
+            t0 = time.perf_counter()
+            try:
+                r = await client.get(f"{base}/status")
+                r.raise_for_status()
+            except httpx.HTTPError:
+                errors += 1
+                continue
+            latencies.append((time.perf_counter() - t0) * 1000.0)
+
+    async def stream() -> tuple[float, int]:
+        import websockets
+
+        frames, t_first, t_last = 0, None, None
+        async with websockets.connect(ws_url, max_size=2**26) as ws:
+            while time.perf_counter() < deadline:
+                try:
+                    msg = await asyncio.wait_for(ws.recv(), timeout=max(0.05, deadline - time.perf_counter()))
+                except TimeoutError:
+                    break
+                if json.loads(msg).get("type") == "costmap":
+                    t_last = time.perf_counter()
+                    t_first = t_first or t_last
+                    frames += 1
+        hz = (frames - 1) / (t_last - t_first) if frames > 1 and t_last > t_first else 0.0
+        return hz, frames
+
+    limits = httpx.Limits(max_connections=clients, max_keepalive_connections=clients)
+    async with httpx.AsyncClient(timeout=10.0, limits=limits) as client:
+        results = await asyncio.gather(stream(), *[poller(client, k) for k in range(clients)])
+    ws_hz, ws_frames = results[0]
+    return latencies, errors, ws_hz, ws_frames
+
+
+def run(args: argparse.Namespace) -> dict[str, Any]:
+    logging.getLogger("httpx").setLevel(logging.WARNING)  # one INFO line per request would load this side
+    port, vport = _free_port(), _free_port()
+    token = secrets.token_urlsafe(12)
+    cmd = [
+        sys.executable,
+        "-m",
+        "app.cli",
+        "--log-level",
+        "WARNING",
+        "serve",
+        "--host",
+        "127.0.0.1",
+        "--port",
+        str(port),
+        "--viser-port",
+        str(vport),
+        "--world",
+        args.world,
+        "--mode",
+        args.mode,
+        "--preset",
+        args.preset,
+    ]
+    if not args.viewer:
+        cmd.append("--no-viewer")
+    env = {**os.environ, "OFFROAD_NAV_TOKEN": token}
+    proc = subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    base = f"http://127.0.0.1:{port}"
+    try:
+        for _ in range(600):  # up to 120 s for the stack to start
+            try:
+                if httpx.get(f"{base}/status", timeout=1).status_code == 200:
+                    break
+            except httpx.HTTPError:
+                pass
+            if proc.poll() is not None:
+                raise RuntimeError(f"serve exited with {proc.returncode}")
+            time.sleep(0.2)
+        auth = {"Authorization": f"Bearer {token}"}
+        if args.goal is not None:
+            httpx.post(f"{base}/goals", json={"x": args.goal[0], "y": args.goal[1]}, headers=auth, timeout=5)
+        time.sleep(args.settle)
+        unloaded = _sample_hz(base)
+        latencies, errors, ws_hz, ws_frames = asyncio.run(
+            _load(base, args.clients, args.client_hz, args.load_seconds)
+        )
+        loaded = _sample_hz(base, n=1)
+    finally:
+        proc.send_signal(signal.SIGINT)
+        try:
+            proc.wait(30)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+    stages = {}
+    for name in unloaded:
+        u, lo = unloaded[name], loaded.get(name, 0.0)
+        drop = 100.0 * (u - lo) / u if u > 0.5 else None
+        stages[name] = {
+            "unloaded_hz": round(u, 2),
+            "loaded_hz": round(lo, 2),
+            "drop_pct": None if drop is None else round(drop, 1),
+        }
+    drops = [stages[n]["drop_pct"] for n in COMPARED if n in stages and stages[n]["drop_pct"] is not None]
+    lat = np.asarray(latencies) if latencies else np.asarray([np.nan])
+    result = {
+        "clients": args.clients,
+        "client_hz": args.client_hz,
+        "requests": len(latencies),
+        "errors": errors,
+        "status_p50_ms": round(float(np.percentile(lat, 50)), 2),
+        "status_p99_ms": round(float(np.percentile(lat, 99)), 2),
+        "ws_hz": round(ws_hz, 2),
+        "ws_frames": ws_frames,
+        "stages": stages,
+        "max_stage_drop_pct": max(drops) if drops else None,
+        "targets": TARGETS,
+        "cpu_count": os.cpu_count(),
+    }
+    result["meets"] = {
+        "status_p99_ms": result["status_p99_ms"] < TARGETS["status_p99_ms"],
+        "ws_hz": result["ws_hz"] >= TARGETS["ws_hz"],
+        "max_stage_drop_pct": result["max_stage_drop_pct"] is not None
+        and result["max_stage_drop_pct"] <= TARGETS["max_stage_drop_pct"],
+    }
+    return result
+
+
+def format_text(result: dict[str, Any]) -> str:
+    ok = {k: "ok" if v else "MISS" for k, v in result["meets"].items()}
+    lines = [
+        f"GET /status, {result['clients']} clients at {result['client_hz']} Hz each: "
+        f"p50 {result['status_p50_ms']} ms, "
+        f"p99 {result['status_p99_ms']} ms (target < 50: {ok['status_p99_ms']}), "
+        f"{result['requests']} requests, {result['errors']} errors",
+        f"/ws/costmap: {result['ws_hz']} Hz over {result['ws_frames']} frames (target >= 5: {ok['ws_hz']})",
+        f"stage output Hz unloaded -> loaded (max drop {result['max_stage_drop_pct']} %, target <= 10: "
+        f"{ok['max_stage_drop_pct']}):",
+    ]
+    for name, s in result["stages"].items():
+        lines.append(f"  {name:15s} {s['unloaded_hz']:7.2f} -> {s['loaded_hz']:7.2f}  ({s['drop_pct']} %)")
+    return "\n".join(lines)
