@@ -69,12 +69,13 @@ class CSFConfig(BaseModel):
         "different order: about 86-95 % label agreement); 'auto' = serial when numba is installed",
     )
     warm_start: bool = Field(
-        True,
-        description="start from the previous frame's cloth when the caller passes one (fewer iterations); "
-        "False ignores it and always starts cold as the reference does",
+        False,
+        description="start from the previous frame's cloth when the caller passes one: 20-40 % fewer "
+        "iterations on a moving robot, but labels then differ from a cold start (the reference's result is "
+        "sensitive to the cloth's history: 88-99 % agreement measured); False ignores it (reference)",
     )
     warm_start_margin: float = Field(
-        0.3,
+        0.0,
         ge=0.0,
         le=10.0,
         description="a warm-started particle starts this far below the previous cloth, metres, so it rises "
