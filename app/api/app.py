@@ -15,10 +15,12 @@ from fastapi.middleware.cors import CORSMiddleware
 from fastapi.responses import FileResponse, JSONResponse
 from fastapi.staticfiles import StaticFiles
 
+from app.api.fastpath import StatusFastPath
 from app.api.routes import costmap, goals, missions, params
 from app.api.routes import status as status_routes
 from app.service.frames import FrameCache
 from app.service.settings import ServiceSettings
+from app.service.status_cache import StatusCache
 from stack.config import ParamError
 from stack.runtime import NavStack
 
@@ -86,9 +88,11 @@ def create_app(
     app.state.nav = nav
     app.state.settings = settings
     app.state.frames = FrameCache(nav)
+    app.state.status_cache = StatusCache(nav)
     app.state.viewer = None
     app.add_exception_handler(RequestValidationError, _validation_error)
     app.add_exception_handler(ParamError, _param_error)
+    app.add_middleware(StatusFastPath, cache=app.state.status_cache, enabled=not settings.protect_reads)
     app.add_middleware(
         CORSMiddleware,
         allow_origins=settings.origins(),

@@ -45,6 +45,8 @@ class Service:
             log_level="warning",
             lifespan="on",
             ws="websockets-sansio",
+            http="auto",  # httptools when installed
+            loop="auto",  # uvloop when installed
             timeout_graceful_shutdown=3,
         )
         self.server = uvicorn.Server(config)

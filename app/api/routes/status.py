@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import json
-import time
 from typing import Any
 
 from fastapi import APIRouter, HTTPException, Request, Response, status
@@ -14,24 +12,12 @@ from stack.worlds import WorldFileError, list_worlds
 
 router = APIRouter(tags=["status"])
 
-#: /status is cached this long: 50 clients polling cost one snapshot per interval, not 50.
-STATUS_CACHE_S = 0.05
-
 
 @router.get("/status", dependencies=[Read], response_model=dict[str, Any])
-async def get_status(request: Request, nav: Nav) -> Response:
+def get_status(request: Request) -> Response:
     """Measured output frequency and latency of every stage, robot pose and velocity, goal state, the age
-    and staleness of each input, the active depth model.
-
-    Served from a snapshot at most ``STATUS_CACHE_S`` old, encoded once, on the event loop (no thread hop):
-    many pollers cost one snapshot per interval."""
-    state = request.app.state
-    now = time.monotonic()
-    cached = getattr(state, "status_cache", None)
-    if cached is None or now - cached[0] > STATUS_CACHE_S:
-        cached = (now, json.dumps(nav.status(), separators=(",", ":")).encode())
-        state.status_cache = cached
-    return Response(cached[1], media_type="application/json")
+    and staleness of each input, the active depth model (a snapshot at most 50 ms old)."""
+    return Response(request.app.state.status_cache.body(), media_type="application/json")
 
 
 @router.get("/worlds", dependencies=[Read])

@@ -95,3 +95,19 @@ def test_docs_and_page(client):
     page = client.get("/")
     assert page.status_code == 200 and "<canvas" in page.text
     assert client.get("/console").json()["ws_path"] == "/ws/costmap"
+
+
+def test_protected_reads_need_the_token(nav):
+    from fastapi.testclient import TestClient
+
+    from app.api import create_app
+    from app.service import ServiceSettings
+    from tests.app.api.conftest import TOKEN
+
+    settings = ServiceSettings(token=TOKEN, viewer=False, protect_reads=True)
+    with TestClient(create_app(nav, settings)) as c:
+        assert c.get("/status").status_code == 401
+        assert c.get("/params").status_code == 401
+        assert c.get("/status", headers=AUTH).status_code == 200
+        with c.websocket_connect(f"/ws/costmap?token={TOKEN}") as ws:
+            assert poll(lambda: ws.receive_json()["type"] == "costmap")
