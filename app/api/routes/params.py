@@ -8,11 +8,31 @@ from fastapi import APIRouter, Body, HTTPException, status
 
 from app.api.deps import Command, Nav, Read
 from app.api.models import ModeRequest, ModeResponse, ParamsResponse, PresetRequest, TunableModel
-from stack.config import list_presets, tunables
+from stack.config import StackConfig, list_presets, tunables
 
 router = APIRouter(tags=["params"])
 
 _PATCH_EXAMPLE = {"ground.csf.rigidness": 2, "mapping.costmap.inflation_radius": 0.8}
+_JSON_TYPES = {"float": "number", "int": "integer", "bool": "boolean", "str": "string", "list": "array"}
+
+
+def params_json_schema() -> dict[str, Any]:
+    """The PATCH /params body as JSON Schema, one optional property per tunable (derived from the config
+    models, so /docs lists every dotted key with its bounds)."""
+    props: dict[str, Any] = {}
+    for t in tunables(StackConfig()):
+        prop: dict[str, Any] = {"description": t.description or t.key}
+        if t.type == "choice":
+            prop["enum"] = list(t.choices or ())
+        else:
+            prop["type"] = _JSON_TYPES.get(t.type, "string")
+        if t.ge is not None:
+            prop["minimum"] = t.ge
+        if t.le is not None:
+            prop["maximum"] = t.le
+        props[t.key] = prop
+    schema = {"type": "object", "additionalProperties": False, "properties": props, "example": _PATCH_EXAMPLE}
+    return {"requestBody": {"required": True, "content": {"application/json": {"schema": schema}}}}
 
 
 def _mode(nav) -> ModeResponse:
@@ -56,6 +76,7 @@ def get_params_schema(nav: Nav) -> list[TunableModel]:
 @router.patch(
     "/params",
     dependencies=[Command],
+    openapi_extra=params_json_schema(),
     responses={422: {"description": "unknown key or out-of-range value (the message names the key)"}},
 )
 def patch_params(
