@@ -14,7 +14,14 @@ from stack.perception.mono.depth_anything import (
 )
 from stack.perception.mono.depth_model import DepthModel, predict_frame
 from stack.perception.mono.edges import edge_mask
-from stack.perception.mono.metrics import absrel_delta1, aligned_depth, oracle_affine, oracle_metrics
+from stack.perception.mono.metrics import (
+    absrel_delta1,
+    aligned_depth,
+    border_width_px,
+    oracle_affine,
+    oracle_metrics,
+)
+from stack.perception.mono.phantoms import ObstacleGeometry
 from stack.perception.mono.pipeline import MonoPerception, MonoPerceptionConfig, build_depth_model
 from stack.perception.mono.rescale import AffineFit, disparity_to_depth, fit_scale_shift, sample_bilinear
 from stack.perception.mono.smoothing import ScaleShiftEMA
@@ -22,6 +29,8 @@ from stack.perception.mono.sparse import VinsSimConfig, VinsSimulatedSource, ext
 from stack.perception.mono.standin import SimulatedDepthConfig, SimulatedDepthModel
 
 __all__ = [
+    "ObstacleGeometry",
+    "border_width_px",
     "AffineFit",
     "DepthAnythingOnnx",
     "DepthAnythingV2",

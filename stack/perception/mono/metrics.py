@@ -48,3 +48,55 @@ def oracle_metrics(disparity: np.ndarray, gt_depth: np.ndarray) -> tuple[float, 
         return float("nan"), float("nan")
     s, b = oracle_affine(disparity, gt_depth, valid)
     return absrel_delta1(aligned_depth(disparity[valid], s, b), gt_depth[valid])
+
+
+def border_width_px(
+    disparity: np.ndarray, gt_depth: np.ndarray, *, half: int = 10, min_ratio: float = 1.5
+) -> tuple[float, int]:
+    """Median 10-90 % rise width (px) of ``disparity`` across the horizontal depth steps of ``gt_depth``.
+
+    A step is a pixel pair (v, u | u + 1) whose true depths differ by more than ``min_ratio`` with the true
+    depth flat (within 5 %) over ``half`` pixels on each side, so the row profile's rise comes from the
+    prediction's blur alone; the border's slant (from the same step in the 3 rows above and below)
+    converts the row's rise into the width across the border. Widths interpolate linearly between
+    pixels. Returns (median width, number of steps).
+    """
+    d = np.asarray(gt_depth, dtype=np.float64)
+    ld = np.log(np.where(np.isfinite(d) & (d > 0), d, np.nan))
+    jump = np.abs(ld[:, 1:] - ld[:, :-1]) > np.log(min_ratio)
+    vs, us = np.nonzero(jump)
+    nrow = jump.shape[0]
+
+    w = d.shape[1]
+    widths = []
+    for v, u in zip(vs, us, strict=True):
+        if u - half + 1 < 0 or u + 1 + half > w:
+            continue
+        left, right = ld[v, u - half + 1 : u + 1], ld[v, u + 1 : u + 1 + half]
+        if not (np.all(np.isfinite(left)) and np.all(np.isfinite(right))):
+            continue
+        if np.ptp(left) > 0.05 or np.ptp(right) > 0.05 or v < 3 or v + 3 >= nrow:
+            continue
+        # the border's slant from the same step in the 3 rows above and below (within 4 columns)
+        cols = []
+        for dv in range(-3, 4):
+            near = np.flatnonzero(jump[v + dv, max(u - 4, 0) : u + 5])
+            if len(near) == 0:
+                break
+            cols.append(max(u - 4, 0) + near[np.argmin(np.abs(max(u - 4, 0) + near - u))])
+        if len(cols) < 7:
+            continue
+        slant = np.polyfit(np.arange(-3, 4), np.asarray(cols, float), 1)[0]  # columns per row
+        prof = np.asarray(disparity[v, u - half + 1 : u + 1 + half], dtype=np.float64)
+        lo, hi = prof[:3].mean(), prof[-3:].mean()
+        if not np.isfinite(lo + hi) or abs(hi - lo) < 1e-9:
+            continue
+        x = (prof - lo) / (hi - lo)
+        if not np.all(np.diff(x) > -0.02):  # not monotone: another structure nearby
+            continue
+        mono = np.maximum.accumulate(x)
+        rise = np.interp(0.9, mono, np.arange(len(x))) - np.interp(0.1, mono, np.arange(len(x)))
+        widths.append(rise / np.sqrt(1.0 + slant * slant))  # across the border, not along the row
+    if not widths:
+        return float("nan"), 0
+    return float(np.median(widths)), len(widths)

@@ -11,6 +11,8 @@ Depth Anything V2 ViT-S's published zero-shot KITTI figures (AbsRel ~0.08, delta
 
 from __future__ import annotations
 
+import math
+
 import cv2
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
@@ -43,11 +45,18 @@ class SimulatedDepthConfig(BaseModel):
     )
     grass_blur_px: float = Field(14.0, ge=0.0, le=80.0, description="same width on and around grass (px)")
     lowfreq_rel_scale: float = Field(
-        0.068,
+        0.051,
         ge=0.0,
         le=1.0,
         description="mean |log error| of the smooth relative error of inverse depth; its marginal is Laplace "
         "(heavy-tailed: mostly right, some regions badly wrong, as a network is)",
+    )
+    lowfreq_tail: float = Field(
+        1.5,
+        ge=0.5,
+        le=3.0,
+        description="tail exponent p of that marginal: |e| = b' * E**p with E ~ Exp(1), b' set so that the "
+        "mean stays lowfreq_rel_scale; 1 = Laplace, > 1 = heavier tails (fewer pixels wrong, those more so)",
     )
     lowfreq_cells: int = Field(
         6, ge=1, le=64, description="cells across the image width of the low-frequency error field"
@@ -114,9 +123,14 @@ class SimulatedDepthModel:
         ox, oy = w // nx, h // ny
         g = big[oy : oy + h, ox : ox + w]
         g = g / max(float(g.std()), 1e-6)
-        # Gaussian field -> Laplace marginal (scale b = mean |e|) through the normal CDF
+        # Gaussian field -> |e| = b' E**p, E ~ Exp(1) (p = 1: Laplace), through the normal CDF; mean |e| = b
         u = ndtr(g) - 0.5
-        return (-cfg.lowfreq_rel_scale * np.sign(u) * np.log1p(-2.0 * np.abs(u) + 1e-7)).astype(np.float32)
+        e = np.maximum(-np.log1p(-2.0 * np.abs(u) + 1e-7), 0.0)
+        p = cfg.lowfreq_tail
+        if p != 1.0:
+            e = e**p
+        b = cfg.lowfreq_rel_scale / math.gamma(p + 1.0)
+        return (b * np.sign(u) * e).astype(np.float32)
 
     def _disparity(self, depth: np.ndarray, labels: np.ndarray | None) -> np.ndarray:
         cfg = self.config
