@@ -30,6 +30,7 @@ from stack.runtime.stages import (
     LocalPlannerStage,
     MappingStage,
     PerceptionStage,
+    SimSensors,
     SimSource,
 )
 from stack.runtime.stats import HealthSnapshot, StageHealth, StageMeter
@@ -61,6 +62,7 @@ __all__ = [
     "Sample",
     "SetConfig",
     "SetGoal",
+    "SimSensors",
     "SimSource",
     "Stage",
     "StageHealth",

@@ -12,7 +12,7 @@ from stack.runtime.stages.command import CommandGate
 from stack.runtime.stages.mapping import MappingStage
 from stack.runtime.stages.perception import PerceptionStage
 from stack.runtime.stages.planning import GlobalPlannerStage, LocalPlannerStage
-from stack.runtime.stages.source import SimSource
+from stack.runtime.stages.source import SimSensors, SimSource
 
 
 def build_stages(
@@ -22,12 +22,15 @@ def build_stages(
     seed: int = 0,
     sim_config: Any = None,
     depth_model: Any = None,
-    sensors: Literal["auto", "both", "lidar", "camera", "none"] = "auto",
+    sensors: Literal["auto", "both", "lidar", "camera"] = "auto",
 ) -> list[Stage]:
     """Fresh stage objects for one run (``world``: a name, a path or a ``World``). Order matters only for
-    ties in the stepped runner: upstream stages first."""
+    ties in the stepped runner: upstream stages first. ``sensors="auto"`` renders only what the active
+    perception mode reads (``runner.render_inactive_sensor`` renders both)."""
+    source = SimSource(config, world, seed=seed, sim_config=sim_config, sensors="none")
     return [
-        SimSource(config, world, seed=seed, sim_config=sim_config, sensors=sensors),
+        source,
+        SimSensors(config, source, sensors=sensors),
         PerceptionStage(config, depth_model=depth_model, seed=seed),
         MappingStage(config),
         MissionStage(config),

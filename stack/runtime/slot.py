@@ -28,6 +28,17 @@ class StageSlot:
         self.meter = StageMeter()
         self.health = StageHealth()
         self._seen: dict[str, int] = {}
+        # the stepped runner's tick grid: tick k at round(base + k * period, 9), reset when the rate changes
+        self.tick_base = 0.0
+        self.tick_k = 0
+        self.tick_period: float | None = None
+
+    def next_tick(self, t: float, period: float) -> float:
+        """The next tick time on a fixed grid (no float drift; equal nominal times compare equal)."""
+        if self.tick_period != period:
+            self.tick_base, self.tick_k, self.tick_period = t, 0, period
+        self.tick_k += 1
+        return round(self.tick_base + self.tick_k * period, 9)
 
     @property
     def name(self) -> str:

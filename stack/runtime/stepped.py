@@ -189,6 +189,7 @@ class SteppedRunner:
             if self.raise_errors:
                 raise
             slot.fail(t, exc)
+            slot.tick_period = None  # the grid restarts after the backoff
             self._errors.append((t, slot.name, slot.health.last_error))
             self._publish_health()
             self._push(t + max(self.config.runner.restart_backoff_s, period), _TICK, slot.index, slot)
@@ -207,7 +208,6 @@ class SteppedRunner:
                 p = state.pose
                 self._traj.append((t, p.x, p.y, p.yaw, state.v))
                 self._next_record = t + self.record_dt
-        # fixed grid of tick times: t_k = t + period (no drift accumulates beyond float rounding)
-        nxt = t + period
+        nxt = slot.next_tick(t, period)
         if math.isfinite(nxt):
             self._push(nxt, _TICK, slot.index, slot)

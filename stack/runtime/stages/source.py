@@ -52,6 +52,7 @@ class SimSource(Stage):
         sim_config: Any = None,
         sensors: Literal["auto", "both", "lidar", "camera", "none"] = "auto",
     ):
+        """``sensors="none"`` leaves rendering to a :class:`SimSensors` stage (its own thread)."""
         super().__init__(config)
         self.world_ref = world
         self.seed = seed
@@ -122,6 +123,15 @@ class SimSource(Stage):
         if sim.collision is not None and not self._reported_collision:
             out["collision"] = sim.collision
             self._reported_collision = True
+        out.update(self.render(t))
+        return out
+
+    def render(self, t: float) -> dict[str, Any]:
+        """The sensor outputs due at ``t`` (LiDAR scan, camera frame), stamped ``t``."""
+        sim = self.sim
+        out: dict[str, Any] = {}
+        if sim is None:
+            return out
         if t >= self._next_scan - 1e-9 and self._wants("lidar"):
             out["scan"] = replace(sim.lidar_scan(), t=t)
             self._next_scan = _next_due(self._next_scan, 1.0 / self.config.runner.lidar_hz, t)
@@ -132,3 +142,50 @@ class SimSource(Stage):
 
     def info(self) -> dict[str, Any]:
         return {"world": None if self.world is None else self.world.name, "seed": self.seed}
+
+
+class SimSensors(Stage):
+    """Renders the simulator's LiDAR and camera in their own stage (thread), so physics and the robot
+    state keep their rate while a 640 x 360 frame or a 65 k-ray sweep is being cast.
+
+    Reads the source's simulator (rendering only reads the current pose, which the physics replaces
+    atomically, and the sensor RNG, which physics never uses). In the stepped runner it ticks after the
+    source at equal times, so it renders the pose of that instant.
+    """
+
+    name = "sensors"
+    inputs = ("state",)
+    outputs = ("scan", "frame")
+
+    def __init__(
+        self,
+        config: StackConfig,
+        source: SimSource,
+        *,
+        sensors: Literal["auto", "both", "lidar", "camera"] = "auto",
+    ):
+        super().__init__(config)
+        self.source = source
+        self.renderer = SimSource(
+            config, None, sensors=sensors
+        )  # holds the schedule; its sim is the source's
+
+    def rate_hz(self) -> float:
+        return max(self.config.runner.lidar_hz, self.config.runner.camera_hz)
+
+    def configure(self, old: StackConfig, new: StackConfig) -> None:
+        self.renderer.config = new
+
+    def on_reset(self, command: ResetStage) -> None:
+        self.renderer._next_scan = self.renderer._next_frame = self.now
+
+    def reset(self) -> None:
+        """Nothing to rebuild: the simulator belongs to the source."""
+
+    def step(self, inputs: Inputs, t: float) -> dict[str, Any] | None:
+        self.renderer.sim = self.source.sim
+        return self.renderer.render(t) or None
+
+    def info(self) -> dict[str, Any]:
+        r = self.renderer
+        return {"lidar": r._wants("lidar"), "camera": r._wants("camera")}
