@@ -41,7 +41,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--load-seconds", type=float, default=8.0, help="duration of the loaded phase")
     parser.add_argument("--settle", type=float, default=8.0, help="seconds to let the stack settle first")
     parser.add_argument(
-        "--goal", type=float, nargs=2, default=(25.0, 0.0), help="goal driven during the test"
+        "--goal",
+        type=float,
+        nargs=2,
+        default=None,
+        help="drive to this goal during the test (default: robot at rest, a steady workload)",
     )
     parser.add_argument("--viewer", action="store_true", help="also run the Viser scene")
 

@@ -28,7 +28,9 @@ def test_lidar_reaches_a_short_goal_and_switches_to_mono_within_one_cycle():
     mono = apply_params(config, {"perception.mode": "mono"})
     runner.broadcast(SetConfig(mono, 1))
     t_switch = runner.t
-    runner.run_until(lambda r: (c := r.latest("cloud")) is not None and c.source == "mono", t_max=t_switch + 1.0)
+    runner.run_until(
+        lambda r: (c := r.latest("cloud")) is not None and c.source == "mono", t_max=t_switch + 1.0
+    )
     cloud = runner.bus["cloud"].latest()
     assert cloud.value.source == "mono" and len(cloud.value.points) > 100
     # one perception cycle in mono (10 Hz) plus the next camera frame (10 Hz) and the mono latency
