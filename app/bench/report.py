@@ -152,7 +152,7 @@ def failure_list(results: Sequence[EpisodeResult]) -> list[str]:
 
 
 def timing_table(results: Sequence[EpisodeResult]) -> list[str]:
-    """Median wall seconds per episode and per stage, per configuration (this machine, per worker)."""
+    """Median seconds per episode (wall and CPU) and CPU seconds per stage, per configuration."""
     by: dict[str, list[EpisodeResult]] = defaultdict(list)
     for r in results:
         if r.wall:
@@ -160,19 +160,20 @@ def timing_table(results: Sequence[EpisodeResult]) -> list[str]:
     if not by:
         return []
     stages = sorted(
-        {k for r in results for k in r.wall if k.endswith("_s") and k not in ("setup_s", "total_s")}
+        {k for r in results for k in r.wall if k.endswith("_s") and k not in ("setup_s", "total_s", "cpu_s")}
     )
-    head = "| configuration | runs | episode wall (s, median) | sim s / wall s | " + " | ".join(
+    head = "| configuration | runs | wall s | CPU s | sim s / CPU s | " + " | ".join(
         s.removesuffix("_s") for s in stages
     )
-    lines = [head + " |", "|---|---|---|---|" + "---|" * len(stages)]
+    lines = [head + " |", "|---|---|---|---|---|" + "---|" * len(stages)]
     for label, rs in sorted(by.items()):
 
         def med(k: str, rs: list[EpisodeResult] = rs) -> float:
             return float(np.median([r.wall.get(k, 0.0) for r in rs]))
 
         lines.append(
-            f"| {label} | {len(rs)} | {med('total_s'):.1f} | {med('sim_per_wall'):.2f} | "
+            f"| {label} | {len(rs)} | {med('total_s'):.1f} | {med('cpu_s'):.1f} "
+            f"| {np.median([r.t_end / max(r.wall.get('cpu_s', 0.0), 1e-9) for r in rs]):.2f} | "
             + " | ".join(f"{med(s):.1f}" for s in stages)
             + " |"
         )
@@ -214,7 +215,11 @@ def write_report(
     out += ["", "Every failed run:", ""] + failure_list(results)
     timing = timing_table(results)
     if timing:
-        out += ["", "## Wall time on this machine (seconds per episode, median per worker)", ""] + timing
+        out += [
+            "",
+            "## Cost per episode on this machine (median; stage columns: CPU seconds of each stage's steps)",
+            "",
+        ] + timing
     if figures:
         out += ["", "## Trajectories", ""]
         out += [f"![{f}]({f})" for f in figures]

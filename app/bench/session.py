@@ -12,7 +12,16 @@ from pathlib import Path
 from app.bench.execute import _world, references, run_specs
 from app.bench.progress import ProgressBar
 from app.bench.report import write_report
-from stack.bench import ABLATION_VARIANTS, CONFIG_NAMES, EpisodeResult, Protocol, episode_specs, summarize
+from stack.bench import (
+    ABLATION_VARIANTS,
+    CONFIG_NAMES,
+    EpisodeResult,
+    EpisodeSpec,
+    Protocol,
+    episode_specs,
+    read_jsonl,
+    summarize,
+)
 
 RUNS_FILE = "runs.jsonl"
 
@@ -62,13 +71,76 @@ def _git_commit() -> str:
         return "unknown"
 
 
+def write_outputs(
+    results: list[EpisodeResult],
+    out: Path,
+    *,
+    protocol: Protocol,
+    runs: int,
+    seed: int,
+    jobs: int,
+    wall_s: float,
+    figures: bool = True,
+    command: str = "",
+) -> dict:
+    """``summary.json``, ``report.md`` and the PNGs of ``results`` under ``out``; returns the summary."""
+    specs = [EpisodeSpec(r.config, r.world, r.goal, r.run, r.seed) for r in results]  # type: ignore[arg-type]
+    refs = references(specs)
+    summary = summarize(results)
+    summary["references"] = [
+        {"world": w, "goal": g, "length": round(ref.length, 4), "points": ref.as_dict()["points"]}
+        for (w, g), ref in refs.items()
+    ]
+    summary["protocol"] = protocol.__dict__ | {"runs": runs, "seed": seed}
+    wall = {"total_s": round(wall_s, 1), "jobs": jobs, "episodes": len(results)}
+    (out / "summary.json").write_text(json.dumps(summary | {"wall": wall}, indent=1, allow_nan=True) + "\n")
+    worlds = {w: _world(w) for w in dict.fromkeys(r.world for r in results)}
+    names: list[str] = []
+    if figures:
+        from app.bench.figures import save_run_figures  # matplotlib only when drawing
+
+        names = [p.name for p in save_run_figures(results, worlds, refs, out)]
+    header = [
+        f"Command: `{command or 'offroad-nav bench'}`  ",
+        f"Commit {_git_commit()}; {len(results)} runs (up to {runs} per cell, base seed {seed}); "
+        f"{jobs} job(s); wall time {wall_s / 60:.1f} min. Runs use the stepped runner (simulated "
+        "time; stage rates and latencies from the paper's Jetson figures), so the numbers do not depend on "
+        "this machine's speed.",
+    ]
+    (out / "report.md").write_text(write_report(results, summary, worlds, refs, figures=names, header=header))
+    return summary | {"wall": wall}
+
+
+def report_from(out: Path, *, figures: bool = True) -> dict:
+    """Rebuild ``summary.json``, ``report.md`` and the PNGs from ``runs.jsonl`` (or, for an interrupted
+    benchmark, ``runs.partial.jsonl``) in ``out``."""
+    src = out / RUNS_FILE
+    if not src.exists():
+        src = out / "runs.partial.jsonl"
+    results = read_jsonl(src)
+    rank = {"easy": 0, "medium": 1, "hard": 2}
+    results.sort(key=lambda r: (rank.get(r.world, 9), r.world, r.goal, r.label, r.run))
+    runs = max((r.run for r in results), default=0) + 1
+    return write_outputs(
+        results,
+        out,
+        protocol=Protocol(),
+        runs=runs,
+        seed=-1,
+        jobs=0,
+        wall_s=0.0,
+        figures=figures,
+        command=f"offroad-nav bench --report-only {out}  (from {src.name})",
+    )
+
+
 def run_benchmark(opts: BenchOptions, *, command: str = "") -> dict:
     """Run the benchmark and write its outputs under ``opts.out``; returns the summary (with ``wall_s``)."""
     out = Path(opts.out)
     out.mkdir(parents=True, exist_ok=True)
     protocol = Protocol(timeout_factor=opts.timeout_factor)
     specs = episode_specs(config_list(opts), opts.worlds, opts.goals, opts.runs, opts.seed)
-    refs = references(specs)
+    references(specs)  # every oracle path before the workers start (cached on disk for them)
     bar = ProgressBar(len(specs), enabled=opts.progress)
     bar.update(0, f"{len(specs)} runs, {opts.jobs} job(s)")
 
@@ -83,28 +155,14 @@ def run_benchmark(opts: BenchOptions, *, command: str = "") -> dict:
     wall_s = time.perf_counter() - t0
     (out / RUNS_FILE).write_text("".join(r.to_json() + "\n" for r in results))
     (out / "runs.partial.jsonl").unlink(missing_ok=True)
-    summary = summarize(results)
-    summary["references"] = [
-        {"world": w, "goal": g, "length": round(ref.length, 4), "points": ref.as_dict()["points"]}
-        for (w, g), ref in refs.items()
-    ]
-    summary["protocol"] = protocol.__dict__ | {"runs": opts.runs, "seed": opts.seed}
-    wall = {"total_s": round(wall_s, 1), "jobs": opts.jobs, "episodes": len(results)}
-    (out / "summary.json").write_text(json.dumps(summary | {"wall": wall}, indent=1, allow_nan=True) + "\n")
-
-    worlds = {w: _world(w) for w in opts.worlds}
-    figures: list[str] = []
-    if opts.figures:
-        from app.bench.figures import save_run_figures  # matplotlib only when drawing
-
-        figures = [p.name for p in save_run_figures(results, worlds, refs, out)]
-    header = [
-        f"Command: `{command or 'offroad-nav bench'}`  ",
-        f"Commit {_git_commit()}; {len(results)} runs ({opts.runs} per cell, base seed {opts.seed}); "
-        f"{opts.jobs} job(s); wall time {wall_s / 60:.1f} min. Runs use the stepped runner (simulated "
-        "time; stage rates and latencies from the paper's Jetson figures), so the numbers do not depend on "
-        "this machine's speed.",
-    ]
-    report = write_report(results, summary, worlds, refs, figures=figures, header=header)
-    (out / "report.md").write_text(report)
-    return summary | {"wall": wall}
+    return write_outputs(
+        results,
+        out,
+        protocol=protocol,
+        runs=opts.runs,
+        seed=opts.seed,
+        jobs=opts.jobs,
+        wall_s=wall_s,
+        figures=opts.figures,
+        command=command,
+    )

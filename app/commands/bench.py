@@ -47,12 +47,25 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--timeout-factor", type=float, default=3.0, help="timeout = factor x l* / (1 m/s) + 30 s")
     p.add_argument("--no-figures", action="store_true", help="skip the PNGs")
     p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
+    p.add_argument(
+        "--report-only",
+        type=Path,
+        default=None,
+        metavar="DIR",
+        help="rebuild summary, report and PNGs from DIR/runs.jsonl (or runs.partial.jsonl) without running",
+    )
     p.set_defaults(func=_run)
 
 
 def _run(args: argparse.Namespace) -> int:
     from app.bench import BenchOptions, run_benchmark
+    from app.bench.session import report_from
     from stack.bench import CONFIG_NAMES
+
+    if args.report_only is not None:
+        summary = report_from(args.report_only, figures=not args.no_figures)
+        print(f"report: {args.report_only / 'report.md'} ({summary['wall']['episodes']} runs)")
+        return 0
 
     opts = BenchOptions(
         configs=args.configs or list(CONFIG_NAMES),

@@ -52,15 +52,16 @@ def jittered_world(world: World, seed: int, protocol: Protocol) -> tuple[World, 
 
 
 def _time_steps(stage: Any, busy: dict[str, float]) -> None:
-    """Accumulate the wall time of ``stage.step`` into ``busy[stage.name]`` (where the time goes)."""
+    """Accumulate the CPU time of ``stage.step`` (this thread's, so other processes' load does not count)
+    into ``busy[stage.name]``: where an episode's time goes."""
     step = stage.step
 
     def timed(inputs: Any, t: float) -> Any:
-        t0 = time.perf_counter()
+        t0 = time.thread_time()
         try:
             return step(inputs, t)
         finally:
-            busy[stage.name] += time.perf_counter() - t0
+            busy[stage.name] += time.thread_time() - t0
 
     stage.step = timed
 
@@ -86,7 +87,7 @@ def run_episode(
 
     protocol = protocol or Protocol()
     hooks = hooks or EpisodeHooks()
-    w0 = time.perf_counter()
+    w0, c0 = time.perf_counter(), time.process_time()
     base = world if world is not None else load_world(spec.world)
     if spec.goal not in base.spec.goals:
         raise ValueError(f"world {base.name!r} has no goal {spec.goal!r} (goals: {list(base.spec.goals)})")
@@ -163,6 +164,7 @@ def run_episode(
     success = outcome != "collision" and is_success(final, goal_xy, protocol.success_radius)
     errors = [f"{t:.2f}s {stage}: {msg}" for t, stage, msg in result.errors]
     wall_total = time.perf_counter() - w0
+    cpu_total = time.process_time() - c0
     return EpisodeResult(
         config=spec.config,
         label=spec.label,
@@ -192,6 +194,7 @@ def run_episode(
         wall={
             "setup_s": round(w_setup, 3),
             "total_s": round(wall_total, 3),
+            "cpu_s": round(cpu_total, 3),
             "sim_per_wall": round(runner.t / max(wall_total, 1e-9), 3),
             **{f"{name}_s": round(v, 3) for name, v in busy.items()},
         },
