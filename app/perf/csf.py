@@ -20,6 +20,7 @@ from __future__ import annotations
 import argparse
 import os
 import sys
+import time
 from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
@@ -47,10 +48,14 @@ class Cloud:
     truth: np.ndarray | None = None
     labelled: np.ndarray | None = None
     sequence: str | None = None  # consecutive scans of one drive share a sequence (warm start)
+    heavy: bool = False  # airborne samples: the reference needs seconds, so fewer timed runs
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--repeats", type=int, default=3, help="timed runs per cloud and implementation")
+    parser.add_argument(
+        "--big-repeats", type=int, default=1, help="timed runs per ISPRS sample (seconds each)"
+    )
     parser.add_argument("--scans-per-world", type=int, default=7, help="simulated scans per world (3 worlds)")
     parser.add_argument("--crop", type=float, default=30.0, help="side of the square kept around a LiDAR (m)")
     parser.add_argument("--sets", default=",".join(SETS), help="comma-separated subset of " + ",".join(SETS))
@@ -70,7 +75,9 @@ def run(args: argparse.Namespace) -> dict:
         config = _preset(preset)
         result["settings"][preset] = config.model_dump(include={"cloth_resolution", "rigidness", "time_step"})
         result[preset] = {
-            name: _evaluate(csf_module, cs, config, args.repeats) for name, cs in clouds.items() if cs
+            name: _evaluate(csf_module, cs, config, args.repeats, args.big_repeats)
+            for name, cs in clouds.items()
+            if cs
         }
     return result
 
@@ -80,7 +87,7 @@ def _preset(name: str) -> CSFConfig:
     return CSFConfig(**data["ground"]["csf"])
 
 
-def _evaluate(csf_module, clouds: list[Cloud], config: CSFConfig, repeats: int) -> dict:
+def _evaluate(csf_module, clouds: list[Cloud], config: CSFConfig, repeats: int, big_repeats: int) -> dict:
     ours_ms, ref_ms, ratios, points = [], [], [], []
     agree = n_all = 0
     counts = {
@@ -91,12 +98,9 @@ def _evaluate(csf_module, clouds: list[Cloud], config: CSFConfig, repeats: int) 
     previous: dict[str, object] = {}
     for cloud in clouds:
         pts64 = np.ascontiguousarray(cloud.points, dtype=np.float64)
-        ours = cloth_simulation_filter(cloud.points, config)
-        ref = _reference(csf_module, pts64, config)
-        t_ours = median(
-            time_ms(lambda c=cloud: cloth_simulation_filter(c.points, config), repeats=repeats, warmup=0)
-        )
-        t_ref = median(time_ms(lambda p=pts64: _reference(csf_module, p, config), repeats=repeats, warmup=0))
+        runs = big_repeats if cloud.heavy else repeats
+        t_ours, ours = _timed(lambda c=cloud: cloth_simulation_filter(c.points, config), runs)
+        t_ref, ref = _timed(lambda p=pts64: _reference(csf_module, p, config), runs)
         ours_ms.append(t_ours)
         ref_ms.append(t_ref)
         ratios.append(t_ref / t_ours)
@@ -140,6 +144,16 @@ def _evaluate(csf_module, clouds: list[Cloud], config: CSFConfig, repeats: int) 
         out["warm_ms"] = median(warm_stats["warm_ms"])
         out["warm_agreement"] = float(np.mean(warm_stats["agree"]))
     return out
+
+
+def _timed(fn, runs: int):
+    """(median wall-clock ms over ``runs`` calls, the last call's result)."""
+    times = []
+    for _ in range(runs):
+        t0 = time.perf_counter()
+        out = fn()
+        times.append((time.perf_counter() - t0) * 1000.0)
+    return median(times), out
 
 
 def _import_reference(threads: int):
@@ -216,7 +230,7 @@ def _load(name: str, args: argparse.Namespace, skipped: list[str]) -> list[Cloud
             pts = np.column_stack([full["x"], full["y"], full["z"]])
             ground = np.column_stack([gnd["x"], gnd["y"], gnd["z"]])
             truth = np.isin(_rows(pts), _rows(ground))
-            clouds.append(Cloud(f"isprs/samp{sample}", pts, truth, np.ones(len(pts), dtype=bool)))
+            clouds.append(Cloud(f"isprs/samp{sample}", pts, truth, np.ones(len(pts), dtype=bool), heavy=True))
         return clouds
     raise ValueError(f"unknown data set {name!r} (choose from {', '.join(SETS)})")
 
