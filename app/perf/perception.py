@@ -4,7 +4,16 @@ Frames are rendered in the medium and hard worlds by the built-in simulator: sho
 0.5 s at 1 m/s) from random collision-free start poses. Frames whose camera looks into a wall of grass or an
 obstacle (median depth < 1.5 m) are skipped and counted; the calibration of the stand-in is measured on the
 rest (the sim's grass gives every pixel an independent random depth inside the volume, which no smooth
-predictor can match).
+predictor can match; the figures without grass pixels are reported too).
+
+Phantom points (the issue's definition): cloud points more than 0.3 m above the true terrain
+(``World.ground_height`` at their x, y) that lie in free space, at least 0.5 m from every obstacle of the
+world geometry (boxes, trunks, crowns, rocks, grass volumes; ``ObstacleGeometry``); elevated points within
+0.5 m of an obstacle are the true obstacle points. Each phantom is attributed to a cause by its pixel's
+twin in the blur-free stand-in (same random stream, same scale and shift): a twin that is no phantom means
+the blur made it (``grass_blur`` inside the grass-blur zone, else ``border_blur``), otherwise ``depth_error``
+(the low-frequency error, the noise and their effect on the fit). "blur-only" fractions count the first two.
+Every frame goes through three pipelines on the same disparity: unmasked, the Sobel mask (default), Canny.
 """
 
 from __future__ import annotations
@@ -14,8 +23,8 @@ import tempfile
 import time
 from pathlib import Path
 
+import cv2
 import numpy as np
-from scipy.spatial import cKDTree
 
 from app.perf._timing import median, time_ms
 from stack.core import CameraFrame, Pose2D, SemanticClass
@@ -26,18 +35,34 @@ from stack.perception import (
     SimulatedDepthModel,
     stcd_points,
 )
-from stack.perception.mono import backproject, disparity_to_depth, oracle_metrics
+from stack.perception.mono import (
+    ObstacleGeometry,
+    backproject,
+    border_width_px,
+    disparity_to_depth,
+    oracle_metrics,
+)
 
 #: Points higher than this above the terrain are "elevated" (the costmap's obstacle threshold) (m).
 ELEVATED = 0.3
-#: An elevated point farther than this from every visible obstacle surface lies in free space (m).
+#: An elevated point farther than this from every obstacle of the world lies in free space (m).
 FREE_SPACE = 0.5
+#: Max depth of the cloud and of the rescaled-depth AbsRel (m).
+MAX_DEPTH = 20.0
+#: Why a phantom exists: the border blur, the grass blur, or plain depth error (low-frequency + noise + fit).
+CAUSES = ("border_blur", "grass_blur", "depth_error")
+#: The pipelines every frame goes through (same disparity): no mask, the default Sobel mask, Canny.
+PIPELINES = {
+    "unmasked": MonoPerceptionConfig(edge_mask=False),
+    "sobel": MonoPerceptionConfig(),
+    "canny": MonoPerceptionConfig(edge_detector="canny"),
+}
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--quick", action="store_true", help="fewer frames and network repeats")
     parser.add_argument("--worlds", nargs="+", default=["medium", "hard"], help="worlds to render")
-    parser.add_argument("--segments", type=int, default=5, help="drives per world")
+    parser.add_argument("--segments", type=int, default=6, help="drives per world")
     parser.add_argument("--frames", type=int, default=4, help="frames per drive")
     parser.add_argument("--no-network", action="store_true", help="skip the ViT-S CPU timings")
     parser.add_argument("--seed", type=int, default=0)
@@ -89,88 +114,124 @@ def render_drives(world_name: str, segments: int, frames: int, seed: int) -> tup
     return world, out, skipped
 
 
-def _surfaces(frame: CameraFrame) -> cKDTree:
-    """KD-tree of the visible non-terrain surfaces (ground truth depth + labels) of a frame, odom frame."""
-    lab = frame.labels
-    keep = (lab != SemanticClass.NONE) & (lab != SemanticClass.TERRAIN)
-    depth = np.where(keep, frame.depth, np.inf)
-    pts, _ = backproject(depth, frame.intrinsics, frame.sensor_pose.matrix(), max_depth=30.0)
-    return cKDTree(pts if len(pts) else np.zeros((1, 3)) + 1e9)
+class _Counterfactual:
+    """The pipeline's cloud classified per pixel, against the same pixels of the blur-free stand-in
+    disparity rescaled with the same (scale, shift): a phantom whose blur-free twin is not a phantom is
+    due to the blur (on grass when the pixel lies in the grass-blur zone), otherwise to depth error (the
+    low-frequency error, the noise and their effect on the fit)."""
+
+    def __init__(self, geo: ObstacleGeometry) -> None:
+        self.geo = geo
+
+    def _status(self, depth: np.ndarray, frame: CameraFrame) -> np.ndarray:
+        """Flat (H*W) int8: 0 no point, 1 phantom, 2 obstacle point, 3 other point."""
+        st = np.zeros(depth.size, np.int8)
+        pts, idx = backproject(depth, frame.intrinsics, frame.sensor_pose.matrix(), max_depth=MAX_DEPTH)
+        ph, ob = self.geo.classify(pts, elevated=ELEVATED, free_space=FREE_SPACE)
+        st[idx] = 3
+        st[idx[ob]] = 2
+        st[idx[ph]] = 1
+        return st
+
+    def counts(
+        self,
+        depth: np.ndarray | None,
+        info: dict,
+        sharp: np.ndarray,
+        grass_zone: np.ndarray,
+        frame: CameraFrame,
+    ) -> dict:
+        """Phantom / obstacle point counts of one cloud, phantoms split by cause."""
+        if depth is None:
+            return dict.fromkeys(("phantom", "obstacle", *CAUSES), 0)
+        st = self._status(depth, frame)
+        twin = disparity_to_depth(sharp, info["scale"], info["shift"], max_depth=MAX_DEPTH)
+        st_sharp = self._status(np.where(np.isfinite(depth), twin, np.inf), frame)
+        ph = st == 1
+        blur = ph & (st_sharp != 1)
+        return {
+            "phantom": int(ph.sum()),
+            "obstacle": int((st == 2).sum()),
+            "border_blur": int((blur & ~grass_zone).sum()),
+            "grass_blur": int((blur & grass_zone).sum()),
+            "depth_error": int((ph & (st_sharp == 1)).sum()),
+        }
 
 
-def _sharp_surfaces(frame: CameraFrame, sharp_disparity: np.ndarray, info: dict) -> cKDTree | None:
-    """KD-tree of the non-terrain surfaces as the pipeline would see them WITHOUT the border blur: the
-    stand-in's blur-free disparity (same drift, low-frequency error and noise) rescaled with the run's own
-    (scale, shift). Distances to it separate blur phantoms from plain depth error."""
-    if "scale" not in info:
-        return None
-    lab = frame.labels
-    keep = (lab != SemanticClass.NONE) & (lab != SemanticClass.TERRAIN)
-    depth = disparity_to_depth(sharp_disparity, info["scale"], info["shift"], max_depth=30.0)
-    pts, _ = backproject(
-        np.where(keep, depth, np.inf), frame.intrinsics, frame.sensor_pose.matrix(), max_depth=30.0
-    )
-    return cKDTree(pts if len(pts) else np.zeros((1, 3)) + 1e9)
-
-
-def _phantoms(points: np.ndarray, world, tree: cKDTree) -> tuple[int, int]:
-    """(phantom points, obstacle points) of a cloud: elevated points >= FREE_SPACE from / within it of a
-    visible obstacle surface."""
-    if len(points) == 0:
-        return 0, 0
-    h = points[:, 2] - world.ground_height(points[:, 0], points[:, 1])
-    el = points[h > ELEVATED]
-    if len(el) == 0:
-        return 0, 0
-    dist, _ = tree.query(el, distance_upper_bound=FREE_SPACE)
-    far = ~np.isfinite(dist)
-    return int(far.sum()), int((~far).sum())
+def _grass_zone(frame: CameraFrame, cfg: SimulatedDepthConfig) -> np.ndarray:
+    """Flat bool (H*W): pixels the stand-in's grass blur reaches (its blend weight > 1 %)."""
+    grass = (frame.labels == SemanticClass.GRASS).astype(np.float32)
+    if not grass.any() or cfg.grass_blur_px <= 0:
+        return np.zeros(grass.size, bool)
+    sigma = cfg.grass_blur_px * frame.rgb.shape[1] / cfg.reference_width / 2.563
+    return (cv2.GaussianBlur(grass, (0, 0), sigma, sigma) * 2.0 > 0.01).ravel()
 
 
 def evaluate_world(world_name: str, segments: int, frames: int, seed: int) -> dict:
-    """Per-frame metrics of the stand-in and of the masked / unmasked pipelines on one world's drives."""
+    """Per-frame metrics of the stand-in and of the unmasked / Sobel-masked / Canny-masked pipelines."""
     world, drives, skipped = render_drives(world_name, segments, frames, seed)
-    model = SimulatedDepthModel()
-    # same seed and random stream, no border blur: the reference for blur-attributable phantoms
-    sharp = SimulatedDepthModel(SimulatedDepthConfig(edge_blur_px=0.0, grass_blur_px=0.0))
-    fixed_m, fixed_u = _Fixed(), _Fixed()
-    masked = MonoPerception(MonoPerceptionConfig(edge_mask=True), fixed_m)
-    unmasked = MonoPerception(MonoPerceptionConfig(edge_mask=False), fixed_u)
-    rows, post_ms, last_seg = [], [], None
+    cfg = SimulatedDepthConfig(seed=seed)
+    model = SimulatedDepthModel(cfg)
+    # same seed and random stream, no blur: the per-pixel twin that attributes phantoms to the blur
+    sharp = SimulatedDepthModel(cfg.model_copy(update={"edge_blur_px": 0.0, "grass_blur_px": 0.0}))
+    # border width: the blur alone (no drift, low-frequency error or noise)
+    blur_only = SimulatedDepthModel(
+        cfg.model_copy(
+            update={
+                "lowfreq_rel_scale": 0.0,
+                "noise_rel_std": 0.0,
+                "scale_drift_std": 0.0,
+                "shift_drift_std": 0.0,
+            }
+        )
+    )
+    cf = _Counterfactual(ObstacleGeometry(world))
+    pipes = {}
+    for name, mcfg in PIPELINES.items():
+        fixed = _Fixed()
+        pipes[name] = (fixed, MonoPerception(mcfg, fixed))
+    rows, post_ms, widths, last_seg = [], [], [], None
     for seg, f in drives:
         if seg != last_seg:  # a new drive: the fit history starts again
-            masked.reset()
-            unmasked.reset()
+            for _, pipe in pipes.values():
+                pipe.reset()
             last_seg = seg
         disp = model.predict_frame(f)
         disp_sharp = sharp.predict_frame(f)
-        fixed_m.disparity = fixed_u.disparity = disp
         o_abs, o_d1 = oracle_metrics(disp, f.depth)
+        no_grass = np.where(f.labels == SemanticClass.GRASS, np.inf, f.depth)
+        g_abs, g_d1 = oracle_metrics(disp, no_grass)
+        width, n_steps = border_width_px(
+            blur_only.predict_frame(f), np.where(np.isinf(no_grass), np.nan, f.depth)
+        )
+        if n_steps:
+            widths.append(width)
         sparse = stcd_points(f)
-        T = f.sensor_pose.matrix()
-        t0 = time.perf_counter()
-        cm = masked.process(f, sparse, T)
-        post_ms.append((time.perf_counter() - t0) * 1000.0)
-        cu = unmasked.process(f, sparse, T)
-        tree = _surfaces(f)
-        ph_m, ob_m = _phantoms(cm.points, world, tree)
-        ph_u, ob_u = _phantoms(cu.points, world, tree)
-        tm, tu = _sharp_surfaces(f, disp_sharp, cm.info), _sharp_surfaces(f, disp_sharp, cu.info)
-        bph_m, bob_m = _phantoms(cm.points, world, tm) if tm else (0, 0)
-        bph_u, bob_u = _phantoms(cu.points, world, tu) if tu else (0, 0)
-        a_m, n_m, n_gt = _depth_absrel(masked.last_depth, f.depth, 20.0)
-        a_u, n_u, _ = _depth_absrel(unmasked.last_depth, f.depth, 20.0)
-        rows.append(
-            dict(
-                oracle_absrel=o_abs, oracle_delta1=o_d1, absrel=a_m, absrel_unmasked=a_u,
-                coverage=n_m / max(n_gt, 1), coverage_unmasked=n_u / max(n_gt, 1),
-                phantom_masked=ph_m, phantom_unmasked=ph_u, obstacle_masked=ob_m, obstacle_unmasked=ob_u,
-                blur_phantom_masked=bph_m, blur_phantom_unmasked=bph_u,
-                blur_obstacle_masked=bob_m, blur_obstacle_unmasked=bob_u,
-                n_sparse=cm.info.get("n_points", 0), kept_previous=bool(cm.info.get("fit_kept_previous")),
-            )
-        )  # fmt: skip
-    return {"rows": rows, "skipped": skipped, "post_ms": post_ms, "model": model.name}
+        zone = _grass_zone(f, cfg)
+        row = dict(
+            oracle_absrel=o_abs, oracle_delta1=o_d1, oracle_absrel_no_grass=g_abs, oracle_delta1_no_grass=g_d1
+        )
+        for name, (fixed, pipe) in pipes.items():
+            fixed.disparity = disp
+            t0 = time.perf_counter()
+            depth, info = pipe.depth(f, sparse)
+            if name == "sobel":
+                post_ms.append((time.perf_counter() - t0) * 1000.0)
+                row["n_sparse"] = info.get("n_points", 0)
+                row["kept_previous"] = bool(info.get("fit_kept_previous"))
+            a, n, n_gt = _depth_absrel(depth, f.depth, MAX_DEPTH)
+            row[f"{name}_absrel"] = a
+            row[f"{name}_coverage"] = n / max(n_gt, 1)
+            for k, v in cf.counts(depth, info, disp_sharp, zone, f).items():
+                row[f"{name}_{k}"] = v
+        rows.append(row)
+    return {
+        "rows": rows,
+        "skipped": skipped,
+        "post_ms": post_ms,
+        "model": model.name,
+        "border_widths": widths,
+    }
 
 
 def _depth_absrel(depth: np.ndarray | None, gt: np.ndarray, max_depth: float) -> tuple[float, int, int]:
@@ -231,15 +292,21 @@ def network_timing(repeats: int) -> tuple[dict, dict]:
 def run(args: argparse.Namespace) -> dict:
     segments = 2 if args.quick else args.segments
     frames = 3 if args.quick else args.frames
-    per_world, rows, post = {}, [], []
+    per_world, rows, post, widths, all_widths = {}, [], [], {}, []
     for i, name in enumerate(args.worlds):
         res = evaluate_world(name, segments, frames, args.seed + 100 * i)
         r = res["rows"]
         rows += r
         post += res["post_ms"]
-        per_world[name] = _summary(r) | {"frames": len(r), "skipped_frames": res["skipped"]}
+        widths[name] = float(np.median(res["border_widths"])) if res["border_widths"] else float("nan")
+        all_widths += res["border_widths"]
+        per_world[name] = _summary(r) | {
+            "frames": len(r),
+            "skipped_frames": res["skipped"],
+            "border_width_px": widths[name],
+        }
     summary = _summary(rows)
-    first = None
+    summary["border_width_px"] = float(np.median(all_widths)) if all_widths else float("nan")
     if rows:
         from stack.sim import Simulator
         from stack.worlds import load_world
@@ -248,22 +315,20 @@ def run(args: argparse.Namespace) -> dict:
         first = sim.camera_frame()
         disp = SimulatedDepthModel().predict_frame(first)
         post = post_network_timing(first, disp, repeats=10 if args.quick else 30)
+    cfg = SimulatedDepthConfig()
     result = {
         "depth_model": "standin",
-        "standin_oracle_absrel": summary["standin_oracle_absrel"],
-        "standin_oracle_delta1": summary["standin_oracle_delta1"],
-        "absrel": summary["absrel"],
-        "absrel_unmasked": summary["absrel_unmasked"],
-        "coverage": summary["coverage"],
-        "phantom_removed_frac": summary["phantom_removed_frac"],
-        "obstacle_kept_frac": summary["obstacle_kept_frac"],
-        "blur_phantom_removed_frac": summary["blur_phantom_removed_frac"],
-        "blur_obstacle_kept_frac": summary["blur_obstacle_kept_frac"],
-        "fit_kept_previous_frames": summary["fit_kept_previous_frames"],
-        "phantom_points": {"unmasked": summary["phantom_unmasked"], "masked": summary["phantom_masked"]},
-        "obstacle_points": {"unmasked": summary["obstacle_unmasked"], "masked": summary["obstacle_masked"]},
+        "standin": {
+            "lowfreq_rel_scale": cfg.lowfreq_rel_scale,
+            "lowfreq_tail": cfg.lowfreq_tail,
+            "edge_blur_px": cfg.edge_blur_px,
+            "grass_blur_px": cfg.grass_blur_px,
+            "noise_rel_std": cfg.noise_rel_std,
+        },
+        **{k: summary[k] for k in _HEADLINE if k != "post_network_ms"},
         "post_network_ms": median(post),
         "frames": len(rows),
+        "detectors": summary["detectors"],
         "per_world": per_world,
         "targets": {
             "standin_oracle_absrel": "0.08 +- 0.01",
@@ -272,6 +337,7 @@ def run(args: argparse.Namespace) -> dict:
             "phantom_removed_frac": ">= 0.80",
             "obstacle_kept_frac": ">= 0.90",
             "post_network_ms": "<= 15",
+            "border_width_px": "~6 at 640 x 360",
         },
     }
     if not args.no_network:
@@ -282,12 +348,27 @@ def run(args: argparse.Namespace) -> dict:
     return result
 
 
+#: Top-level numbers (the issue's JSON keys first); the phantom figures are the default (Sobel) mask's.
+_HEADLINE = (
+    "standin_oracle_absrel",
+    "standin_oracle_delta1",
+    "absrel",
+    "phantom_removed_frac",
+    "obstacle_kept_frac",
+    "post_network_ms",
+    "standin_oracle_absrel_no_grass",
+    "standin_oracle_delta1_no_grass",
+    "absrel_unmasked",
+    "coverage",
+    "blur_phantom_removed_frac",
+    "border_width_px",
+    "phantom_causes",
+    "fit_kept_previous_frames",
+)
+
+
 def _frac_removed(after: int, before: int) -> float:
     return 1.0 - after / before if before else float("nan")
-
-
-def _ratio(a: int, b: int) -> float:
-    return a / b if b else float("nan")
 
 
 def _summary(rows: list[dict]) -> dict:
@@ -298,59 +379,101 @@ def _summary(rows: list[dict]) -> dict:
     def total(key: str) -> int:
         return int(sum(r[key] for r in rows))
 
-    ph_u, ph_m = total("phantom_unmasked"), total("phantom_masked")
-    ob_u, ob_m = total("obstacle_unmasked"), total("obstacle_masked")
+    detectors = {}
+    for name in ("sobel", "canny"):
+        causes = {
+            c: {
+                "unmasked": total(f"unmasked_{c}"),
+                "masked": total(f"{name}_{c}"),
+                "removed_frac": _frac_removed(total(f"{name}_{c}"), total(f"unmasked_{c}")),
+            }
+            for c in CAUSES
+        }
+        blur_u = causes["border_blur"]["unmasked"] + causes["grass_blur"]["unmasked"]
+        blur_m = causes["border_blur"]["masked"] + causes["grass_blur"]["masked"]
+        ob_u, ob_m = total("unmasked_obstacle"), total(f"{name}_obstacle")
+        detectors[name] = {
+            "phantom_points": {"unmasked": total("unmasked_phantom"), "masked": total(f"{name}_phantom")},
+            "obstacle_points": {"unmasked": ob_u, "masked": ob_m},
+            "phantom_removed_frac": _frac_removed(total(f"{name}_phantom"), total("unmasked_phantom")),
+            "obstacle_kept_frac": ob_m / ob_u if ob_u else float("nan"),
+            "blur_phantom_removed_frac": _frac_removed(blur_m, blur_u),
+            "phantom_causes": causes,
+            "absrel": mean(f"{name}_absrel"),
+            "coverage": mean(f"{name}_coverage"),
+        }
+    sob = detectors["sobel"]
     return {
         "standin_oracle_absrel": mean("oracle_absrel"),
         "standin_oracle_delta1": mean("oracle_delta1"),
-        "absrel": mean("absrel"),
-        "absrel_unmasked": mean("absrel_unmasked"),
-        "coverage": mean("coverage"),
-        "phantom_unmasked": ph_u,
-        "phantom_masked": ph_m,
-        "obstacle_unmasked": ob_u,
-        "obstacle_masked": ob_m,
-        "phantom_removed_frac": 1.0 - ph_m / ph_u if ph_u else float("nan"),
-        "obstacle_kept_frac": ob_m / ob_u if ob_u else float("nan"),
-        "blur_phantom_unmasked": total("blur_phantom_unmasked"),
-        "blur_phantom_masked": total("blur_phantom_masked"),
-        "blur_phantom_removed_frac": _frac_removed(
-            total("blur_phantom_masked"), total("blur_phantom_unmasked")
-        ),
-        "blur_obstacle_kept_frac": _ratio(total("blur_obstacle_masked"), total("blur_obstacle_unmasked")),
+        "standin_oracle_absrel_no_grass": mean("oracle_absrel_no_grass"),
+        "standin_oracle_delta1_no_grass": mean("oracle_delta1_no_grass"),
+        "absrel": sob["absrel"],
+        "absrel_unmasked": mean("unmasked_absrel"),
+        "coverage": sob["coverage"],
+        "phantom_removed_frac": sob["phantom_removed_frac"],
+        "obstacle_kept_frac": sob["obstacle_kept_frac"],
+        "blur_phantom_removed_frac": sob["blur_phantom_removed_frac"],
+        "phantom_causes": sob["phantom_causes"],
+        "border_width_px": float("nan"),
         "fit_kept_previous_frames": int(sum(r["kept_previous"] for r in rows)),
+        "detectors": detectors,
     }
 
 
 def format_text(result: dict) -> str:
-    lines = [f"perception benchmark ({result['frames']} frames, depth model: {result['depth_model']})"]
+    lines = [
+        f"perception benchmark ({result['frames']} frames, depth model: {result['depth_model']}; "
+        f"stand-in {result['standin']})"
+    ]
     tg = result["targets"]
-    for key in (
-        "standin_oracle_absrel",
-        "standin_oracle_delta1",
-        "absrel",
-        "phantom_removed_frac",
-        "obstacle_kept_frac",
-        "post_network_ms",
-    ):
-        lines.append(f"  {key:24s} {result[key]:8.3f}   target {tg[key]}")
+    what = {
+        "standin_oracle_absrel": "stand-in vs truth after oracle affine fit, all valid px",
+        "standin_oracle_delta1": "same, fraction within 25 %",
+        "absrel": "rescaled metric depth (STCD RANSAC + EMA, Sobel mask), px <= 20 m",
+        "phantom_removed_frac": "Sobel mask: share of all phantoms removed",
+        "obstacle_kept_frac": "Sobel mask: share of true obstacle points kept",
+        "post_network_ms": "rescale + mask + back-projection, 640x360, median",
+    }
+    for key, text in what.items():
+        lines.append(f"  {key:24s} {result[key]:8.3f}   target {tg[key]:14s} {text}")
+    widths = ", ".join(f"{n} {w['border_width_px']:.1f}" for n, w in result["per_world"].items())
     lines.append(
-        f"  absrel without edge mask  {result['absrel_unmasked']:.3f}; coverage {result['coverage']:.2f}"
+        f"  stand-in without grass pixels: AbsRel {result['standin_oracle_absrel_no_grass']:.3f} "
+        f"delta1 {result['standin_oracle_delta1_no_grass']:.3f}; border 10-90 % width (px, median over "
+        f"vertical depth steps): {widths}"
     )
     lines.append(
-        f"  blur-attributable phantoms (vs the blur-free stand-in surfaces): removed "
-        f"{result['blur_phantom_removed_frac']:.3f}, "
-        f"obstacle points kept {result['blur_obstacle_kept_frac']:.3f}"
+        f"  absrel without edge mask {result['absrel_unmasked']:.3f}; "
+        f"masked coverage {result['coverage']:.2f}"
     )
-    lines.append(f"  phantom points {result['phantom_points']}, obstacle points {result['obstacle_points']}")
+    lines.append(
+        "  phantoms = points > 0.3 m above the true terrain and >= 0.5 m from every obstacle of the world "
+        "(solids, crowns, grass); by cause (blur-free twin of each pixel):"
+    )
+    for name, d in result["detectors"].items():
+        c = d["phantom_causes"]
+        parts = ", ".join(f"{k} {v['unmasked']} -> removed {v['removed_frac']:.2f}" for k, v in c.items())
+        lines.append(
+            f"    {name:5s}: all removed {d['phantom_removed_frac']:.3f}, blur-only removed "
+            f"{d['blur_phantom_removed_frac']:.3f}, obstacle kept {d['obstacle_kept_frac']:.3f}; {parts}"
+        )
     for name, w in result["per_world"].items():
         lines.append(
             f"  {name}: frames {w['frames']} (skipped {w['skipped_frames']}), oracle AbsRel "
             f"{w['standin_oracle_absrel']:.3f} delta1 {w['standin_oracle_delta1']:.3f}, "
-            f"AbsRel {w['absrel']:.3f}, phantoms removed {w['phantom_removed_frac']:.2f}, "
-            f"obstacles kept {w['obstacle_kept_frac']:.2f}, blur phantoms removed "
-            f"{w['blur_phantom_removed_frac']:.2f}, kept {w['blur_obstacle_kept_frac']:.2f}"
+            f"AbsRel {w['absrel']:.3f}, border width {w['border_width_px']:.1f} px"
         )
+        for det, d in w["detectors"].items():
+            c = d["phantom_causes"]
+            lines.append(
+                f"    {det:5s}: all removed {d['phantom_removed_frac']:.2f}, blur-only "
+                f"{d['blur_phantom_removed_frac']:.2f} (border {c['border_blur']['removed_frac']:.2f}, grass "
+                f"{c['grass_blur']['removed_frac']:.2f}), "
+                f"depth error {c['depth_error']['removed_frac']:.2f}; "
+                f"obstacle kept {d['obstacle_kept_frac']:.2f}; phantoms {d['phantom_points']['unmasked']} "
+                f"(blur {c['border_blur']['unmasked'] + c['grass_blur']['unmasked']})"
+            )
     if "network_ms" in result:
         lines.append("  ViT-S network on CPU (random weights), median ms:")
         for key, shape in result["network_input"].items():

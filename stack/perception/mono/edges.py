@@ -43,13 +43,21 @@ def edge_mask(
     detector: Literal["sobel", "canny"] = "sobel",
     dilation_px: int = 5,
     log_disparity: bool = True,
+    threshold_scale: float = 1.0,
+    far_side_px: int = 0,
 ) -> np.ndarray:
     """Boolean (H, W) mask of depth-discontinuity pixels of ``disparity`` (H, W).
 
     ``sobel`` (the paper's choice): Sobel gradient magnitude of the 5x5-Gaussian-smoothed disparity (scaled
     to 8 bits by its 99.5th percentile), binarised by Otsu's threshold. ``canny``: Canny with thresholds
     0.66 / 1.33 x the median of the 8-bit disparity (the released code's setting). The edges are
-    then dilated by a disc of radius ``dilation_px`` pixels.
+    then dilated by a disc of radius ``dilation_px`` pixels. ``threshold_scale`` multiplies Otsu's
+    threshold (Sobel only).
+
+    ``far_side_px`` > 0 dilates by that much more, but only on the far (lower-disparity) side of an edge
+    (pixels below the local mid-level of the image): there the blur pulls background pixels towards the
+    object, into the free space in front of the background, whereas the near side holds the object's own
+    points (obstacle points worth keeping).
 
     ``log_disparity`` (default) runs the detector on log(disparity), a relative gradient: the disparity of a
     flat ground plane rises linearly towards the bottom of the image, so near the robot its smooth ramp is
@@ -67,7 +75,8 @@ def edge_mask(
         if top <= 0.0:
             return np.zeros(img.shape, bool)
         mag8 = np.clip(mag * (255.0 / top), 0, 255).astype(np.uint8)
-        _, edges = cv2.threshold(mag8, 0, 255, cv2.THRESH_BINARY + cv2.THRESH_OTSU)
+        otsu, _ = cv2.threshold(mag8[::2, ::2], 0, 255, cv2.THRESH_BINARY + cv2.THRESH_OTSU)
+        edges = np.where(mag8 > otsu * threshold_scale, np.uint8(255), np.uint8(0))
     elif detector == "canny":
         med = float(np.median(img))
         lo = max(int(img.min()), int(0.66 * med))
@@ -75,8 +84,19 @@ def edge_mask(
         edges = cv2.Canny(img, lo, max(hi, lo + 1))
     else:
         raise ValueError(f"unknown edge detector {detector!r}: use 'sobel' or 'canny'")
+    band = edges
     if dilation_px > 0:
         k = 2 * int(dilation_px) + 1
-        kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (k, k))
-        edges = cv2.dilate(edges, kernel)
+        edges = cv2.dilate(edges, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (k, k)))
+    if far_side_px > 0:
+        # widen the mask only on the far (lower-disparity) side: there the blur pulls background pixels
+        # towards the object, into the free space in front of the background
+        r = int(dilation_px) + int(far_side_px)
+        kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * r + 1, 2 * r + 1))
+        # local mid-level over twice the radius, so every pixel the wide band reaches sees across the step
+        f = img.astype(np.float32)
+        big = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (4 * r + 1, 4 * r + 1))
+        mid = 0.5 * (cv2.dilate(f, big) + cv2.erode(f, big))
+        wide = cv2.dilate(band, kernel) > 0
+        edges = np.where((edges > 0) | (wide & (f < mid)), np.uint8(255), np.uint8(0))
     return edges > 0

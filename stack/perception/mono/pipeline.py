@@ -37,9 +37,22 @@ class MonoPerceptionConfig(BaseModel):
     )
     edge_mask: bool = Field(True, description="exclude depth-discontinuity pixels from the fit and the cloud")
     edge_detector: Literal["sobel", "canny"] = Field("sobel", description="edge detector on the disparity")
-    edge_dilation_px: int = Field(5, ge=0, le=30, description="dilation radius of the edge mask (px)")
+    edge_dilation_px: int = Field(
+        3, ge=0, le=30, description="dilation radius of the edge mask on both sides (px; the paper: 5)"
+    )
     edge_log_disparity: bool = Field(
         True, description="detect edges on log(disparity) (relative gradient) instead of the raw disparity"
+    )
+    edge_threshold_scale: float = Field(
+        1.0, gt=0.0, le=4.0, description="Sobel: multiple of Otsu's threshold on the gradient magnitude"
+    )
+    edge_far_side_px: int = Field(
+        4,
+        ge=0,
+        le=30,
+        description="extra dilation (px) on the far (lower-disparity) side of an edge only; 3 + 4 removes as "
+        "many blur phantoms as the paper's symmetric 5 px and keeps ~2 % more obstacle points "
+        "(perf perception); 0 with edge_dilation_px 5 is the paper's mask",
     )
     smoothing: bool = Field(True, description="EMA on (scale, shift) across frames")
     smoothing_alpha: float = Field(
@@ -133,6 +146,8 @@ class MonoPerception:
                 detector=cfg.edge_detector,
                 dilation_px=cfg.edge_dilation_px,
                 log_disparity=cfg.edge_log_disparity,
+                threshold_scale=cfg.edge_threshold_scale,
+                far_side_px=cfg.edge_far_side_px,
             )
             info["edge_frac"] = float(edges.mean())
         info.update(self.fit(disparity, sparse, edges))

@@ -5,8 +5,12 @@ them in simulation: an affine-invariant disparity (unknown scale and shift drift
 discontinuities blurred over several pixels (back-projection then puts phantom points between an object and
 its background, what the edge mask removes), a wider blur on grass, a smooth low-frequency relative error and
 per-frame pixel noise. Defaults are calibrated so that, after an oracle affine alignment, the error matches
-Depth Anything V2 ViT-S's published zero-shot KITTI figures (AbsRel ~0.08, delta1 ~0.93); see
-``offroad-nav perf perception``.
+Depth Anything V2 ViT-S's published zero-shot KITTI figures (AbsRel ~0.08, delta1 ~0.93): over 80 frames of
+11 drives in the medium and hard worlds and 4 seeds, AbsRel 0.080 / delta1 0.928 (medium 0.078 / 0.929,
+hard 0.082 / 0.928; one seed's set varies by about +-0.005 / +-0.01). A Laplace error could not match both
+figures at once (at AbsRel 0.08 it gave delta1 ~0.945): the heavier tail (``lowfreq_tail`` 1.5) does.
+The border blur measures 6.0 px (10-90 %) across an ideal vertical step and 6.0-6.7 px median on the
+rendered frames' vertical depth steps (``border_width_px``); see ``offroad-nav perf perception``.
 """
 
 from __future__ import annotations
@@ -48,8 +52,8 @@ class SimulatedDepthConfig(BaseModel):
         0.051,
         ge=0.0,
         le=1.0,
-        description="mean |log error| of the smooth relative error of inverse depth; its marginal is Laplace "
-        "(heavy-tailed: mostly right, some regions badly wrong, as a network is)",
+        description="mean |log error| of the smooth relative error of inverse depth; heavy-tailed marginal "
+        "(mostly right, some regions badly wrong, as a network is), see lowfreq_tail",
     )
     lowfreq_tail: float = Field(
         1.5,

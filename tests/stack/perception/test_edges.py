@@ -31,3 +31,13 @@ def test_dilation_radius_widens_the_mask():
 def test_constant_and_nan_disparities_give_empty_masks():
     assert not edge_mask(np.ones((40, 40), np.float32)).any()
     assert not edge_mask(np.full((40, 40), np.nan, np.float32)).any()
+
+
+def test_far_side_dilation_widens_only_the_background_side():
+    disp = np.full((60, 100), 2.0, np.float32)  # background (far: low disparity) on the left
+    disp[:, 50:] = 10.0  # a near object on the right
+    sym = edge_mask(disp, dilation_px=3)
+    asym = edge_mask(disp, dilation_px=3, far_side_px=4)
+    row_sym, row_asym = np.flatnonzero(sym[30]), np.flatnonzero(asym[30])
+    assert row_asym.max() == row_sym.max()  # the object's side is unchanged
+    assert row_asym.min() == row_sym.min() - 4  # the background side grows by far_side_px
