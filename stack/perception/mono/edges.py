@@ -94,9 +94,9 @@ def edge_mask(
         r = int(dilation_px) + int(far_side_px)
         kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * r + 1, 2 * r + 1))
         # local mid-level over twice the radius, so every pixel the wide band reaches sees across the step
-        f = img.astype(np.float32)
-        big = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (4 * r + 1, 4 * r + 1))
-        mid = 0.5 * (cv2.dilate(f, big) + cv2.erode(f, big))
-        wide = cv2.dilate(band, kernel) > 0
-        edges = np.where((edges > 0) | (wide & (f < mid)), np.uint8(255), np.uint8(0))
+        # (a square window: separable, so cheap on the 8-bit image)
+        big = cv2.getStructuringElement(cv2.MORPH_RECT, (4 * r + 1, 4 * r + 1))
+        twice_mid = cv2.dilate(img, big).astype(np.int16) + cv2.erode(img, big)
+        far = 2 * img.astype(np.int16) < twice_mid
+        edges = np.where((edges > 0) | ((cv2.dilate(band, kernel) > 0) & far), np.uint8(255), np.uint8(0))
     return edges > 0
