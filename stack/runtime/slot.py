@@ -12,7 +12,7 @@ import traceback
 from dataclasses import replace
 from typing import Any
 
-from stack.runtime.mailbox import Bus
+from stack.runtime.mailbox import Bus, Mailbox
 from stack.runtime.stage import Inputs, Stage
 from stack.runtime.stats import StageHealth, StageMeter, wall
 
@@ -32,6 +32,19 @@ class StageSlot:
         self.tick_base = 0.0
         self.tick_k = 0
         self.tick_period: float | None = None
+
+    def seen(self, name: str) -> int:
+        """The version of input ``name`` this stage last stepped on (0 before)."""
+        return self._seen.get(name, 0)
+
+    def stale_trigger(self, bus: Bus) -> Mailbox | None:
+        """The trigger mailbox to wait on when the stage has exactly one trigger and it has not changed
+        since the last step (None otherwise: step now)."""
+        triggers = self.stage.triggers()
+        if len(triggers) != 1:
+            return None
+        box = bus[triggers[0]]
+        return box if box.version <= self.seen(box.name) else None
 
     def next_tick(self, t: float, period: float) -> float:
         """The next tick time on a fixed grid (no float drift; equal nominal times compare equal)."""

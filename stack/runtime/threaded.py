@@ -1,8 +1,10 @@
 """Threaded runner: one thread per stage at wall-clock rates (the service).
 
 Each thread ticks its stage on a fixed grid of deadlines (a late tick is skipped, never bursted), so a
-slow stage lowers its own output frequency without delaying the others; the runner's clock (``now()``,
-seconds since start) stamps every output. A stage that raises is logged, reported in its health (the
+slow stage lowers its own output frequency without delaying the others. A triggered stage (perception
+on scans, mapping on clouds) whose input has not changed at its deadline waits for that input, so new data
+is processed as it lands rather than up to one period later. The runner's clock (``now()``, seconds since
+start) stamps every output. A stage that raises is logged, reported in its health (the
 command gate then stops the robot) and restarted after ``runner.restart_backoff_s``.
 """
 
@@ -21,6 +23,9 @@ from stack.runtime.stage import Stage
 from stack.runtime.stats import HealthSnapshot, StageHealth
 
 log = logging.getLogger(__name__)
+
+#: Longest single wait for a triggered stage's input (s): bounds how long stop() can take to be noticed.
+TRIGGER_WAIT_S = 0.1
 
 
 class ThreadedRunner:
@@ -128,6 +133,11 @@ class ThreadedRunner:
             wait = next_t - self.now()
             if wait > 0 and self._stop.wait(wait):
                 break
+            # a triggered stage whose input has not changed waits for it (bounded, so stop stays prompt)
+            # instead of sleeping a whole period: a new scan is processed as soon as it lands
+            box = slot.stale_trigger(self.bus)
+            if box is not None:
+                box.wait_newer(slot.seen(box.name), TRIGGER_WAIT_S)
             t = self.now()
             was_running = slot.health.state == "running"
             try:
