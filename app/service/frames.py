@@ -30,6 +30,11 @@ class FrameCache:
     def map_version(self) -> int:
         return self.nav.bus["map"].version
 
+    def cached(self, layer: Layer, fmt: Format) -> bool:
+        """True when the newest map is already encoded for (layer, fmt) (``image`` is then cheap)."""
+        hit = self._cache.get((layer, fmt))
+        return hit is not None and hit[0] == self.map_version()
+
     def image(self, layer: Layer, fmt: Format) -> tuple[int, dict[str, Any]] | None:
         """(map version, {meta..., png | data}) of the newest costmap, None before the first map."""
         sample = self.nav.bus["map"].latest()

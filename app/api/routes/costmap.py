@@ -86,8 +86,12 @@ async def ws_costmap(
     try:
         while not reader.done():
             t0 = loop.time()
-            # cheap (the PNG is encoded once per map version, shared by all clients): no thread hop
-            entry = frames.frame(opts["layer"], opts["format"])
+            # the image is encoded once per map version for all clients: off the event loop when it is new
+            layer, fmt = opts["layer"], opts["format"]
+            if frames.cached(layer, fmt):
+                entry = frames.frame(layer, fmt)
+            else:
+                entry = await asyncio.to_thread(frames.frame, layer, fmt)
             if entry is not None:  # the image is encoded once per map version; the overlay is always fresh
                 await asyncio.wait_for(ws.send_text(json.dumps(entry[1])), settings.ws_send_timeout_s)
             await asyncio.sleep(max(0.0, period[0] - (loop.time() - t0)))
