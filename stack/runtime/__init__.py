@@ -10,7 +10,6 @@ from stack.runtime.mission import (
     CancelGoal,
     CancelMission,
     MissionManager,
-    MissionStage,
     SetGoal,
     StartMission,
 )
@@ -29,6 +28,7 @@ from stack.runtime.stages import (
     GlobalPlannerStage,
     LocalPlannerStage,
     MappingStage,
+    MissionStage,
     PerceptionStage,
     SimSensors,
     SimSource,

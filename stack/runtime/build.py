@@ -6,10 +6,10 @@ from __future__ import annotations
 from typing import Any, Literal
 
 from stack.config import StackConfig
-from stack.runtime.mission import MissionStage
 from stack.runtime.stage import Stage
 from stack.runtime.stages.command import CommandGate
 from stack.runtime.stages.mapping import MappingStage
+from stack.runtime.stages.mission import MissionStage
 from stack.runtime.stages.perception import PerceptionStage
 from stack.runtime.stages.planning import GlobalPlannerStage, LocalPlannerStage
 from stack.runtime.stages.source import SimSensors, SimSource

@@ -1,7 +1,7 @@
 """Goal and mission manager: Nav2 NavigateToPose-like states, reason, distance and time remaining.
 
-``MissionManager`` is pure (no threads, explicit time); ``MissionStage`` schedules it and publishes the
-current ``GoalStatus`` on the ``goal`` mailbox and every mission on ``missions``.
+``MissionManager`` is pure (no threads, explicit time); ``stack.runtime.stages.mission.MissionStage``
+schedules it.
 """
 
 from __future__ import annotations
@@ -11,10 +11,9 @@ from typing import Any
 
 import numpy as np
 
-from stack.config import SafetyConfig, StackConfig
+from stack.config import SafetyConfig
 from stack.core import RobotState
 from stack.runtime.snapshots import GlobalPlanSnapshot, GoalStatus, LocalPlanSnapshot, MissionStatus
-from stack.runtime.stage import Inputs, ResetStage, Stage
 
 #: TEB statuses that mean the local planner is making progress (anything else counts as a recovery).
 OK_LOCAL_STATUS = frozenset({"ok", "running", "goal_reached", "reached", "success", "succeeded"})
@@ -224,62 +223,3 @@ class MissionManager:
         m = replace(m, index=index, laps=laps)
         self.missions[m.id] = m
         self._next_waypoint(m, t)
-
-
-class MissionStage(Stage):
-    """Schedules the :class:`MissionManager` and publishes ``goal`` and ``missions``."""
-
-    name = "mission"
-    inputs = ("state", "global_plan", "local_plan", "collision")
-    outputs = ("goal", "missions")
-
-    def __init__(self, config: StackConfig):
-        super().__init__(config)
-        self.manager = self._new_manager()
-        self._dirty = True
-
-    def _new_manager(self) -> MissionManager:
-        tol = getattr(self.config.planning.teb, "xy_goal_tolerance", 1.0)
-        return MissionManager(self.config.safety, float(tol))
-
-    def rate_hz(self) -> float:
-        return self.config.runner.mission_hz
-
-    def configure(self, old: StackConfig, new: StackConfig) -> None:
-        self.manager.safety = new.safety
-        self.manager.default_tolerance = float(getattr(new.planning.teb, "xy_goal_tolerance", 1.0))
-
-    def on_reset(self, command: ResetStage) -> None:
-        self.manager.cancel(self.now, "simulation reset")
-        self._dirty = True
-
-    def reset(self) -> None:
-        """A restart keeps the goals (the manager holds no derived state worth dropping)."""
-
-    def handle(self, command: Any) -> None:
-        t = self.now
-        if isinstance(command, SetGoal):
-            self.manager.set_goal(command, t)
-        elif isinstance(command, CancelGoal):
-            self.manager.cancel(t, command.reason)
-        elif isinstance(command, StartMission):
-            self.manager.start_mission(command, t)
-        elif isinstance(command, CancelMission):
-            self.manager.cancel_mission(command.mission_id, t)
-        else:
-            super().handle(command)
-            return
-        self._dirty = True
-
-    def step(self, inputs: Inputs, t: float) -> dict[str, Any] | None:
-        before = self.manager.goal
-        goal = self.manager.update(
-            t, inputs["state"], inputs["global_plan"], inputs["local_plan"], inputs["collision"]
-        )
-        out: dict[str, Any] = {}
-        if goal is not None and (goal is not before or self._dirty or goal.state == "active"):
-            out["goal"] = goal
-        if self._dirty or (goal is not before):
-            out["missions"] = dict(self.manager.missions)
-        self._dirty = False
-        return out or None

@@ -2,6 +2,7 @@
 
 from stack.runtime.stages.command import CommandGate
 from stack.runtime.stages.mapping import MappingStage
+from stack.runtime.stages.mission import MissionStage
 from stack.runtime.stages.perception import PerceptionStage, depth_model_label
 from stack.runtime.stages.planning import GlobalPlannerStage, LocalPlannerStage, path_blocked
 from stack.runtime.stages.source import SimSensors, SimSource
@@ -11,6 +12,7 @@ __all__ = [
     "GlobalPlannerStage",
     "LocalPlannerStage",
     "MappingStage",
+    "MissionStage",
     "PerceptionStage",
     "SimSensors",
     "SimSource",

@@ -126,6 +126,14 @@ class SimSource(Stage):
         out.update(self.render(t))
         return out
 
+    def reset_schedule(self, t: float) -> None:
+        """Make both sensors due at ``t``."""
+        self._next_scan = self._next_frame = t
+
+    def wants(self, sensor: Literal["lidar", "camera"]) -> bool:
+        """Whether ``sensor`` is rendered under the current config."""
+        return self._wants(sensor)
+
     def render(self, t: float) -> dict[str, Any]:
         """The sensor outputs due at ``t`` (LiDAR scan, camera frame), stamped ``t``."""
         sim = self.sim
@@ -177,7 +185,7 @@ class SimSensors(Stage):
         self.renderer.config = new
 
     def on_reset(self, command: ResetStage) -> None:
-        self.renderer._next_scan = self.renderer._next_frame = self.now
+        self.renderer.reset_schedule(self.now)
 
     def reset(self) -> None:
         """Nothing to rebuild: the simulator belongs to the source."""
@@ -188,4 +196,4 @@ class SimSensors(Stage):
 
     def info(self) -> dict[str, Any]:
         r = self.renderer
-        return {"lidar": r._wants("lidar"), "camera": r._wants("camera")}
+        return {"lidar": r.wants("lidar"), "camera": r.wants("camera")}
