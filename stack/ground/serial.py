@@ -23,6 +23,7 @@ _DX = np.array([o[0] for o in NEIGHBOUR_OFFSETS], dtype=np.int64)
 _DY = np.array([o[1] for o in NEIGHBOUR_OFFSETS], dtype=np.int64)
 PAD = 2  # absent particles around the cloth, so neighbour look-ups need no bounds checks
 ABSENT, PINNED, MOVABLE = 0, 1, 2
+SKEW = 5  # wavefront slope: neighbourhoods reach 2 particles, so fronts need 5 columns between rows
 
 
 def _refresh_active(state, active, offsets, stride, nx, ny):  # noqa: PLR0917  # pragma: no cover
@@ -71,9 +72,13 @@ def _run(h, old, state, terrain, shape, params, max_iterations, offsets):  # noq
                 t = h[i]
                 h[i] = h[i] + (h[i] - old[i]) * keep + disp
                 old[i] = t
-        for y in range(ny):
-            row = (y + PAD) * stride + PAD
-            for i in range(row, row + nx):
+        # Wavefronts x + 5 y = t: particles of one front are 5 apart (disjoint neighbourhoods) and every
+        # overlapping pair keeps its row-major order, so this is the serial sweep, bit for bit, with
+        # independent particles back to back for the CPU to overlap.
+        for t in range(nx + SKEW * (ny - 1)):
+            y_first = max(0, (t - nx + SKEW) // SKEW)
+            for y in range(y_first, min(ny - 1, t // SKEW) + 1):
+                i = (y + PAD) * stride + PAD + t - SKEW * y
                 if not active[i]:
                     continue
                 si = state[i] * 3
@@ -81,8 +86,6 @@ def _run(h, old, state, terrain, shape, params, max_iterations, offsets):  # noq
                 for k in range(16):
                     j = i + offsets[k]
                     code = si + state[j]
-                    if code == 4:  # both pinned (3 * PINNED + PINNED): nothing moves
-                        continue
                     gap = h[j] - hi
                     hi += gap * own[code]
                     h[j] -= gap * other[code]
