@@ -66,6 +66,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--frames", type=int, default=4, help="frames per drive")
     parser.add_argument("--no-network", action="store_true", help="skip the ViT-S CPU timings")
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument(
+        "--calib-seeds",
+        type=int,
+        default=4,
+        help="stand-in random streams averaged for its oracle AbsRel/delta1",
+    )
 
 
 class _Fixed:
@@ -167,7 +173,7 @@ def _grass_zone(frame: CameraFrame, cfg: SimulatedDepthConfig) -> np.ndarray:
     return (cv2.GaussianBlur(grass, (0, 0), sigma, sigma) * 2.0 > 0.01).ravel()
 
 
-def evaluate_world(world_name: str, segments: int, frames: int, seed: int) -> dict:
+def evaluate_world(world_name: str, segments: int, frames: int, seed: int, calib_seeds: int = 4) -> dict:
     """Per-frame metrics of the stand-in and of the unmasked / Sobel-masked / Canny-masked pipelines."""
     world, drives, skipped = render_drives(world_name, segments, frames, seed)
     cfg = SimulatedDepthConfig(seed=seed)
@@ -191,16 +197,28 @@ def evaluate_world(world_name: str, segments: int, frames: int, seed: int) -> di
         fixed = _Fixed()
         pipes[name] = (fixed, MonoPerception(mcfg, fixed))
     rows, post_ms, widths, last_seg = [], [], [], None
+    calib = [
+        SimulatedDepthModel(cfg.model_copy(update={"seed": seed + 1000 * k})) for k in range(calib_seeds)
+    ]
     for seg, f in drives:
         if seg != last_seg:  # a new drive: the fit history starts again
             for _, pipe in pipes.values():
                 pipe.reset()
+            for k, c in enumerate(calib):
+                c.reset(seed=seed + 1000 * k + seg)
             last_seg = seg
         disp = model.predict_frame(f)
         disp_sharp = sharp.predict_frame(f)
-        o_abs, o_d1 = oracle_metrics(disp, f.depth)
         no_grass = np.where(f.labels == SemanticClass.GRASS, np.inf, f.depth)
-        g_abs, g_d1 = oracle_metrics(disp, no_grass)
+        # calibration: the mean over independent stand-in streams (one field realisation per drive and seed
+        # is a noisy sample of a heavy-tailed, slowly varying error: one stream gives +-0.01 on AbsRel)
+        o_abs, o_d1, g_abs, g_d1 = np.mean(
+            [
+                (*oracle_metrics(d, f.depth), *oracle_metrics(d, no_grass))
+                for d in (c.predict_frame(f) for c in calib)
+            ],
+            axis=0,
+        )
         width, n_steps = border_width_px(
             blur_only.predict_frame(f), np.where(np.isinf(no_grass), np.nan, f.depth)
         )
@@ -294,7 +312,7 @@ def run(args: argparse.Namespace) -> dict:
     frames = 3 if args.quick else args.frames
     per_world, rows, post, widths, all_widths = {}, [], [], {}, []
     for i, name in enumerate(args.worlds):
-        res = evaluate_world(name, segments, frames, args.seed + 100 * i)
+        res = evaluate_world(name, segments, frames, args.seed + 100 * i, args.calib_seeds)
         r = res["rows"]
         rows += r
         post += res["post_ms"]
@@ -318,6 +336,7 @@ def run(args: argparse.Namespace) -> dict:
     cfg = SimulatedDepthConfig()
     result = {
         "depth_model": "standin",
+        "calib_seeds": args.calib_seeds,
         "standin": {
             "lowfreq_rel_scale": cfg.lowfreq_rel_scale,
             "lowfreq_tail": cfg.lowfreq_tail,
@@ -428,7 +447,7 @@ def format_text(result: dict) -> str:
     ]
     tg = result["targets"]
     what = {
-        "standin_oracle_absrel": "stand-in vs truth after oracle affine fit, all valid px",
+        "standin_oracle_absrel": "stand-in vs truth after oracle affine fit, all valid px, mean of seeds",
         "standin_oracle_delta1": "same, fraction within 25 %",
         "absrel": "rescaled metric depth (STCD RANSAC + EMA, Sobel mask), px <= 20 m",
         "phantom_removed_frac": "Sobel mask: share of all phantoms removed",
