@@ -12,10 +12,12 @@ from stack.mapping.costmap import (
 from stack.mapping.elevation import LAYERS, ElevationMap, LayerName
 from stack.mapping.global_map import GlobalHeightMap, MergeMode
 from stack.mapping.pipeline import GroundFilter, MappingOutput, MappingPipeline
+from stack.mapping.visibility import DepthView, clear_seen_through, contradicted
 
 __all__ = [
     "LAYERS",
     "CostmapConfig",
+    "DepthView",
     "ElevationMap",
     "ElevationMapConfig",
     "GlobalHeightMap",
@@ -24,6 +26,8 @@ __all__ = [
     "MappingOutput",
     "MappingPipeline",
     "MergeMode",
+    "clear_seen_through",
+    "contradicted",
     "finalize_unknown",
     "inflate",
     "inflation_cost",

@@ -28,6 +28,11 @@ class ElevationMapConfig(BaseModel):
         description="points higher than this above the cloth are ignored (overhangs the robot passes under); "
         "None keeps every point, as the paper does (m)",
     )
+    clear_seen_through: bool = Field(
+        True,
+        description="a camera cloud's depth image clears stored obstacles it sees through (cells it did not "
+        "update; see stack.mapping.visibility); no effect on LiDAR clouds",
+    )
 
 
 class CostmapConfig(BaseModel):

@@ -16,6 +16,7 @@ from stack.mapping.config import CostmapConfig, ElevationMapConfig
 from stack.mapping.costmap import finalize_unknown, inflate, obstacle_costs
 from stack.mapping.elevation import ElevationMap
 from stack.mapping.global_map import GlobalHeightMap
+from stack.mapping.visibility import clear_seen_through
 
 if TYPE_CHECKING:
     from stack.ground import CSFConfig
@@ -155,6 +156,9 @@ class MappingPipeline:
             ground_mask = np.ones(len(pts), dtype=bool)
         t1 = time.perf_counter()
         emap.update(pts[:, :2], above, pts[:, 2] - above, cloud.t)
+        view = cloud.info.get("depth_view") if isinstance(cloud.info, dict) else None
+        if view is not None and self.elevation_cfg.clear_seen_through:
+            clear_seen_through(emap, view, cloud.t, min_height=min(ccfg.thresholds))
         heights = emap.layer("obstacle_height")
         ground = emap.layer("ground_height")
         gmap.merge(heights, emap.window_index, ccfg.global_merge)

@@ -134,7 +134,15 @@ class PerceptionStage(Stage):
             frame = inputs["frame"]
             if frame is None or frame.sensor_pose is None:
                 return None
-            cloud = self._mono().process(frame, self._sparse(frame), frame.sensor_pose.matrix())
+            mono = self._mono()
+            T = frame.sensor_pose.matrix()
+            cloud = mono.process(frame, self._sparse(frame), T)
+            depth = getattr(mono, "last_depth", None)
+            if depth is not None and isinstance(cloud.info, dict):
+                from stack.mapping import DepthView
+
+                # the view lets mapping clear stored obstacles this frame looks through
+                cloud.info["depth_view"] = DepthView(depth, frame.intrinsics, T)
         return {"cloud": cloud}
 
     def info(self) -> dict[str, Any]:

@@ -1,0 +1,99 @@
+"""Free-space evidence from a depth image: stored obstacles that the current view looks through are cleared.
+
+The elevation map overwrites a cell only when a scan puts points in it. For a camera that is not enough:
+a cell the camera sees *past* gets no point, so a wrong obstacle stored there (a monocular depth error
+that once put points in the air) would stay forever. This is fatal right in front of the robot, where the
+camera cannot see the ground (with the default mount, closer than about 1.9 m from base_link): a phantom
+there is never overwritten by ground points, and the robot, stopped in front of it, keeps seeing the same
+view. Here every stored obstacle cell inside the view that the scan did not update is tested: the top of
+its column (stored ground + obstacle height, at the cell centre and its four corners) is projected into the
+depth image; when every sample that lands on a valid pixel has its pixel's depth clearly beyond the sample
+(the ray passed through where the obstacle would be and hit something farther), its obstacle
+height is reset to zero (the global map then forgets it too). Occluded cells (a nearer surface in front)
+and cells the view does not cover keep their memory.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from stack.core.messages import CameraIntrinsics
+from stack.mapping.elevation import ElevationMap
+
+#: Cell-top samples: centre and four corners, as fractions of a cell from its lower-left corner.
+_SAMPLES = np.array([[0.5, 0.5], [0.02, 0.02], [0.98, 0.02], [0.02, 0.98], [0.98, 0.98]])
+
+
+@dataclass(frozen=True)
+class DepthView:
+    """What a camera saw: ``depth`` (H, W) metric z-depth (inf = no depth: sky, masked edge, beyond range),
+    its ``intrinsics`` and ``T_odom_cam`` (4x4, optical frame -> odom)."""
+
+    depth: np.ndarray
+    intrinsics: CameraIntrinsics
+    T_odom_cam: np.ndarray
+
+
+def contradicted(
+    view: DepthView,
+    points: np.ndarray,
+    *,
+    rel_margin: float = 0.2,
+    abs_margin: float = 0.2,
+    min_depth: float = 0.1,
+) -> tuple[np.ndarray, np.ndarray]:
+    """For (N, 3) odom ``points``: (visible (N,), seen_through (N,)). ``visible``: the point projects onto a
+    pixel with a finite depth; ``seen_through``: that depth exceeds the point's by ``rel_margin`` (relative)
+    plus ``abs_margin`` (m), i.e. the view contradicts something being there."""
+    T = np.asarray(view.T_odom_cam, dtype=np.float64)
+    p = (np.asarray(points, dtype=np.float64) - T[:3, 3]) @ T[:3, :3]  # odom -> optical
+    k = view.intrinsics
+    h, w = view.depth.shape
+    z = p[:, 2]
+    front = z > min_depth
+    zs = np.where(front, z, 1.0)
+    u = np.floor(k.fx * p[:, 0] / zs + k.cx)
+    v = np.floor(k.fy * p[:, 1] / zs + k.cy)
+    inside = front & (u >= 0) & (u < w) & (v >= 0) & (v < h)
+    d = np.full(len(p), np.inf)
+    d[inside] = view.depth[v[inside].astype(np.intp), u[inside].astype(np.intp)]
+    visible = inside & np.isfinite(d)
+    through = visible & (d > z * (1.0 + rel_margin) + abs_margin)
+    return visible, through
+
+
+def clear_seen_through(
+    emap: ElevationMap, view: DepthView, t: float, *, min_height: float, **margins: float
+) -> int:
+    """Set the obstacle height to zero in every cell of ``emap`` holding an obstacle of at least
+    ``min_height`` that was not updated at ``t`` and whose column top the view sees through at every
+    visible sample (module docstring).
+    Returns the number of cells cleared."""
+    oh = emap.storage("obstacle_height")
+    seen = emap.storage("last_observed")
+    with np.errstate(invalid="ignore"):
+        cand = np.flatnonzero((oh.reshape(-1) >= min_height) & (seen.reshape(-1) != t))
+    if len(cand) == 0:
+        return 0
+    n, res = emap.n, emap.resolution
+    r0, c0 = emap.start_index
+    rows, cols = np.divmod(cand, n)
+    i = (rows - r0) % n  # unrolled row (y) and column (x) indices
+    j = (cols - c0) % n
+    ox, oy = emap.origin
+    top = emap.storage("ground_height").reshape(-1)[cand] + oh.reshape(-1)[cand]
+    top = np.where(np.isfinite(top), top, oh.reshape(-1)[cand])
+    m = len(_SAMPLES)
+    x = ox + (j[:, None] + _SAMPLES[None, :, 0]) * res
+    y = oy + (i[:, None] + _SAMPLES[None, :, 1]) * res
+    pts = np.stack([x.ravel(), y.ravel(), np.repeat(top, m)], axis=1)
+    visible, through = contradicted(view, pts, **margins)
+    visible, through = visible.reshape(-1, m), through.reshape(-1, m)
+    clear = visible.any(axis=1) & (through == visible).all(axis=1)
+    if not clear.any():
+        return 0
+    # the view shows the column free down to the ray: no obstacle there (the stored ground stays)
+    emap.storage("obstacle_height").reshape(-1)[cand[clear]] = 0.0
+    return int(clear.sum())

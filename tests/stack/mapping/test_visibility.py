@@ -1,0 +1,110 @@
+"""See-through clearing: a camera view clears stored obstacles it looks through, never occluded ones."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from stack.core.messages import CameraIntrinsics, PointCloud
+from stack.core.transforms import Pose3D
+from stack.mapping import (
+    CostmapConfig,
+    DepthView,
+    ElevationMap,
+    ElevationMapConfig,
+    MappingPipeline,
+    clear_seen_through,
+)
+
+K = CameraIntrinsics()
+CAM_X, CAM_Z = 0.85, 0.76
+# optical frame (x right, y down, z forward) -> odom, camera looking along +x
+T = np.eye(4)
+T[:3, :3] = [[0.0, 0.0, 1.0], [-1.0, 0.0, 0.0], [0.0, -1.0, 0.0]]
+T[:3, 3] = [CAM_X, 0.0, CAM_Z]
+
+
+def flat_ground_depth() -> np.ndarray:
+    """z-depth of flat ground z = 0 seen from the camera (inf above the horizon)."""
+    v = np.arange(K.height, dtype=np.float64)[:, None] - K.cy + 0.5
+    d = np.where(v > 0, CAM_Z * K.fy / np.where(v > 0, v, 1.0), np.inf)
+    return np.broadcast_to(d, (K.height, K.width)).astype(np.float32).copy()
+
+
+def map_with_phantom(height: float = 0.35) -> ElevationMap:
+    emap = ElevationMap(ElevationMapConfig(length=10.0, resolution=0.5), center=(0.0, 0.0))
+    # a phantom in the camera's ground blind zone, 1.5-2.0 m ahead of base_link, observed at t = 1
+    emap.update(np.array([[1.75, 0.25]]), np.array([height]), np.array([0.0]), 1.0)
+    return emap
+
+
+def cell_height(emap: ElevationMap, x: float, y: float) -> float:
+    i, j = emap.cell_of(np.array([[x, y]]))[0]
+    return float(emap.layer("obstacle_height")[i, j])
+
+
+def test_phantom_in_blind_zone_is_cleared_by_a_view_through_it():
+    emap = map_with_phantom()
+    n = clear_seen_through(emap, DepthView(flat_ground_depth(), K, T), 2.0, min_height=0.3)
+    assert n == 1
+    assert cell_height(emap, 1.75, 0.25) == 0.0
+
+
+def test_occluded_obstacle_is_kept():
+    emap = map_with_phantom()
+    near_wall = np.full((K.height, K.width), 0.4, np.float32)  # something right in front of the lens
+    assert clear_seen_through(emap, DepthView(near_wall, K, T), 2.0, min_height=0.3) == 0
+    assert cell_height(emap, 1.75, 0.25) > 0.3
+
+
+def test_cells_updated_now_out_of_view_or_low_are_kept():
+    emap = map_with_phantom()
+    view = DepthView(flat_ground_depth(), K, T)
+    assert clear_seen_through(emap, view, 1.0, min_height=0.3) == 0  # updated by this very scan
+    assert clear_seen_through(emap, view, 2.0, min_height=0.4) == 0  # below the obstacle threshold
+    behind = map_with_phantom()
+    behind.update(np.array([[-2.0, 0.0]]), np.array([0.5]), np.array([0.0]), 1.0)
+    clear_seen_through(behind, view, 2.0, min_height=0.3)
+    assert cell_height(behind, -2.0, 0.0) == 0.5  # behind the camera: no evidence, memory kept
+    no_depth = DepthView(np.full((K.height, K.width), np.inf, np.float32), K, T)
+    assert clear_seen_through(map_with_phantom(), no_depth, 2.0, min_height=0.3) == 0
+
+
+def test_pipeline_clears_a_remembered_phantom_from_a_mono_cloud_view():
+    pipe = MappingPipeline(
+        ElevationMapConfig(length=10.0, resolution=0.5),
+        CostmapConfig(thresholds=[0.3]),
+        None,
+        ground_filter=_flat_filter,
+    )
+    pose = Pose3D(0.0, 0.0, 0.46)
+    ground = np.array([[x, y, 0.0] for x in np.arange(2.2, 4.0, 0.2) for y in np.arange(-1.0, 1.0, 0.2)])
+    phantom = np.array([[1.75, 0.25, 0.35]])
+    first = pipe.update(
+        PointCloud(1.0, "odom", np.vstack([ground, phantom]).astype(np.float32), "mono"), pose
+    )
+    i, j = pipe.map.cell_of(np.array([[1.75, 0.25]]))[0]
+    assert first.local.data[i, j] == 254
+    info = {"depth_view": DepthView(flat_ground_depth(), K, T)}
+    second = pipe.update(PointCloud(2.0, "odom", ground.astype(np.float32), "mono", None, info), pose)
+    assert second.local.data[i, j] == 0
+    kept = MappingPipeline(
+        ElevationMapConfig(length=10.0, resolution=0.5, clear_seen_through=False),
+        CostmapConfig(thresholds=[0.3]),
+        None,
+        ground_filter=_flat_filter,
+    )
+    kept.update(PointCloud(1.0, "odom", np.vstack([ground, phantom]).astype(np.float32), "mono"), pose)
+    again = kept.update(PointCloud(2.0, "odom", ground.astype(np.float32), "mono", None, info), pose)
+    assert again.local.data[i, j] == 254
+
+
+class _Result:
+    def __init__(self, pts):
+        self.height_above_cloth = pts[:, 2].astype(np.float32)
+        self.ground_mask = np.abs(pts[:, 2]) < 0.05
+        self.cloth = None
+
+
+def _flat_filter(points, config, *, warm_start=None):
+    """Ground at z = 0 (stands in for CSF)."""
+    return _Result(np.asarray(points))
