@@ -121,6 +121,14 @@ class SafetyConfig(_Section):
     perception_timeout_s: float = Field(1.0, gt=0.0, le=10.0, description="perception input older -> stop")
     state_timeout_s: float = Field(0.5, gt=0.0, le=5.0, description="robot state older than this -> stop")
     max_recoveries: int = Field(5, ge=0, le=100, description="failed replans / blocked bands before abort")
+    recovery_reset_s: float | None = Field(
+        10.0,
+        ge=0.0,
+        le=3600.0,
+        description="s of uninterrupted successful planning (A* and TEB ok) after which the failures counted "
+        "towards max_recoveries are forgotten (move_base-like patience: only failures close together "
+        "abort); None: never forget, every failure of the goal counts",
+    )
     goal_timeout_s: float = Field(600.0, gt=0.0, le=36000.0, description="abort a goal active this long")
 
 

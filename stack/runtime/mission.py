@@ -82,6 +82,8 @@ class MissionManager:
         self._last_global_t: float | None = None
         self._local_bad = False
         self._ids = 0
+        self._recent = 0  # failures counted towards max_recoveries (reset after recovery_reset_s of success)
+        self._ok_since: float | None = None
 
     # -- commands ---------------------------------------------------------------------------------
     def set_goal(self, cmd: SetGoal, t: float) -> None:
@@ -103,6 +105,7 @@ class MissionManager:
         )
         self._last_global_t = None
         self._local_bad = False
+        self._recent, self._ok_since = 0, None
 
     def cancel(self, t: float, reason: str = "canceled by operator") -> None:
         if self.goal is not None and self.goal.state == "active":
@@ -140,17 +143,27 @@ class MissionManager:
         self._speed = 0.8 * self._speed + 0.2 * abs(state.v)
         recoveries = g.recoveries
         path = None
+        global_bad = False
         if global_plan is not None and global_plan.goal_id == g.id:
             path = global_plan.path
+            global_bad = global_plan.status == "no_path"
             if global_plan.t != self._last_global_t:
                 self._last_global_t = global_plan.t
-                if global_plan.status == "no_path":
+                if global_bad:
                     recoveries += 1
         if local_plan is not None and local_plan.goal_id == g.id:
             bad = local_plan.status not in OK_LOCAL_STATUS
             if bad and not self._local_bad:
                 recoveries += 1
             self._local_bad = bad
+        self._recent += recoveries - g.recoveries
+        reset_s = self.safety.recovery_reset_s
+        if global_bad or self._local_bad:
+            self._ok_since = None
+        elif self._ok_since is None:
+            self._ok_since = t
+        elif reset_s is not None and t - self._ok_since >= reset_s:
+            self._recent = 0
         dist = remaining_along(path, xy, goal_xy)
         direct = float(np.linalg.norm(goal_xy - xy))
         eta = dist / self._speed if self._speed > 0.05 else None
@@ -170,14 +183,14 @@ class MissionManager:
             g = self._finish(
                 g, "aborted", t, f"collision with {getattr(collision, 'obstacle_id', collision)}"
             )
-        elif recoveries > self.safety.max_recoveries:
+        elif self._recent > self.safety.max_recoveries:
             why = (
                 global_plan.reason or global_plan.status
                 if global_plan is not None and global_plan.status != "ok"
                 else ""
             )
             g = self._finish(
-                g, "aborted", t, f"too many recoveries ({recoveries}){': ' + why if why else ''}"
+                g, "aborted", t, f"too many recoveries ({self._recent}){': ' + why if why else ''}"
             )
         elif t - g.t_start > self.safety.goal_timeout_s:
             g = self._finish(g, "aborted", t, "timeout")

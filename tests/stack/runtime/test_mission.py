@@ -2,11 +2,13 @@
 
 from __future__ import annotations
 
+from types import SimpleNamespace
+
 import numpy as np
 
 from stack.config import SafetyConfig
 from stack.core import Pose3D, RobotState
-from stack.runtime import GlobalPlanSnapshot, MissionManager, SetGoal, StartMission
+from stack.runtime import GlobalPlanSnapshot, LocalPlanSnapshot, MissionManager, SetGoal, StartMission
 from stack.runtime.mission import remaining_along
 
 
@@ -96,3 +98,37 @@ def test_goal_replacing_a_mission_cancels_it():
     m.start_mission(StartMission("m", ((5.0, 0.0), (9.0, 0.0))), 0.0)
     m.set_goal(SetGoal("other", 1.0, 1.0), 1.0)
     assert m.missions["m"].state == "canceled"
+
+
+def _local(t: float, status: str) -> LocalPlanSnapshot:
+    return LocalPlanSnapshot(t, "g", SimpleNamespace(status=status, reason="oscillating"))
+
+
+def test_isolated_local_failures_far_apart_do_not_abort():
+    """A long run with a transient TEB failure every 15 s (each followed by successful planning) must not
+    accumulate to an abort; the same failures close together do."""
+    m = MissionManager(SafetyConfig(max_recoveries=2, recovery_reset_s=10.0))
+    m.set_goal(SetGoal("g", 100.0, 0.0), 0.0)
+    plan = GlobalPlanSnapshot(0.0, "g", np.array([[0.0, 0.0], [100.0, 0.0]]), "ok", 100.0)
+    t = 0.0
+    for _ in range(8):
+        for _k in range(150):  # 15 s at 10 Hz, ok
+            t += 0.1
+            g = m.update(t, _state(0.0), plan, _local(t, "ok"))
+        t += 0.1
+        g = m.update(t, _state(0.0), plan, _local(t, "failed"))
+    assert g.state == "active" and g.recoveries == 8
+    m2 = MissionManager(SafetyConfig(max_recoveries=2, recovery_reset_s=10.0))
+    m2.set_goal(SetGoal("g", 100.0, 0.0), 0.0)
+    for k in range(8):  # a failure every second
+        t = float(k)
+        g = m2.update(t, _state(0.0), plan, _local(t, "failed"))
+        g = m2.update(t + 0.5, _state(0.0), plan, _local(t + 0.5, "ok"))
+    assert g.state == "aborted" and "too many recoveries" in g.reason
+    m3 = MissionManager(SafetyConfig(max_recoveries=2, recovery_reset_s=None))  # the former rule
+    m3.set_goal(SetGoal("g", 100.0, 0.0), 0.0)
+    for k in range(4):
+        t = 20.0 * k
+        g = m3.update(t, _state(0.0), plan, _local(t, "failed"))
+        g = m3.update(t + 15.0, _state(0.0), plan, _local(t + 15.0, "ok"))
+    assert g.state == "aborted"
