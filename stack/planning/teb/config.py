@@ -47,6 +47,17 @@ class TEBConfig(BaseModel):
         le=10.0,
         description="m; a local goal that jumps further than this reinitialises the bands",
     )
+    max_detour_factor: float | None = Field(
+        2.0,
+        ge=1.0,
+        le=20.0,
+        description="a warm-started band longer than this times the global plan's length to the local goal "
+        "(+ max_detour_margin) is dropped and re-seeded from the plan: a band left behind by a moved local "
+        "goal can loop past it and trap the optimiser (teb_local_planner's detour removal); None: keep",
+    )
+    max_detour_margin: float = Field(
+        2.0, ge=0.0, le=50.0, description="m added to max_detour_factor x plan length (short local goals)"
+    )
     # Band discretisation.
     dt_ref: float = Field(0.3, gt=0.01, le=2.0, description="s, desired time gap between poses")
     dt_hysteresis: float = Field(0.1, ge=0.0, le=1.0, description="s, resize only outside dt_ref +- this")

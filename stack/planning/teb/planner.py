@@ -100,6 +100,11 @@ def local_goal_and_vias(
     return np.array([gx, gy, yaw]), vias, pruned, is_end
 
 
+def band_length(poses: np.ndarray) -> float:
+    """Length (m) of a band's (n, 3) pose polyline."""
+    return float(np.sum(np.hypot(*np.diff(poses[:, :2], axis=0).T))) if len(poses) > 1 else 0.0
+
+
 class TEBPlanner:
     """Timed-Elastic-Band local planner with homotopy-class exploration (stateful: warm starts)."""
 
@@ -233,6 +238,10 @@ class TEBPlanner:
             self.bands = []
         self._goal = goal.copy()
         kept = [b for b in self.bands if update_band(b, robot, goal, cfg.min_samples)]
+        if cfg.max_detour_factor is not None:
+            ref = float(np.sum(np.hypot(*np.diff(pruned, axis=0).T))) if len(pruned) > 1 else 0.0
+            limit = cfg.max_detour_factor * ref + cfg.max_detour_margin
+            kept = [b for b in kept if band_length(b.poses) <= limit]
         # Keep one band per class, the selected one first, then by last cost.
         kept.sort(key=lambda b: (not b.selected, b.cost))
         sigs: list[np.ndarray] = []

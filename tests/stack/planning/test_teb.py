@@ -271,3 +271,25 @@ def test_analytic_jacobian_matches_finite_differences() -> None:
             ana = np.zeros_like(bl.r)
             ana[inside] = bl.J[inside, :, local[inside]]
             assert np.allclose(ana, num, atol=1e-4 * max(1.0, float(np.abs(num).max()))), (var, bl.J.shape)
+
+
+def test_warm_band_looping_past_the_local_goal_is_reseeded():
+    """A warm-start band left behind when the local goal moved back (it runs 5 m past the goal and returns)
+    is dropped and re-seeded from the plan; with detour removal off it is kept and the robot crawls."""
+    plan = straight_plan(4.0)
+    out = (
+        np.linspace([0.0, 0.0, 0.0], [7.0, 0.0, 0.0], 15),
+        np.linspace([7.0, 0.5, math.pi], [4.0, 0.5, math.pi], 7),
+    )
+    looping = np.vstack([*out, [[4.0, 0.0, 0.0]]])
+    for factor, expect_short in ((2.0, True), (None, False)):
+        planner = TEBPlanner(preset("real-params", max_detour_factor=factor))
+        planner.bands = [Band(looping.copy(), np.full(len(looping) - 1, 0.3))]
+        planner._goal = np.array([4.0, 0.0, 0.0])  # noqa: SLF001 - the previous cycle's local goal
+        p = planner.step(state(), plan, grid(), t=0.0)
+        length = float(np.sum(np.hypot(*np.diff(p.band[:, :2], axis=0).T)))
+        assert p.status == "ok"
+        if expect_short:
+            assert length < 5.0 and p.cmd.v > 0.3
+        else:
+            assert length > 6.5
