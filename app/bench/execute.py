@@ -52,9 +52,47 @@ def references(specs: Sequence[EpisodeSpec]) -> dict[tuple[str, str], OraclePath
     return out
 
 
+#: OpenBLAS entry points that set its thread count at run time (numpy's bundled build and plain builds).
+_OPENBLAS_SETTERS = (
+    "scipy_openblas_set_num_threads64_",
+    "scipy_openblas_set_num_threads",
+    "openblas_set_num_threads64_",
+    "openblas_set_num_threads",
+)
+
+
+def limit_openblas_threads(n: int = 1) -> int:
+    """Set the thread count of every OpenBLAS already loaded in this process (Linux; returns how many).
+
+    The environment variables only act before numpy is imported; an in-process run (``--jobs 1``, tests)
+    imports numpy first, and OpenBLAS's idle worker thread then spins after every small BLAS call (a 4 x 4
+    transform, a least-squares fit): about a third of a mono episode's CPU time went there."""
+    import ctypes
+
+    try:
+        with open("/proc/self/maps") as f:
+            libs = {line.split()[-1] for line in f if "openblas" in line.lower() and ".so" in line}
+    except OSError:
+        return 0
+    done = 0
+    for path in sorted(libs):
+        try:
+            lib = ctypes.CDLL(path)
+        except OSError:
+            continue
+        for name in _OPENBLAS_SETTERS:
+            setter = getattr(lib, name, None)
+            if setter is not None:
+                setter(int(n))
+                done += 1
+                break
+    return done
+
+
 def _single_thread() -> None:
     for var in THREAD_VARS:
         os.environ[var] = "1"
+    limit_openblas_threads(1)
     try:
         import torch
 
