@@ -43,6 +43,8 @@ class PerceptionStage(Stage):
         self.mono = None
         self._mode = config.perception.mode
         self.switches = 0
+        #: mono clouds back-project on first read (identical points; unread clouds cost nothing)
+        self.lazy_clouds = True
 
     def rate_hz(self) -> float:
         r = self.config.runner
@@ -136,7 +138,7 @@ class PerceptionStage(Stage):
                 return None
             mono = self._mono()
             T = frame.sensor_pose.matrix()
-            cloud = mono.process(frame, self._sparse(frame), T)
+            cloud = self._mono_cloud(mono, frame, T)
             depth = getattr(mono, "last_depth", None)
             if depth is not None and isinstance(cloud.info, dict):
                 from stack.mapping import DepthView
@@ -144,6 +146,32 @@ class PerceptionStage(Stage):
                 # the view lets mapping clear stored obstacles this frame looks through
                 cloud.info["depth_view"] = DepthView(depth, frame.intrinsics, T)
         return {"cloud": cloud}
+
+    def _mono_cloud(self, mono: Any, frame: Any, T: Any) -> Any:
+        """The frame's cloud: depth, fit and smoothing now (they carry state from frame to frame), the
+        back-projection when a consumer first reads the points (see ``stack.runtime.lazy_cloud``)."""
+        sparse = self._sparse(frame)
+        if not self.lazy_clouds or not hasattr(mono, "depth"):
+            return mono.process(frame, sparse, T)
+        import numpy as np
+
+        from stack.core import PointCloud
+        from stack.perception.mono.backproject import backproject
+        from stack.runtime.lazy_cloud import LazyPointCloud
+
+        depth, info = mono.depth(frame, sparse)
+        mono.last_depth = depth
+        if depth is None:
+            return PointCloud(frame.t, "odom", np.zeros((0, 3), np.float32), "mono", None, info)
+        cfg = mono.config
+        intrinsics, labels = frame.intrinsics, frame.labels
+
+        def make() -> tuple[Any, Any]:
+            pts, idx = backproject(depth, intrinsics, T, max_depth=cfg.max_depth, stride=cfg.pixel_stride)
+            info["n_out"] = int(len(pts))
+            return pts, None if labels is None else np.asarray(labels).reshape(-1)[idx]
+
+        return LazyPointCloud(frame.t, "odom", "mono", info, make)
 
     def info(self) -> dict[str, Any]:
         model = self.config.perception.mono.depth_model
