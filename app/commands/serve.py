@@ -30,6 +30,11 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="monocular depth network (default: the preset's perception.mono.depth_model)",
     )
     p.add_argument("--cors-origin", action="append", default=None, help="extra allowed origin (repeatable)")
+    p.add_argument(
+        "--in-process-api",
+        action="store_true",
+        help="serve /status and the costmap stream from the stack's own process (no front process)",
+    )
     p.add_argument("--switch-interval", type=float, default=0.001, help="Python GIL switch interval (s)")
     p.set_defaults(func=run)
 
@@ -51,6 +56,7 @@ def run(args: argparse.Namespace) -> int:
         port=args.port,
         viser_port=args.viser_port,
         viewer=not args.no_viewer,
+        front_process=not args.in_process_api,
         cors_origins=None
         if args.cors_origin is None
         else [*ServiceSettings(host=args.host, port=args.port).origins(), *args.cors_origin],

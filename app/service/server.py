@@ -2,14 +2,24 @@
 
 ``start()`` returns when the port is bound and the stack's threads are ready (the app's lifespan starts
 them); ``stop()`` asks uvicorn to exit, which runs the lifespan's shutdown (viewer stopped, stage threads
-joined) and frees the ports.
+joined) and frees the ports. With ``settings.front_process`` (the default) the public port belongs to the
+front process (:mod:`app.service.front`): the FastAPI app then listens on a loopback port of its own and a
+:class:`~app.service.publisher.SnapshotPublisher` thread feeds the front.
 """
 
 from __future__ import annotations
 
+import json
 import logging
+import os
+import socket
+import subprocess
+import sys
 import threading
 import time
+from multiprocessing.connection import Connection
+from pathlib import Path
+from typing import Any
 
 import uvicorn
 
@@ -38,10 +48,11 @@ class Service:
         self.app = create_app(
             nav, self.settings, viewer_factory=_viewer_factory if self.settings.viewer else None
         )
+        front = self.settings.front_process
         config = uvicorn.Config(
             self.app,
-            host=self.settings.host,
-            port=self.settings.port,
+            host="127.0.0.1" if front else self.settings.host,
+            port=0 if front else self.settings.port,
             log_level="warning",
             lifespan="on",
             ws="websockets-sansio",
@@ -51,10 +62,21 @@ class Service:
         )
         self.server = uvicorn.Server(config)
         self._thread: threading.Thread | None = None
+        self._front: Any = None  # the front process
+        self._front_conn: Any = None
+        self._front_port: int | None = None
+        self._publisher: Any = None
 
     @property
     def port(self) -> int:
-        """The bound REST port (useful with ``port=0``)."""
+        """The bound public port (useful with ``port=0``)."""
+        if self._front_port is not None:
+            return self._front_port
+        return self.backend_port
+
+    @property
+    def backend_port(self) -> int:
+        """The FastAPI app's own port (loopback only when a front process serves the public one)."""
         for srv in getattr(self.server, "servers", []) or []:
             for sock in srv.sockets:
                 return int(sock.getsockname()[1])
@@ -82,9 +104,82 @@ class Service:
                 self.stop()
                 raise RuntimeError("the API server did not start in time")
             time.sleep(0.02)
+        if self.settings.front_process:
+            try:
+                self._start_front(max(1.0, deadline - time.monotonic()))
+            except RuntimeError:
+                self.stop()
+                raise
+
+    def _start_front(self, timeout: float) -> None:
+        from app.service import front
+        from app.service.publisher import SnapshotPublisher
+
+        s = self.settings
+        opts = {
+            "protect_reads": s.protect_reads,
+            "token": s.token,
+            "ws_hz": s.ws_hz,
+            "ws_send_timeout_s": s.ws_send_timeout_s,
+        }
+        here, there = socket.socketpair()
+        env = dict(os.environ)
+        root = str(Path(front.__file__).resolve().parents[2])
+        env["PYTHONPATH"] = os.pathsep.join(p for p in (root, env.get("PYTHONPATH")) if p)
+        backend = f"http://127.0.0.1:{self.backend_port}"
+        args = {"host": s.host, "port": s.port, "backend": backend, "opts": opts}
+        # a fresh interpreter (never fork a process that runs threads), the pipe on an inherited socket
+        self._front = subprocess.Popen(
+            [sys.executable, "-m", "app.service.front", str(there.fileno()), json.dumps(args)],
+            pass_fds=[there.fileno()],
+            env=env,
+            start_new_session=True,  # Ctrl-C goes to the stack process, which stops the front
+        )
+        there.close()
+        here.setblocking(True)
+        self._front_conn = Connection(here.detach())
+        try:
+            ready = self._front_conn.poll(timeout)
+            msg = self._front_conn.recv() if ready else None
+        except (EOFError, OSError):
+            msg = ("error", f"exited with {self._front.poll()}")
+        if msg is None:
+            raise RuntimeError("the front process did not start in time")
+        if msg[0] != "ready":
+            raise RuntimeError(f"the front process did not start: {msg[-1]} (port in use?)")
+        self._front_port = int(msg[1])
+        self._publisher = SnapshotPublisher(
+            self._front_conn, self.app.state.frames, self.app.state.status_cache, hz=s.snapshot_hz
+        )
+        self._publisher.publish_once()  # /status answers from the first request on
+        self._publisher.start()
+
+    def _stop_front(self, timeout: float) -> None:
+        if self._publisher is not None:
+            self._publisher.stop()
+            self._publisher = None
+        if self._front_conn is not None:
+            try:
+                self._front_conn.send(("stop",))
+            except OSError:
+                pass
+        if self._front is not None:
+            try:
+                self._front.wait(timeout)
+            except subprocess.TimeoutExpired:
+                log.warning("front process still alive after %.0f s: terminating it", timeout)
+                self._front.terminate()
+                self._front.wait(2.0)
+            self._front = None
+        if self._front_conn is not None:
+            self._front_conn.close()
+            self._front_conn = None
+        self._front_port = None
 
     def stop(self, *, timeout: float = 20.0) -> None:
-        """Shut down: uvicorn exits, the lifespan stops the viewer and joins the stage threads."""
+        """Shut down: the front process exits, then uvicorn, whose lifespan stops the viewer and joins the
+        stage threads."""
+        self._stop_front(min(timeout, 5.0))
         self.server.should_exit = True
         if self._thread is not None:
             self._thread.join(timeout)

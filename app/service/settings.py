@@ -28,6 +28,14 @@ class ServiceSettings(BaseModel):
     protect_reads: bool = Field(False, description="also require the token on read-only endpoints")
     cors_origins: list[str] | None = Field(None, description="allowed origins (default: the console's own)")
     ws_hz: float = Field(10.0, gt=0.0, le=30.0, description="default costmap stream rate (frames per second)")
+    front_process: bool = Field(
+        True,
+        description="answer GET /status and the costmap stream from a separate process (its own GIL); "
+        "every other request is forwarded to the stack process",
+    )
+    snapshot_hz: float = Field(
+        20.0, gt=0.0, le=50.0, description="how often the stack ships status / stream snapshots to the front"
+    )
     ws_send_timeout_s: float = Field(
         1.0, gt=0.0, le=10.0, description="a send slower than this drops the client"
     )

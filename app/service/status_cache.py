@@ -25,6 +25,10 @@ class StatusCache:
         with self._lock:
             if now - self._stamp <= self.max_age_s:
                 return self._body
+        return self.refresh()
+
+    def refresh(self) -> bytes:
+        """Encode the status now (and keep it for ``body()``)."""
         body = json.dumps(self.nav.status(), separators=(",", ":")).encode()
         with self._lock:
             self._stamp, self._body = time.monotonic(), body
