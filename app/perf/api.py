@@ -1,9 +1,11 @@
 """Console load check: GET /status p99 under concurrent clients, costmap stream rate, stage Hz loaded vs not.
 
-Starts ``offroad-nav serve`` on loopback in a subprocess (the service as deployed; the load generator here
-does not share its interpreter), lets the stack settle, samples each stage's measured output frequency,
-then runs ``--clients`` concurrent /status pollers and one /ws/costmap reader for ``--load-seconds`` and
-samples the frequencies again. Bounded loops, loopback only.
+For each scenario (robot at rest, then driving to ``--goal``) starts ``offroad-nav serve`` on loopback in a
+subprocess (the service as deployed; the load generator here does not share its interpreter), lets the
+stack settle, samples each stage's measured output frequency, then runs ``--clients`` concurrent /status
+pollers and one /ws/costmap reader for ``--load-seconds`` and samples the frequencies again. The 1-minute
+load average is recorded around each loaded phase (the figures depend on what else the machine runs).
+Bounded loops, loopback only.
 """
 
 from __future__ import annotations
@@ -41,11 +43,18 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--load-seconds", type=float, default=8.0, help="duration of the loaded phase")
     parser.add_argument("--settle", type=float, default=8.0, help="seconds to let the stack settle first")
     parser.add_argument(
-        "--goal",
-        type=float,
-        nargs=2,
-        default=None,
-        help="drive to this goal during the test (default: robot at rest, a steady workload)",
+        "--goal", type=float, nargs=2, default=[30.0, -13.0], help="goal of the driving scenario (odom x y)"
+    )
+    parser.add_argument(
+        "--scenario",
+        choices=["both", "rest", "drive"],
+        default="both",
+        help="robot at rest, driving to --goal, or both (each in its own serve process)",
+    )
+    parser.add_argument(
+        "--in-process-api",
+        action="store_true",
+        help="serve /status and the stream from the stack's process (the old layout, for comparison)",
     )
     parser.add_argument("--viewer", action="store_true", help="also run the Viser scene")
 
@@ -73,9 +82,9 @@ def _sample_hz(base: str, n: int = 3, every: float = 1.0) -> dict[str, float]:
 
 async def _load(
     base: str, clients: int, client_hz: float, seconds: float
-) -> tuple[list[float], int, float, int]:
+) -> tuple[list[float], int, float, int, list[float]]:
     """``clients`` pollers at ``client_hz`` each (open loop, staggered) + one stream reader for ``seconds``:
-    (latencies ms, errors, ws Hz, ws frames)."""
+    (latencies ms, errors, ws Hz, ws frames, this side's loop lags ms)."""
     ws_url = base.replace("http://", "ws://") + "/ws/costmap?rate=10"
     deadline = time.perf_counter() + seconds
     latencies: list[float] = []
@@ -116,15 +125,24 @@ async def _load(
         hz = (frames - 1) / (t_last - t_first) if frames > 1 and t_last > t_first else 0.0
         return hz, frames
 
+    lags: list[float] = []
+
+    async def lag_probe() -> None:
+        """This side's own event-loop lag: a latency this long is the load generator's, not the server's."""
+        while time.perf_counter() < deadline:
+            t0 = time.perf_counter()
+            await asyncio.sleep(0.01)
+            lags.append((time.perf_counter() - t0 - 0.01) * 1000.0)
+
     limits = httpx.Limits(max_connections=clients, max_keepalive_connections=clients)
     async with httpx.AsyncClient(timeout=10.0, limits=limits) as client:
-        results = await asyncio.gather(stream(), *[poller(client, k) for k in range(clients)])
+        results = await asyncio.gather(stream(), lag_probe(), *[poller(client, k) for k in range(clients)])
     ws_hz, ws_frames = results[0]
-    return latencies, errors, ws_hz, ws_frames
+    return latencies, errors, ws_hz, ws_frames, lags
 
 
-def run(args: argparse.Namespace) -> dict[str, Any]:
-    logging.getLogger("httpx").setLevel(logging.WARNING)  # one INFO line per request would load this side
+def _scenario(args: argparse.Namespace, goal: list[float] | None) -> dict[str, Any]:
+    """One serve process: settle (driving to ``goal`` when given), sample stage Hz, load it, sample again."""
     port, vport = _free_port(), _free_port()
     token = secrets.token_urlsafe(12)
     cmd = [
@@ -149,6 +167,8 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
     ]
     if not args.viewer:
         cmd.append("--no-viewer")
+    if args.in_process_api:
+        cmd.append("--in-process-api")
     env = {**os.environ, "OFFROAD_NAV_TOKEN": token}
     proc = subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     base = f"http://127.0.0.1:{port}"
@@ -163,14 +183,18 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
                 raise RuntimeError(f"serve exited with {proc.returncode}")
             time.sleep(0.2)
         auth = {"Authorization": f"Bearer {token}"}
-        if args.goal is not None:
-            httpx.post(f"{base}/goals", json={"x": args.goal[0], "y": args.goal[1]}, headers=auth, timeout=5)
+        if goal is not None:
+            httpx.post(f"{base}/goals", json={"x": goal[0], "y": goal[1]}, headers=auth, timeout=5)
         time.sleep(args.settle)
         unloaded = _sample_hz(base)
-        latencies, errors, ws_hz, ws_frames = asyncio.run(
+        load_before = os.getloadavg()[0]
+        latencies, errors, ws_hz, ws_frames, lags = asyncio.run(
             _load(base, args.clients, args.client_hz, args.load_seconds)
         )
+        load_after = os.getloadavg()[0]
+        client_lag = np.asarray(lags or [0.0])
         loaded = _sample_hz(base, n=1)
+        goal_state = httpx.get(f"{base}/goals/current", timeout=5).json().get("state") if goal else None
     finally:
         proc.send_signal(signal.SIGINT)
         try:
@@ -189,18 +213,20 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
     drops = [stages[n]["drop_pct"] for n in COMPARED if n in stages and stages[n]["drop_pct"] is not None]
     lat = np.asarray(latencies) if latencies else np.asarray([np.nan])
     result = {
-        "clients": args.clients,
-        "client_hz": args.client_hz,
+        "goal": goal,
+        "goal_state_after": goal_state,
         "requests": len(latencies),
         "errors": errors,
         "status_p50_ms": round(float(np.percentile(lat, 50)), 2),
         "status_p99_ms": round(float(np.percentile(lat, 99)), 2),
+        "status_max_ms": round(float(np.max(lat)), 2),
         "ws_hz": round(ws_hz, 2),
         "ws_frames": ws_frames,
         "stages": stages,
         "max_stage_drop_pct": max(drops) if drops else None,
-        "targets": TARGETS,
-        "cpu_count": os.cpu_count(),
+        "load_avg_1min": [round(load_before, 2), round(load_after, 2)],
+        "client_loop_lag_p99_ms": round(float(np.percentile(client_lag, 99)), 2),
+        "client_loop_lag_max_ms": round(float(np.max(client_lag)), 2),
     }
     result["meets"] = {
         "status_p99_ms": result["status_p99_ms"] < TARGETS["status_p99_ms"],
@@ -211,17 +237,48 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
     return result
 
 
+def run(args: argparse.Namespace) -> dict[str, Any]:
+    logging.getLogger("httpx").setLevel(logging.WARNING)  # one INFO line per request would load this side
+    scenarios: dict[str, list[float] | None] = {}
+    if args.scenario in ("both", "rest"):
+        scenarios["at_rest"] = None
+    if args.scenario in ("both", "drive"):
+        scenarios["driving"] = list(args.goal)
+    results = {name: _scenario(args, goal) for name, goal in scenarios.items()}
+    return {
+        "mode": args.mode,
+        "world": args.world,
+        "api": "in-process" if args.in_process_api else "front process",
+        "clients": args.clients,
+        "client_hz": args.client_hz,
+        "scenarios": results,
+        "meets_all": all(all(r["meets"].values()) for r in results.values()),
+        "targets": TARGETS,
+        "cpu_count": os.cpu_count(),
+    }
+
+
 def format_text(result: dict[str, Any]) -> str:
-    ok = {k: "ok" if v else "MISS" for k, v in result["meets"].items()}
     lines = [
-        f"GET /status, {result['clients']} clients at {result['client_hz']} Hz each: "
-        f"p50 {result['status_p50_ms']} ms, "
-        f"p99 {result['status_p99_ms']} ms (target < 50: {ok['status_p99_ms']}), "
-        f"{result['requests']} requests, {result['errors']} errors",
-        f"/ws/costmap: {result['ws_hz']} Hz over {result['ws_frames']} frames (target >= 5: {ok['ws_hz']})",
-        f"stage output Hz unloaded -> loaded (max drop {result['max_stage_drop_pct']} %, target <= 10: "
-        f"{ok['max_stage_drop_pct']}):",
+        f"{result['mode']} in {result['world']}, API {result['api']}, {result['clients']} /status clients "
+        f"at {result['client_hz']} Hz each, {result['cpu_count']} CPUs"
     ]
-    for name, s in result["stages"].items():
-        lines.append(f"  {name:15s} {s['unloaded_hz']:7.2f} -> {s['loaded_hz']:7.2f}  ({s['drop_pct']} %)")
+    for name, r in result["scenarios"].items():
+        ok = {k: "ok" if v else "MISS" for k, v in r["meets"].items()}
+        where = "robot at rest" if r["goal"] is None else f"driving to {r['goal']} ({r['goal_state_after']})"
+        lines += [
+            f"[{name}] {where}; load average {r['load_avg_1min'][0]} -> {r['load_avg_1min'][1]}",
+            f"  GET /status: p50 {r['status_p50_ms']} ms, p99 {r['status_p99_ms']} ms (target < 50: "
+            f"{ok['status_p99_ms']}), max {r['status_max_ms']} ms, {r['requests']} requests, "
+            f"{r['errors']} errors",
+            f"  load generator's own loop lag: p99 {r['client_loop_lag_p99_ms']} ms, "
+            f"max {r['client_loop_lag_max_ms']} ms",
+            f"  /ws/costmap: {r['ws_hz']} Hz over {r['ws_frames']} frames (target >= 5: {ok['ws_hz']})",
+            f"  stage output Hz unloaded -> loaded (max drop {r['max_stage_drop_pct']} %, target <= 10: "
+            f"{ok['max_stage_drop_pct']}):",
+        ]
+        for stage, s in r["stages"].items():
+            lines.append(
+                f"    {stage:15s} {s['unloaded_hz']:7.2f} -> {s['loaded_hz']:7.2f}  ({s['drop_pct']} %)"
+            )
     return "\n".join(lines)
