@@ -120,6 +120,14 @@ class TEBConfig(BaseModel):
     )
     # Feasibility and failure handling.
     feasibility_check_no_poses: int = Field(5, ge=1, le=50, description="poses checked against the footprint")
+    stall_reset_cycles: int | None = Field(
+        10,
+        ge=1,
+        le=1000,
+        description="consecutive 'ok' cycles commanding ~zero velocity (|v|, |omega| below the oscillation "
+        "eps fractions of the limits) away from the goal after which the warm-start bands are dropped and "
+        "re-seeded from the global plan (an optimiser stuck in a local minimum); None: never",
+    )
     oscillation_window: int = Field(12, ge=3, le=100, description="commands in the oscillation detector")
     oscillation_v_eps: float = Field(
         0.1, ge=0.0, le=1.0, description="|mean v| / max_vel_x below which we may oscillate"

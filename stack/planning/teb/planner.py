@@ -118,6 +118,8 @@ class TEBPlanner:
             self.config.footprint_half_length, self.config.footprint_half_width, 0.1
         )
         self._backup_start: np.ndarray | None = None
+        self._stalled = 0  # consecutive ok cycles with a ~zero command
+        self.stall_resets = 0
 
     def set_config(self, config: TEBConfig) -> None:
         """Apply a new config between cycles, keeping the warm-start bands."""
@@ -209,6 +211,7 @@ class TEBPlanner:
             b.selected = i == chosen
         best = self.bands[chosen]
         v, w = self._command(best)
+        self._note_stall(v, w)
         if self._osc.update(v, w):
             self._osc.clear()
             return self._fail(t, t0, robot, "oscillating", cands=cands, goal=goal)
@@ -282,6 +285,22 @@ class TEBPlanner:
                 bands.append(nb)
                 sigs.append(s)
         self.bands = bands
+
+    def _note_stall(self, v: float, w: float) -> None:
+        """Count ok cycles whose command is ~zero; after ``stall_reset_cycles`` drop the bands so the next
+        cycle re-seeds them from the global plan (and explores the homotopy classes afresh)."""
+        cfg = self.config
+        still = (
+            abs(v) < cfg.oscillation_v_eps * cfg.max_vel_x
+            and abs(w) < cfg.oscillation_omega_eps * cfg.max_vel_theta
+        )
+        self._stalled = self._stalled + 1 if still else 0
+        if cfg.stall_reset_cycles is not None and self._stalled >= cfg.stall_reset_cycles:
+            log.info("TEB: stalled for %d cycles, re-seeding the bands", self._stalled)
+            self._stalled = 0
+            self.stall_resets += 1
+            self.bands = []
+            self._goal = None
 
     def _max_classes(self) -> int:
         cfg = self.config

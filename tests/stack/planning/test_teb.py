@@ -293,3 +293,23 @@ def test_warm_band_looping_past_the_local_goal_is_reseeded():
             assert length < 5.0 and p.cmd.v > 0.3
         else:
             assert length > 6.5
+
+
+def test_stalled_ok_cycles_reseed_the_bands():
+    """An optimiser stuck in a local minimum keeps answering 'ok' with a ~zero command (seen in the medium
+    world in front of a narrow passage): after stall_reset_cycles such cycles the warm bands are dropped,
+    so the next cycle re-seeds them from the plan; any moving command restarts the count."""
+    planner = TEBPlanner(preset("real-params", stall_reset_cycles=4))
+    planner.step(state(), straight_plan(), grid(), t=0.0)
+    assert planner.bands
+    for k in range(3):
+        planner._note_stall(0.0, 0.01)  # noqa: SLF001
+        assert planner.bands, k
+    planner._note_stall(1.0, 0.0)  # noqa: SLF001 - moving: the count restarts
+    for _ in range(3):
+        planner._note_stall(0.0, 0.0)  # noqa: SLF001
+    assert planner.bands and planner.stall_resets == 0
+    planner._note_stall(0.0, 0.0)  # noqa: SLF001
+    assert planner.bands == [] and planner.stall_resets == 1
+    p = planner.step(state(), straight_plan(), grid(), t=0.1)
+    assert p.status == "ok" and p.cmd.v > 0.0
