@@ -266,6 +266,8 @@ def format_text(result: dict[str, Any]) -> str:
     for name, r in result["scenarios"].items():
         ok = {k: "ok" if v else "MISS" for k, v in r["meets"].items()}
         where = "robot at rest" if r["goal"] is None else f"driving to {r['goal']} ({r['goal_state_after']})"
+        if r["goal"] is not None and r["goal_state_after"] != "active":
+            where += " - the goal ended during the test: loaded stage Hz are not comparable"
         lines += [
             f"[{name}] {where}; load average {r['load_avg_1min'][0]} -> {r['load_avg_1min'][1]}",
             f"  GET /status: p50 {r['status_p50_ms']} ms, p99 {r['status_p99_ms']} ms (target < 50: "
