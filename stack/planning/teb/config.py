@@ -86,6 +86,13 @@ class TEBConfig(BaseModel):
         0.0, ge=0.0, le=1e4, description="shortest path (sum of segment lengths)"
     )
     weight_obstacle: float = Field(50.0, ge=0.0, le=1e6, description="min_obstacle_dist penalty")
+    obstacle_cost_exponent: float = Field(
+        1.0,
+        ge=1.0,
+        le=8.0,
+        description="teb_local_planner's exponent on the min_obstacle_dist violation (error = min_dist * "
+        "(e / min_dist) ** exponent): above 1, shallow intrusions are nearly free and deep ones dominate",
+    )
     weight_inflation: float = Field(0.1, ge=0.0, le=1e4, description="inflation_dist penalty")
     weight_viapoint: float = Field(1.0, ge=0.0, le=1e4, description="distance to the via-points")
     weight_adapt_factor: float = Field(

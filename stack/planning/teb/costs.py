@@ -73,6 +73,7 @@ class Weights:
     aw_hi: float
     min_dist: float
     infl_dist: float
+    obst_exponent: float  # teb_local_planner's obstacle_cost_exponent (1: plain hinge)
     goal_acc: bool
     circle_x: np.ndarray  # (C,) footprint circle centres along x (m)
     circle_r: float
@@ -210,8 +211,17 @@ def evaluate(X: np.ndarray, b: Batch, w: Weights, field: ObstacleField) -> tuple
     gth = gx * (-ox * s[:, None]) + gy * (ox * c[:, None])
     grad = np.stack([gx, gy, gth], axis=-1)  # (P, C, 3)
     on1 = d < w.min_dist
-    r_o = [w.obst * np.where(on1, w.min_dist - d, 0.0)]
-    J_o = [-(w.obst * on1.astype(float))[..., None] * grad]
+    e1 = np.where(on1, w.min_dist - d, 0.0)
+    if w.obst_exponent != 1.0 and w.min_dist > 0.0:
+        # teb_local_planner: error = min_dist * (e / min_dist) ** exponent; shallow intrusions cost little,
+        # deep ones much more.
+        q = e1 / w.min_dist
+        slope = w.obst_exponent * q ** (w.obst_exponent - 1.0)
+        e1 = w.min_dist * q**w.obst_exponent
+    else:
+        slope = on1.astype(float)
+    r_o = [w.obst * e1]
+    J_o = [-(w.obst * slope * on1)[..., None] * grad]
     if w.infl_dist > w.min_dist and w.infl > 0.0:
         on2 = d < w.infl_dist
         r_o.append(w.infl * np.where(on2, w.infl_dist - d, 0.0))

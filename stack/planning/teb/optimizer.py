@@ -54,6 +54,7 @@ def make_weights(cfg: TEBConfig, obstacle_scale: float) -> Weights:
         aw_hi=max(cfg.acc_lim_theta - eps, 0.5 * cfg.acc_lim_theta),
         min_dist=cfg.min_obstacle_dist,
         infl_dist=cfg.inflation_dist,
+        obst_exponent=cfg.obstacle_cost_exponent,
         goal_acc=not cfg.free_goal_vel,
         circle_x=xs,
         circle_r=r,

@@ -313,3 +313,18 @@ def test_stalled_ok_cycles_reseed_the_bands():
     assert planner.bands == [] and planner.stall_resets == 1
     p = planner.step(state(), straight_plan(), grid(), t=0.1)
     assert p.status == "ok" and p.cmd.v > 0.0
+
+
+def test_obstacle_cost_exponent_lets_the_robot_enter_a_passage_narrower_than_the_clearance():
+    """real-params asks for min_obstacle_dist 1.0 m around the footprint; a 2.8 m passage cannot give it. With
+    the plain hinge the band first backs away from the entrance (no reverse allowed: zero command, the
+    medium-world deadlock); with the released obstacle_cost_exponent 4 the robot drives in at once."""
+    cm = grid(boxes=((0.5, 10.0, 1.4, 2.4), (0.5, 10.0, -2.4, -1.4)))
+    first = {}
+    for exponent in (1.0, 4.0):
+        planner = TEBPlanner(preset("real-params", obstacle_cost_exponent=exponent))
+        outs = [planner.step(state(), straight_plan(), cm, t=0.1 * k) for k in range(3)]
+        assert all(o.status == "ok" for o in outs)
+        first[exponent] = [o.cmd.v for o in outs]
+    assert first[1.0][0] < 0.05
+    assert min(first[4.0]) > 0.8
