@@ -15,6 +15,10 @@ mapping:
     resolution: 0.15
   costmap:
     thresholds: [0.30]
+    # The released global costmap's inflation_radius (1.5 m): A* pays for cells near obstacles, so it prefers
+    # passages TEB's clearance can pass. (Decay rate: our cost_scaling_factor default 3.0 /m; the released
+    # config left ROS's default 10, which leaves almost no cost beyond the robot radius.)
+    inflation_radius: 1.5
 planning:
   # Grid A* on the inflated global costmap (DESIGN.md section 3: unknown allowed, replanning at 1-5 Hz).
   astar:
@@ -46,6 +50,12 @@ planning:
     max_number_classes: 3
     dt_ref: 0.3
     dt_hysteresis: 0.1
+    max_samples: 500
+    penalty_epsilon: 0.1
+    # obstacle_cost_exponent: the released 4 would make intrusions into this preset's 0.2 m clearance nearly
+    # free (clearance ~0.1 m left); we keep the plain hinge (1.0) here, real-params uses 4.
+    # selection_cost_hysteresis: the released 1.0 means no hysteresis; we keep the default 0.85 so the chosen
+    # homotopy class does not flip between cycles (issue 5).
     xy_goal_tolerance: 1.0
     yaw_goal_tolerance: 1.0
     costmap_obstacles_behind_robot_dist: 1.5
