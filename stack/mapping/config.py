@@ -28,6 +28,14 @@ class ElevationMapConfig(BaseModel):
         description="points higher than this above the cloth are ignored (overhangs the robot passes under); "
         "None keeps every point, as the paper does (m)",
     )
+    camera_confirm_updates: int = Field(
+        3,
+        ge=1,
+        le=20,
+        description="a camera (mono) cloud's obstacle cell enters the costmaps only once this many "
+        "consecutive updates of the cell saw it at least as high as the lowest costmap threshold (before: "
+        "unknown); a monocular depth error moves with the camera, an obstacle does not. LiDAR clouds: 1",
+    )
     clear_seen_through: bool = Field(
         True,
         description="a camera cloud's depth image clears stored obstacles it sees through (cells it did not "

@@ -15,8 +15,14 @@ import numpy as np
 
 from stack.mapping.config import ElevationMapConfig
 
-LayerName = Literal["obstacle_height", "ground_height", "last_observed", "observations"]
-LAYERS: tuple[LayerName, ...] = ("obstacle_height", "ground_height", "last_observed", "observations")
+LayerName = Literal["obstacle_height", "ground_height", "last_observed", "observations", "obstacle_streak"]
+LAYERS: tuple[LayerName, ...] = (
+    "obstacle_height",
+    "ground_height",
+    "last_observed",
+    "observations",
+    "obstacle_streak",
+)
 _DTYPES = {"obstacle_height": np.float32, "ground_height": np.float32, "last_observed": np.float64}
 
 
@@ -26,7 +32,9 @@ class ElevationMap:
     - ``obstacle_height``: max point height above the cloth in the cell at its last observation (m);
     - ``ground_height``: mean cloth height under the cell's points at its last observation (m, odom z);
     - ``last_observed``: time of the last scan that updated the cell (s);
-    - ``observations``: number of scans that updated the cell since it entered the window.
+    - ``observations``: number of scans that updated the cell since it entered the window;
+    - ``obstacle_streak``: consecutive updates of the cell that saw it at least ``streak_height`` high
+      (counted only when :meth:`update` gets a ``streak_height``).
 
     Memory: a cell out of view keeps its values; a scan that observes a cell overwrites them.
     """
@@ -77,12 +85,12 @@ class ElevationMap:
     # -- state ----------------------------------------------------------------------------------------------
     def clear(self) -> None:
         """Mark every cell unknown."""
-        for name, a in self._layers.items():
-            a.fill(0 if name == "observations" else np.nan)
+        for a in self._layers.values():
+            a.fill(0 if a.dtype.kind == "i" else np.nan)
 
     def _reset(self, rows: np.ndarray | slice, cols: np.ndarray | slice) -> None:
-        for name, a in self._layers.items():
-            a[rows, cols] = 0 if name == "observations" else np.nan
+        for a in self._layers.values():
+            a[rows, cols] = 0 if a.dtype.kind == "i" else np.nan
 
     def move_to(self, x: float, y: float) -> None:
         """Re-centre the window on (x, y) by whole cells; cells entering the window become unknown."""
@@ -105,7 +113,13 @@ class ElevationMap:
         self._k0 = new
 
     def update(
-        self, points_xy: np.ndarray, obstacle_height: np.ndarray, ground_height: np.ndarray, t: float
+        self,
+        points_xy: np.ndarray,
+        obstacle_height: np.ndarray,
+        ground_height: np.ndarray,
+        t: float,
+        *,
+        streak_height: float | None = None,
     ) -> int:
         """Fuse one scan: ``points_xy`` (N, 2) odom metres, ``obstacle_height`` (N,) height above the
         cloth, ``ground_height`` (N,) cloth height at each point. Points with a non-finite value or outside
@@ -145,6 +159,9 @@ class ElevationMap:
         f["ground_height"][cells] = gsum[cells] / counts[cells]
         f["last_observed"][cells] = t
         f["observations"][cells] += 1
+        if streak_height is not None:
+            high = hmax[cells] >= streak_height
+            f["obstacle_streak"][cells] = np.where(high, f["obstacle_streak"][cells] + 1, 0)
         return len(cells)
 
     def layer(self, name: LayerName) -> np.ndarray:

@@ -155,11 +155,18 @@ class MappingPipeline:
             above = np.zeros(len(pts), dtype=np.float32)
             ground_mask = np.ones(len(pts), dtype=bool)
         t1 = time.perf_counter()
-        emap.update(pts[:, :2], above, pts[:, 2] - above, cloud.t)
+        low = min(ccfg.thresholds)
+        camera = getattr(cloud, "source", "lidar") == "mono"
+        emap.update(pts[:, :2], above, pts[:, 2] - above, cloud.t, streak_height=low)
         view = cloud.info.get("depth_view") if isinstance(cloud.info, dict) else None
         if view is not None and self.elevation_cfg.clear_seen_through:
-            clear_seen_through(emap, view, cloud.t, min_height=min(ccfg.thresholds))
+            clear_seen_through(emap, view, cloud.t, min_height=low)
         heights = emap.layer("obstacle_height")
+        confirm = self.elevation_cfg.camera_confirm_updates
+        if camera and confirm > 1:
+            with np.errstate(invalid="ignore"):
+                pending = (heights >= low) & (emap.layer("obstacle_streak") < confirm)
+            heights[pending] = np.nan  # not yet confirmed: unknown to the costmaps and the global map
         ground = emap.layer("ground_height")
         gmap.merge(heights, emap.window_index, ccfg.global_merge)
         t2 = time.perf_counter()

@@ -71,7 +71,7 @@ def test_cells_updated_now_out_of_view_or_low_are_kept():
 
 def test_pipeline_clears_a_remembered_phantom_from_a_mono_cloud_view():
     pipe = MappingPipeline(
-        ElevationMapConfig(length=10.0, resolution=0.5),
+        ElevationMapConfig(length=10.0, resolution=0.5, camera_confirm_updates=1),
         CostmapConfig(thresholds=[0.3]),
         None,
         ground_filter=_flat_filter,
@@ -88,7 +88,7 @@ def test_pipeline_clears_a_remembered_phantom_from_a_mono_cloud_view():
     second = pipe.update(PointCloud(2.0, "odom", ground.astype(np.float32), "mono", None, info), pose)
     assert second.local.data[i, j] == 0
     kept = MappingPipeline(
-        ElevationMapConfig(length=10.0, resolution=0.5, clear_seen_through=False),
+        ElevationMapConfig(length=10.0, resolution=0.5, clear_seen_through=False, camera_confirm_updates=1),
         CostmapConfig(thresholds=[0.3]),
         None,
         ground_filter=_flat_filter,
@@ -108,3 +108,37 @@ class _Result:
 def _flat_filter(points, config, *, warm_start=None):
     """Ground at z = 0 (stands in for CSF)."""
     return _Result(np.asarray(points))
+
+
+def _cloud(t, pts, source):
+    return PointCloud(t, "odom", np.asarray(pts, np.float32), source)
+
+
+def test_camera_obstacles_need_consecutive_confirmation_lidar_does_not():
+    ground = [[x, y, 0.0] for x in np.arange(2.2, 4.0, 0.2) for y in np.arange(-1.0, 1.0, 0.2)]
+    box = [[3.1, 0.1, 0.6]]
+    pose = Pose3D(0.0, 0.0, 0.46)
+
+    def pipe():
+        return MappingPipeline(
+            ElevationMapConfig(length=10.0, resolution=0.5, camera_confirm_updates=3),
+            CostmapConfig(thresholds=[0.3]),
+            None,
+            ground_filter=_flat_filter,
+        )
+
+    lidar, mono = pipe(), pipe()
+    i, j = lidar.update(_cloud(0.0, ground, "lidar"), pose) and lidar.map.cell_of(np.array([[3.1, 0.1]]))[0]
+    assert lidar.update(_cloud(1.0, ground + box, "lidar"), pose).local.data[i, j] == 254
+    costs = [mono.update(_cloud(t, ground + box, "mono"), pose).local.data[i, j] for t in (1.0, 2.0, 3.0)]
+    assert costs == [255, 255, 254]  # unknown until the third consecutive sighting
+    # a phantom that moves with the camera lands in a new cell each time: never confirmed
+    moving = pipe()
+    for k, x in enumerate((2.25, 2.75, 3.25, 3.75)):
+        out = moving.update(_cloud(float(k), ground + [[x, -0.4, 0.5]], "mono"), pose)
+    assert not (out.local.data == 254).any()
+    # a sighting below the threshold breaks the streak
+    again = pipe()
+    for t, pts in ((1.0, box), (2.0, box), (3.0, [[3.1, 0.1, 0.1]]), (4.0, box)):
+        out = again.update(_cloud(t, ground + pts, "mono"), pose)
+    assert out.local.data[i, j] == 255
