@@ -87,7 +87,7 @@ class CameraFrame:
 
 @dataclass(frozen=True)
 class SparseDepthPoints:
-    """Sparse metric depth (from SLAM or STCD): ``uv`` (N, 2) float pixel coordinates, ``depth`` (N,) metres."""
+    """Sparse metric depth (SLAM or STCD): ``uv`` (N, 2) float pixel coordinates, ``depth`` (N,) metres."""
 
     t: float
     uv: np.ndarray

@@ -64,8 +64,10 @@ def transform_points(T: np.ndarray, points: np.ndarray) -> np.ndarray:
 
 def wrap_angle(a: float | np.ndarray) -> float | np.ndarray:
     """Wrap an angle (or array of angles) to [-pi, pi)."""
-    return (np.asarray(a) + np.pi) % (2.0 * np.pi) - np.pi if isinstance(a, np.ndarray) else (
-        (a + np.pi) % (2.0 * np.pi) - np.pi
+    return (
+        (np.asarray(a) + np.pi) % (2.0 * np.pi) - np.pi
+        if isinstance(a, np.ndarray)
+        else ((a + np.pi) % (2.0 * np.pi) - np.pi)
     )
 
 
