@@ -29,6 +29,9 @@ planning:
     goal_tolerance: 1.0
     path_resolution: 0.5
     replan_rate_hz: 2.0
+    # Planning safety margin (not in the paper; 0 = the paper): prefer paths 1.1 m from lethal cells (half-width 0.6 + 0.5),
+    # so A* avoids passages TEB's clearance cannot pass; falls back to the plain costmap when none exists.
+    min_clearance: 1.1
   teb:
     max_vel_x: 1.5
     max_vel_x_backwards: 0.0

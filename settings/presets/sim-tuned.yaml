@@ -29,6 +29,9 @@ planning:
     goal_tolerance: 1.0
     path_resolution: 0.15
     replan_rate_hz: 2.0
+    # Planning safety margin (not in the paper; 0 = the paper): prefer paths 0.8 m from lethal cells (half-width 0.6 + min_obstacle_dist 0.2),
+    # so A* avoids passages TEB's clearance cannot pass; falls back to the plain costmap when none exists.
+    min_clearance: 0.8
   teb:
     max_vel_x: 5.0
     max_vel_x_backwards: 0.5

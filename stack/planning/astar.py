@@ -19,6 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
+from scipy import ndimage
 
 from stack.core.messages import INSCRIBED, LETHAL, UNKNOWN, Costmap
 from stack.planning.grid_search import reduced_cost_astar
@@ -75,6 +76,14 @@ class AStarConfig(BaseModel):
         description="m; detour the first search ellipse admits (it grows x4 until it holds a path)",
     )
     replan_rate_hz: float = Field(2.0, ge=1.0, le=5.0, description="periodic replanning rate (paper: 1-5 Hz)")
+    min_clearance: float = Field(
+        0.0,
+        ge=0.0,
+        le=5.0,
+        description="m; planning safety margin (not in the paper): first plan only through cells this far "
+        "or more from a lethal cell, so the path avoids passages narrower than the local planner's clearance "
+        "(a fallback plans on the plain inflated costmap when no such path exists). 0: off (the paper)",
+    )
     max_expansions: int = Field(
         2_000_000, ge=1000, le=50_000_000, description="safety cap on expanded cells before giving up"
     )
@@ -259,7 +268,28 @@ class AStarPlanner:
         goal by the nearest passable cell within ``goal_tolerance``.
         """
         cfg = self.config
-        cost = step_costs(costmap, cfg)
+        plain = step_costs(costmap, cfg)
+        if cfg.min_clearance > 0.0:
+            keep = (
+                (start_xy, cfg.start_escape_radius + cfg.min_clearance),
+                (goal_xy, cfg.goal_tolerance + cfg.min_clearance),
+            )
+            strict = with_clearance(plain, costmap, cfg.min_clearance, keep=keep)
+            out = self._plan_on(strict, costmap, start_xy, goal_xy)
+            if out is not None:
+                return out
+            log.info("A*: no path with %.2f m clearance, planning on the plain costmap", cfg.min_clearance)
+        return self._plan_on(plain, costmap, start_xy, goal_xy)
+
+    def _plan_on(
+        self,
+        cost: np.ndarray,
+        costmap: Costmap,
+        start_xy: tuple[float, float],
+        goal_xy: tuple[float, float],
+    ) -> GlobalPlan | None:
+        cfg = self.config
+        cost = cost.copy()
         ny, nx = cost.shape
         res = costmap.resolution
         s_ij = costmap.world_to_cell(np.asarray(start_xy))[0]
@@ -344,6 +374,32 @@ class AStarPlanner:
         if t - plan.t >= 1.0 / self.config.replan_rate_hz - 1e-9:
             return True
         return path_blocked(costmap, plan.path, from_xy=robot_xy)
+
+
+def with_clearance(
+    cost: np.ndarray,
+    costmap: Costmap,
+    clearance: float,
+    *,
+    keep: tuple[tuple[tuple[float, float], float], ...] = (),
+) -> np.ndarray:
+    """A copy of the step costs with every cell closer than ``clearance`` (m) to a lethal cell impassable,
+    except inside the ``keep`` discs ((x, y), radius) (around the start and the goal, so the robot can leave
+    and reach them)."""
+    lethal = costmap.data == LETHAL
+    out = cost.copy()
+    if not lethal.any():
+        return out
+    near = ndimage.distance_transform_edt(~lethal) * costmap.resolution < clearance
+    if keep:
+        ny, nx = costmap.data.shape
+        centres = costmap.cell_to_world(np.array([[0, 0]]))[0]
+        xs = centres[0] + costmap.resolution * np.arange(nx)
+        ys = centres[1] + costmap.resolution * np.arange(ny)
+        for (cx, cy), r in keep:
+            near &= (xs[None, :] - cx) ** 2 + (ys[:, None] - cy) ** 2 > r * r
+    out[near] = np.inf
+    return out
 
 
 def resample_path(path: np.ndarray, spacing: float) -> np.ndarray:

@@ -152,3 +152,27 @@ def test_start_inside_inscribed_zone_escapes() -> None:
     assert plan is not None
     cells = cm.world_to_cell(plan.path)
     assert np.all(data[cells[:, 0], cells[:, 1]] != LETHAL)
+
+
+def test_min_clearance_prefers_the_wide_passage_and_falls_back_when_only_a_narrow_one_exists():
+    """A wall with a 2.0 m gap on the straight line and a 4 m gap 6 m aside: plain A* takes the narrow gap
+    (the local planner's clearance cannot pass it: real-params deadlock), min_clearance 1.1 m the wide one;
+    with the wide gap closed it falls back to the narrow gap instead of failing."""
+    from stack.planning import AStarConfig, AStarPlanner
+    from stack.planning.costmaps import inflated_costmap
+
+    res, n = 0.1, 200
+    occ = np.zeros((n, n), dtype=bool)  # 20 x 20 m, origin (-10, -10); wall at x in [0, 0.4]
+    ys = -10.0 + (np.arange(n) + 0.5) * res
+    wall = (np.abs(ys) > 1.0) & ~((ys > 5.0) & (ys < 9.0))
+    occ[wall, 100:104] = True
+    cm = inflated_costmap(occ, res, (-10.0, -10.0), inflation_radius=1.5)
+    plain = AStarPlanner(AStarConfig()).plan(cm, (-5.0, 0.0), (5.0, 0.0))
+    safe = AStarPlanner(AStarConfig(min_clearance=1.1)).plan(cm, (-5.0, 0.0), (5.0, 0.0))
+    at_wall = lambda p: p.path[np.argmin(np.abs(p.path[:, 0] - 0.2)), 1]  # noqa: E731
+    assert abs(at_wall(plain)) < 1.0
+    assert 5.0 < at_wall(safe) < 9.0
+    occ[(ys > 5.0) & (ys < 9.0), 100:104] = True
+    cm2 = inflated_costmap(occ, res, (-10.0, -10.0), inflation_radius=1.5)
+    back = AStarPlanner(AStarConfig(min_clearance=1.1)).plan(cm2, (-5.0, 0.0), (5.0, 0.0))
+    assert back is not None and abs(at_wall(back)) < 1.0
