@@ -56,6 +56,9 @@ planning:
     max_samples: 20
     penalty_epsilon: 0.1
     obstacle_cost_exponent: 4.0
+    # Not in the paper (1.0 = off): each stall / oscillation halves the clearance the optimiser asks for (down
+    # to 0.2 m) until the robot moves again, so gaps narrower than 2 x (footprint + 1.0 m) stay drivable.
+    stall_clearance_factor: 0.5
     selection_cost_hysteresis: 0.8
     xy_goal_tolerance: 1.0
     yaw_goal_tolerance: 1.0

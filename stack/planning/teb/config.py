@@ -135,6 +135,21 @@ class TEBConfig(BaseModel):
         "eps fractions of the limits) away from the goal after which the warm-start bands are dropped and "
         "re-seeded from the global plan (an optimiser stuck in a local minimum); None: never",
     )
+    stall_clearance_factor: float = Field(
+        1.0,
+        gt=0.0,
+        le=1.0,
+        description="deviation from the paper (1: off): each stall re-seed or oscillation multiplies the "
+        "min_obstacle_dist used by the optimiser by this factor (down to stall_clearance_min), so a passage "
+        "narrower than the clearance can still be driven; it returns to min_obstacle_dist after "
+        "stall_clearance_restore_cycles moving cycles",
+    )
+    stall_clearance_min: float = Field(
+        0.2, ge=0.0, le=5.0, description="m; lowest min_obstacle_dist the stall handling may use"
+    )
+    stall_clearance_restore_cycles: int = Field(
+        24, ge=1, le=1000, description="consecutive moving cycles before the full min_obstacle_dist returns"
+    )
     oscillation_window: int = Field(12, ge=3, le=100, description="commands in the oscillation detector")
     oscillation_v_eps: float = Field(
         0.1, ge=0.0, le=1.0, description="|mean v| / max_vel_x below which we may oscillate"

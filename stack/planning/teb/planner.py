@@ -119,6 +119,8 @@ class TEBPlanner:
         )
         self._backup_start: np.ndarray | None = None
         self._stalled = 0  # consecutive ok cycles with a ~zero command
+        self._moving = 0  # consecutive cycles with a moving command
+        self.clearance = self.config.min_obstacle_dist  # min_obstacle_dist the optimiser uses now
         self.stall_resets = 0
 
     def set_config(self, config: TEBConfig) -> None:
@@ -126,6 +128,7 @@ class TEBPlanner:
         self.config = config
         self._osc = OscillationDetector(config)
         self._samples = footprint_samples(config.footprint_half_length, config.footprint_half_width, 0.1)
+        self.clearance = config.min_obstacle_dist
 
     def reset(self) -> None:
         """Forget the bands and the failure history (new goal or new episode)."""
@@ -133,6 +136,8 @@ class TEBPlanner:
         self._goal = None
         self._osc.clear()
         self.recovery.reset()
+        self.clearance = self.config.min_obstacle_dist
+        self._stalled = self._moving = 0
 
     # ------------------------------------------------------------------ cycle
     def step(
@@ -181,7 +186,10 @@ class TEBPlanner:
         if is_end and float(fld.distance(goal[None, :2])[0]) < 0.0:
             return self._fail(t, t0, robot, "goal_unreachable")
         self._prepare_bands(robot, goal, pruned, fld, state.v)
-        costs, done = optimize(self.bands, cfg, fld, v0=state.v, w0=state.omega, via=vias, deadline=deadline)
+        ocfg = cfg
+        if self.clearance < cfg.min_obstacle_dist:
+            ocfg = cfg.model_copy(update={"min_obstacle_dist": self.clearance})
+        costs, done = optimize(self.bands, ocfg, fld, v0=state.v, w0=state.omega, via=vias, deadline=deadline)
         if done == 0:
             return self._fail(t, t0, robot, "timeout")
         for b, c in zip(self.bands, costs, strict=True):
@@ -214,6 +222,7 @@ class TEBPlanner:
         self._note_stall(v, w)
         if self._osc.update(v, w):
             self._osc.clear()
+            self._lower_clearance()
             return self._fail(t, t0, robot, "oscillating", cands=cands, goal=goal)
         self.recovery.reset()
         return LocalPlan(
@@ -295,12 +304,23 @@ class TEBPlanner:
             and abs(w) < cfg.oscillation_omega_eps * cfg.max_vel_theta
         )
         self._stalled = self._stalled + 1 if still else 0
+        self._moving = 0 if still else self._moving + 1
+        if self._moving >= cfg.stall_clearance_restore_cycles:
+            self.clearance = cfg.min_obstacle_dist
         if cfg.stall_reset_cycles is not None and self._stalled >= cfg.stall_reset_cycles:
             log.info("TEB: stalled for %d cycles, re-seeding the bands", self._stalled)
             self._stalled = 0
             self.stall_resets += 1
             self.bands = []
             self._goal = None
+            self._lower_clearance()
+
+    def _lower_clearance(self) -> None:
+        """Stall handling (``stall_clearance_factor`` < 1): optimise with a smaller min_obstacle_dist."""
+        cfg = self.config
+        floor = min(cfg.stall_clearance_min, cfg.min_obstacle_dist)
+        self.clearance = max(floor, self.clearance * cfg.stall_clearance_factor)
+        self._moving = 0
 
     def _max_classes(self) -> int:
         cfg = self.config

@@ -328,3 +328,19 @@ def test_obstacle_cost_exponent_lets_the_robot_enter_a_passage_narrower_than_the
         first[exponent] = [o.cmd.v for o in outs]
     assert first[1.0][0] < 0.05
     assert min(first[4.0]) > 0.8
+
+
+def test_stall_clearance_lets_the_robot_through_a_gap_narrower_than_the_clearance():
+    """A 2.4 m gap cannot give real-params' 1.0 m clearance: after stalls the optimiser's min_obstacle_dist
+    drops (x0.5 each, floor 0.2 m) and the robot drives in; after enough moving cycles it is restored."""
+    cm = grid(boxes=((0.8, 10.0, 1.2, 2.2), (0.8, 10.0, -2.2, -1.2)))
+    planner = TEBPlanner(preset("real-params", stall_clearance_factor=0.5, stall_clearance_restore_cycles=5))
+    for _ in range(3):
+        planner._lower_clearance()  # noqa: SLF001 - what three stalls / oscillations do
+    assert planner.clearance == pytest.approx(0.2)
+    outs = [planner.step(state(), straight_plan(), cm, t=0.1 * k) for k in range(6)]
+    assert all(o.status == "ok" for o in outs) and outs[-1].cmd.v > 0.5
+    assert planner.clearance > 0.2  # raised again after 5 moving cycles
+    off = TEBPlanner(preset("real-params"))  # factor 1: never lowered
+    off._lower_clearance()  # noqa: SLF001
+    assert off.clearance == 1.0
