@@ -341,6 +341,6 @@ def test_stall_clearance_lets_the_robot_through_a_gap_narrower_than_the_clearanc
     outs = [planner.step(state(), straight_plan(), cm, t=0.1 * k) for k in range(6)]
     assert all(o.status == "ok" for o in outs) and outs[-1].cmd.v > 0.5
     assert planner.clearance > 0.2  # raised again after 5 moving cycles
-    off = TEBPlanner(preset("real-params"))  # factor 1: never lowered
+    off = TEBPlanner(preset("real-params", stall_clearance_factor=1.0))  # the paper: never lowered
     off._lower_clearance()  # noqa: SLF001
     assert off.clearance == 1.0
