@@ -30,6 +30,9 @@ from app.plots.world_view import Trajectory, draw_world
 from stack.bench import EpisodeHooks, EpisodeSpec, Protocol, run_episode, run_seed
 from stack.worlds import load_world
 
+#: command-gate reasons that force a zero velocity (stack.runtime.stages.command)
+_GATE_STOPS = ("idle", "canceled", "stale_state", "stale_perception", "stale_plan", "aborted", "succeeded")
+
 
 class Recorder:
     """Wraps the planning and mission stages' ``step`` to log statuses and keep failure snapshots."""
@@ -41,11 +44,12 @@ class Recorder:
         self._prev_key: tuple | None = None
         self.state: dict[str, Any] = {"g": "-", "gr": "", "l": "-", "lr": "", "rec": "", "v": 0.0, "w": 0.0}
         self.counts: dict[str, int] = {}
+        self._last_sample = -1e9
 
     def attach(self, runner: Any) -> None:
         for slot in runner.slots:
             st = slot.stage
-            if st.name in ("global_planner", "local_planner", "mission"):
+            if st.name in ("global_planner", "local_planner", "mission", "command"):
                 self._wrap(st, runner)
 
     def _wrap(self, stage: Any, runner: Any) -> None:
@@ -90,11 +94,23 @@ class Recorder:
                     and (not self.snaps or t - self.snaps[-1]["t"] > 3.0)
                 ):
                     self.snaps.append(snap)
+        elif name == "command" and out and out.get("cmd") is not None:
+            c = out["cmd"]
+            s["gate"] = c.reason if c.reason in _GATE_STOPS else "pass"
+            if t - self._last_sample >= 1.0:  # a periodic sample of the executed command and the state
+                self._last_sample = t
+                st = inputs["state"]
+                if st is not None:
+                    self.lines.append(
+                        f"{t:7.2f}   sample ({st.pose.x:6.2f},{st.pose.y:6.2f}) v={st.v:4.2f} "
+                        f"w={st.omega:5.2f} executed cmd=({c.v:.2f},{c.omega:.2f}) {c.reason}"
+                    )
+            return
         elif name == "mission" and out and out.get("goal") is not None:
             g = out["goal"]
             s["recoveries"] = g.recoveries
             s["goal"] = g.state + (":" + g.reason if g.reason else "")
-        key = (s["g"], s["gr"], s["l"], s["lr"], s["rec"], s.get("recoveries"), s.get("goal"))
+        key = (s["g"], s["gr"], s["l"], s["lr"], s["rec"], s.get("recoveries"), s.get("goal"), s.get("gate"))
         if key != self._prev_key:
             self._prev_key = key
             pos = ""
@@ -106,7 +122,8 @@ class Recorder:
             self.lines.append(
                 f"{t:7.2f} {pos} A*={s['g']}{'(' + s['gr'] + ')' if s['gr'] else ''} "
                 f"TEB={s['l']}{'(' + s['lr'] + ')' if s['lr'] else ''} rec={s['rec']} "
-                f"cmd=({s['v']:.2f},{s['w']:.2f}) recoveries={s.get('recoveries')} goal={s.get('goal')}"
+                f"cmd=({s['v']:.2f},{s['w']:.2f}) recoveries={s.get('recoveries')} goal={s.get('goal')} "
+                f"gate={s.get('gate')}"
             )
 
 
