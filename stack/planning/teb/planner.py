@@ -308,7 +308,7 @@ class TEBPlanner:
         if self._moving >= cfg.stall_clearance_restore_cycles:
             self.clearance = cfg.min_obstacle_dist
         if cfg.stall_reset_cycles is not None and self._stalled >= cfg.stall_reset_cycles:
-            log.info("TEB: stalled for %d cycles, re-seeding the bands", self._stalled)
+            log.debug("TEB: stalled for %d cycles, re-seeding the bands", self._stalled)
             self._stalled = 0
             self.stall_resets += 1
             self.bands = []
@@ -394,7 +394,7 @@ class TEBPlanner:
         status: PlanStatus = (
             "aborted" if stage == "aborted" else ("recovering" if stage != "none" else "failed")
         )
-        log.info("TEB: %s (recovery stage %s)", reason, stage)
+        log.debug("TEB: %s (recovery stage %s)", reason, stage)
         return LocalPlan(
             t,
             VelocityCommand(t, 0.0, 0.0, reason),
