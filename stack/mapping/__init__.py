@@ -12,7 +12,7 @@ from stack.mapping.costmap import (
 from stack.mapping.elevation import LAYERS, ElevationMap, LayerName
 from stack.mapping.global_map import GlobalHeightMap, MergeMode
 from stack.mapping.pipeline import GroundFilter, MappingOutput, MappingPipeline
-from stack.mapping.visibility import DepthView, clear_seen_through, contradicted
+from stack.mapping.visibility import DepthView, clear_seen_through, contradicted, ground_hidden
 
 __all__ = [
     "LAYERS",
@@ -27,6 +27,7 @@ __all__ = [
     "MappingPipeline",
     "MergeMode",
     "clear_seen_through",
+    "ground_hidden",
     "contradicted",
     "finalize_unknown",
     "inflate",

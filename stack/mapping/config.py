@@ -36,6 +36,14 @@ class ElevationMapConfig(BaseModel):
         "consecutive updates of the cell saw it at least as high as the lowest costmap threshold (before: "
         "unknown); a monocular depth error moves with the camera, an obstacle does not. LiDAR clouds: 1",
     )
+    camera_drop_blind_points: bool = Field(
+        True,
+        description="a camera cloud's points below the camera's height over ground the camera cannot see "
+        "(the blind zone in front of the robot, stack.mapping.visibility.ground_hidden) do not update the "
+        "map: there they are mostly depth errors of the bottom image rows (phantoms that stop the robot and "
+        "are never re-observed); a low obstacle first seen only there is missed. Points at or above the "
+        "camera's height still count; cells keep their memory. No effect on LiDAR",
+    )
     clear_seen_through: bool = Field(
         True,
         description="a camera cloud's depth image clears stored obstacles it sees through (cells it did not "

@@ -16,7 +16,7 @@ from stack.mapping.config import CostmapConfig, ElevationMapConfig
 from stack.mapping.costmap import finalize_unknown, inflate, obstacle_costs
 from stack.mapping.elevation import ElevationMap
 from stack.mapping.global_map import GlobalHeightMap
-from stack.mapping.visibility import clear_seen_through
+from stack.mapping.visibility import clear_seen_through, ground_hidden
 
 if TYPE_CHECKING:
     from stack.ground import CSFConfig
@@ -157,8 +157,14 @@ class MappingPipeline:
         t1 = time.perf_counter()
         low = min(ccfg.thresholds)
         camera = getattr(cloud, "source", "lidar") == "mono"
-        emap.update(pts[:, :2], above, pts[:, 2] - above, cloud.t, streak_height=low)
         view = cloud.info.get("depth_view") if isinstance(cloud.info, dict) else None
+        upd_pts, upd_above = pts, above
+        if camera and view is not None and self.elevation_cfg.camera_drop_blind_points and len(pts):
+            cam_z = float(np.asarray(view.T_odom_cam)[2, 3])
+            drop = ground_hidden(view, pts, pts[:, 2] - above) & (pts[:, 2] < cam_z)
+            if drop.any():
+                upd_pts, upd_above = pts[~drop], above[~drop]
+        emap.update(upd_pts[:, :2], upd_above, upd_pts[:, 2] - upd_above, cloud.t, streak_height=low)
         if view is not None and self.elevation_cfg.clear_seen_through:
             clear_seen_through(emap, view, cloud.t, min_height=low)
         heights = emap.layer("obstacle_height")

@@ -64,6 +64,26 @@ def contradicted(
     return visible, through
 
 
+def ground_hidden(view: DepthView, points: np.ndarray, ground_z: np.ndarray) -> np.ndarray:
+    """(N,) bool: for (N, 3) odom ``points`` with the ground height ``ground_z`` (N,) under each, whether
+    the camera cannot see that ground spot (it projects below the image's bottom edge or behind the lens):
+    the ground blind zone in front of the robot (default mount: closer than ~1.9 m from base_link).
+
+    A camera point there is not a measurement of the cell: the rays that reach it are the bottom rows, whose
+    true hit lies farther on the ground; a depth under-estimate drops such a ray's point into the blind zone
+    above the ground (at up to the camera height times the relative error). Below the camera's height, such
+    points are mostly errors; a real obstacle there was normally mapped earlier, from farther away."""
+    T = np.asarray(view.T_odom_cam, dtype=np.float64)
+    g = np.array(points, dtype=np.float64).reshape(-1, 3)
+    g[:, 2] = ground_z
+    p = (g - T[:3, 3]) @ T[:3, :3]  # odom -> optical
+    k = view.intrinsics
+    z = p[:, 2]
+    front = z > 1e-6
+    v = k.fy * p[:, 1] / np.where(front, z, 1.0) + k.cy
+    return ~front | (v >= view.depth.shape[0])
+
+
 def clear_seen_through(
     emap: ElevationMap, view: DepthView, t: float, *, min_height: float, **margins: float
 ) -> int:

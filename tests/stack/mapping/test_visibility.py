@@ -13,6 +13,7 @@ from stack.mapping import (
     ElevationMapConfig,
     MappingPipeline,
     clear_seen_through,
+    ground_hidden,
 )
 
 K = CameraIntrinsics()
@@ -142,3 +143,40 @@ def test_camera_obstacles_need_consecutive_confirmation_lidar_does_not():
     for t, pts in ((1.0, box), (2.0, box), (3.0, [[3.1, 0.1, 0.1]]), (4.0, box)):
         out = again.update(_cloud(t, ground + pts, "mono"), pose)
     assert out.local.data[i, j] == 255
+
+
+def test_ground_hidden_marks_the_blind_zone_in_front_of_the_camera():
+    view = DepthView(flat_ground_depth(), K, T)
+    # bottom image row reaches the ground 0.76 / ((360 - 168.5) / 266.16) = 1.06 m ahead of the lens
+    pts = np.array([[1.5, 0.0, 0.3], [1.85, 0.0, 0.3], [2.1, 0.0, 0.3], [5.0, 1.0, 0.3], [0.0, 0.0, 0.3]])
+    hidden = ground_hidden(view, pts, np.zeros(len(pts)))
+    assert hidden.tolist() == [True, True, False, False, True]
+
+
+def _blind_phantom_run(drop: bool) -> tuple[int, int]:
+    """Three mono updates with a bottom-row phantom 1.2 m ahead of base_link and a tall trunk face there."""
+    pipe = MappingPipeline(
+        ElevationMapConfig(length=10.0, resolution=0.5, camera_drop_blind_points=drop),
+        CostmapConfig(thresholds=[0.3]),
+        None,
+        ground_filter=_flat_filter,
+    )
+    pose = Pose3D(0.0, 0.0, 0.46)
+    ground = [[x, y, 0.0] for x in np.arange(2.2, 4.0, 0.2) for y in np.arange(-1.0, 1.0, 0.2)]
+    phantom = [[1.25, 0.25, 0.35]]  # below the camera, over ground the camera cannot see
+    trunk = [[1.25, -0.75, z] for z in (0.9, 1.2, 1.5)]  # above the camera's height: a real surface
+    info = {"depth_view": DepthView(flat_ground_depth(), K, T)}
+    for t in (1.0, 2.0, 3.0):
+        pts = np.asarray(ground + phantom + trunk, np.float32)
+        out = pipe.update(PointCloud(t, "odom", pts, "mono", None, dict(info)), pose)
+    i, j = pipe.map.cell_of(np.array([[1.25, 0.25]]))[0]
+    ti, tj = pipe.map.cell_of(np.array([[1.25, -0.75]]))[0]
+    return int(out.local.data[i, j]), int(out.local.data[ti, tj])
+
+
+def test_camera_points_over_hidden_ground_do_not_make_obstacles_tall_surfaces_do():
+    phantom, trunk = _blind_phantom_run(drop=True)
+    assert phantom == 255  # never a measurement: the cell stays unknown, not lethal
+    assert trunk == 254
+    phantom_off, _ = _blind_phantom_run(drop=False)
+    assert phantom_off == 254  # the former behaviour: confirmed phantom in front of the robot
