@@ -73,15 +73,16 @@ def ground_hidden(view: DepthView, points: np.ndarray, ground_z: np.ndarray) -> 
     true hit lies farther on the ground; a depth under-estimate drops such a ray's point into the blind zone
     above the ground (at up to the camera height times the relative error). Below the camera's height, such
     points are mostly errors; a real obstacle there was normally mapped earlier, from farther away."""
-    T = np.asarray(view.T_odom_cam, dtype=np.float64)
-    g = np.array(points, dtype=np.float64).reshape(-1, 3)
-    g[:, 2] = ground_z
-    p = (g - T[:3, 3]) @ T[:3, :3]  # odom -> optical
+    T = np.asarray(view.T_odom_cam, dtype=np.float32)
+    pts = np.asarray(points, dtype=np.float32).reshape(-1, 3)
+    r, t = T[:3, :3], T[:3, 3]
+    dx, dy = pts[:, 0] - t[0], pts[:, 1] - t[1]
+    dz = np.asarray(ground_z, dtype=np.float32) - t[2]
+    z = dx * r[0, 2] + dy * r[1, 2] + dz * r[2, 2]  # optical z (forward) and y (down), column by column
+    y = dx * r[0, 1] + dy * r[1, 1] + dz * r[2, 1]
     k = view.intrinsics
-    z = p[:, 2]
-    front = z > 1e-6
-    v = k.fy * p[:, 1] / np.where(front, z, 1.0) + k.cy
-    return ~front | (v >= view.depth.shape[0])
+    # below the bottom edge: fy * y / z + cy >= H, written without the division
+    return (z <= 1e-6) | (k.fy * y >= (view.depth.shape[0] - k.cy) * z)
 
 
 def clear_seen_through(
