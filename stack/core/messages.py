@@ -8,6 +8,7 @@ from typing import Literal
 
 import numpy as np
 
+from stack.core.grid import GridGeometry
 from stack.core.transforms import Pose3D
 
 
@@ -128,7 +129,7 @@ UNKNOWN = 255
 
 
 @dataclass(frozen=True)
-class Costmap:
+class Costmap(GridGeometry):
     """A 2D costmap snapshot in Nav2's value convention (0 free, 1-252 graded, 253 inscribed, 254 lethal,
     255 unknown).
 
@@ -145,23 +146,3 @@ class Costmap:
     @property
     def shape(self) -> tuple[int, int]:
         return self.data.shape
-
-    def world_to_cell(self, xy: np.ndarray) -> np.ndarray:
-        """(N, 2) metres -> (N, 2) integer (i, j) indices (may be out of bounds)."""
-        xy = np.atleast_2d(np.asarray(xy, dtype=float))
-        j = np.floor((xy[:, 0] - self.origin[0]) / self.resolution).astype(int)
-        i = np.floor((xy[:, 1] - self.origin[1]) / self.resolution).astype(int)
-        return np.stack([i, j], axis=1)
-
-    def cell_to_world(self, ij: np.ndarray) -> np.ndarray:
-        """(N, 2) (i, j) indices -> (N, 2) cell-centre coordinates (m)."""
-        ij = np.atleast_2d(np.asarray(ij, dtype=float))
-        x = self.origin[0] + (ij[:, 1] + 0.5) * self.resolution
-        y = self.origin[1] + (ij[:, 0] + 0.5) * self.resolution
-        return np.stack([x, y], axis=1)
-
-    def in_bounds(self, ij: np.ndarray) -> np.ndarray:
-        """Boolean mask of (N, 2) indices that lie inside the grid."""
-        ij = np.atleast_2d(ij)
-        ny, nx = self.data.shape
-        return (ij[:, 0] >= 0) & (ij[:, 0] < ny) & (ij[:, 1] >= 0) & (ij[:, 1] < nx)

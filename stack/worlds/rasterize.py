@@ -15,6 +15,7 @@ from typing import Literal
 
 import numpy as np
 
+from stack.core.grid import GridGeometry
 from stack.worlds.footprint import SOLID_KINDS, FootprintKind, convex_hull, obstacle_footprints
 from stack.worlds.loader import World
 
@@ -22,7 +23,7 @@ IncludeKind = Literal["solid", "cube", "box", "wall", "trunk", "rock", "crown", 
 
 
 @dataclass(frozen=True)
-class OccupancyGrid:
+class OccupancyGrid(GridGeometry):
     """A boolean grid in odom: ``occupied`` (ny, nx), row i = y index, column j = x index; cell (i, j)
     covers x in [origin[0] + j*res, origin[0] + (j+1)*res), same for y (the ``Costmap`` convention)."""
 
@@ -34,29 +35,10 @@ class OccupancyGrid:
     def shape(self) -> tuple[int, int]:
         return self.occupied.shape
 
-    def world_to_cell(self, xy: np.ndarray) -> np.ndarray:
-        """(N, 2) metres -> (N, 2) integer (i, j) indices (may be out of bounds)."""
-        xy = np.atleast_2d(np.asarray(xy, dtype=float))
-        j = np.floor((xy[:, 0] - self.origin[0]) / self.resolution).astype(int)
-        i = np.floor((xy[:, 1] - self.origin[1]) / self.resolution).astype(int)
-        return np.stack([i, j], axis=1)
-
-    def cell_to_world(self, ij: np.ndarray) -> np.ndarray:
-        """(N, 2) (i, j) indices -> (N, 2) cell-centre coordinates (m)."""
-        ij = np.atleast_2d(np.asarray(ij, dtype=float))
-        return np.stack(
-            [
-                self.origin[0] + (ij[:, 1] + 0.5) * self.resolution,
-                self.origin[1] + (ij[:, 0] + 0.5) * self.resolution,
-            ],
-            axis=1,
-        )
-
     def is_occupied(self, xy: np.ndarray) -> np.ndarray:
         """(N,) bool: whether each (N, 2) point falls in an occupied cell (points outside the grid: False)."""
         ij = self.world_to_cell(xy)
-        ny, nx = self.occupied.shape
-        inside = (ij[:, 0] >= 0) & (ij[:, 0] < ny) & (ij[:, 1] >= 0) & (ij[:, 1] < nx)
+        inside = self.in_bounds(ij)
         out = np.zeros(len(ij), dtype=bool)
         out[inside] = self.occupied[ij[inside, 0], ij[inside, 1]]
         return out
