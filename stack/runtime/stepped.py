@@ -29,6 +29,7 @@ from typing import Any
 import numpy as np
 
 from stack.config import StackConfig
+from stack.runtime.commands import RunnerCommands
 from stack.runtime.mailbox import Bus
 from stack.runtime.slot import StageSlot
 from stack.runtime.stage import Stage
@@ -58,7 +59,7 @@ class RunResult:
     collision: Any = None
 
 
-class SteppedRunner:
+class SteppedRunner(RunnerCommands):
     """Schedules ``stages`` in simulated time (see module docstring)."""
 
     def __init__(
@@ -84,26 +85,6 @@ class SteppedRunner:
         self._errors: list[tuple[float, str, str]] = []
 
     # -- public API -------------------------------------------------------------------------------
-    def stage(self, name: str) -> Stage:
-        """The stage called ``name``."""
-        for s in self.slots:
-            if s.name == name:
-                return s.stage
-        raise KeyError(name)
-
-    def submit(self, stage_name: str, command: Any) -> None:
-        """Queue a command for one stage (applied before its next step)."""
-        self.stage(stage_name).submit(command)
-
-    def broadcast(self, command: Any) -> None:
-        """Queue a command for every stage."""
-        for s in self.slots:
-            s.stage.submit(command)
-
-    def latest(self, name: str) -> Any:
-        """The newest visible value of mailbox ``name``."""
-        return self.bus.latest(name)
-
     def goal_state(self) -> str | None:
         """State of the current goal (``active``, ``succeeded``...) or None."""
         goal = self.bus.latest("goal")

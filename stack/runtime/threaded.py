@@ -17,6 +17,7 @@ from collections.abc import Sequence
 from typing import Any
 
 from stack.config import StackConfig
+from stack.runtime.commands import RunnerCommands
 from stack.runtime.mailbox import Bus
 from stack.runtime.slot import StageSlot
 from stack.runtime.stage import Stage
@@ -28,7 +29,7 @@ log = logging.getLogger(__name__)
 TRIGGER_WAIT_S = 0.1
 
 
-class ThreadedRunner:
+class ThreadedRunner(RunnerCommands):
     """Schedules ``stages`` in threads. ``start()`` returns once every stage has finished ``setup()``
     (the ready handshake); ``stop()`` joins every thread."""
 
@@ -50,23 +51,6 @@ class ThreadedRunner:
     @property
     def running(self) -> bool:
         return any(t.is_alive() for t in self._threads)
-
-    def stage(self, name: str) -> Stage:
-        for s in self.slots:
-            if s.name == name:
-                return s.stage
-        raise KeyError(name)
-
-    def submit(self, stage_name: str, command: Any) -> None:
-        """Queue a command for one stage (thread-safe)."""
-        self.stage(stage_name).submit(command)
-
-    def broadcast(self, command: Any) -> None:
-        for s in self.slots:
-            s.stage.submit(command)
-
-    def latest(self, name: str) -> Any:
-        return self.bus.latest(name)
 
     def stats(self) -> dict[str, dict[str, Any]]:
         """Per-stage measured output frequency, latency (wall ms), health."""
