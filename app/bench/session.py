@@ -12,6 +12,7 @@ from pathlib import Path
 from app.bench.execute import _world, references, run_specs
 from app.bench.progress import ProgressBar
 from app.bench.report import write_report
+from app.bench.reuse import load_reusable, split_reused, write_meta
 from stack.bench import (
     ABLATION_VARIANTS,
     CONFIG_NAMES,
@@ -44,6 +45,7 @@ class BenchOptions:
     timeout_factor: float = 3.0
     figures: bool = True
     progress: bool = True
+    reuse: list[Path] = field(default_factory=list)  # folders whose finished runs are taken as they are
 
 
 def config_list(opts: BenchOptions) -> list[tuple[str, bool | None, bool | None]]:
@@ -71,6 +73,21 @@ def _git_commit() -> str:
         return "unknown"
 
 
+def _git_dirty() -> bool:
+    """Whether tracked files differ from the commit (the runs then do not exactly match it)."""
+    try:
+        out = subprocess.run(
+            ["git", "status", "--porcelain", "--untracked-files=no"],
+            capture_output=True,
+            text=True,
+            check=True,
+            timeout=5,
+        ).stdout
+    except (OSError, subprocess.SubprocessError):
+        return True
+    return bool(out.strip())
+
+
 def write_outputs(
     results: list[EpisodeResult],
     out: Path,
@@ -82,6 +99,7 @@ def write_outputs(
     wall_s: float,
     figures: bool = True,
     command: str = "",
+    notes: list[str] | None = None,
 ) -> dict:
     """``summary.json``, ``report.md`` and the PNGs of ``results`` under ``out``; returns the summary."""
     specs = [EpisodeSpec(r.config, r.world, r.goal, r.run, r.seed) for r in results]  # type: ignore[arg-type]
@@ -106,6 +124,7 @@ def write_outputs(
         f"{jobs} job(s); wall time {wall_s / 60:.1f} min. Runs use the stepped runner (simulated "
         "time; stage rates and latencies from the paper's Jetson figures), so the numbers do not depend on "
         "this machine's speed.",
+        *(notes or []),
     ]
     (out / "report.md").write_text(write_report(results, summary, worlds, refs, figures=names, header=header))
     return summary | {"wall": wall}
@@ -148,13 +167,32 @@ def run_benchmark(opts: BenchOptions, *, command: str = "") -> dict:
         verdict = "ok" if r.success else f"FAIL {r.outcome}"
         bar.update(done, f"{r.label} {r.world} {r.goal} #{r.run}: {verdict}")
 
+    commit = _git_commit()
+    reused, todo = split_reused(specs, load_reusable(opts.reuse, commit=commit, protocol=protocol))
+    notes = []
+    if reused:
+        names = ", ".join(str(d) for d in opts.reuse)
+        notes.append(
+            f"{len(reused)} of the {len(specs)} runs were reused from {names} (same commit and protocol, "
+            "same configuration, variant, world, goal and seed); the wall time is that of the other "
+            f"{len(todo)}."
+        )
+        (out / "runs.reused.jsonl").write_text("".join(r.to_json() + "\n" for r in reused.values()))
+    write_meta(out, commit=commit, dirty=_git_dirty(), protocol=protocol)
     t0 = time.perf_counter()
-    results = run_specs(
-        specs, protocol=protocol, jobs=opts.jobs, on_result=on_result, partial_path=out / "runs.partial.jsonl"
+    fresh = run_specs(
+        [specs[k] for k in todo],
+        protocol=protocol,
+        jobs=opts.jobs,
+        on_result=lambda done, r: on_result(done + len(reused), r),
+        partial_path=out / "runs.partial.jsonl",
     )
     wall_s = time.perf_counter() - t0
+    by_index = dict(reused) | dict(zip(todo, fresh, strict=True))
+    results = [by_index[k] for k in sorted(by_index)]
     (out / RUNS_FILE).write_text("".join(r.to_json() + "\n" for r in results))
     (out / "runs.partial.jsonl").unlink(missing_ok=True)
+    (out / "runs.reused.jsonl").unlink(missing_ok=True)
     return write_outputs(
         results,
         out,
@@ -165,4 +203,5 @@ def run_benchmark(opts: BenchOptions, *, command: str = "") -> dict:
         wall_s=wall_s,
         figures=opts.figures,
         command=command,
+        notes=notes,
     )

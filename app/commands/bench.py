@@ -54,6 +54,15 @@ def register(sub: argparse._SubParsersAction) -> None:
         metavar="DIR",
         help="rebuild summary, report and PNGs from DIR/runs.jsonl (or runs.partial.jsonl) without running",
     )
+    p.add_argument(
+        "--reuse",
+        type=lambda t: [Path(x) for x in _csv(t)],
+        default=[],
+        metavar="DIR[,DIR]",
+        help="take finished runs from these benchmark folders (same commit and protocol) instead of "
+        "driving them again: resumes an interrupted benchmark (--reuse OUT), or shares the full benchmark's "
+        "mono-stcd runs with the ablation's edge=on,smooth=on variant",
+    )
     p.set_defaults(func=_run)
 
 
@@ -82,6 +91,7 @@ def _run(args: argparse.Namespace) -> int:
         timeout_factor=args.timeout_factor,
         figures=not args.no_figures,
         progress=not args.no_progress,
+        reuse=args.reuse,
     )
     if args.quick:
         opts.worlds, opts.goals, opts.runs = ["easy"], ["10m"], 1
