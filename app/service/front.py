@@ -209,6 +209,9 @@ def main(conn: Any, host: str, port: int, backend: str, opts: dict[str, Any]) ->
         log_level="warning",
         lifespan="on",
         ws="websockets-sansio",
+        http="auto",  # httptools when installed
+        loop="auto",  # uvloop when installed
+        access_log=False,
         timeout_graceful_shutdown=2,
     )
     server = uvicorn.Server(config)

@@ -23,6 +23,7 @@ from typing import Any
 
 import uvicorn
 
+from app.service.priority import ComputePriority
 from app.service.settings import ServiceSettings
 from stack.runtime import NavStack
 
@@ -59,6 +60,7 @@ class Service:
             http="auto",  # httptools when installed
             loop="auto",  # uvloop when installed
             timeout_graceful_shutdown=3,
+            access_log=False,
         )
         self.server = uvicorn.Server(config)
         self._thread: threading.Thread | None = None
@@ -66,6 +68,7 @@ class Service:
         self._front_conn: Any = None
         self._front_port: int | None = None
         self._publisher: Any = None
+        self._priority = ComputePriority(self.settings.compute_nice)
 
     @property
     def port(self) -> int:
@@ -110,6 +113,7 @@ class Service:
             except RuntimeError:
                 self.stop()
                 raise
+        self._priority.start()  # after the stage threads and the API's own threads exist
 
     def _start_front(self, timeout: float) -> None:
         from app.service import front
@@ -179,6 +183,7 @@ class Service:
     def stop(self, *, timeout: float = 20.0) -> None:
         """Shut down: the front process exits, then uvicorn, whose lifespan stops the viewer and joins the
         stage threads."""
+        self._priority.stop()
         self._stop_front(min(timeout, 5.0))
         self.server.should_exit = True
         if self._thread is not None:

@@ -36,6 +36,13 @@ class ServiceSettings(BaseModel):
     snapshot_hz: float = Field(
         20.0, gt=0.0, le=50.0, description="how often the stack ships status / stream snapshots to the front"
     )
+    compute_nice: int = Field(
+        10,
+        ge=0,
+        le=19,
+        description="OS niceness of the stack's compute threads (the API's threads and the front process "
+        "keep theirs), so the API answers while the stack is CPU-bound; 0 = leave priorities alone",
+    )
     ws_send_timeout_s: float = Field(
         1.0, gt=0.0, le=10.0, description="a send slower than this drops the client"
     )

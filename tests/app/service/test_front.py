@@ -4,11 +4,13 @@ from __future__ import annotations
 
 import asyncio
 import json
+import os
+import threading
 
 import httpx
 import pytest
 
-from app.service import Service, ServiceSettings
+from app.service import Service, ServiceSettings, priority
 from app.service.front import Snapshots
 from stack.config import load_preset
 from stack.runtime import NavStack
@@ -16,6 +18,8 @@ from tests.app.api.conftest import poll
 from tests.app.fakes import fake_stages
 
 TOKEN = "front-token-1234"
+BASE_NICE = os.getpriority(os.PRIO_PROCESS, 0) if hasattr(os, "getpriority") else 0
+COMPUTE_NICE = min(19, BASE_NICE + 1)  # small: this test process's reniced threads stay so
 AUTH = {"Authorization": f"Bearer {TOKEN}"}
 
 
@@ -41,7 +45,7 @@ def test_snapshot_frame_merges_the_newest_image_and_overlay():
 
 @pytest.fixture(scope="module")
 def front():
-    svc = _service()
+    svc = _service(compute_nice=COMPUTE_NICE)
     svc.start()
     yield svc
     svc.stop()
@@ -54,6 +58,18 @@ def test_status_from_the_front_matches_the_stack(front):
     assert s["world"] == "easy" and s["mode"] == "lidar"
     t0 = s["t"]
     assert poll(lambda: httpx.get(f"{front.url}/status").json()["t"] > t0)  # snapshots keep coming
+
+
+@pytest.mark.skipif(not priority.supported(), reason="per-thread priorities need Linux /proc")
+def test_stage_threads_run_below_the_api(front):
+    def nice(tid: int) -> int:
+        return os.getpriority(os.PRIO_PROCESS, tid)
+
+    threads = {t.name: t.native_id for t in threading.enumerate()}
+    stages = [tid for name, tid in threads.items() if name.startswith("stage-")]
+    assert stages and all(nice(tid) == COMPUTE_NICE for tid in stages)
+    assert nice(threads["uvicorn"]) == BASE_NICE and nice(threads["publisher"]) == BASE_NICE
+    assert nice(front._front.pid) == BASE_NICE  # the front process: the operator's port
 
 
 def test_other_requests_are_forwarded_unchanged(front):
