@@ -19,6 +19,7 @@ import numpy as np
 from stack.core import CameraFrame, CameraIntrinsics, Pose3D, SemanticClass
 from stack.sim.config import CameraConfig, GrassConfig
 from stack.sim.scene import Scene
+from stack.sim.shading import shade
 
 #: Base colour (RGB 0-1) per SemanticClass.
 ALBEDO = {
@@ -197,21 +198,25 @@ class CameraModel:
         rows = hits.triangle.copy()  # -1 = sky or grass
         rows[rows < 0] = self._sky_row
         rows[grass] = self._grass_row
-        # texture everywhere (cheaper than gathering the textured pixels), then keep it where it applies
-        with np.errstate(invalid="ignore", over="ignore"):
-            r = np.where(np.isfinite(hits.distance), hits.distance, np.float32(0.0))
-            p = [origin[i] + ws[i] * r for i in range(3)]
-            shade = np.where(np.take(self._textured, rows), self._texture(*p), np.float32(1.0))
-        rgb = np.take(self._colour, rows, axis=0)
-        rgb *= shade[:, None]  # stays in 0-255: textured albedos are <= 0.5 and the factor in [0, 2]
+        rgb, z = shade(
+            hits.distance,
+            rows,
+            origin,
+            ws,
+            dz=self.dz,
+            textured=self._textured,
+            colour=self._colour,
+            noise=self._noise,
+            cell=TEXTURE_CELL,
+            contrast=self.cfg.texture_contrast,
+        )
         h, w = cfg.height, cfg.width
-        depth = (hits.distance * self.dz).reshape(h, w)
         return CameraFrame(
             t=t,
             frame="camera_optical",
-            rgb=rgb.astype(np.uint8).reshape(h, w, 3),
+            rgb=rgb.reshape(h, w, 3),
             intrinsics=self.intrinsics,
-            depth=depth,
+            depth=z.reshape(h, w),
             labels=hits.label.reshape(h, w),
             sensor_pose=Pose3D.from_matrix(T_odom_optical),
         )
