@@ -3,15 +3,20 @@
 For each scenario (robot at rest, then driving to ``--goal``) starts ``offroad-nav serve`` on loopback in a
 subprocess (the service as deployed; the load generator here does not share its interpreter), lets the
 stack settle, samples each stage's measured output frequency, then runs ``--clients`` concurrent /status
-pollers and one /ws/costmap reader for ``--load-seconds`` and samples the frequencies again. The 1-minute
-load average is recorded around each loaded phase (the figures depend on what else the machine runs).
-Bounded loops, loopback only.
+pollers and one /ws/costmap reader for ``--load-seconds``, samples the frequencies again, and once more
+after the load (the drop is taken against the mean of the two unloaded samples, so a drift of the stack
+over the test is not counted as the load's). The pollers are a minimal HTTP/1.1 keep-alive client on raw
+asyncio streams (``--client httpx`` for httpx): the load generator shares the machine, and the operators'
+browsers would not. The 1-minute load average and the CPU shares of the stack process, the front process
+and the load generator are recorded (the figures depend on what else the machine runs). Bounded loops,
+loopback only.
 """
 
 from __future__ import annotations
 
 import argparse
 import asyncio
+import contextlib
 import json
 import logging
 import os
@@ -57,6 +62,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="serve /status and the stream from the stack's process (the old layout, for comparison)",
     )
     parser.add_argument("--viewer", action="store_true", help="also run the Viser scene")
+    parser.add_argument(
+        "--client",
+        choices=["raw", "httpx"],
+        default="raw",
+        help="the pollers' HTTP client: raw asyncio keep-alive (cheap) or httpx",
+    )
 
 
 def _free_port() -> int:
@@ -80,8 +91,87 @@ def _sample_hz(base: str, n: int = 3, every: float = 1.0) -> dict[str, float]:
     return {name: median([s[name] for s in samples]) for name in samples[0]}
 
 
+class RawClient:
+    """One keep-alive HTTP/1.1 connection for ``GET`` (bodies with Content-Length only); reconnects."""
+
+    def __init__(self, host: str, port: int):
+        self.host, self.port = host, port
+        self._rw: tuple[asyncio.StreamReader, asyncio.StreamWriter] | None = None
+
+    async def get(self, path: str) -> tuple[int, bytes]:
+        """(status code, body); raises ``OSError`` / ``ValueError`` on a broken exchange."""
+        if self._rw is None:
+            self._rw = await asyncio.open_connection(self.host, self.port)
+        reader, writer = self._rw
+        try:
+            writer.write(f"GET {path} HTTP/1.1\r\nHost: {self.host}\r\n\r\n".encode())
+            head = await reader.readuntil(b"\r\n\r\n")
+            lines = head.split(b"\r\n")
+            code = int(lines[0].split()[1])
+            length = None
+            for line in lines[1:]:
+                key, _, value = line.partition(b":")
+                if key.strip().lower() == b"content-length":
+                    length = int(value)
+            if length is None:
+                raise ValueError("no Content-Length")
+            return code, await reader.readexactly(length)
+        except (OSError, ValueError, asyncio.IncompleteReadError):
+            await self.close()
+            raise
+
+    async def close(self) -> None:
+        if self._rw is not None:
+            self._rw[1].close()
+            self._rw = None
+
+
+def _cpu_s(pid: int) -> float:
+    """CPU seconds (user + system) used so far by process ``pid`` (0 when it cannot be read)."""
+    try:
+        with open(f"/proc/{pid}/stat") as f:
+            fields = f.read().rsplit(")", 1)[1].split()
+        return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+    except (OSError, ValueError, IndexError):
+        return 0.0
+
+
+def _children(pid: int) -> list[int]:
+    """Direct child processes of ``pid`` (Linux ``/proc``; empty elsewhere)."""
+    out = []
+    with contextlib.suppress(OSError):
+        for name in os.listdir("/proc"):
+            if not name.isdigit():
+                continue
+            with contextlib.suppress(OSError, ValueError, IndexError):
+                with open(f"/proc/{name}/stat") as f:
+                    if int(f.read().rsplit(")", 1)[1].split()[1]) == pid:
+                        out.append(int(name))
+    return out
+
+
+class CpuShare:
+    """Percent of one core each named process used between ``start()`` and ``stop()``."""
+
+    def __init__(self, pids: dict[str, list[int]]):
+        self.pids = pids
+        self._t0 = 0.0
+        self._c0: dict[str, float] = {}
+
+    def _now(self) -> dict[str, float]:
+        return {name: sum(_cpu_s(p) for p in pids) for name, pids in self.pids.items()}
+
+    def start(self) -> None:
+        self._t0, self._c0 = time.perf_counter(), self._now()
+
+    def stop(self) -> dict[str, float]:
+        dt = max(time.perf_counter() - self._t0, 1e-9)
+        c1 = self._now()
+        return {name: round(100.0 * (c1[name] - self._c0[name]) / dt, 1) for name in self.pids}
+
+
 async def _load(
-    base: str, clients: int, client_hz: float, seconds: float
+    base: str, clients: int, client_hz: float, seconds: float, client_kind: str = "raw"
 ) -> tuple[list[float], int, float, int, list[float]]:
     """``clients`` pollers at ``client_hz`` each (open loop, staggered) + one stream reader for ``seconds``:
     (latencies ms, errors, ws Hz, ws frames, this side's loop lags ms)."""
@@ -90,23 +180,33 @@ async def _load(
     latencies: list[float] = []
     errors = 0
 
+    host, port = base.removeprefix("http://").rsplit(":", 1)
+
     async def poller(client: httpx.AsyncClient, k: int) -> None:
         nonlocal errors
+        raw = RawClient(host, int(port)) if client_kind == "raw" else None
         period = 1.0 / client_hz
         due = time.perf_counter() + period * k / clients
         for _ in range(100_000):  # bounded; the deadline ends it first
             await asyncio.sleep(max(0.0, due - time.perf_counter()))
             due += period
             if time.perf_counter() >= deadline:
-                return
+                break
             t0 = time.perf_counter()
             try:
-                r = await client.get(f"{base}/status")
-                r.raise_for_status()
-            except httpx.HTTPError:
+                if raw is not None:
+                    code, _ = await raw.get("/status")
+                    if code != 200:
+                        raise ValueError(f"HTTP {code}")
+                else:
+                    r = await client.get(f"{base}/status")
+                    r.raise_for_status()
+            except (httpx.HTTPError, OSError, ValueError, asyncio.IncompleteReadError):
                 errors += 1
                 continue
             latencies.append((time.perf_counter() - t0) * 1000.0)
+        if raw is not None:
+            await raw.close()
 
     async def stream() -> tuple[float, int]:
         import websockets
@@ -186,14 +286,21 @@ def _scenario(args: argparse.Namespace, goal: list[float] | None) -> dict[str, A
         if goal is not None:
             httpx.post(f"{base}/goals", json={"x": goal[0], "y": goal[1]}, headers=auth, timeout=5)
         time.sleep(args.settle)
-        unloaded = _sample_hz(base)
+        cpu = CpuShare({"stack": [proc.pid], "front": _children(proc.pid), "load_generator": [os.getpid()]})
+        cpu.start()
+        unloaded_before = _sample_hz(base)
+        cpu_unloaded = cpu.stop()
         load_before = os.getloadavg()[0]
+        cpu.start()
         latencies, errors, ws_hz, ws_frames, lags = asyncio.run(
-            _load(base, args.clients, args.client_hz, args.load_seconds)
+            _load(base, args.clients, args.client_hz, args.load_seconds, args.client)
         )
+        cpu_loaded = cpu.stop()
         load_after = os.getloadavg()[0]
         client_lag = np.asarray(lags or [0.0])
         loaded = _sample_hz(base, n=1)
+        time.sleep(3.5)  # the stages' rate window (3 s) forgets the loaded phase
+        unloaded_after = _sample_hz(base)
         goal_state = httpx.get(f"{base}/goals/current", timeout=5).json().get("state") if goal else None
     finally:
         proc.send_signal(signal.SIGINT)
@@ -202,11 +309,14 @@ def _scenario(args: argparse.Namespace, goal: list[float] | None) -> dict[str, A
         except subprocess.TimeoutExpired:
             proc.kill()
     stages = {}
-    for name in unloaded:
-        u, lo = unloaded[name], loaded.get(name, 0.0)
-        drop = 100.0 * (u - lo) / u if u > 0.5 else None
+    for name in unloaded_before:
+        ub, ua, lo = unloaded_before[name], unloaded_after.get(name, 0.0), loaded.get(name, 0.0)
+        u = 0.5 * (ub + ua)
+        drop = 100.0 * (u - lo) / u if min(ub, ua) > 0.5 else None
         stages[name] = {
             "unloaded_hz": round(u, 2),
+            "unloaded_before_hz": round(ub, 2),
+            "unloaded_after_hz": round(ua, 2),
             "loaded_hz": round(lo, 2),
             "drop_pct": None if drop is None else round(drop, 1),
         }
@@ -225,6 +335,8 @@ def _scenario(args: argparse.Namespace, goal: list[float] | None) -> dict[str, A
         "stages": stages,
         "max_stage_drop_pct": max(drops) if drops else None,
         "load_avg_1min": [round(load_before, 2), round(load_after, 2)],
+        "cpu_pct_unloaded": cpu_unloaded,
+        "cpu_pct_loaded": cpu_loaded,
         "client_loop_lag_p99_ms": round(float(np.percentile(client_lag, 99)), 2),
         "client_loop_lag_max_ms": round(float(np.max(client_lag)), 2),
     }
@@ -249,6 +361,7 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
         "mode": args.mode,
         "world": args.world,
         "api": "in-process" if args.in_process_api else "front process",
+        "client": args.client,
         "clients": args.clients,
         "client_hz": args.client_hz,
         "scenarios": results,
@@ -261,7 +374,8 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
 def format_text(result: dict[str, Any]) -> str:
     lines = [
         f"{result['mode']} in {result['world']}, API {result['api']}, {result['clients']} /status clients "
-        f"at {result['client_hz']} Hz each, {result['cpu_count']} CPUs"
+        f"at {result['client_hz']} Hz each ({result.get('client', 'httpx')} client), "
+        f"{result['cpu_count']} CPUs"
     ]
     for name, r in result["scenarios"].items():
         ok = {k: "ok" if v else "MISS" for k, v in r["meets"].items()}
@@ -276,11 +390,16 @@ def format_text(result: dict[str, Any]) -> str:
             f"  load generator's own loop lag: p99 {r['client_loop_lag_p99_ms']} ms, "
             f"max {r['client_loop_lag_max_ms']} ms",
             f"  /ws/costmap: {r['ws_hz']} Hz over {r['ws_frames']} frames (target >= 5: {ok['ws_hz']})",
-            f"  stage output Hz unloaded -> loaded (max drop {r['max_stage_drop_pct']} %, target <= 10: "
-            f"{ok['max_stage_drop_pct']}):",
+            "  CPU % of a core unloaded -> loaded: "
+            + ", ".join(
+                f"{k} {r['cpu_pct_unloaded'].get(k)} -> {v}" for k, v in r.get("cpu_pct_loaded", {}).items()
+            ),
+            f"  stage output Hz unloaded (before / after) -> loaded (max drop {r['max_stage_drop_pct']} %, "
+            f"target <= 10: {ok['max_stage_drop_pct']}):",
         ]
         for stage, s in r["stages"].items():
             lines.append(
-                f"    {stage:15s} {s['unloaded_hz']:7.2f} -> {s['loaded_hz']:7.2f}  ({s['drop_pct']} %)"
+                f"    {stage:15s} {s['unloaded_hz']:7.2f} ({s['unloaded_before_hz']:.2f} / "
+                f"{s['unloaded_after_hz']:.2f}) -> {s['loaded_hz']:7.2f}  ({s['drop_pct']} %)"
             )
     return "\n".join(lines)
