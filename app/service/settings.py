@@ -8,6 +8,12 @@ import secrets
 from pydantic import BaseModel, ConfigDict, Field
 
 TOKEN_ENV = "OFFROAD_NAV_TOKEN"
+NICE_ENV = "OFFROAD_NAV_COMPUTE_NICE"
+
+
+def default_compute_nice() -> int:
+    """``$OFFROAD_NAV_COMPUTE_NICE`` when set (validated by the field), else 10."""
+    return int(os.environ.get(NICE_ENV) or 10)
 
 
 def default_token() -> str:
@@ -37,11 +43,13 @@ class ServiceSettings(BaseModel):
         20.0, gt=0.0, le=50.0, description="how often the stack ships status / stream snapshots to the front"
     )
     compute_nice: int = Field(
-        10,
+        default_factory=default_compute_nice,
         ge=0,
         le=19,
+        validate_default=True,
         description="OS niceness of the stack's compute threads (the API's threads and the front process "
-        "keep theirs), so the API answers while the stack is CPU-bound; 0 = leave priorities alone",
+        "keep theirs), so the API answers while the stack is CPU-bound; 0 = leave priorities alone "
+        "(default: $OFFROAD_NAV_COMPUTE_NICE, else 10)",
     )
     ws_send_timeout_s: float = Field(
         1.0, gt=0.0, le=10.0, description="a send slower than this drops the client"

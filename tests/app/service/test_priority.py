@@ -51,3 +51,17 @@ def test_zero_leaves_priorities_alone():
         assert _nice_of(th) == before
     finally:
         release.set()
+
+
+def test_compute_nice_from_the_environment(monkeypatch):
+    from pydantic import ValidationError
+
+    from app.service.settings import NICE_ENV, ServiceSettings
+
+    monkeypatch.delenv(NICE_ENV, raising=False)
+    assert ServiceSettings(token="t" * 8).compute_nice == 10
+    monkeypatch.setenv(NICE_ENV, "0")
+    assert ServiceSettings(token="t" * 8).compute_nice == 0
+    monkeypatch.setenv(NICE_ENV, "25")
+    with pytest.raises(ValidationError):
+        ServiceSettings(token="t" * 8)
