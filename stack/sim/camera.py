@@ -17,6 +17,7 @@ from __future__ import annotations
 import numpy as np
 
 from stack.core import CameraFrame, CameraIntrinsics, Pose3D, SemanticClass
+from stack.sim.coarse import UNKNOWN, fill, spread
 from stack.sim.config import CameraConfig, GrassConfig
 from stack.sim.scene import Scene
 from stack.sim.shading import shade
@@ -142,7 +143,6 @@ class CameraModel:
         cfg = self.cfg
         H, W = cfg.height, cfg.width
         n = H * W
-        unknown = np.int32(-2)
 
         def trace(idx: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
             d = np.ascontiguousarray(np.take(ws, idx, axis=1).T)
@@ -151,28 +151,14 @@ class CameraModel:
             return scene.solid_cast(o, d, cfg.max_range)
 
         dist_c, tri_c = trace(self._coarse)
-        Tc = tri_c.reshape(self._coarse_shape)
-        tri = np.full((H, W), unknown, dtype=np.int32)
-        tri[0::2, 0::2] = Tc
-        hc, wc = Tc.shape
-        same_h = Tc[:, :-1] == Tc[:, 1:]
-        same_v = Tc[:-1, :] == Tc[1:, :]
-        tri[0::2, 1::2][:, : wc - 1] = np.where(same_h, Tc[:, :-1], unknown)
-        tri[1::2, 0::2][: hc - 1, :] = np.where(same_v, Tc[:-1, :], unknown)
-        same_d = same_h[:-1] & same_h[1:] & same_v[:, :-1]
-        tri[1::2, 1::2][: hc - 1, : wc - 1] = np.where(same_d, Tc[:-1, :-1], unknown)
-        tri = tri.ravel()
-        dist = np.full(n, np.inf, dtype=np.float32)
-        dist[self._coarse] = dist_c
+        tri, dist = spread(tri_c.reshape(self._coarse_shape), dist_c.reshape(self._coarse_shape), H, W)
         traced = np.zeros(n, dtype=bool)
         traced[self._coarse] = True
-        rest = np.flatnonzero(tri == unknown)
+        rest = np.flatnonzero(tri == UNKNOWN)
         if len(rest):
             dist[rest], tri[rest] = trace(rest)
             traced[rest] = True
-        fill = np.flatnonzero(~traced & (tri >= 0))
-        if len(fill):
-            dist[fill] = scene.plane_distance(origin, np.take(ws, fill, axis=1), np.take(tri, fill))
+        fill(dist, tri, traced, origin, ws, planes=scene.tri_plane)
         return dist, tri
 
     def render(
