@@ -98,7 +98,7 @@ def cloth_simulation_filter(
         v = ((xyz[:, 1] - origin[1]) / res).astype(dtype, copy=False)
         zr = (xyz[:, 2] - z0).astype(dtype, copy=False)
         raw, _ = nearest_point_heights(u, v, zr, (ny, nx))
-    terrain = fill_empty(raw)
+    terrain = pointops.fill(raw) if serial else fill_empty(raw)
 
     cold = float(lo[2]) - z0 - START_OFFSET
     if warm_start is not None and config.warm_start:

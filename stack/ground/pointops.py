@@ -184,3 +184,60 @@ def neighbour_search(raw: np.ndarray, out: np.ndarray, rows: np.ndarray, cols: n
     filled = flat_out.astype(np.float64)
     _neighbour_search(raw.reshape(-1).astype(np.float64), filled, cells, nx, ny, _DX, _DY)
     flat_out[cells] = filled[cells]
+
+
+def _fill(raw, dx, dy):  # pragma: no cover - compiled
+    """:func:`stack.ground.raster.fill_empty` in one pass: row towards +x, -x, column -y, +y, then BFS."""
+    ny, nx = raw.shape
+    flat = raw.ravel()
+    out = flat.copy()
+    down = np.full(nx, -1, dtype=np.int64)  # last valid row <= y per column
+    up = np.full(ny * nx, -1, dtype=np.int64)  # first valid row >= y per cell (ny where none)
+    for x in range(nx):
+        nxt = ny
+        for y in range(ny - 1, -1, -1):
+            if not np.isnan(flat[y * nx + x]):
+                nxt = y
+            up[y * nx + x] = nxt
+    isolated = np.empty(ny * nx, dtype=np.int64)
+    n_iso = 0
+    right = np.empty(nx, dtype=np.int64)
+    for y in range(ny):
+        row = y * nx
+        nxt = nx
+        for x in range(nx - 1, -1, -1):
+            if not np.isnan(flat[row + x]):
+                nxt = x
+            right[x] = nxt
+        last = -1
+        for x in range(nx):
+            k = row + x
+            if not np.isnan(flat[k]):
+                last = x
+                down[x] = y
+                continue
+            if right[x] < nx:
+                out[k] = flat[row + right[x]]
+            elif last >= 0:
+                out[k] = flat[row + last]
+            elif down[x] >= 0:
+                out[k] = flat[down[x] * nx + x]
+            elif up[k] < ny:
+                out[k] = flat[up[k] * nx + x]
+            else:
+                isolated[n_iso] = k
+                n_iso += 1
+    if n_iso:
+        _neighbour_search(flat, out, isolated[:n_iso], nx, ny, dx, dy)
+    return out.reshape(ny, nx)
+
+
+if AVAILABLE:
+    _fill = numba.njit(cache=False, nogil=True)(_fill)
+
+
+def fill(raw: np.ndarray) -> np.ndarray:
+    """Compiled :func:`stack.ground.raster.fill_empty` for a float64 raster (NaN = no point)."""
+    from stack.ground.serial import _DX, _DY
+
+    return _fill(np.ascontiguousarray(raw, dtype=np.float64), _DX, _DY)

@@ -40,6 +40,16 @@ def _refresh_active(state, active, offsets, stride, nx, ny):  # noqa: PLR0917  #
             active[i] = a
 
 
+def _is_active(state, i, offsets):  # pragma: no cover - compiled
+    """Particle i or one of its 16 neighbours is movable (state 2)."""
+    if state[i] == MOVABLE:
+        return True
+    for k in range(16):
+        if state[i + offsets[k]] == MOVABLE:
+            return True
+    return False
+
+
 def _run(h, old, state, terrain, shape, params, max_iterations, offsets):  # noqa: PLR0917  # pragma: no cover
     """Iterate in place on the padded grid; returns the iterations run.
 
@@ -64,6 +74,7 @@ def _run(h, old, state, terrain, shape, params, max_iterations, offsets):  # noq
                 h[i] = terrain[i]
                 state[i] = PINNED
     _refresh_active(state, active, offsets, stride, nx, ny)
+    pinned = np.empty(h.size, dtype=np.int64)
     it = 0
     while it < max_iterations:
         it += 1
@@ -91,24 +102,31 @@ def _run(h, old, state, terrain, shape, params, max_iterations, offsets):  # noq
                     h[j] -= gap * other[code]
                 h[i] = hi
         max_diff = 0.0
-        changed = False
+        n_pin = 0
         for i in range(h.size):
             if state[i] == MOVABLE:
-                d = abs(old[i] - h[i])
-                max_diff = max(max_diff, d)
-        for i in range(h.size):
-            if state[i] == MOVABLE and h[i] > terrain[i]:
-                h[i] += terrain[i] - h[i]  # the reference's offsetPos, rounding included
-                state[i] = PINNED
-                changed = True
-        if changed:
-            _refresh_active(state, active, offsets, stride, nx, ny)
+                max_diff = max(max_diff, abs(old[i] - h[i]))
+                if h[i] > terrain[i]:
+                    h[i] += terrain[i] - h[i]  # the reference's offsetPos, rounding included
+                    state[i] = PINNED
+                    pinned[n_pin] = i
+                    n_pin += 1
+        # Only a newly pinned particle and its neighbours (symmetric offsets) can have lost activity.
+        for p in range(n_pin):
+            i = pinned[p]
+            if active[i]:
+                active[i] = _is_active(state, i, offsets)
+            for k in range(16):
+                j = i + offsets[k]
+                if active[j]:
+                    active[j] = _is_active(state, j, offsets)
         if max_diff != 0.0 and max_diff < stop:
             break
     return it
 
 
 if AVAILABLE:
+    _is_active = numba.njit(cache=False, nogil=True, inline="always")(_is_active)
     _refresh_active = numba.njit(cache=False, nogil=True)(_refresh_active)
     _run = numba.njit(cache=False, nogil=True)(_run)
 

@@ -240,3 +240,25 @@ def test_agrees_with_the_reference_on_the_real_rellis_scan(shared_data, rigidnes
     ours = cloth_simulation_filter(pts, config)
     threshold = 0.99 if HAVE_NUMBA else 0.85
     assert np.mean(ours.ground_mask == expected) >= threshold
+
+
+@pytest.mark.skipif(not HAVE_NUMBA, reason="the compiled fill needs numba")
+def test_compiled_fill_matches_the_scanline_and_search_fill() -> None:
+    from stack.ground import pointops
+    from stack.ground.raster import fill_empty
+
+    rng = np.random.default_rng(3)
+    checked = 0
+    for _ in range(60):
+        ny, nx = rng.integers(1, 25, 2)
+        raw = rng.normal(size=(ny, nx))
+        raw[rng.random((ny, nx)) < rng.choice([0.05, 0.5, 0.97])] = np.nan
+        raw[rng.integers(0, ny), :] = np.nan  # an empty row: the column and breadth-first fallbacks
+        raw[:, rng.integers(0, nx)] = np.nan
+        if np.isnan(raw).all():
+            continue
+        filled = pointops.fill(raw)
+        assert not np.isnan(filled).any()
+        np.testing.assert_array_equal(filled, fill_empty(raw))
+        checked += 1
+    assert checked > 40
