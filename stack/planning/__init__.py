@@ -11,6 +11,7 @@ from stack.planning.astar import (
     step_costs,
 )
 from stack.planning.costmaps import footprint_collides, footprint_samples, inflated_costmap
+from stack.planning.hysteresis import path_cost, path_valid, prune_path
 from stack.planning.smoothing import segment_max_cost, smooth_path
 from stack.planning.teb import Candidate, LocalPlan, TEBConfig, TEBPlanner
 
@@ -28,6 +29,9 @@ __all__ = [
     "footprint_samples",
     "inflated_costmap",
     "path_blocked",
+    "path_cost",
+    "path_valid",
+    "prune_path",
     "resample_path",
     "segment_max_cost",
     "smooth_path",

@@ -23,6 +23,7 @@ from scipy import ndimage
 
 from stack.core.messages import INSCRIBED, LETHAL, UNKNOWN, Costmap
 from stack.planning.grid_search import reduced_cost_astar
+from stack.planning.hysteresis import path_cost, path_valid, prefer_current, prune_path
 from stack.planning.smoothing import smooth_path
 
 log = logging.getLogger(__name__)
@@ -87,6 +88,22 @@ class AStarConfig(BaseModel):
     max_expansions: int = Field(
         2_000_000, ge=1000, le=50_000_000, description="safety cap on expanded cells before giving up"
     )
+    switch_margin: float = Field(
+        0.0,
+        ge=0.0,
+        le=0.9,
+        description="route hysteresis (not in the paper; Nav2 / move_base practice): a replan keeps the "
+        "current path while it stays valid (no inscribed / lethal cell ahead on the newest costmap, the "
+        "robot within keep_max_deviation of it) unless the fresh plan costs this fraction less than the "
+        "current path's remaining cost (0.15: 15 % cheaper). A new goal, a blocked path or a recovery "
+        "always take the fresh plan. 0: off (the paper: every replan replaces the path)",
+    )
+    keep_max_deviation: float = Field(
+        1.5,
+        ge=0.0,
+        le=10.0,
+        description="m; route hysteresis keeps the current path only while the robot is this close to it",
+    )
 
 
 @dataclass(frozen=True)
@@ -95,7 +112,8 @@ class GlobalPlan:
 
     ``path``: (N, 2) metres, start first; ``cells``: (K, 2) (i, j) raw A* cells; ``cost``: accumulated step
     cost (neutral-cost units times metres); ``reaches_goal``: whether the path ends within the goal
-    tolerance of the requested goal (False when the goal lay outside the map and the path ends at the border).
+    tolerance of the requested goal (False when the goal lay outside the map and the path ends at the border);
+    ``kept``: the route hysteresis kept the previous path (pruned at the robot) instead of the fresh plan.
     """
 
     t: float
@@ -107,6 +125,7 @@ class GlobalPlan:
     expanded: int
     goal: tuple[float, float]
     reaches_goal: bool
+    kept: bool = False
 
 
 def step_costs(costmap: Costmap, config: AStarConfig) -> np.ndarray:
@@ -260,13 +279,68 @@ class AStarPlanner:
         self.config = config if config is not None else AStarConfig()
 
     def plan(
-        self, costmap: Costmap, start_xy: tuple[float, float], goal_xy: tuple[float, float]
+        self,
+        costmap: Costmap,
+        start_xy: tuple[float, float],
+        goal_xy: tuple[float, float],
+        *,
+        current: np.ndarray | None = None,
     ) -> GlobalPlan | None:
         """Plan from ``start_xy`` to ``goal_xy`` (metres, costmap frame); None when no path exists.
 
         A goal outside the map is replaced by the closest border cell (``reaches_goal`` False); an impassable
-        goal by the nearest passable cell within ``goal_tolerance``.
+        goal by the nearest passable cell within ``goal_tolerance``. ``current``: the path (N, 2) being
+        followed towards the same goal; with ``switch_margin`` > 0 it is returned (pruned at the robot,
+        ``kept`` True) while it stays valid and the fresh plan is not cheaper by the margin
+        (:mod:`stack.planning.hysteresis`). Pass None on a new goal, a blocked path or after a recovery.
         """
+        fresh = self._plan_fresh(costmap, start_xy, goal_xy)
+        if current is None or self.config.switch_margin <= 0.0 or len(current) < 2:
+            return fresh
+        return self._hysteresis(costmap, start_xy, goal_xy, np.asarray(current, dtype=float), fresh)
+
+    def _hysteresis(
+        self,
+        costmap: Costmap,
+        start_xy: tuple[float, float],
+        goal_xy: tuple[float, float],
+        current: np.ndarray,
+        fresh: GlobalPlan | None,
+    ) -> GlobalPlan | None:
+        """``fresh``, or the pruned ``current`` path when the route hysteresis keeps it."""
+        cfg = self.config
+        rest, deviation = prune_path(current, start_xy)
+        if deviation > cfg.keep_max_deviation or len(rest) < 2:
+            return fresh
+        if not path_valid(costmap, rest, start_xy, escape_radius=cfg.start_escape_radius):
+            return fresh
+        cost = step_costs(costmap, cfg)
+        cur_cost = path_cost(cost, costmap, rest, goal_xy, neutral=cfg.neutral_cost)
+        cur_cost += cfg.neutral_cost * deviation  # the way back onto the path
+        fresh_cost = (
+            None if fresh is None else path_cost(cost, costmap, fresh.path, goal_xy, neutral=cfg.neutral_cost)
+        )
+        if not prefer_current(cur_cost, fresh_cost, cfg.switch_margin):
+            return fresh
+        log.debug("A*: keeping the current path (cost %.0f, fresh %s)", cur_cost, fresh_cost)
+        end_dist = float(np.hypot(*(rest[-1] - np.asarray(goal_xy, dtype=float))))
+        return GlobalPlan(
+            t=costmap.t,
+            frame=costmap.frame,
+            path=rest.copy(),
+            cells=costmap.world_to_cell(rest),
+            cost=cur_cost,
+            length=float(np.sum(np.hypot(*np.diff(rest, axis=0).T))),
+            expanded=0 if fresh is None else fresh.expanded,
+            goal=(float(goal_xy[0]), float(goal_xy[1])),
+            reaches_goal=end_dist <= cfg.goal_tolerance + 1e-9,
+            kept=True,
+        )
+
+    def _plan_fresh(
+        self, costmap: Costmap, start_xy: tuple[float, float], goal_xy: tuple[float, float]
+    ) -> GlobalPlan | None:
+        """One A* plan (the clearance-restricted costmap first, then the plain one)."""
         cfg = self.config
         plain = step_costs(costmap, cfg)
         if cfg.min_clearance > 0.0:
