@@ -32,6 +32,11 @@ planning:
     # Planning safety margin (not in the paper; 0 = the paper): prefer paths 1.1 m from lethal cells (half-width 0.6 + 0.5),
     # so A* avoids passages TEB's clearance cannot pass; falls back to the plain costmap when none exists.
     min_clearance: 1.1
+    # Route hysteresis (not in the paper; 0 = the paper; Nav2 / move_base practice): a periodic replan keeps the
+    # current path while it stays collision-free and the robot near it unless the fresh plan is 15 % cheaper, so
+    # A* does not alternate between two near-equal routes around an obstacle group (a new goal, a blocked path
+    # or a recovery always replan from scratch).
+    switch_margin: 0.15
   teb:
     max_vel_x: 1.5
     max_vel_x_backwards: 0.0

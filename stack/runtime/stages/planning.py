@@ -22,6 +22,12 @@ def path_blocked(path: np.ndarray, costmap: Any, robot_xy: np.ndarray | None = N
     return bool(blocked(costmap, path, from_xy=None if robot_xy is None else tuple(robot_xy)))
 
 
+#: The route hysteresis lets go of the current path when the robot moved less than this (m) ...
+NO_PROGRESS_M = 0.5
+#: ... over this many seconds.
+NO_PROGRESS_S = 10.0
+
+
 def _as_path(plan: Any) -> np.ndarray | None:
     if plan is None:
         return None
@@ -32,7 +38,10 @@ def _as_path(plan: Any) -> np.ndarray | None:
 
 class GlobalPlannerStage(Stage):
     """Publishes ``global_plan`` for the active goal: on a new goal, every ``1 / astar.replan_rate_hz`` s, and
-    as soon as the newest costmap blocks the current path."""
+    as soon as the newest costmap blocks the current path. Periodic replans hand A* the current path (its
+    route hysteresis, ``astar.switch_margin``, may keep it); a new goal, a blocked path or a recovery counted
+    by the mission since the last plan replan from scratch, and so does a robot that has not moved
+    :data:`NO_PROGRESS_M` in :data:`NO_PROGRESS_S` (a kept path it cannot follow is dropped)."""
 
     name = "global_planner"
     inputs = ("map", "state", "goal")
@@ -44,8 +53,11 @@ class GlobalPlannerStage(Stage):
         self._goal_id: str | None = None
         self._path: np.ndarray | None = None
         self._last_plan_t = -np.inf
+        self._recoveries = 0
+        self._progress: tuple[float, np.ndarray] | None = None  # (t, robot xy) at the last progress
         self.replans = 0
         self.blocked_replans = 0
+        self.kept_plans = 0
 
     def rate_hz(self) -> float:
         return self.config.runner.global_tick_hz
@@ -58,6 +70,7 @@ class GlobalPlannerStage(Stage):
 
         self.planner = AStarPlanner(self.config.planning.astar)
         self._goal_id, self._path, self._last_plan_t = None, None, -np.inf
+        self._recoveries, self._progress = 0, None
 
     def configure(self, old: StackConfig, new: StackConfig) -> None:
         if new.planning.astar != old.planning.astar and self.planner is not None:
@@ -88,20 +101,34 @@ class GlobalPlannerStage(Stage):
         )
         if not (new_goal or due or blocked):
             return None
+        if new_goal or self._progress is None or np.hypot(*(start - self._progress[1])) >= NO_PROGRESS_M:
+            self._progress = (t, start)
+        stuck = t - self._progress[0] >= NO_PROGRESS_S
+        if stuck:
+            self._progress = (t, start)
+        fresh = new_goal or blocked or stuck or goal.recoveries != self._recoveries
         self._goal_id = goal.id
         self._last_plan_t = t
+        self._recoveries = goal.recoveries
         if snap is None:
             return {"global_plan": GlobalPlanSnapshot(t, goal.id, None, "no_map", reason="no costmap yet")}
         self.replans += 1
         self.blocked_replans += int(blocked)
-        path = _as_path(self.planner.plan(snap.global_, start, np.array([goal.x, goal.y])))
+        current = None if fresh else self._path
+        plan = self.planner.plan(snap.global_, start, np.array([goal.x, goal.y]), current=current)
+        self.kept_plans += int(bool(getattr(plan, "kept", False)))
+        path = _as_path(plan)
         self._path = path
         if path is None:
             return {"global_plan": GlobalPlanSnapshot(t, goal.id, None, "no_path", reason="A* found no path")}
         return {"global_plan": GlobalPlanSnapshot(t, goal.id, path, "ok", path_length(path))}
 
     def info(self) -> dict[str, Any]:
-        return {"replans": self.replans, "blocked_replans": self.blocked_replans}
+        return {
+            "replans": self.replans,
+            "blocked_replans": self.blocked_replans,
+            "kept_plans": self.kept_plans,
+        }
 
 
 class LocalPlannerStage(Stage):
