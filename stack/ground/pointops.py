@@ -82,9 +82,9 @@ def _classify(pts, finite, heights, ox, oy, res, threshold, hac, ground):  # noq
 
 
 if AVAILABLE:
-    _bounds = numba.njit(cache=False, nogil=True)(_bounds)
-    _raster = numba.njit(cache=False, nogil=True)(_raster)
-    _classify = numba.njit(cache=False, nogil=True)(_classify)
+    _bounds = numba.njit(cache=True, nogil=True)(_bounds)
+    _raster = numba.njit(cache=True, nogil=True)(_raster)
+    _classify = numba.njit(cache=True, nogil=True)(_classify)
 
 
 def bounds(pts: np.ndarray) -> tuple[np.ndarray, int, np.ndarray, np.ndarray]:
@@ -171,7 +171,7 @@ def _neighbour_search(raw, out, cells, nx, ny, dx, dy):  # noqa: PLR0917  # prag
 
 
 if AVAILABLE:
-    _neighbour_search = numba.njit(cache=False, nogil=True)(_neighbour_search)
+    _neighbour_search = numba.njit(cache=True, nogil=True)(_neighbour_search)
 
 
 def neighbour_search(raw: np.ndarray, out: np.ndarray, rows: np.ndarray, cols: np.ndarray) -> None:
@@ -233,7 +233,7 @@ def _fill(raw, dx, dy):  # pragma: no cover - compiled
 
 
 if AVAILABLE:
-    _fill = numba.njit(cache=False, nogil=True)(_fill)
+    _fill = numba.njit(cache=True, nogil=True)(_fill)
 
 
 def fill(raw: np.ndarray) -> np.ndarray:

@@ -126,9 +126,9 @@ def _run(h, old, state, terrain, shape, params, max_iterations, offsets):  # noq
 
 
 if AVAILABLE:
-    _is_active = numba.njit(cache=False, nogil=True, inline="always")(_is_active)
-    _refresh_active = numba.njit(cache=False, nogil=True)(_refresh_active)
-    _run = numba.njit(cache=False, nogil=True)(_run)
+    _is_active = numba.njit(cache=True, nogil=True, inline="always")(_is_active)
+    _refresh_active = numba.njit(cache=True, nogil=True)(_refresh_active)
+    _run = numba.njit(cache=True, nogil=True)(_run)
 
 
 def simulate_serial(
