@@ -15,10 +15,21 @@ def _hms(seconds: float) -> str:
 
 
 class ProgressBar:
-    """``update(done, note)`` after each finished item; ETA from the mean time per item so far."""
+    """``update(done, note)`` after each finished item; ETA from the mean time per item so far.
 
-    def __init__(self, total: int, *, stream: TextIO | None = None, width: int = 28, enabled: bool = True):
+    ``already``: items done before the bar started (reused runs): counted in the bar, not in the rate."""
+
+    def __init__(
+        self,
+        total: int,
+        *,
+        stream: TextIO | None = None,
+        width: int = 28,
+        enabled: bool = True,
+        already: int = 0,
+    ):
         self.total = max(int(total), 0)
+        self.already = max(int(already), 0)
         self.stream = stream or sys.stderr
         self.width = width
         self.enabled = enabled
@@ -31,8 +42,9 @@ class ProgressBar:
         elapsed = time.perf_counter() - self.t0
         frac = done / self.total if self.total else 1.0
         filled = int(round(frac * self.width))
-        eta = elapsed / done * (self.total - done) if done else float("nan")
-        eta_s = _hms(eta) if done else "?"
+        fresh = done - self.already
+        eta = elapsed / fresh * (self.total - done) if fresh > 0 else float("nan")
+        eta_s = _hms(eta) if fresh > 0 else "?"
         bar = "#" * filled + "." * (self.width - filled)
         return f"[{bar}] {done}/{self.total} {100 * frac:3.0f}% elapsed {_hms(elapsed)} ETA {eta_s}  {note}"
 

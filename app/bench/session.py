@@ -160,8 +160,6 @@ def run_benchmark(opts: BenchOptions, *, command: str = "") -> dict:
     protocol = Protocol(timeout_factor=opts.timeout_factor)
     specs = episode_specs(config_list(opts), opts.worlds, opts.goals, opts.runs, opts.seed)
     references(specs)  # every oracle path before the workers start (cached on disk for them)
-    bar = ProgressBar(len(specs), enabled=opts.progress)
-    bar.update(0, f"{len(specs)} runs, {opts.jobs} job(s)")
 
     def on_result(done: int, r: EpisodeResult) -> None:
         verdict = "ok" if r.success else f"FAIL {r.outcome}"
@@ -179,6 +177,8 @@ def run_benchmark(opts: BenchOptions, *, command: str = "") -> dict:
         )
         (out / "runs.reused.jsonl").write_text("".join(r.to_json() + "\n" for r in reused.values()))
     write_meta(out, commit=commit, dirty=_git_dirty(), protocol=protocol)
+    bar = ProgressBar(len(specs), enabled=opts.progress, already=len(reused))
+    bar.update(len(reused), f"{len(specs)} runs ({len(reused)} reused), {opts.jobs} job(s)")
     t0 = time.perf_counter()
     fresh = run_specs(
         [specs[k] for k in todo],

@@ -113,3 +113,15 @@ def test_progress_bar_eta():
     text = buf.getvalue().splitlines()
     assert "0/4" in text[0] and "ETA ?" in text[0]
     assert "2/4" in text[1] and " 50%" in text[1] and "ETA 0m0" in text[1]
+
+
+def test_progress_bar_eta_counts_only_fresh_items_in_the_rate(monkeypatch):
+    clock = iter([0.0, 0.0, 60.0])  # bar created at 0; first line at 0; the fresh item done at 60 s
+    monkeypatch.setattr("app.bench.progress.time.perf_counter", lambda: next(clock))
+    buf = io.StringIO()
+    bar = ProgressBar(10, stream=buf, already=8)
+    bar.update(8, "reused")
+    bar.update(9, "one fresh run in 60 s")
+    first, second = buf.getvalue().splitlines()
+    assert "8/10" in first and "ETA ?" in first
+    assert "9/10" in second and "ETA 1m00s" in second  # 60 s per fresh run, one left (not 60/9 s)
