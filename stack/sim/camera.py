@@ -51,6 +51,26 @@ def pixel_directions(cfg: CameraConfig) -> tuple[np.ndarray, np.ndarray]:
 
 
 TEXTURE_CELL = 0.18  # metres per texture cell
+NEAR = 1e-3  # metres: grass boxes are clipped at this optical-frame depth before projection
+#: Corner pairs of a box's 12 edges, corners ordered as ``GrassVolumes.corners`` (index 4 sx + 2 sy + sz).
+BOX_EDGES = np.array([(a, a | bit) for bit in (1, 2, 4) for a in range(8) if not a & bit])
+
+
+def front_part(corners: np.ndarray, near: float) -> np.ndarray:
+    """Vertices (M, 3) of the part of a box (``corners`` (8, 3) in the optical frame) with z >= ``near``:
+    the corners in front plus the points where edges cross the plane z = ``near``; (0, 3) if none."""
+    z = corners[:, 2]
+    front = corners[z >= near]
+    a, b = corners[BOX_EDGES[:, 0]], corners[BOX_EDGES[:, 1]]
+    za, zb = a[:, 2], b[:, 2]
+    cross = (za - near) * (zb - near) < 0.0
+    if not cross.any():
+        return front
+    a, b, za, zb = a[cross], b[cross], za[cross], zb[cross]
+    s = (near - za) / (zb - za)
+    cut = a + s[:, None] * (b - a)
+    cut[:, 2] = near
+    return np.concatenate([front, cut])
 
 
 def _noise_table(seed: int = 7) -> np.ndarray:
@@ -70,6 +90,11 @@ class CameraModel:
         self.intrinsics = CameraIntrinsics(cfg.width, cfg.height, cfg.fx, cfg.fy, cfg.cx, cfg.cy)
         self.directions, self.dz = pixel_directions(cfg)
         self._soa = np.ascontiguousarray(self.directions.T)
+        # Farthest a point with 0 < z < NEAR can be from the camera and still project into the image
+        # (one pixel of margin, doubled for safety).
+        ax = (max(cfg.cx, cfg.width - 1 - cfg.cx) + 1.0) / cfg.fx
+        ay = (max(cfg.cy, cfg.height - 1 - cfg.cy) + 1.0) / cfg.fy
+        self._near_reach = 2.0 * NEAR * float(np.sqrt(1.0 + ax * ax + ay * ay))
         H, W = cfg.height, cfg.width
         self._coarse = (np.arange(0, H, 2)[:, None] * W + np.arange(0, W, 2)[None, :]).ravel()
         self._coarse_shape = ((H + 1) // 2, (W + 1) // 2)
@@ -123,9 +148,18 @@ class CameraModel:
             if np.all(z <= 0.0) or np.min(np.linalg.norm(p, axis=1)) > cfg.max_range:
                 out.append(everything[:0])
                 continue
-            if np.any(z <= 1e-3):
-                out.append(everything)
-                continue
+            if np.any(z <= NEAR):
+                # The box straddles the camera plane: bound the projection of its part in front of the
+                # near plane. The sliver between the camera plane and the near plane can only reach the
+                # image within ~NEAR of the camera, so a box that close takes every pixel.
+                if scene.grass.distance_to(g, o) <= self._near_reach:
+                    out.append(everything)
+                    continue
+                p = front_part(p, NEAR)
+                if len(p) == 0:
+                    out.append(everything[:0])
+                    continue
+                z = p[:, 2]
             u = cfg.fx * p[:, 0] / z + cfg.cx
             v = cfg.fy * p[:, 1] / z + cfg.cy
             u0, u1 = max(int(np.floor(u.min())) - 1, 0), min(int(np.ceil(u.max())) + 1, cfg.width - 1)

@@ -76,6 +76,13 @@ class GrassVolumes:
         R = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
         return local @ R.T + self.centre[g]
 
+    def distance_to(self, g: int, point: np.ndarray) -> float:
+        """Euclidean distance from ``point`` (3,) odom to box ``g`` (0 inside it)."""
+        c, s = self.cos[g], self.sin[g]
+        rel = np.asarray(point, dtype=float) - self.centre[g]
+        local = np.array([c * rel[0] + s * rel[1], -s * rel[0] + c * rel[1], rel[2]])
+        return float(np.linalg.norm(np.maximum(np.abs(local) - self.half[g], 0.0)))
+
     def bounding_radius(self) -> np.ndarray:
         """Radius (G,) of each box's bounding sphere around its centre."""
         return np.linalg.norm(self.half, axis=1)

@@ -58,3 +58,52 @@ def test_return_depths_follow_the_exponential_free_path() -> None:
     hit = index >= 0
     assert hit.mean() == pytest.approx(1.0 - np.exp(-0.5 * 10.0), abs=0.01)  # survive 10 m: exp(-5)
     assert np.mean(dist[hit]) < 2.0 + 0.1  # mean free path 2 m, truncated at 10 m
+
+
+def test_camera_window_of_a_box_across_the_camera_plane_is_clipped_and_complete(hard_sim: Simulator) -> None:
+    """Boxes beside the camera (corners behind and in front of it) get the bounds of their front part,
+    not the whole image, and still hold every pixel whose ray crosses them."""
+    sim = hard_sim
+    volumes = sim.scene.grass
+    cam = sim._camera
+    rng = np.random.default_rng(3)
+    clipped = 0
+    for g in range(volumes.count):
+        for _ in range(3):
+            r, a = rng.uniform(1.0, 2.5), rng.uniform(-np.pi, np.pi)
+            x, y = volumes.centre[g, :2] + r * np.array([np.cos(a), np.sin(a)])
+            sim.reset(Pose2D(float(x), float(y), float(a + np.pi / 2)))  # looking along the box's side
+            T_cam = sim.T_odom_base @ sim.T_base_camera
+            z = ((volumes.corners(g) - T_cam[:3, 3]) @ T_cam[:3, :3])[:, 2]
+            if not (z.min() < 0.0 < z.max()) or volumes.distance_to(g, T_cam[:3, 3]) < 0.05:
+                continue
+            window = cam.grass_rays(sim.scene, T_cam)[g]
+            dirs = (cam.directions.astype(float) @ T_cam[:3, :3].T).astype(np.float32)
+            need = _crossing(volumes, g, T_cam[:3, 3], dirs, sim.config.camera.max_range)
+            assert np.setdiff1d(need, window).size == 0
+            clipped += len(window) < 0.5 * len(cam.directions)
+    assert clipped >= 5
+
+
+def test_camera_inside_a_grass_box_takes_every_pixel(hard_sim: Simulator) -> None:
+    sim = hard_sim
+    volumes = sim.scene.grass
+    g = int(np.argmax(volumes.half[:, 0]))  # a long box: the camera, 0.85 m ahead of the centre, stays in it
+    yaw = float(np.arctan2(volumes.sin[g], volumes.cos[g]))
+    sim.reset(Pose2D(float(volumes.centre[g, 0]), float(volumes.centre[g, 1]), yaw))
+    T_cam = sim.T_odom_base @ sim.T_base_camera
+    assert volumes.distance_to(g, T_cam[:3, 3]) == 0.0
+    assert len(sim._camera.grass_rays(sim.scene, T_cam)[g]) == len(sim._camera.directions)
+
+
+def test_front_part_of_a_unit_box_cut_by_the_near_plane() -> None:
+    from stack.sim.camera import front_part
+
+    sx, sy, sz = np.meshgrid([-1.0, 1.0], [-1.0, 1.0], [-1.0, 1.0], indexing="ij")
+    corners = np.stack([sx.ravel(), sy.ravel(), sz.ravel()], axis=1)  # the ordering of GrassVolumes.corners
+    part = front_part(corners, 0.5)
+    assert len(part) == 8  # 4 corners at z = 1 and the 4 crossings of the z edges at z = 0.5
+    np.testing.assert_allclose(np.sort(part[:, 2]), [0.5] * 4 + [1.0] * 4)
+    np.testing.assert_allclose(np.abs(part[:, :2]), 1.0)
+    assert len(front_part(corners, 2.0)) == 0
+    assert len(front_part(corners, -2.0)) == 8
