@@ -8,10 +8,12 @@ the process along the ray.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 
+from stack.sim.shading import AVAILABLE, numba
 from stack.worlds import GrassPatch
 
 
@@ -140,14 +142,83 @@ def grass_returns(
         rays = cand[g]
         if len(rays) == 0:
             continue
-        o = np.asarray(origins, dtype=float) if shared else origins[rays]
-        t_in, t_out = volumes.slab(g, o, dirs[rays].astype(float))
-        t_in = np.maximum(t_in, 0.0)
-        t_out = np.minimum(t_out, limit[rays])
-        crossing = t_in < t_out
-        rays, t_in, t_out = rays[crossing], t_in[crossing], t_out[crossing]
+        if shared and AVAILABLE:
+            origin = np.asarray(origins, dtype=float)
+            rays, t_in, t_out = _crossings_shared(volumes, g, origin, (dirs, limit, rays))
+        else:
+            o = np.asarray(origins, dtype=float) if shared else origins[rays]
+            t_in, t_out = volumes.slab(g, o, dirs[rays].astype(float))
+            t_in = np.maximum(t_in, 0.0)
+            t_out = np.minimum(t_out, limit[rays])
+            crossing = t_in < t_out
+            rays, t_in, t_out = rays[crossing], t_in[crossing], t_out[crossing]
         t = t_in + rng.exponential(1.0 / rate, len(rays))
         hit = (t < t_out) & (t < dist[rays])
         dist[rays[hit]] = t[hit]
         index[rays[hit]] = g
     return dist, index
+
+
+def _crossings_shared(
+    volumes: GrassVolumes, g: int, origin: np.ndarray, rays_in: tuple[np.ndarray, np.ndarray, np.ndarray]
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Of ``rays_in`` = (dirs (N, 3), limit (N,), rays (M,) indices), the rays (from one ``origin``) that
+    cross box ``g`` before their ``limit``, with their entry
+    (clamped at 0) and exit parameters: :meth:`GrassVolumes.slab` and the crossing test in one compiled pass,
+    the same float64 operations in the same order (identical results)."""
+    dirs, limit, rays = rays_in
+    c, s = volumes.cos[g], volumes.sin[g]
+    rel = origin - volumes.centre[g]
+    o = np.array([c * rel[0] + s * rel[1], -s * rel[0] + c * rel[1], rel[2]])
+    out_rays = np.empty(len(rays), dtype=np.int64)
+    t_in = np.empty(len(rays))
+    t_out = np.empty(len(rays))
+    k = _crossing_loop(o, float(c), float(s), volumes.half[g], dirs, limit, rays, out_rays, t_in, t_out)
+    return out_rays[:k], t_in[:k], t_out[:k]
+
+
+def _crossing_loop(o, c, s, half, dirs, limit, rays, out_rays, t_in, t_out):  # noqa: PLR0917  # pragma: no cover
+    """Compiled body of :func:`_crossings_shared`; returns how many rays cross. NaN handling as numpy's
+    fmin / fmax / nanmax / nanmin / maximum / minimum; division by zero gives inf (error_model numpy)."""
+    k = 0
+    ms = -s
+    for m in range(rays.shape[0]):
+        r = rays[m]
+        d0 = np.float64(dirs[r, 0])
+        d1 = np.float64(dirs[r, 1])
+        d2 = np.float64(dirs[r, 2])
+        e = (c * d0 + s * d1, ms * d0 + c * d1, d2)
+        lo = np.nan
+        hi = np.nan
+        for a in range(3):
+            inv = 1.0 / e[a]
+            t1 = (-half[a] - o[a]) * inv
+            t2 = (half[a] - o[a]) * inv
+            if math.isnan(t1):
+                mn = t2
+                mx = t2
+            elif math.isnan(t2):
+                mn = t1
+                mx = t1
+            else:
+                mn = min(t1, t2)
+                mx = max(t1, t2)
+            if not math.isnan(mn) and not (lo >= mn):
+                lo = mn
+            if not math.isnan(mx) and not (hi <= mx):
+                hi = mx
+        if math.isnan(lo) or math.isnan(hi):  # every axis NaN: numpy's comparison below is False too
+            continue
+        lo = lo if lo > 0.0 else 0.0  # as np.maximum(lo, 0.0), signed zero included
+        lim = limit[r]
+        hi = hi if hi < lim else lim  # as np.minimum (NaN limit -> NaN -> no crossing)
+        if lo < hi:
+            out_rays[k] = r
+            t_in[k] = lo
+            t_out[k] = hi
+            k += 1
+    return k
+
+
+if AVAILABLE:
+    _crossing_loop = numba.njit(cache=True, nogil=True, error_model="numpy")(_crossing_loop)

@@ -107,3 +107,33 @@ def test_front_part_of_a_unit_box_cut_by_the_near_plane() -> None:
     np.testing.assert_allclose(np.abs(part[:, :2]), 1.0)
     assert len(front_part(corners, 2.0)) == 0
     assert len(front_part(corners, -2.0)) == 8
+
+
+def test_compiled_crossings_equal_the_numpy_slab_bit_for_bit() -> None:
+    from stack.sim import grass as grass_module
+
+    if not grass_module.AVAILABLE:
+        pytest.skip("numba is not installed: only the numpy path exists")
+    volumes = GrassVolumes(
+        centre=np.array([[2.0, 0.5, 0.4], [0.0, 0.0, 0.0]]),
+        half=np.array([[1.0, 0.7, 0.6], [0.5, 0.5, 0.5]]),
+        cos=np.cos([0.3, 0.0]),
+        sin=np.sin([0.3, 0.0]),
+    )
+    rng = np.random.default_rng(5)
+    dirs = rng.normal(size=(4000, 3))
+    dirs[:200, 1:] = 0.0  # axis-aligned rays: divisions by zero, inf and NaN slab parameters
+    dirs[200:400, 2] = 0.0
+    dirs = (dirs / np.linalg.norm(dirs, axis=1, keepdims=True)).astype(np.float32)
+    limit = rng.uniform(0.5, 6.0, len(dirs))
+    limit[::50] = np.inf
+    for origin in (np.zeros(3), np.array([2.0, 0.5, 1.0]), np.array([0.5, 0.0, 0.0])):  # inside, on a face
+        for g in range(volumes.count):
+            rays = np.arange(len(dirs))
+            t_in, t_out = volumes.slab(g, origin, dirs.astype(float))
+            t_in, t_out = np.maximum(t_in, 0.0), np.minimum(t_out, limit)
+            crossing = t_in < t_out
+            got = grass_module._crossings_shared(volumes, g, origin, (dirs, limit, rays))
+            np.testing.assert_array_equal(got[0], rays[crossing])
+            assert got[1].tobytes() == t_in[crossing].tobytes()
+            assert got[2].tobytes() == t_out[crossing].tobytes()
