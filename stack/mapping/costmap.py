@@ -5,9 +5,9 @@ from __future__ import annotations
 import math
 from functools import lru_cache
 
-import cv2
 import numpy as np
 
+from stack.core.distance import exact_distance_cells
 from stack.core.messages import FREE, INSCRIBED, LETHAL, UNKNOWN
 from stack.mapping.config import CostmapConfig
 
@@ -63,12 +63,12 @@ def inflation_cost(distance: float | np.ndarray, config: CostmapConfig) -> np.nd
 
 
 def lethal_distance_cells(costs: np.ndarray) -> np.ndarray | None:
-    """Exact Euclidean distance (cells, float32) from every cell centre to the nearest lethal cell centre, or
+    """Exact Euclidean distance (cells, float64) from every cell centre to the nearest lethal cell centre, or
     None when there is no lethal cell."""
-    not_lethal = (costs != LETHAL).astype(np.uint8)
+    not_lethal = costs != LETHAL
     if not_lethal.all():
         return None
-    return cv2.distanceTransform(not_lethal, cv2.DIST_L2, cv2.DIST_MASK_PRECISE)
+    return exact_distance_cells(not_lethal)
 
 
 def inflate(costs: np.ndarray, resolution: float, config: CostmapConfig) -> np.ndarray:

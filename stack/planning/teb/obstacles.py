@@ -7,10 +7,10 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-import cv2
 import numpy as np
 from scipy import ndimage
 
+from stack.core.distance import exact_distance_cells
 from stack.core.messages import LETHAL, Costmap
 
 _FAR = 50.0  # m, distance reported where no obstacle is in the window
@@ -58,11 +58,8 @@ class ObstacleField:
 
 
 def _edt(free: np.ndarray) -> np.ndarray:
-    """Exact Euclidean distance (cells) of each cell to the nearest ``False`` cell (OpenCV's exact
-    transform, about 3x faster than scipy's; scipy where there is no ``False`` cell at all)."""
-    if free.all():
-        return ndimage.distance_transform_edt(free)
-    return cv2.distanceTransform(free.astype(np.uint8), cv2.DIST_L2, cv2.DIST_MASK_PRECISE).astype(np.float64)
+    """Exact Euclidean distance (cells) of each cell to the nearest ``False`` cell (deterministic)."""
+    return exact_distance_cells(free)
 
 
 def build_obstacle_field(
