@@ -9,13 +9,16 @@ rounding the square and taking a float64 square root recovers exactly what ``sci
 
 from __future__ import annotations
 
+import math
+
 import cv2
 import numpy as np
 from scipy import ndimage
 
-#: Beyond this distance (cells) float32 errors could exceed half a unit of the squared distance; such
-#: grids fall back to scipy.
-_MAX_EXACT_CELLS = 4000
+#: Largest grid diagonal (cells) for the rounding: a float32 distance d carries a relative error of a few
+#: 2^-24, so d^2 is off by about 2.4e-7 d^2, which stays under half a unit up to d ~ 1400 cells. Larger
+#: grids (whose distances could exceed that) fall back to scipy.
+_MAX_EXACT_DIAGONAL = 1000.0
 
 
 def exact_distance_cells(free: np.ndarray) -> np.ndarray:
@@ -24,7 +27,7 @@ def exact_distance_cells(free: np.ndarray) -> np.ndarray:
     free = np.asarray(free, dtype=bool)
     if free.ndim != 2:
         raise ValueError(f"free must be a 2D grid, got shape {free.shape}")
-    if free.all() or max(free.shape) > _MAX_EXACT_CELLS:
+    if free.all() or math.hypot(*free.shape) > _MAX_EXACT_DIAGONAL:
         return ndimage.distance_transform_edt(free)
     d = cv2.distanceTransform(free.astype(np.uint8), cv2.DIST_L2, cv2.DIST_MASK_PRECISE)
     squared = np.square(d, dtype=np.float64)

@@ -19,6 +19,7 @@ import numpy as np
 from stack.core import CameraFrame, CameraIntrinsics, Pose3D, SemanticClass
 from stack.sim.coarse import UNKNOWN, fill, spread
 from stack.sim.config import CameraConfig, GrassConfig
+from stack.sim.grass import BOX_EDGES
 from stack.sim.scene import Scene
 from stack.sim.shading import shade
 
@@ -52,8 +53,6 @@ def pixel_directions(cfg: CameraConfig) -> tuple[np.ndarray, np.ndarray]:
 
 TEXTURE_CELL = 0.18  # metres per texture cell
 NEAR = 1e-3  # metres: grass boxes are clipped at this optical-frame depth before projection
-#: Corner pairs of a box's 12 edges, corners ordered as ``GrassVolumes.corners`` (index 4 sx + 2 sy + sz).
-BOX_EDGES = np.array([(a, a | bit) for bit in (1, 2, 4) for a in range(8) if not a & bit])
 
 
 def front_part(corners: np.ndarray, near: float) -> np.ndarray:

@@ -16,6 +16,10 @@ import numpy as np
 from stack.sim.shading import AVAILABLE, numba
 from stack.worlds import GrassPatch
 
+#: Corner pairs of a box's 12 edges, corners ordered as :meth:`GrassVolumes.corners` (index 4 sx + 2 sy
+#: + sz).
+BOX_EDGES = np.array([(a, a | bit) for bit in (1, 2, 4) for a in range(8) if not a & bit])
+
 
 @dataclass(frozen=True)
 class GrassVolumes:
@@ -56,12 +60,18 @@ class GrassVolumes:
             sin=np.asarray(sin, dtype=float),
         )
 
+    def to_box(self, g: int, v: np.ndarray, *, point: bool = True) -> np.ndarray:
+        """Odom vectors ``v`` (..., 3) in box ``g``'s axes: points relative to its centre (``point``) or
+        directions (rotation only)."""
+        c, s = self.cos[g], self.sin[g]
+        rel = v - self.centre[g] if point else v
+        x, y = rel[..., 0], rel[..., 1]
+        return np.stack([c * x + s * y, -s * x + c * y, rel[..., 2]], -1)
+
     def slab(self, g: int, origins: np.ndarray, dirs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Entry and exit ray parameters (N,) of box ``g`` (entry > exit when the ray misses it)."""
-        c, s = self.cos[g], self.sin[g]
-        rel = origins - self.centre[g]
-        o = np.stack([c * rel[..., 0] + s * rel[..., 1], -s * rel[..., 0] + c * rel[..., 1], rel[..., 2]], -1)
-        d = np.stack([c * dirs[:, 0] + s * dirs[:, 1], -s * dirs[:, 0] + c * dirs[:, 1], dirs[:, 2]], -1)
+        o = self.to_box(g, origins)
+        d = self.to_box(g, dirs, point=False)
         with np.errstate(divide="ignore", invalid="ignore"):
             inv = 1.0 / d
             t1 = (-self.half[g] - o) * inv
@@ -70,6 +80,11 @@ class GrassVolumes:
         t_out = np.nanmin(np.fmax(t1, t2), axis=1)
         return t_in, t_out
 
+    def distance_to(self, g: int, point: np.ndarray) -> float:
+        """Euclidean distance from ``point`` (3,) odom to box ``g`` (0 inside it)."""
+        local = self.to_box(g, np.asarray(point, dtype=float))
+        return float(np.linalg.norm(np.maximum(np.abs(local) - self.half[g], 0.0)))
+
     def corners(self, g: int) -> np.ndarray:
         """The 8 corners (8, 3) of box ``g`` in odom."""
         sx, sy, sz = np.meshgrid([-1.0, 1.0], [-1.0, 1.0], [-1.0, 1.0], indexing="ij")
@@ -77,13 +92,6 @@ class GrassVolumes:
         c, s = self.cos[g], self.sin[g]
         R = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
         return local @ R.T + self.centre[g]
-
-    def distance_to(self, g: int, point: np.ndarray) -> float:
-        """Euclidean distance from ``point`` (3,) odom to box ``g`` (0 inside it)."""
-        c, s = self.cos[g], self.sin[g]
-        rel = np.asarray(point, dtype=float) - self.centre[g]
-        local = np.array([c * rel[0] + s * rel[1], -s * rel[0] + c * rel[1], rel[2]])
-        return float(np.linalg.norm(np.maximum(np.abs(local) - self.half[g], 0.0)))
 
     def bounding_radius(self) -> np.ndarray:
         """Radius (G,) of each box's bounding sphere around its centre."""
@@ -132,10 +140,11 @@ def grass_returns(
     if volumes.count == 0 or rate <= 0.0 or n == 0:
         return dist, index
     shared = np.ndim(origins) == 1
+    origin = np.asarray(origins, dtype=float) if shared else None
     if candidates is not None:
         cand = candidates
     elif shared:
-        cand = volumes.candidates(np.asarray(origins, dtype=float), dirs)
+        cand = volumes.candidates(origin, dirs)
     else:
         cand = [np.arange(n)] * volumes.count
     for g in range(volumes.count):
@@ -143,10 +152,9 @@ def grass_returns(
         if len(rays) == 0:
             continue
         if shared and AVAILABLE:
-            origin = np.asarray(origins, dtype=float)
             rays, t_in, t_out = _crossings_shared(volumes, g, origin, (dirs, limit, rays))
         else:
-            o = np.asarray(origins, dtype=float) if shared else origins[rays]
+            o = origin if shared else origins[rays]
             t_in, t_out = volumes.slab(g, o, dirs[rays].astype(float))
             t_in = np.maximum(t_in, 0.0)
             t_out = np.minimum(t_out, limit[rays])
@@ -168,8 +176,7 @@ def _crossings_shared(
     the same float64 operations in the same order (identical results)."""
     dirs, limit, rays = rays_in
     c, s = volumes.cos[g], volumes.sin[g]
-    rel = origin - volumes.centre[g]
-    o = np.array([c * rel[0] + s * rel[1], -s * rel[0] + c * rel[1], rel[2]])
+    o = volumes.to_box(g, origin)
     out_rays = np.empty(len(rays), dtype=np.int64)
     t_in = np.empty(len(rays))
     t_out = np.empty(len(rays))

@@ -57,11 +57,6 @@ class ObstacleField:
         return self.query(xy)[0]
 
 
-def _edt(free: np.ndarray) -> np.ndarray:
-    """Exact Euclidean distance (cells) of each cell to the nearest ``False`` cell (deterministic)."""
-    return exact_distance_cells(free)
-
-
 def build_obstacle_field(
     costmap: Costmap,
     robot_xy: tuple[float, float],
@@ -93,8 +88,8 @@ def build_obstacle_field(
     if not mask.any():
         sdf = np.full(mask.shape, _FAR)
         return ObstacleField(sdf, origin, res, np.zeros((0, 2)), np.zeros((0, 2)), np.zeros(0))
-    out = _edt(~mask) * res - 0.5 * res
-    inn = _edt(mask) * res - 0.5 * res
+    out = exact_distance_cells(~mask) * res - 0.5 * res
+    inn = exact_distance_cells(mask) * res - 0.5 * res
     sdf = np.where(mask, -inn, out)
     labels, m = ndimage.label(mask, structure=np.ones((3, 3)))
     ii, jj = np.nonzero(labels)
