@@ -19,8 +19,8 @@ from dataclasses import dataclass
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
-from scipy import ndimage
 
+from stack.core.distance import exact_distance_cells
 from stack.core.messages import INSCRIBED, LETHAL, UNKNOWN, Costmap
 from stack.planning.grid_search import reduced_cost_astar
 from stack.planning.hysteresis import path_cost, path_valid, prefer_current, prune_path
@@ -464,7 +464,7 @@ def with_clearance(
     out = cost.copy()
     if not lethal.any():
         return out
-    near = ndimage.distance_transform_edt(~lethal) * costmap.resolution < clearance
+    near = exact_distance_cells(~lethal) * costmap.resolution < clearance
     if keep:
         ny, nx = costmap.data.shape
         centres = costmap.cell_to_world(np.array([[0, 0]]))[0]

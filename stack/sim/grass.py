@@ -152,7 +152,7 @@ def grass_returns(
         if len(rays) == 0:
             continue
         if shared and AVAILABLE:
-            rays, t_in, t_out = _crossings_shared(volumes, g, origin, (dirs, limit, rays))
+            rays, t_in, t_out = _crossings_shared(volumes, g, origin, dirs=dirs, limit=limit, rays=rays)
         else:
             o = origin if shared else origins[rays]
             t_in, t_out = volumes.slab(g, o, dirs[rays].astype(float))
@@ -168,13 +168,18 @@ def grass_returns(
 
 
 def _crossings_shared(
-    volumes: GrassVolumes, g: int, origin: np.ndarray, rays_in: tuple[np.ndarray, np.ndarray, np.ndarray]
+    volumes: GrassVolumes,
+    g: int,
+    origin: np.ndarray,
+    *,
+    dirs: np.ndarray,
+    limit: np.ndarray,
+    rays: np.ndarray,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Of ``rays_in`` = (dirs (N, 3), limit (N,), rays (M,) indices), the rays (from one ``origin``) that
-    cross box ``g`` before their ``limit``, with their entry
-    (clamped at 0) and exit parameters: :meth:`GrassVolumes.slab` and the crossing test in one compiled pass,
-    the same float64 operations in the same order (identical results)."""
-    dirs, limit, rays = rays_in
+    """Of the ``rays`` (M,) (indices into ``dirs`` (N, 3) and ``limit`` (N,), all from one ``origin``), those
+    that cross box ``g`` before their ``limit``, with their entry (clamped at 0) and exit parameters:
+    :meth:`GrassVolumes.slab` and the crossing test in one compiled pass, the same float64 operations in the
+    same order (identical results)."""
     c, s = volumes.cos[g], volumes.sin[g]
     o = volumes.to_box(g, origin)
     out_rays = np.empty(len(rays), dtype=np.int64)

@@ -133,7 +133,7 @@ def test_compiled_crossings_equal_the_numpy_slab_bit_for_bit() -> None:
             t_in, t_out = volumes.slab(g, origin, dirs.astype(float))
             t_in, t_out = np.maximum(t_in, 0.0), np.minimum(t_out, limit)
             crossing = t_in < t_out
-            got = grass_module._crossings_shared(volumes, g, origin, (dirs, limit, rays))
+            got = grass_module._crossings_shared(volumes, g, origin, dirs=dirs, limit=limit, rays=rays)
             np.testing.assert_array_equal(got[0], rays[crossing])
             assert got[1].tobytes() == t_in[crossing].tobytes()
             assert got[2].tobytes() == t_out[crossing].tobytes()
