@@ -23,7 +23,7 @@ from pydantic import BaseModel, ConfigDict, Field
 from stack.core.distance import exact_distance_cells
 from stack.core.messages import INSCRIBED, LETHAL, UNKNOWN, Costmap
 from stack.planning.grid_search import reduced_cost_astar
-from stack.planning.hysteresis import path_cost, path_valid, prefer_current, prune_path
+from stack.planning.hysteresis import path_cost, path_passable, path_valid, prefer_current, prune_path
 from stack.planning.smoothing import smooth_path
 
 log = logging.getLogger(__name__)
@@ -294,10 +294,10 @@ class AStarPlanner:
         ``kept`` True) while it stays valid and the fresh plan is not cheaper by the margin
         (:mod:`stack.planning.hysteresis`). Pass None on a new goal, a blocked path or after a recovery.
         """
-        fresh = self._plan_fresh(costmap, start_xy, goal_xy)
+        fresh, strict = self._plan_fresh(costmap, start_xy, goal_xy)
         if current is None or self.config.switch_margin <= 0.0 or len(current) < 2:
             return fresh
-        return self._hysteresis(costmap, start_xy, goal_xy, np.asarray(current, dtype=float), fresh)
+        return self._hysteresis(costmap, start_xy, goal_xy, np.asarray(current, dtype=float), fresh, strict)
 
     def _hysteresis(
         self,
@@ -306,13 +306,22 @@ class AStarPlanner:
         goal_xy: tuple[float, float],
         current: np.ndarray,
         fresh: GlobalPlan | None,
+        strict: np.ndarray | None = None,
     ) -> GlobalPlan | None:
-        """``fresh``, or the pruned ``current`` path when the route hysteresis keeps it."""
+        """``fresh``, or the pruned ``current`` path when the route hysteresis keeps it. ``strict``: the
+        clearance-restricted step costs when ``fresh`` was planned on them; the current path is then kept
+        only if it meets the same clearance (a path planned while a passage was still unknown is dropped
+        once the passage is mapped narrower than ``min_clearance``)."""
         cfg = self.config
         rest, deviation = prune_path(current, start_xy)
         if deviation > cfg.keep_max_deviation or len(rest) < 2:
             return fresh
         if not path_valid(costmap, rest, start_xy, escape_radius=cfg.start_escape_radius):
+            return fresh
+        if strict is not None and not path_passable(
+            strict, costmap, rest, start_xy, escape_radius=cfg.start_escape_radius
+        ):
+            log.debug("A*: the current path lost its %.2f m clearance, taking the fresh plan", cfg.min_clearance)
             return fresh
         cost = step_costs(costmap, cfg)
         cur_cost = path_cost(cost, costmap, rest, goal_xy, neutral=cfg.neutral_cost)
@@ -339,8 +348,9 @@ class AStarPlanner:
 
     def _plan_fresh(
         self, costmap: Costmap, start_xy: tuple[float, float], goal_xy: tuple[float, float]
-    ) -> GlobalPlan | None:
-        """One A* plan (the clearance-restricted costmap first, then the plain one)."""
+    ) -> tuple[GlobalPlan | None, np.ndarray | None]:
+        """One A* plan (the clearance-restricted costmap first, then the plain one), and the
+        clearance-restricted step costs when the plan was found on them (else None)."""
         cfg = self.config
         plain = step_costs(costmap, cfg)
         if cfg.min_clearance > 0.0:
@@ -351,9 +361,9 @@ class AStarPlanner:
             strict = with_clearance(plain, costmap, cfg.min_clearance, keep=keep)
             out = self._plan_on(strict, costmap, start_xy, goal_xy)
             if out is not None:
-                return out
+                return out, strict
             log.info("A*: no path with %.2f m clearance, planning on the plain costmap", cfg.min_clearance)
-        return self._plan_on(plain, costmap, start_xy, goal_xy)
+        return self._plan_on(plain, costmap, start_xy, goal_xy), None
 
     def _plan_on(
         self,

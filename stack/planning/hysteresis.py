@@ -3,7 +3,8 @@
 Replanning at 1-5 Hz on a costmap that changes a little every cycle lets A* alternate between two routes of
 nearly the same cost around an obstacle group; each switch turns the local planner around and the robot
 oscillates in front of the group. The rule here: keep the current path while it is still valid (no
-inscribed / lethal cell ahead of the robot on the newest costmap, the robot still near it) unless the fresh
+inscribed / lethal cell ahead of the robot on the newest costmap, the robot still near it, and, when the fresh
+plan met the planner's ``min_clearance``, the same clearance along it) unless the fresh
 plan is cheaper by a fraction ``switch_margin`` of the current path's remaining cost. Both costs are the same
 line integral of A*'s step costs on the newest costmap (plus a straight neutral-cost leg from the path's end
 to the goal), so a path's cost follows the map as it changes.
@@ -50,6 +51,18 @@ def _samples(path: np.ndarray, step: float) -> tuple[np.ndarray, np.ndarray]:
     return np.concatenate(pts), np.concatenate(lens)
 
 
+def _cells_ahead(
+    costmap: Costmap, path: np.ndarray, robot_xy: tuple[float, float], escape_radius: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """The in-map cells (i, j arrays) under ``path`` (sampled every half cell), ignoring samples within
+    ``escape_radius`` (m) of the robot."""
+    pts, _ = _samples(path, 0.5 * costmap.resolution)
+    pts = pts[np.hypot(pts[:, 0] - robot_xy[0], pts[:, 1] - robot_xy[1]) > escape_radius]
+    ij = costmap.world_to_cell(pts)
+    ok = costmap.in_bounds(ij)
+    return ij[ok, 0], ij[ok, 1]
+
+
 def path_valid(
     costmap: Costmap, path: np.ndarray, robot_xy: tuple[float, float], *, escape_radius: float = 0.0
 ) -> bool:
@@ -59,12 +72,27 @@ def path_valid(
     path = np.asarray(path, dtype=float)
     if len(path) < 2:
         return len(path) == 1
-    pts, _ = _samples(path, 0.5 * costmap.resolution)
-    pts = pts[np.hypot(pts[:, 0] - robot_xy[0], pts[:, 1] - robot_xy[1]) > escape_radius]
-    ij = costmap.world_to_cell(pts)
-    ok = costmap.in_bounds(ij)
-    vals = costmap.data[ij[ok, 0], ij[ok, 1]]
+    i, j = _cells_ahead(costmap, path, robot_xy, escape_radius)
+    vals = costmap.data[i, j]
     return not bool(np.any((vals >= INSCRIBED) & (vals != UNKNOWN)))
+
+
+def path_passable(
+    cost: np.ndarray,
+    costmap: Costmap,
+    path: np.ndarray,
+    robot_xy: tuple[float, float],
+    *,
+    escape_radius: float = 0.0,
+) -> bool:
+    """Whether ``path`` (N, 2) crosses only cells of finite step cost in ``cost`` (ny, nx, aligned with
+    ``costmap``; e.g. the clearance-restricted costs), sampled every half cell, out-of-map samples and
+    samples within ``escape_radius`` (m) of the robot ignored."""
+    path = np.asarray(path, dtype=float)
+    if len(path) < 2:
+        return len(path) == 1
+    i, j = _cells_ahead(costmap, path, robot_xy, escape_radius)
+    return bool(np.all(np.isfinite(cost[i, j])))
 
 
 def path_cost(

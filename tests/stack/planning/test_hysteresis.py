@@ -10,7 +10,7 @@ import pytest
 from stack.core import LETHAL, Costmap
 from stack.planning import AStarConfig, AStarPlanner
 from stack.planning.costmaps import inflated_costmap
-from stack.planning.hysteresis import path_cost, path_valid, prefer_current, prune_path
+from stack.planning.hysteresis import path_cost, path_passable, path_valid, prefer_current, prune_path
 
 RES, N, ORIGIN = 0.1, 200, (-10.0, -10.0)  # 20 x 20 m
 START, GOAL = (-7.0, 0.0), (7.0, 0.0)
@@ -77,6 +77,21 @@ def test_switches_when_the_current_route_is_blocked() -> None:
     assert not new.kept and _side(new.path) != first
 
 
+def test_switches_when_the_current_route_narrows_below_the_clearance() -> None:
+    """A passage mapped 2.5 m wide across the current route: no inscribed cell on the path (the hysteresis
+    alone would keep it), but narrower than twice ``min_clearance`` while the other route has it."""
+    planner = AStarPlanner(AStarConfig(switch_margin=0.15, min_clearance=1.5))
+    occ = _block()
+    plan = planner.plan(_noisy(occ, 0), START, GOAL)
+    first = _side(plan.path)
+    ys = ORIGIN[1] + (np.arange(N) + 0.5) * RES
+    occ[(ys > 4.5) if first == "N" else (ys < -4.5), 98:102] = True  # a wall 2.5 m off the block
+    cm = _noisy(occ, 1)
+    assert path_valid(cm, plan.path, START)
+    new = planner.plan(cm, START, GOAL, current=plan.path)
+    assert not new.kept and _side(new.path) != first
+
+
 def test_switches_when_the_other_route_is_much_cheaper_but_not_when_slightly() -> None:
     planner = AStarPlanner(AStarConfig(switch_margin=0.15))
     occ = _block()
@@ -113,5 +128,10 @@ def test_path_helpers() -> None:
     data[5:15, 60] = LETHAL
     assert not path_valid(cm, path, (0.0, 0.0))
     assert path_valid(cm, path, (6.0, 0.0), escape_radius=0.5)  # the lethal cell is within the escape disc
+    strict = np.full(data.shape, 50.0)
+    assert path_passable(strict, cm, path, (0.0, 0.0))
+    strict[10, 30] = np.inf  # an impassable cell on the path (x = 3 m)
+    assert not path_passable(strict, cm, path, (0.0, 0.0))
+    assert path_passable(strict, cm, path, (3.2, 0.0), escape_radius=0.5)
     assert prefer_current(100.0, 90.0, 0.15) and not prefer_current(100.0, 80.0, 0.15)
     assert prefer_current(100.0, None, 0.15)
