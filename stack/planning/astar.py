@@ -297,7 +297,9 @@ class AStarPlanner:
         fresh, strict = self._plan_fresh(costmap, start_xy, goal_xy)
         if current is None or self.config.switch_margin <= 0.0 or len(current) < 2:
             return fresh
-        return self._hysteresis(costmap, start_xy, goal_xy, np.asarray(current, dtype=float), fresh, strict)
+        return self._hysteresis(
+            costmap, start_xy, goal_xy, np.asarray(current, dtype=float), fresh, strict=strict
+        )
 
     def _hysteresis(
         self,
@@ -306,6 +308,7 @@ class AStarPlanner:
         goal_xy: tuple[float, float],
         current: np.ndarray,
         fresh: GlobalPlan | None,
+        *,
         strict: np.ndarray | None = None,
     ) -> GlobalPlan | None:
         """``fresh``, or the pruned ``current`` path when the route hysteresis keeps it. ``strict``: the
@@ -321,7 +324,9 @@ class AStarPlanner:
         if strict is not None and not path_passable(
             strict, costmap, rest, start_xy, escape_radius=cfg.start_escape_radius
         ):
-            log.debug("A*: the current path lost its %.2f m clearance, taking the fresh plan", cfg.min_clearance)
+            log.debug(
+                "A*: the current path lost its %.2f m clearance, taking the fresh plan", cfg.min_clearance
+            )
             return fresh
         cost = step_costs(costmap, cfg)
         cur_cost = path_cost(cost, costmap, rest, goal_xy, neutral=cfg.neutral_cost)
