@@ -56,6 +56,15 @@ PIPELINES = {
     "unmasked": MonoPerceptionConfig(edge_mask=False),
     "sobel": MonoPerceptionConfig(),
     "canny": MonoPerceptionConfig(edge_detector="canny"),
+    "unmasked_affine": MonoPerceptionConfig(edge_mask=False, local_gain=False),
+    "sobel_affine": MonoPerceptionConfig(local_gain=False),
+}
+#: (masked, unmasked) pipeline pairs compared in the report: the two detectors, and the Sobel mask without
+#: the local gain field (one affine fit per frame, the paper's rescaling).
+PAIRS = {
+    "sobel": ("sobel", "unmasked"),
+    "canny": ("canny", "unmasked"),
+    "affine": ("sobel_affine", "unmasked_affine"),
 }
 
 
@@ -146,12 +155,15 @@ class _Counterfactual:
         sharp: np.ndarray,
         grass_zone: np.ndarray,
         frame: CameraFrame,
+        *,
+        gain: np.ndarray | None = None,
     ) -> dict:
-        """Phantom / obstacle point counts of one cloud, phantoms split by cause."""
+        """Phantom / obstacle point counts of one cloud, phantoms split by cause (``gain``: the pipeline's
+        local gain field, applied to the twin too)."""
         if depth is None:
             return dict.fromkeys(("phantom", "obstacle", *CAUSES), 0)
         st = self._status(depth, frame)
-        twin = disparity_to_depth(sharp, info["scale"], info["shift"], max_depth=MAX_DEPTH)
+        twin = disparity_to_depth(sharp, info["scale"], info["shift"], max_depth=MAX_DEPTH, gain=gain)
         st_sharp = self._status(np.where(np.isfinite(depth), twin, np.inf), frame)
         ph = st == 1
         blur = ph & (st_sharp != 1)
@@ -240,7 +252,8 @@ def evaluate_world(world_name: str, segments: int, frames: int, seed: int, calib
             a, n, n_gt = _depth_absrel(depth, f.depth, MAX_DEPTH)
             row[f"{name}_absrel"] = a
             row[f"{name}_coverage"] = n / max(n_gt, 1)
-            for k, v in cf.counts(depth, info, disp_sharp, zone, f).items():
+            gain = None if pipe.last_gain is None else pipe.last_gain.full()
+            for k, v in cf.counts(depth, info, disp_sharp, zone, f, gain=gain).items():
                 row[f"{name}_{k}"] = v
         rows.append(row)
     return {
@@ -399,27 +412,27 @@ def _summary(rows: list[dict]) -> dict:
         return int(sum(r[key] for r in rows))
 
     detectors = {}
-    for name in ("sobel", "canny"):
+    for name, (msk, unm) in PAIRS.items():
         causes = {
             c: {
-                "unmasked": total(f"unmasked_{c}"),
-                "masked": total(f"{name}_{c}"),
-                "removed_frac": _frac_removed(total(f"{name}_{c}"), total(f"unmasked_{c}")),
+                "unmasked": total(f"{unm}_{c}"),
+                "masked": total(f"{msk}_{c}"),
+                "removed_frac": _frac_removed(total(f"{msk}_{c}"), total(f"{unm}_{c}")),
             }
             for c in CAUSES
         }
         blur_u = causes["border_blur"]["unmasked"] + causes["grass_blur"]["unmasked"]
         blur_m = causes["border_blur"]["masked"] + causes["grass_blur"]["masked"]
-        ob_u, ob_m = total("unmasked_obstacle"), total(f"{name}_obstacle")
+        ob_u, ob_m = total(f"{unm}_obstacle"), total(f"{msk}_obstacle")
         detectors[name] = {
-            "phantom_points": {"unmasked": total("unmasked_phantom"), "masked": total(f"{name}_phantom")},
+            "phantom_points": {"unmasked": total(f"{unm}_phantom"), "masked": total(f"{msk}_phantom")},
             "obstacle_points": {"unmasked": ob_u, "masked": ob_m},
-            "phantom_removed_frac": _frac_removed(total(f"{name}_phantom"), total("unmasked_phantom")),
+            "phantom_removed_frac": _frac_removed(total(f"{msk}_phantom"), total(f"{unm}_phantom")),
             "obstacle_kept_frac": ob_m / ob_u if ob_u else float("nan"),
             "blur_phantom_removed_frac": _frac_removed(blur_m, blur_u),
             "phantom_causes": causes,
-            "absrel": mean(f"{name}_absrel"),
-            "coverage": mean(f"{name}_coverage"),
+            "absrel": mean(f"{msk}_absrel"),
+            "coverage": mean(f"{msk}_coverage"),
         }
     sob = detectors["sobel"]
     return {

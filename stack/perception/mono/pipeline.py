@@ -12,6 +12,7 @@ from stack.core import CameraFrame, PointCloud, SparseDepthPoints
 from stack.perception.mono.backproject import backproject
 from stack.perception.mono.depth_model import DepthModel, predict_frame
 from stack.perception.mono.edges import edge_mask
+from stack.perception.mono.local_gain import GainField, fit_gain_field
 from stack.perception.mono.rescale import AffineFit, disparity_to_depth, fit_scale_shift, sample_bilinear
 from stack.perception.mono.smoothing import ScaleShiftEMA
 
@@ -54,6 +55,20 @@ class MonoPerceptionConfig(BaseModel):
         "many blur phantoms as the paper's symmetric 5 px and keeps ~2 % more obstacle points "
         "(perf perception); 0 with edge_dilation_px 5 is the paper's mask",
     )
+    local_gain: bool = Field(
+        True,
+        description="correct the smooth error left by the affine fit with a local gain field regressed from "
+        "the sparse points' residuals (beyond the paper; stack.perception.mono.local_gain)",
+    )
+    local_gain_sigma: float = Field(
+        0.1, gt=0.0, le=1.0, description="gain field kernel sigma, as a fraction of the image width"
+    )
+    local_gain_prior: float = Field(
+        2.0, ge=0.0, le=1000.0, description="gain field prior weight (in points) pulling it to no correction"
+    )
+    local_gain_max_log: float = Field(
+        0.5, gt=0.0, le=3.0, description="residuals |log(ref / fit)| beyond this are not used in the field"
+    )
     smoothing: bool = Field(True, description="EMA on (scale, shift) across frames")
     smoothing_alpha: float = Field(
         0.8, ge=0.0, lt=1.0, description="EMA weight of the PREVIOUS value: new = a*prev + (1-a)*fit"
@@ -79,6 +94,9 @@ class MonoPerception:
         #: metric depth (H, W) of the last processed frame (inf = no point), for viewers and evaluation
         self.last_depth: np.ndarray | None = None
         self._rng = np.random.default_rng(0)
+        #: the last frame's local gain field (None: off, or no residuals)
+        self.last_gain: GainField | None = None
+        self._points: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
 
     def reset(self) -> None:
         """Forget the fit history (mode toggled, SLAM re-initialised)."""
@@ -93,6 +111,7 @@ class MonoPerception:
             self._smoothing_was = cfg.smoothing
         self.ema.alpha = cfg.smoothing_alpha
         info: dict = {"n_sparse": 0, "n_points": 0, "n_inliers": 0, "fit_kept_previous": False}
+        self._points = None
         fit: AffineFit | None = None
         if sparse is not None and len(sparse.depth):
             uv = np.asarray(sparse.uv, dtype=np.float64).reshape(-1, 2)
@@ -109,6 +128,7 @@ class MonoPerception:
                 info["n_on_edges"] = int(on_edge.sum())
                 ok &= ~on_edge
             info["n_points"] = int(ok.sum())
+            self._points = (uv[ok], disp[ok], d[ok])
             if ok.sum() >= cfg.min_points:
                 fit = fit_scale_shift(
                     disp[ok],
@@ -130,6 +150,24 @@ class MonoPerception:
         info.update(n_inliers=fit.n_inliers, raw_scale=fit.scale, raw_shift=fit.shift)
         self.last = self.ema.update(fit.scale, fit.shift) if cfg.smoothing else (fit.scale, fit.shift)
         return info
+
+    def _gain(self, shape: tuple[int, int], scale: float, shift: float) -> GainField | None:
+        """The local gain field of this frame's fit points' residuals against (scale, shift)."""
+        if self._points is None:
+            return None
+        cfg = self.config
+        uv, disp, d = self._points
+        pred = scale * disp + shift
+        with np.errstate(divide="ignore", invalid="ignore"):
+            resid = np.where(pred > 0, np.log((1.0 / d) / pred), np.nan)
+        return fit_gain_field(
+            uv,
+            resid,
+            shape,
+            sigma_px=cfg.local_gain_sigma * shape[1],
+            prior_weight=cfg.local_gain_prior,
+            max_abs_log=cfg.local_gain_max_log,
+        )
 
     def depth(self, frame: CameraFrame, sparse: SparseDepthPoints | None) -> tuple[np.ndarray | None, dict]:
         """Metric depth (H, W) float32 (inf = no depth; edge pixels removed when masking) and info."""
@@ -156,7 +194,15 @@ class MonoPerception:
             return None, info
         scale, shift = self.last
         info.update(scale=scale, shift=shift)
-        depth = disparity_to_depth(np.where(bad, np.nan, disparity), scale, shift, max_depth=cfg.max_depth)
+        self.last_gain = self._gain(disparity.shape, scale, shift) if cfg.local_gain else None
+        gain = None
+        if self.last_gain is not None:
+            gain = self.last_gain.full()
+            info["gain_points"] = self.last_gain.n_points
+            info["gain_abs_log_max"] = float(np.abs(self.last_gain.log_gain).max())
+        depth = disparity_to_depth(
+            np.where(bad, np.nan, disparity), scale, shift, max_depth=cfg.max_depth, gain=gain
+        )
         if edges is not None:
             depth[edges] = np.inf
         return depth, info

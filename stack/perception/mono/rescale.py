@@ -107,10 +107,15 @@ def fit_scale_shift(
     return AffineFit(scale=scale, shift=shift, n_points=n, n_inliers=int(mask.sum()))
 
 
-def disparity_to_depth(disparity: np.ndarray, scale: float, shift: float, *, max_depth: float) -> np.ndarray:
-    """Metric z-depth (H, W) float32 from ``1 / (scale * disparity + shift)``; inf where beyond ``max_depth``
-    or where the rescaled inverse depth is not positive (sky, invalid)."""
+def disparity_to_depth(
+    disparity: np.ndarray, scale: float, shift: float, *, max_depth: float, gain: np.ndarray | None = None
+) -> np.ndarray:
+    """Metric z-depth (H, W) float32 from ``1 / (gain * (scale * disparity + shift))`` (``gain``: an
+    optional (H, W) local correction of the inverse depth, :mod:`stack.perception.mono.local_gain`); inf where
+    beyond ``max_depth`` or where the rescaled inverse depth is not positive (sky, invalid)."""
     inv = scale * disparity.astype(np.float32) + np.float32(shift)
+    if gain is not None:
+        inv = inv * gain
     with np.errstate(divide="ignore", invalid="ignore"):
         depth = np.where(inv > 1.0 / max_depth, 1.0 / inv, np.inf)
     return depth.astype(np.float32, copy=False)
