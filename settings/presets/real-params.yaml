@@ -33,7 +33,8 @@ planning:
     # so A* avoids passages TEB's clearance cannot pass; falls back to the plain costmap when none exists.
     min_clearance: 1.1
     # Route hysteresis (not in the paper; 0 = the paper; Nav2 / move_base practice): a periodic replan keeps the
-    # current path while it stays collision-free and the robot near it unless the fresh plan is 15 % cheaper, so
+    # current path while it stays collision-free (and keeps min_clearance, when the fresh plan has it) and the
+    # robot near it unless the fresh plan is 15 % cheaper, so
     # A* does not alternate between two near-equal routes around an obstacle group (a new goal, a blocked path
     # or a recovery always replan from scratch).
     switch_margin: 0.15

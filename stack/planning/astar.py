@@ -94,9 +94,10 @@ class AStarConfig(BaseModel):
         le=0.9,
         description="route hysteresis (not in the paper; Nav2 / move_base practice): a replan keeps the "
         "current path while it stays valid (no inscribed / lethal cell ahead on the newest costmap, the "
-        "robot within keep_max_deviation of it) unless the fresh plan costs this fraction less than the "
-        "current path's remaining cost (0.15: 15 % cheaper). A new goal, a blocked path or a recovery "
-        "always take the fresh plan. 0: off (the paper: every replan replaces the path)",
+        "robot within keep_max_deviation of it, min_clearance along it whenever the fresh plan has it) "
+        "unless the fresh plan costs this fraction less than the current path's remaining cost (0.15: "
+        "15 % cheaper). A new goal, a blocked path or a recovery always take the fresh plan. 0: off (the "
+        "paper: every replan replaces the path)",
     )
     keep_max_deviation: float = Field(
         1.5,

@@ -14,6 +14,7 @@ from stack.perception.mono.depth_anything import (
 )
 from stack.perception.mono.depth_model import DepthModel, predict_frame
 from stack.perception.mono.edges import edge_mask
+from stack.perception.mono.local_gain import GainField, fit_gain_field
 from stack.perception.mono.metrics import (
     absrel_delta1,
     aligned_depth,
@@ -36,6 +37,7 @@ __all__ = [
     "DepthAnythingV2",
     "DepthModel",
     "DepthModelNotFoundError",
+    "GainField",
     "MonoPerception",
     "MonoPerceptionConfig",
     "ScaleShiftEMA",
@@ -51,6 +53,7 @@ __all__ = [
     "edge_mask",
     "export_onnx",
     "external_points",
+    "fit_gain_field",
     "fit_scale_shift",
     "network_input_size",
     "oracle_affine",

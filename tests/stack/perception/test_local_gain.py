@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from stack.perception import MonoPerception, MonoPerceptionConfig
-from stack.perception.mono.local_gain import fit_gain_field
+from stack.perception.mono import fit_gain_field
 
 H, W = 360, 640
 
