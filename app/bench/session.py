@@ -100,8 +100,10 @@ def write_outputs(
     figures: bool = True,
     command: str = "",
     notes: list[str] | None = None,
+    commit: str | None = None,
 ) -> dict:
-    """``summary.json``, ``report.md`` and the PNGs of ``results`` under ``out``; returns the summary."""
+    """``summary.json``, ``report.md`` and the PNGs of ``results`` under ``out``; returns the summary.
+    ``commit``: the commit the runs were made at (default: the checkout's current one)."""
     specs = [EpisodeSpec(r.config, r.world, r.goal, r.run, r.seed) for r in results]  # type: ignore[arg-type]
     refs = references(specs)
     summary = summarize(results)
@@ -120,7 +122,7 @@ def write_outputs(
         names = [p.name for p in save_run_figures(results, worlds, refs, out)]
     header = [
         f"Command: `{command or 'offroad-nav bench'}`  ",
-        f"Commit {_git_commit()}; {len(results)} runs (up to {runs} per cell, base seed {seed}); "
+        f"Commit {commit or _git_commit()}; {len(results)} runs (up to {runs} per cell, base seed {seed}); "
         f"{jobs} job(s); wall time {wall_s / 60:.1f} min. Runs use the stepped runner (simulated "
         "time; stage rates and latencies from the paper's Jetson figures), so the numbers do not depend on "
         "this machine's speed.",
@@ -150,7 +152,16 @@ def report_from(out: Path, *, figures: bool = True) -> dict:
         wall_s=0.0,
         figures=figures,
         command=f"offroad-nav bench --report-only {out}  (from {src.name})",
+        commit=_meta_commit(out),
     )
+
+
+def _meta_commit(out: Path) -> str | None:
+    """The commit recorded in ``out/run_meta.json`` when the runs started (None without one)."""
+    meta = out / "run_meta.json"
+    if not meta.exists():
+        return None
+    return json.loads(meta.read_text()).get("commit")
 
 
 def run_benchmark(opts: BenchOptions, *, command: str = "") -> dict:
@@ -204,4 +215,5 @@ def run_benchmark(opts: BenchOptions, *, command: str = "") -> dict:
         figures=opts.figures,
         command=command,
         notes=notes,
+        commit=commit,
     )

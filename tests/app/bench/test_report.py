@@ -125,3 +125,16 @@ def test_progress_bar_eta_counts_only_fresh_items_in_the_rate(monkeypatch):
     first, second = buf.getvalue().splitlines()
     assert "8/10" in first and "ETA ?" in first
     assert "9/10" in second and "ETA 1m00s" in second  # 60 s per fresh run, one left (not 60/9 s)
+
+
+def test_a_rebuilt_report_names_the_commit_the_runs_were_made_at(tmp_path):
+    """The report's commit is the one in run_meta.json (written when the runs started), not the checkout's
+    at the time the report is written."""
+    from app.bench.reuse import write_meta
+    from app.bench.session import report_from
+    from stack.bench import Protocol
+
+    (tmp_path / "runs.jsonl").write_text(_rec(run=0).to_json() + "\n")
+    write_meta(tmp_path, commit="abc1234", dirty=False, protocol=Protocol())
+    report_from(tmp_path, figures=False)
+    assert "Commit abc1234;" in (tmp_path / "report.md").read_text()
