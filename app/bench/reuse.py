@@ -32,6 +32,12 @@ def write_meta(out: Path, *, commit: str, dirty: bool, protocol: Protocol) -> No
     (out / META_FILE).write_text(json.dumps(meta, indent=1, sort_keys=True) + "\n")
 
 
+def read_meta(out: Path) -> dict | None:
+    """The record :func:`write_meta` left in ``out`` (None when there is none)."""
+    path = Path(out) / META_FILE
+    return json.loads(path.read_text()) if path.exists() else None
+
+
 def _variant(config: str, world: str, edge_mask: bool | None, smoothing: bool | None) -> tuple:
     """(edge mask, smoothing) as the run used them: ``None`` resolved to the preset's value (mono only)."""
     if not config.startswith("mono"):
@@ -56,10 +62,9 @@ def load_reusable(dirs: Sequence[Path], *, commit: str, protocol: Protocol) -> d
     pool: dict[RunKey, EpisodeResult] = {}
     want = dataclasses.asdict(protocol)
     for d in dirs:
-        meta_path = Path(d) / META_FILE
-        if not meta_path.exists():
+        meta = read_meta(Path(d))
+        if meta is None:
             raise ValueError(f"--reuse {d}: no {META_FILE} there (not a benchmark folder, or an older one)")
-        meta = json.loads(meta_path.read_text())
         if meta.get("commit") != commit or commit == "unknown":
             raise ValueError(f"--reuse {d}: its runs come from commit {meta.get('commit')}, this is {commit}")
         if meta.get("protocol") != want:

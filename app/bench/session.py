@@ -12,7 +12,7 @@ from pathlib import Path
 from app.bench.execute import _world, references, run_specs
 from app.bench.progress import ProgressBar
 from app.bench.report import write_report
-from app.bench.reuse import load_reusable, split_reused, write_meta
+from app.bench.reuse import load_reusable, read_meta, split_reused, write_meta
 from stack.bench import (
     ABLATION_VARIANTS,
     CONFIG_NAMES,
@@ -152,16 +152,8 @@ def report_from(out: Path, *, figures: bool = True) -> dict:
         wall_s=0.0,
         figures=figures,
         command=f"offroad-nav bench --report-only {out}  (from {src.name})",
-        commit=_meta_commit(out),
+        commit=(read_meta(out) or {}).get("commit"),
     )
-
-
-def _meta_commit(out: Path) -> str | None:
-    """The commit recorded in ``out/run_meta.json`` when the runs started (None without one)."""
-    meta = out / "run_meta.json"
-    if not meta.exists():
-        return None
-    return json.loads(meta.read_text()).get("commit")
 
 
 def run_benchmark(opts: BenchOptions, *, command: str = "") -> dict:

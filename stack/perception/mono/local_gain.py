@@ -42,9 +42,8 @@ def _node_coords(n_nodes: int, size: int) -> np.ndarray:
     return (np.arange(n_nodes) + 0.5) * size / n_nodes - 0.5
 
 
-def _weights(a: np.ndarray, b: np.ndarray, sigma: float) -> np.ndarray:
-    """Gaussian kernel weights (len(a), len(b)) between pixel positions a (N, 2) and b (M, 2)."""
-    d2 = ((a[:, None, :] - b[None, :, :]) ** 2).sum(axis=2)
+def _gauss(d2: np.ndarray, sigma: float) -> np.ndarray:
+    """Gaussian kernel weights of squared pixel distances ``d2``."""
     return np.exp(-d2 / (2.0 * sigma * sigma))
 
 
@@ -68,7 +67,7 @@ def fit_gain_field(
     if len(r) == 0:
         return None
     if len(r) > 1:
-        w = _weights(uv, uv, sigma_px)
+        w = _gauss(((uv[:, None, :] - uv[None, :, :]) ** 2).sum(axis=2), sigma_px)
         np.fill_diagonal(w, 0.0)
         loo = (w @ r) / (prior_weight + w.sum(axis=1))
         keep = np.abs(r - loo) < outlier_log
@@ -79,7 +78,7 @@ def fit_gain_field(
     gh = max(2, round(h / node_px))
     gw = max(2, round(w_img / node_px))
     # the kernel is separable: weights (gh, N) along v times (gw, N) along u
-    wy = np.exp(-((_node_coords(gh, h)[:, None] - uv[None, :, 1]) ** 2) / (2.0 * sigma_px * sigma_px))
-    wx = np.exp(-((_node_coords(gw, w_img)[:, None] - uv[None, :, 0]) ** 2) / (2.0 * sigma_px * sigma_px))
+    wy = _gauss((_node_coords(gh, h)[:, None] - uv[None, :, 1]) ** 2, sigma_px)
+    wx = _gauss((_node_coords(gw, w_img)[:, None] - uv[None, :, 0]) ** 2, sigma_px)
     g = ((wy * r) @ wx.T) / (prior_weight + wy @ wx.T)
     return GainField(log_gain=g.astype(np.float32), shape=(h, w_img), n_points=len(r))
