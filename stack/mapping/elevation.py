@@ -164,6 +164,37 @@ class ElevationMap:
             f["obstacle_streak"][cells] = np.where(high, f["obstacle_streak"][cells] + 1, 0)
         return len(cells)
 
+    def clear_footprint(self, x: float, y: float, yaw: float, length: float, width: float) -> int:
+        """Set the obstacle height of every cell whose centre lies in the ``length`` x ``width`` rectangle
+        centred on (x, y) with heading ``yaw`` to 0 (known, no obstacle) and its obstacle streak to 0; the
+        ground height and observation layers are kept. Returns how many of those cells held an obstacle
+        (height > 0) before."""
+        res, n = self.resolution, self.n
+        c, s = math.cos(yaw), math.sin(yaw)
+        hx, hy = 0.5 * length, 0.5 * width
+        ex, ey = abs(c) * hx + abs(s) * hy, abs(s) * hx + abs(c) * hy  # half extents of the bounding box
+        kx0, ky0 = self._k0
+        jx = np.arange(math.floor((x - ex) / res), math.floor((x + ex) / res) + 1) - kx0
+        iy = np.arange(math.floor((y - ey) / res), math.floor((y + ey) / res) + 1) - ky0
+        jx, iy = jx[(jx >= 0) & (jx < n)], iy[(iy >= 0) & (iy < n)]
+        if len(jx) == 0 or len(iy) == 0:
+            return 0
+        cx = (jx + kx0 + 0.5) * res - x
+        cy = (iy + ky0 + 0.5) * res - y
+        along = c * cx[None, :] + s * cy[:, None]
+        across = -s * cx[None, :] + c * cy[:, None]
+        inside = (np.abs(along) <= hx) & (np.abs(across) <= hy)
+        if not inside.any():
+            return 0
+        r0, c0 = self.start_index
+        ii, jj = np.nonzero(inside)
+        rows, cols = (iy[ii] + r0) % n, (jx[jj] + c0) % n
+        h = self._layers["obstacle_height"]
+        held = int(np.count_nonzero(h[rows, cols] > 0.0))
+        h[rows, cols] = 0.0
+        self._layers["obstacle_streak"][rows, cols] = 0
+        return held
+
     def layer(self, name: LayerName) -> np.ndarray:
         """A copy of one layer unrolled to (ny, nx): row i = y index, column j = x index from ``origin``."""
         if name not in self._layers:

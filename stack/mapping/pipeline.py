@@ -143,6 +143,14 @@ class MappingPipeline:
             )
         emap, gmap, ccfg = self.map, self.global_map, self.costmap_cfg
         emap.move_to(robot_pose.x, robot_pose.y)
+        ecfg = self.elevation_cfg
+        camera = getattr(cloud, "source", "lidar") == "mono"
+        if ecfg.footprint_clearing == "all" or (ecfg.footprint_clearing == "camera" and camera):
+            held = emap.clear_footprint(
+                robot_pose.x, robot_pose.y, robot_pose.yaw, ecfg.footprint_length, ecfg.footprint_width
+            )
+            if held:
+                log.debug("footprint clearing: %d cells under the robot held an obstacle", held)
         pts = self._crop(np.asarray(cloud.points, dtype=np.float32).reshape(-1, 3))
 
         t0 = time.perf_counter()
@@ -156,7 +164,6 @@ class MappingPipeline:
             ground_mask = np.ones(len(pts), dtype=bool)
         t1 = time.perf_counter()
         low = min(ccfg.thresholds)
-        camera = getattr(cloud, "source", "lidar") == "mono"
         view = cloud.info.get("depth_view") if isinstance(cloud.info, dict) else None
         upd_pts, upd_above = pts, above
         if camera and view is not None and self.elevation_cfg.camera_drop_blind_points and len(pts):

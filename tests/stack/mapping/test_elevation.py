@@ -143,3 +143,30 @@ def test_cell_of_agrees_with_costmap_convention() -> None:
     np.testing.assert_array_equal(emap.cell_of(centres), ij)
     np.testing.assert_array_equal(cm.world_to_cell(centres), ij)
     assert emap.cell_of([[3.3, -7.1]])[0].tolist() == [emap.n // 2, emap.n // 2]
+
+
+@settings(max_examples=30, deadline=None)
+@given(st.floats(-3.0, 3.0), st.floats(-3.0, 3.0), st.floats(-math.pi, math.pi), st.sampled_from([0.15, 0.5]))
+def test_footprint_clearing_zeroes_exactly_the_cells_centred_under_the_footprint(
+    x: float, y: float, yaw: float, res: float
+) -> None:
+    emap = ElevationMap(ElevationMapConfig(length=12.0, resolution=res))
+    emap.move_to(0.7, -0.4)  # a window whose storage is rolled
+    g = np.arange(-5.5, 5.5, res / 2)
+    gx, gy = np.meshgrid(g, g)
+    xy = np.stack([gx.ravel(), gy.ravel()], axis=1)
+    emap.update(xy, np.full(len(xy), 0.8), np.zeros(len(xy)), 1.0, streak_height=0.3)
+    before = emap.layer("obstacle_height")
+    held = emap.clear_footprint(x, y, yaw, 1.9, 1.2)
+
+    ny, nx = emap.shape
+    ox, oy = emap.origin
+    cx, cy = np.meshgrid(ox + (np.arange(nx) + 0.5) * res, oy + (np.arange(ny) + 0.5) * res)
+    along = math.cos(yaw) * (cx - x) + math.sin(yaw) * (cy - y)
+    across = -math.sin(yaw) * (cx - x) + math.cos(yaw) * (cy - y)
+    under = (np.abs(along) <= 0.95) & (np.abs(across) <= 0.6)
+    after = emap.layer("obstacle_height")
+    assert under.sum() > 0 and held == int(np.count_nonzero(before[under] > 0))
+    assert (after[under] == 0.0).all() and (emap.layer("obstacle_streak")[under] == 0).all()
+    np.testing.assert_array_equal(after[~under], before[~under])
+    np.testing.assert_array_equal(emap.layer("ground_height"), np.where(np.isnan(before), np.nan, 0.0))

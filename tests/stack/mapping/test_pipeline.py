@@ -112,3 +112,38 @@ def test_with_the_real_cloth_simulation_filter() -> None:
     assert out.local.data[i, j] == LETHAL
     known = out.local.data != UNKNOWN
     assert np.count_nonzero(out.local.data[known] == LETHAL) <= 4
+
+
+def test_footprint_clearing_drops_a_stored_phantom_under_the_robot_not_a_fresh_obstacle() -> None:
+    """A stored obstacle the robot now stands on is cleared; one the current cloud sees there is kept.
+    'camera' (the default) clears under camera clouds only, 'all' under every cloud."""
+    pts = _scene((0.0, 0.0), (2.0, 0.0))
+    near = pts[np.hypot(pts[:, 0] - 2.0, pts[:, 1]) < 1.0]  # the box and the ground around it
+    far = pts[np.hypot(pts[:, 0] - 2.0, pts[:, 1]) > 2.5]  # a later cloud that does not see the spot
+    cases = (
+        ("all", "lidar", 0),
+        ("off", "lidar", LETHAL),
+        ("camera", "lidar", LETHAL),
+        ("camera", "mono", 0),
+    )
+    for mode, source, expected in cases:
+        pipe = MappingPipeline(
+            ElevationMapConfig(resolution=0.15, footprint_clearing=mode, camera_confirm_updates=1),
+            CostmapConfig(),
+            None,
+            ground_filter=FlatGround(),
+        )
+
+        def cloud(p: np.ndarray, t: float, source: str = source) -> PointCloud:
+            return PointCloud(t=t, frame="odom", points=p, source=source)
+
+        out = pipe.update(cloud(pts, 0.0), Pose3D())
+        ((i, j),) = out.local.world_to_cell([[2.0, 0.0]])
+        assert out.local.data[i, j] == LETHAL
+        out = pipe.update(cloud(far, 0.1), Pose3D(x=2.3, yaw=0.2))  # the box cell now lies under the robot
+        ((i, j),) = out.local.world_to_cell([[2.0, 0.0]])
+        assert out.local.data[i, j] == expected, (mode, source)
+        ((gi, gj),) = out.global_.world_to_cell([[2.0, 0.0]])
+        assert out.global_.data[gi, gj] == expected, (mode, source)
+        out = pipe.update(cloud(near, 0.2), Pose3D(x=2.3, yaw=0.2))  # the cloud sees it again: marked
+        assert out.local.data[i, j] == LETHAL
