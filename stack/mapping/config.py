@@ -52,12 +52,12 @@ class ElevationMapConfig(BaseModel):
     footprint_clearing: Literal["off", "camera", "all"] = Field(
         "camera",
         description="before each update of a camera cloud ('camera') or of every cloud ('all', Nav2's "
-        "footprint_clearing_enabled), cells whose centre lies under the robot's footprint at the cloud's "
-        "pose lose their stored obstacle (height 0, streak 0): the robot stands there without colliding, "
+        "footprint_clearing_enabled), cells that the robot's footprint overlaps at the cloud's pose lose "
+        "their stored obstacle (height 0, streak 0): the robot stands there without colliding, "
         "so the memory there is a perception error, typically a camera phantom that entered the blind zone "
         "where no view can clear it. The cloud's own points still mark the cell afterwards. 'camera' by "
-        "default: a LiDAR sees around the robot, and at coarse cells a cell whose centre the footprint "
-        "covers may hold a real obstacle just outside it",
+        "default: a LiDAR sees around the robot, and at coarse cells a cell the footprint overlaps may "
+        "hold a real obstacle just outside it",
     )
     footprint_length: float = Field(1.9, gt=0.0, le=20.0, description="robot footprint along x (m)")
     footprint_width: float = Field(1.2, gt=0.0, le=20.0, description="robot footprint along y (m)")

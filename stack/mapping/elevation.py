@@ -165,15 +165,17 @@ class ElevationMap:
         return len(cells)
 
     def clear_footprint(self, x: float, y: float, yaw: float, length: float, width: float) -> int:
-        """Set the obstacle height of every cell whose centre lies in the ``length`` x ``width`` rectangle
-        centred on (x, y) with heading ``yaw`` to 0 (known, no obstacle) and its obstacle streak to 0; the
-        ground height and observation layers are kept. Returns how many of those cells held an obstacle
-        (height > 0) before."""
+        """Set the obstacle height of every cell that overlaps the ``length`` x ``width`` rectangle centred
+        on (x, y) with heading ``yaw`` to 0 (known, no obstacle) and its obstacle streak to 0; the ground
+        height and observation layers are kept. Overlap is exact (separating axes), so these are the cells a
+        footprint collision check on this map can touch (Nav2 clears the cells its footprint polygon
+        rasterises to). Returns how many of those cells held an obstacle (height > 0) before."""
         res, n = self.resolution, self.n
         c, s = math.cos(yaw), math.sin(yaw)
         hx, hy = 0.5 * length, 0.5 * width
         ex, ey = abs(c) * hx + abs(s) * hy, abs(s) * hx + abs(c) * hy  # half extents of the bounding box
         kx0, ky0 = self._k0
+        # the cells the bounding box touches overlap the rectangle on the grid's axes ...
         jx = np.arange(math.floor((x - ex) / res), math.floor((x + ex) / res) + 1) - kx0
         iy = np.arange(math.floor((y - ey) / res), math.floor((y + ey) / res) + 1) - ky0
         jx, iy = jx[(jx >= 0) & (jx < n)], iy[(iy >= 0) & (iy < n)]
@@ -183,7 +185,9 @@ class ElevationMap:
         cy = (iy + ky0 + 0.5) * res - y
         along = c * cx[None, :] + s * cy[:, None]
         across = -s * cx[None, :] + c * cy[:, None]
-        inside = (np.abs(along) <= hx) & (np.abs(across) <= hy)
+        # ... and on the rectangle's axes when the cell's projection (half-width r) reaches it
+        r = 0.5 * res * (abs(c) + abs(s))
+        inside = (np.abs(along) < hx + r) & (np.abs(across) < hy + r)
         if not inside.any():
             return 0
         r0, c0 = self.start_index

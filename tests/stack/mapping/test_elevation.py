@@ -145,9 +145,34 @@ def test_cell_of_agrees_with_costmap_convention() -> None:
     assert emap.cell_of([[3.3, -7.1]])[0].tolist() == [emap.n // 2, emap.n // 2]
 
 
+def _overlap_area(square: np.ndarray, center: tuple[float, float], yaw: float, hx: float, hy: float) -> float:
+    """Area of a polygon clipped by the rectangle (Sutherland-Hodgman on its four half-planes)."""
+    c, s = math.cos(yaw), math.sin(yaw)
+    poly = [tuple(p) for p in square]
+    for axis, limit in (((c, s), hx), ((-c, -s), hx), ((-s, c), hy), ((s, -c), hy)):
+
+        def inside(p: tuple[float, float], axis: tuple[float, float] = axis, limit: float = limit) -> float:
+            return limit - ((p[0] - center[0]) * axis[0] + (p[1] - center[1]) * axis[1])
+
+        out = []
+        for k, p in enumerate(poly):
+            q = poly[k - 1]
+            dp, dq = inside(p), inside(q)
+            if (dp >= 0) != (dq >= 0):
+                t = dq / (dq - dp)
+                out.append((q[0] + t * (p[0] - q[0]), q[1] + t * (p[1] - q[1])))
+            if dp >= 0:
+                out.append(p)
+        poly = out
+        if not poly:
+            return 0.0
+    xs, ys = np.array([p[0] for p in poly]), np.array([p[1] for p in poly])
+    return 0.5 * abs(float(np.dot(xs, np.roll(ys, 1)) - np.dot(ys, np.roll(xs, 1))))
+
+
 @settings(max_examples=30, deadline=None)
 @given(st.floats(-3.0, 3.0), st.floats(-3.0, 3.0), st.floats(-math.pi, math.pi), st.sampled_from([0.15, 0.5]))
-def test_footprint_clearing_zeroes_exactly_the_cells_centred_under_the_footprint(
+def test_footprint_clearing_zeroes_exactly_the_cells_the_footprint_overlaps(
     x: float, y: float, yaw: float, res: float
 ) -> None:
     emap = ElevationMap(ElevationMapConfig(length=12.0, resolution=res))
@@ -159,14 +184,22 @@ def test_footprint_clearing_zeroes_exactly_the_cells_centred_under_the_footprint
     before = emap.layer("obstacle_height")
     held = emap.clear_footprint(x, y, yaw, 1.9, 1.2)
 
+    # brute force: clip every nearby cell by the footprint grown / shrunk by 1 um (cells that only touch
+    # it, up to rounding, may go either way)
     ny, nx = emap.shape
     ox, oy = emap.origin
-    cx, cy = np.meshgrid(ox + (np.arange(nx) + 0.5) * res, oy + (np.arange(ny) + 0.5) * res)
-    along = math.cos(yaw) * (cx - x) + math.sin(yaw) * (cy - y)
-    across = -math.sin(yaw) * (cx - x) + math.cos(yaw) * (cy - y)
-    under = (np.abs(along) <= 0.95) & (np.abs(across) <= 0.6)
+    must, may = np.zeros((ny, nx), dtype=bool), np.zeros((ny, nx), dtype=bool)
+    for i in range(ny):
+        for j in range(nx):
+            x0, y0 = ox + j * res, oy + i * res
+            if abs(x0 + res / 2 - x) < 1.6 and abs(y0 + res / 2 - y) < 1.6:  # beyond: cannot overlap
+                sq = np.array([[x0, y0], [x0 + res, y0], [x0 + res, y0 + res], [x0, y0 + res]])
+                must[i, j] = _overlap_area(sq, (x, y), yaw, 0.95 - 1e-6, 0.6 - 1e-6) > 0.0
+                may[i, j] = _overlap_area(sq, (x, y), yaw, 0.95 + 1e-6, 0.6 + 1e-6) > 0.0
     after = emap.layer("obstacle_height")
-    assert under.sum() > 0 and held == int(np.count_nonzero(before[under] > 0))
-    assert (after[under] == 0.0).all() and (emap.layer("obstacle_streak")[under] == 0).all()
-    np.testing.assert_array_equal(after[~under], before[~under])
+    cleared = (after == 0.0) & (before > 0.0)
+    assert must.sum() > 0 and held == int(cleared.sum())
+    assert cleared[must].all() and not cleared[~may].any()
+    assert (emap.layer("obstacle_streak")[cleared] == 0).all()
+    np.testing.assert_array_equal(after[~cleared], before[~cleared])
     np.testing.assert_array_equal(emap.layer("ground_height"), np.where(np.isnan(before), np.nan, 0.0))
