@@ -141,9 +141,8 @@ class MappingPipeline:
             self.global_map = GlobalHeightMap(
                 res, self.costmap_cfg.global_length, (robot_pose.x, robot_pose.y)
             )
-        emap, gmap, ccfg = self.map, self.global_map, self.costmap_cfg
+        emap, gmap, ecfg, ccfg = self.map, self.global_map, self.elevation_cfg, self.costmap_cfg
         emap.move_to(robot_pose.x, robot_pose.y)
-        ecfg = self.elevation_cfg
         camera = getattr(cloud, "source", "lidar") == "mono"
         if ecfg.footprint_clearing == "all" or (ecfg.footprint_clearing == "camera" and camera):
             held = emap.clear_footprint(
@@ -166,16 +165,16 @@ class MappingPipeline:
         low = min(ccfg.thresholds)
         view = cloud.info.get("depth_view") if isinstance(cloud.info, dict) else None
         upd_pts, upd_above = pts, above
-        if camera and view is not None and self.elevation_cfg.camera_drop_blind_points and len(pts):
+        if camera and view is not None and ecfg.camera_drop_blind_points and len(pts):
             cam_z = float(np.asarray(view.T_odom_cam)[2, 3])
             drop = ground_hidden(view, pts, pts[:, 2] - above) & (pts[:, 2] < cam_z)
             if drop.any():
                 upd_pts, upd_above = pts[~drop], above[~drop]
         emap.update(upd_pts[:, :2], upd_above, upd_pts[:, 2] - upd_above, cloud.t, streak_height=low)
-        if view is not None and self.elevation_cfg.clear_seen_through:
+        if view is not None and ecfg.clear_seen_through:
             clear_seen_through(emap, view, cloud.t, min_height=low)
         heights = emap.layer("obstacle_height")
-        confirm = self.elevation_cfg.camera_confirm_updates
+        confirm = ecfg.camera_confirm_updates
         if camera and confirm > 1:
             with np.errstate(invalid="ignore"):
                 pending = (heights >= low) & (emap.layer("obstacle_streak") < confirm)
