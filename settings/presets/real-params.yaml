@@ -13,6 +13,11 @@ mapping:
   elevation:
     length: 30.0
     resolution: 0.5
+    # Clearing hysteresis for LiDAR clouds (not in the paper; 1 = the paper): a stored obstacle cell is lowered
+    # only after 3 consecutive scans saw it lower. Traced in hard 20 m: the sparse returns from the firs' lowest
+    # branches 7-8 m away hit a 0.5 m cell in one scan and miss it in the next, so with 1 the crown passages
+    # opened and closed every few scans, A* alternated between two routes and the robot turned back and forth.
+    lidar_clear_updates: 3
   costmap:
     thresholds: [0.30]
     # The released global costmap's inflation_radius (1.5 m): A* pays for cells near obstacles, so it prefers

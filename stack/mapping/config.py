@@ -36,6 +36,17 @@ class ElevationMapConfig(BaseModel):
         "consecutive updates of the cell saw it at least as high as the lowest costmap threshold (before: "
         "unknown); a monocular depth error moves with the camera, an obstacle does not. LiDAR clouds: 1",
     )
+    lidar_clear_updates: int = Field(
+        1,
+        ge=1,
+        le=20,
+        description="a LiDAR cloud lowers a stored obstacle cell (at least the lowest costmap threshold "
+        "high) only once this many consecutive updates of the cell saw it lower; a higher observation "
+        "marks at once. 1 overwrites on every observation (the paper). Sparse returns from a thin "
+        "obstacle edge (a fir's lowest branches several metres away) hit a cell in one scan and miss it "
+        "in the next, so with 1 a passage there opens and closes every few scans and the global plan "
+        "flips with it. Camera clouds: see camera_confirm_updates",
+    )
     camera_drop_blind_points: bool = Field(
         True,
         description="a camera cloud's points below the camera's height over ground the camera cannot see "

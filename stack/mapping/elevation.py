@@ -15,13 +15,16 @@ import numpy as np
 
 from stack.mapping.config import ElevationMapConfig
 
-LayerName = Literal["obstacle_height", "ground_height", "last_observed", "observations", "obstacle_streak"]
+LayerName = Literal[
+    "obstacle_height", "ground_height", "last_observed", "observations", "obstacle_streak", "clear_streak"
+]
 LAYERS: tuple[LayerName, ...] = (
     "obstacle_height",
     "ground_height",
     "last_observed",
     "observations",
     "obstacle_streak",
+    "clear_streak",
 )
 _DTYPES = {"obstacle_height": np.float32, "ground_height": np.float32, "last_observed": np.float64}
 
@@ -34,9 +37,12 @@ class ElevationMap:
     - ``last_observed``: time of the last scan that updated the cell (s);
     - ``observations``: number of scans that updated the cell since it entered the window;
     - ``obstacle_streak``: consecutive updates of the cell that saw it at least ``streak_height`` high
-      (counted only when :meth:`update` gets a ``streak_height``).
+      (counted only when :meth:`update` gets a ``streak_height``);
+    - ``clear_streak``: consecutive updates that saw a cell holding an obstacle (at least ``streak_height``)
+      lower, while ``clear_updates`` > 1 keeps the obstacle.
 
-    Memory: a cell out of view keeps its values; a scan that observes a cell overwrites them.
+    Memory: a cell out of view keeps its values; a scan that observes a cell overwrites them (with
+    ``clear_updates`` > 1, a stored obstacle only after that many consecutive lower observations).
     """
 
     def __init__(self, config: ElevationMapConfig | None = None, *, center: tuple[float, float] = (0.0, 0.0)):
@@ -120,11 +126,18 @@ class ElevationMap:
         t: float,
         *,
         streak_height: float | None = None,
+        clear_updates: int = 1,
     ) -> int:
         """Fuse one scan: ``points_xy`` (N, 2) odom metres, ``obstacle_height`` (N,) height above the
         cloth, ``ground_height`` (N,) cloth height at each point. Points with a non-finite value or outside
         the window are dropped. Every cell with at least ``min_points_per_cell`` points is overwritten:
-        obstacle height = max over its points, ground = mean. Returns the number of cells updated."""
+        obstacle height = max over its points, ground = mean. Returns the number of cells updated.
+
+        ``clear_updates`` > 1 (needs ``streak_height``): a cell that holds an obstacle at least
+        ``streak_height`` high keeps its obstacle height until this many consecutive updates saw it lower;
+        the other layers are still overwritten. A higher observation always overwrites at once."""
+        if clear_updates > 1 and streak_height is None:
+            raise ValueError("clear_updates > 1 needs a streak_height (the obstacle height it keeps)")
         xy = np.asarray(points_xy).reshape(-1, 2)
         h = np.asarray(obstacle_height, dtype=np.float32).reshape(-1)
         g = np.asarray(ground_height, dtype=np.float32).reshape(-1)
@@ -155,7 +168,15 @@ class ElevationMap:
         np.maximum.at(hmax, flat, h)
         gsum = np.bincount(flat, weights=g, minlength=n * n)
         f = self._flat
-        f["obstacle_height"][cells] = hmax[cells]
+        new = hmax[cells]
+        if clear_updates > 1:
+            with np.errstate(invalid="ignore"):  # NaN: unknown, holds nothing
+                held = (f["obstacle_height"][cells] >= streak_height) & (new < streak_height)
+            lows = np.where(held, f["clear_streak"][cells] + 1, 0)
+            keep = held & (lows < clear_updates)
+            f["clear_streak"][cells] = np.where(keep, lows, 0)
+            new = np.where(keep, f["obstacle_height"][cells], new)
+        f["obstacle_height"][cells] = new
         f["ground_height"][cells] = gsum[cells] / counts[cells]
         f["last_observed"][cells] = t
         f["observations"][cells] += 1
@@ -197,6 +218,7 @@ class ElevationMap:
         held = int(np.count_nonzero(h[rows, cols] > 0.0))
         h[rows, cols] = 0.0
         self._layers["obstacle_streak"][rows, cols] = 0
+        self._layers["clear_streak"][rows, cols] = 0
         return held
 
     def layer(self, name: LayerName) -> np.ndarray:

@@ -170,7 +170,14 @@ class MappingPipeline:
             drop = ground_hidden(view, pts, pts[:, 2] - above) & (pts[:, 2] < cam_z)
             if drop.any():
                 upd_pts, upd_above = pts[~drop], above[~drop]
-        emap.update(upd_pts[:, :2], upd_above, upd_pts[:, 2] - upd_above, cloud.t, streak_height=low)
+        emap.update(
+            upd_pts[:, :2],
+            upd_above,
+            upd_pts[:, 2] - upd_above,
+            cloud.t,
+            streak_height=low,
+            clear_updates=1 if camera else ecfg.lidar_clear_updates,
+        )
         if view is not None and ecfg.clear_seen_through:
             clear_seen_through(emap, view, cloud.t, min_height=low)
         heights = emap.layer("obstacle_height")

@@ -118,4 +118,5 @@ def clear_seen_through(
     # the view shows the column free down to the ray: no obstacle there (the stored ground stays)
     emap.storage("obstacle_height").reshape(-1)[cand[clear]] = 0.0
     emap.storage("obstacle_streak").reshape(-1)[cand[clear]] = 0
+    emap.storage("clear_streak").reshape(-1)[cand[clear]] = 0
     return int(clear.sum())

@@ -203,3 +203,49 @@ def test_footprint_clearing_zeroes_exactly_the_cells_the_footprint_overlaps(
     assert (emap.layer("obstacle_streak")[cleared] == 0).all()
     np.testing.assert_array_equal(after[~cleared], before[~cleared])
     np.testing.assert_array_equal(emap.layer("ground_height"), np.where(np.isnan(before), np.nan, 0.0))
+
+
+def _held_value(history: list[float], threshold: float, clear_updates: int) -> float:
+    """What a cell shows after the observations ``history`` (each its max height), told from the history
+    alone: the latest observation, unless fewer than ``clear_updates`` observations have come below
+    ``threshold`` since the last one at or above it, which it then still shows."""
+    high = [k for k, h in enumerate(history) if h >= threshold]
+    if not high:
+        return history[-1]
+    lows_since = len(history) - 1 - high[-1]
+    return history[-1] if lows_since == 0 or lows_since >= clear_updates else history[high[-1]]
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    clear_updates=st.integers(1, 4),
+    scans=st.lists(
+        st.lists(st.sampled_from([0.0, 0.1, 0.29, 0.3, 0.8, 1.5]), min_size=4, max_size=4), max_size=12
+    ),
+)
+def test_clear_updates_keeps_an_obstacle_until_that_many_lower_observations(
+    clear_updates: int, scans: list[list[float]]
+) -> None:
+    """Four cells, each seen (or not: NaN height drops the point) in every scan; the map's obstacle layer
+    equals the rule written on each cell's own observation history."""
+    emap = ElevationMap(ElevationMapConfig(length=4.0, resolution=1.0))
+    xy = np.array([[-1.5, -1.5], [-0.5, 0.5], [0.5, -0.5], [1.5, 1.5]])
+    cells = emap.cell_of(xy)
+    history: list[list[float]] = [[] for _ in xy]
+    rng = np.random.default_rng(len(scans))
+    for t, heights in enumerate(scans):
+        seen = rng.random(len(xy)) < 0.8
+        h = np.where(seen, np.asarray(heights, dtype=np.float32), np.nan)
+        emap.update(xy, h, np.zeros(len(xy)), float(t), streak_height=0.3, clear_updates=clear_updates)
+        for c in np.flatnonzero(seen):
+            history[c].append(heights[c])
+        layer = emap.layer("obstacle_height")
+        for c, (i, j) in enumerate(cells):
+            want = _held_value(history[c], 0.3, clear_updates) if history[c] else np.nan
+            np.testing.assert_allclose(layer[i, j], want, atol=1e-6, err_msg=f"cell {c} after {history[c]}")
+
+
+def test_clear_updates_needs_a_streak_height() -> None:
+    emap = ElevationMap(ElevationMapConfig(length=4.0, resolution=1.0))
+    with pytest.raises(ValueError, match="streak_height"):
+        emap.update(np.zeros((1, 2)), np.zeros(1), np.zeros(1), 0.0, clear_updates=2)

@@ -147,3 +147,28 @@ def test_footprint_clearing_drops_a_stored_phantom_under_the_robot_not_a_fresh_o
         assert out.global_.data[gi, gj] == expected, (mode, source)
         out = pipe.update(cloud(near, 0.2), Pose3D(x=2.3, yaw=0.2))  # the cloud sees it again: marked
         assert out.local.data[i, j] == LETHAL
+
+
+def test_lidar_clear_updates_keeps_a_flickering_obstacle_lethal_for_lidar_not_for_camera() -> None:
+    """A box seen in one scan and missed by the next (a sparse edge): with lidar_clear_updates=3 a LiDAR
+    map keeps it lethal until the third scan in a row without it, in the local and the global costmap; a
+    camera cloud clears it at once, and 1 (the paper) clears it at the first scan without it."""
+    with_box, without = _scene((0.0, 0.0), (2.0, 1.0)), _scene((0.0, 0.0), None)
+    for source, clear_updates, cleared_after in (("lidar", 3, 3), ("lidar", 1, 1), ("mono", 3, 1)):
+        pipe = MappingPipeline(
+            ElevationMapConfig(resolution=0.15, lidar_clear_updates=clear_updates, camera_confirm_updates=1),
+            CostmapConfig(),
+            None,
+            ground_filter=FlatGround(),
+        )
+        out = pipe.update(PointCloud(t=0.0, frame="odom", points=with_box, source=source), Pose3D())
+        ((i, j),) = out.local.world_to_cell([[2.0, 1.0]])
+        assert out.local.data[i, j] == LETHAL
+        for k in range(1, 5):
+            out = pipe.update(PointCloud(t=0.1 * k, frame="odom", points=without, source=source), Pose3D())
+            want = 0 if k >= cleared_after else LETHAL
+            assert out.local.data[i, j] == want, (source, clear_updates, k)
+            ((gi, gj),) = out.global_.world_to_cell([[2.0, 1.0]])
+            assert (out.global_.data[gi, gj] >= INSCRIBED) == (want == LETHAL), (source, clear_updates, k)
+        out = pipe.update(PointCloud(t=1.0, frame="odom", points=with_box, source=source), Pose3D())
+        assert out.local.data[i, j] == LETHAL  # seen again: marked at once
