@@ -30,7 +30,7 @@ _DTYPES = {"obstacle_height": np.float32, "ground_height": np.float32, "last_obs
 
 
 class ElevationMap:
-    """Square robot-centric grid with four layers (unknown = NaN, observation count 0):
+    """Square robot-centric grid with these layers (unknown = NaN, counts 0):
 
     - ``obstacle_height``: max point height above the cloth in the cell at its last observation (m);
     - ``ground_height``: mean cloth height under the cell's points at its last observation (m, odom z);
