@@ -170,12 +170,13 @@ class ElevationMap:
         f = self._flat
         new = hmax[cells]
         if clear_updates > 1:
+            stored = f["obstacle_height"][cells]
             with np.errstate(invalid="ignore"):  # NaN: unknown, holds nothing
-                held = (f["obstacle_height"][cells] >= streak_height) & (new < streak_height)
+                held = (stored >= streak_height) & (new < streak_height)
             lows = np.where(held, f["clear_streak"][cells] + 1, 0)
             keep = held & (lows < clear_updates)
             f["clear_streak"][cells] = np.where(keep, lows, 0)
-            new = np.where(keep, f["obstacle_height"][cells], new)
+            new = np.where(keep, stored, new)
         f["obstacle_height"][cells] = new
         f["ground_height"][cells] = gsum[cells] / counts[cells]
         f["last_observed"][cells] = t
@@ -214,12 +215,18 @@ class ElevationMap:
         r0, c0 = self.start_index
         ii, jj = np.nonzero(inside)
         rows, cols = (iy[ii] + r0) % n, (jx[jj] + c0) % n
-        h = self._layers["obstacle_height"]
-        held = int(np.count_nonzero(h[rows, cols] > 0.0))
-        h[rows, cols] = 0.0
-        self._layers["obstacle_streak"][rows, cols] = 0
-        self._layers["clear_streak"][rows, cols] = 0
+        flat = rows * n + cols
+        held = int(np.count_nonzero(self._flat["obstacle_height"][flat] > 0.0))
+        self.clear_obstacles(flat)
         return held
+
+    def clear_obstacles(self, storage_index: np.ndarray) -> None:
+        """Known free, no obstacle: obstacle height 0 and both streaks 0 at the flat storage indices
+        ``storage_index`` (``row * n + col`` of :meth:`storage`); ground and observation layers are kept."""
+        f = self._flat
+        f["obstacle_height"][storage_index] = 0.0
+        f["obstacle_streak"][storage_index] = 0
+        f["clear_streak"][storage_index] = 0
 
     def layer(self, name: LayerName) -> np.ndarray:
         """A copy of one layer unrolled to (ny, nx): row i = y index, column j = x index from ``origin``."""

@@ -116,7 +116,5 @@ def clear_seen_through(
     if not clear.any():
         return 0
     # the view shows the column free down to the ray: no obstacle there (the stored ground stays)
-    emap.storage("obstacle_height").reshape(-1)[cand[clear]] = 0.0
-    emap.storage("obstacle_streak").reshape(-1)[cand[clear]] = 0
-    emap.storage("clear_streak").reshape(-1)[cand[clear]] = 0
+    emap.clear_obstacles(cand[clear])
     return int(clear.sum())
