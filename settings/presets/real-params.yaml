@@ -43,6 +43,12 @@ planning:
     # A* does not alternate between two near-equal routes around an obstacle group (a new goal, a blocked path
     # or a recovery always replan from scratch).
     switch_margin: 0.15
+    # Optimistic fallback for camera maps (not in the paper; 0 = the paper: no path is a recovery, six abort the
+    # goal): when A* finds no path, plan again with lethal cells last seen by the camera from farther than 6 m
+    # passable at a high cost. Traced in mono hard 20 m: monocular depth error (about 8 % of the range, so 0.5 m,
+    # one cell, at 6 m) put lethal cells all along the far edge of the mapped region, A* found no path 5 m from
+    # the start and the goal was aborted. Driving on re-observes those cells from closer. No effect on LiDAR maps.
+    camera_trust_range: 6.0
   teb:
     max_vel_x: 1.5
     max_vel_x_backwards: 0.0

@@ -16,7 +16,13 @@ import numpy as np
 from stack.mapping.config import ElevationMapConfig
 
 LayerName = Literal[
-    "obstacle_height", "ground_height", "last_observed", "observations", "obstacle_streak", "clear_streak"
+    "obstacle_height",
+    "ground_height",
+    "last_observed",
+    "observations",
+    "obstacle_streak",
+    "clear_streak",
+    "view_range",
 ]
 LAYERS: tuple[LayerName, ...] = (
     "obstacle_height",
@@ -25,8 +31,14 @@ LAYERS: tuple[LayerName, ...] = (
     "observations",
     "obstacle_streak",
     "clear_streak",
+    "view_range",
 )
-_DTYPES = {"obstacle_height": np.float32, "ground_height": np.float32, "last_observed": np.float64}
+_DTYPES = {
+    "obstacle_height": np.float32,
+    "ground_height": np.float32,
+    "last_observed": np.float64,
+    "view_range": np.float32,
+}
 
 
 class ElevationMap:
@@ -39,7 +51,10 @@ class ElevationMap:
     - ``obstacle_streak``: consecutive updates of the cell that saw it at least ``streak_height`` high
       (counted only when :meth:`update` gets a ``streak_height``);
     - ``clear_streak``: consecutive updates that saw a cell holding an obstacle (at least ``streak_height``)
-      lower, while ``clear_updates`` > 1 keeps the obstacle.
+      lower, while ``clear_updates`` > 1 keeps the obstacle;
+    - ``view_range``: horizontal distance (m) from the sensor to the cell's centre at its last update when
+      :meth:`update` got the sensor's position (camera clouds, whose depth error grows with range), else 0
+      (a LiDAR measures its range: trusted at any distance).
 
     Memory: a cell out of view keeps its values; a scan that observes a cell overwrites them (with
     ``clear_updates`` > 1, a stored obstacle only after that many consecutive lower observations).
@@ -127,6 +142,7 @@ class ElevationMap:
         *,
         streak_height: float | None = None,
         clear_updates: int = 1,
+        sensor_xy: tuple[float, float] | None = None,
     ) -> int:
         """Fuse one scan: ``points_xy`` (N, 2) odom metres, ``obstacle_height`` (N,) height above the
         cloth, ``ground_height`` (N,) cloth height at each point. Points with a non-finite value or outside
@@ -135,7 +151,10 @@ class ElevationMap:
 
         ``clear_updates`` > 1 (needs ``streak_height``): a cell that holds an obstacle at least
         ``streak_height`` high keeps its obstacle height until this many consecutive updates saw it lower;
-        the other layers are still overwritten. A higher observation always overwrites at once."""
+        the other layers are still overwritten. A higher observation always overwrites at once.
+
+        ``sensor_xy``: the sensor's (x, y) in odom; the updated cells' ``view_range`` is their centre's
+        distance from it (0 when None)."""
         if clear_updates > 1 and streak_height is None:
             raise ValueError("clear_updates > 1 needs a streak_height (the obstacle height it keeps)")
         xy = np.asarray(points_xy).reshape(-1, 2)
@@ -181,6 +200,13 @@ class ElevationMap:
         f["ground_height"][cells] = gsum[cells] / counts[cells]
         f["last_observed"][cells] = t
         f["observations"][cells] += 1
+        if sensor_xy is None:
+            f["view_range"][cells] = 0.0
+        else:
+            rows, cols = np.divmod(cells, n)
+            cy = ((rows - r0) % n + ky0 + 0.5) * res - sensor_xy[1]
+            cx = ((cols - c0) % n + kx0 + 0.5) * res - sensor_xy[0]
+            f["view_range"][cells] = np.hypot(cx, cy)
         if streak_height is not None:
             high = hmax[cells] >= streak_height
             f["obstacle_streak"][cells] = np.where(high, f["obstacle_streak"][cells] + 1, 0)

@@ -38,6 +38,9 @@ class GlobalHeightMap:
             math.floor(center[1] / self.resolution) - half,
         )
         self.heights = np.full((self.n, self.n), np.nan, dtype=np.float32)
+        #: the sensor-to-cell distance of the observation each stored height came from (ElevationMap's
+        #: ``view_range``: 0 for LiDAR), NaN where the height is unknown
+        self.view_range = np.full((self.n, self.n), np.nan, dtype=np.float32)
         self._inflated: np.ndarray | None = None
         self._key: tuple | None = None
         self._dirty: tuple[int, int, int, int] | None = None  # (y0, y1, x0, x1) touched since last costs
@@ -52,22 +55,38 @@ class GlobalHeightMap:
         """Absolute lattice index (kx0, ky0) of cell (0, 0)."""
         return self._k0
 
-    def merge(self, local: np.ndarray, local_index: tuple[int, int], mode: MergeMode = "overwrite") -> None:
+    def merge(
+        self,
+        local: np.ndarray,
+        local_index: tuple[int, int],
+        mode: MergeMode = "overwrite",
+        view_range: np.ndarray | None = None,
+    ) -> None:
         """Merge an unrolled local obstacle-height layer (ny, nx) whose cell (0, 0) has absolute lattice
-        index ``local_index`` = (kx0, ky0)."""
+        index ``local_index`` = (kx0, ky0). ``view_range`` (ny, nx): the local ``view_range`` layer, stored
+        wherever the height is (0 when None)."""
         ny, nx = local.shape
         gx0, gy0 = self._k0
         x0, x1 = max(local_index[0], gx0), min(local_index[0] + nx, gx0 + self.n)
         y0, y1 = max(local_index[1], gy0), min(local_index[1] + ny, gy0 + self.n)
         if x0 >= x1 or y0 >= y1:
             return
-        src = local[y0 - local_index[1] : y1 - local_index[1], x0 - local_index[0] : x1 - local_index[0]]
+        window = (
+            slice(y0 - local_index[1], y1 - local_index[1]),
+            slice(x0 - local_index[0], x1 - local_index[0]),
+        )
+        src = local[window]
         dst = self.heights[y0 - gy0 : y1 - gy0, x0 - gx0 : x1 - gx0]
+        rdst = self.view_range[y0 - gy0 : y1 - gy0, x0 - gx0 : x1 - gx0]
+        rsrc = 0.0 if view_range is None else view_range[window]
         if mode == "max":
+            with np.errstate(invalid="ignore"):
+                take = ~np.isnan(src) & ~(dst >= src)  # fmax keeps dst where dst >= src
             np.fmax(dst, src, out=dst)
         else:
-            known = ~np.isnan(src)
-            dst[known] = src[known]
+            take = ~np.isnan(src)
+            dst[take] = src[take]
+        rdst[take] = rsrc if np.isscalar(rsrc) else rsrc[take]
         box = (y0 - gy0, y1 - gy0, x0 - gx0, x1 - gx0)
         d = self._dirty
         self._dirty = (
@@ -77,6 +96,7 @@ class GlobalHeightMap:
     def clear(self) -> None:
         """Forget everything."""
         self.heights.fill(np.nan)
+        self.view_range.fill(np.nan)
         self._inflated = None
 
     def inflated_costs(self, config: CostmapConfig) -> np.ndarray:

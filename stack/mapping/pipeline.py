@@ -33,7 +33,10 @@ class MappingOutput:
     """One mapping update. ``local``: raw (uninflated) robot-centric costmap; ``local_inflated``: the same
     inflated; ``global_``: the inflated global costmap (odom, fixed); ``obstacle_height`` / ``ground_height``:
     unrolled (ny, nx) layers aligned with ``local``; ``points`` / ``ground_mask``: the cropped cloud that was
-    segmented; ``timings``: milliseconds of ``csf``, ``map``, ``costmap`` and ``total``."""
+    segmented; ``timings``: milliseconds of ``csf``, ``map``, ``costmap`` and ``total``;
+    ``global_view_range``: aligned with ``global_``, the camera-to-cell distance of each cell's latest camera
+    observation, 0 where a LiDAR scan set it, NaN where unknown (the global planner's
+    ``camera_trust_range``)."""
 
     t: float
     local: Costmap
@@ -45,11 +48,20 @@ class MappingOutput:
     ground_mask: np.ndarray
     cloth: Any = None
     timings: dict[str, float] = field(default_factory=dict)
+    global_view_range: np.ndarray | None = None
 
     @property
     def elevation(self) -> dict[str, np.ndarray]:
         """The elevation layers by name."""
         return {"obstacle_height": self.obstacle_height, "ground_height": self.ground_height}
+
+
+def _sensor_xy(view: Any, robot_pose: Pose3D) -> tuple[float, float]:
+    """The camera's (x, y) in odom from the cloud's depth view, else the robot's."""
+    if view is not None:
+        T = np.asarray(view.T_odom_cam)
+        return float(T[0, 3]), float(T[1, 3])
+    return float(robot_pose.x), float(robot_pose.y)
 
 
 def _default_filter() -> tuple[GroundFilter, type]:
@@ -177,6 +189,7 @@ class MappingPipeline:
             cloud.t,
             streak_height=low,
             clear_updates=1 if camera else ecfg.lidar_clear_updates,
+            sensor_xy=_sensor_xy(view, robot_pose) if camera else None,
         )
         if view is not None and ecfg.clear_seen_through:
             clear_seen_through(emap, view, cloud.t, min_height=low)
@@ -187,7 +200,7 @@ class MappingPipeline:
                 pending = (heights >= low) & (emap.layer("obstacle_streak") < confirm)
             heights[pending] = np.nan  # not yet confirmed: unknown to the costmaps and the global map
         ground = emap.layer("ground_height")
-        gmap.merge(heights, emap.window_index, ccfg.global_merge)
+        gmap.merge(heights, emap.window_index, ccfg.global_merge, emap.layer("view_range"))
         t2 = time.perf_counter()
 
         raw = obstacle_costs(heights, ccfg.thresholds)
@@ -206,6 +219,7 @@ class MappingPipeline:
             points=pts,
             ground_mask=ground_mask,
             cloth=self._cloth,
+            global_view_range=gmap.view_range.copy(),
             timings={
                 "csf": (t1 - t0) * 1e3,
                 "map": (t2 - t1) * 1e3,

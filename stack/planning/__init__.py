@@ -10,7 +10,7 @@ from stack.planning.astar import (
     resample_path,
     step_costs,
 )
-from stack.planning.costmaps import footprint_collides, footprint_samples, inflated_costmap
+from stack.planning.costmaps import footprint_collides, footprint_samples, inflated_costmap, relax_doubtful
 from stack.planning.hysteresis import path_cost, path_valid, prune_path
 from stack.planning.smoothing import segment_max_cost, smooth_path
 from stack.planning.teb import Candidate, LocalPlan, TEBConfig, TEBPlanner
@@ -32,6 +32,7 @@ __all__ = [
     "path_cost",
     "path_valid",
     "prune_path",
+    "relax_doubtful",
     "resample_path",
     "segment_max_cost",
     "smooth_path",

@@ -85,6 +85,24 @@ class AStarConfig(BaseModel):
         "or more from a lethal cell, so the path avoids passages narrower than the local planner's clearance "
         "(a fallback plans on the plain inflated costmap when no such path exists). 0: off (the paper)",
     )
+    camera_trust_range: float = Field(
+        0.0,
+        ge=0.0,
+        le=100.0,
+        description="m; optimistic fallback for camera maps (not in the paper): when A* finds no path, it "
+        "plans again with every lethal cell whose latest camera observation was farther than this from the "
+        "camera (and the inscribed cells only such cells make impassable) passable at doubtful_cost. "
+        "Monocular depth error grows with range, so a wall of such cells at the edge of the mapped region "
+        "may be a depth error; driving towards it re-observes it from closer, which either confirms it "
+        "(the next plan avoids it) or clears it. LiDAR cells are never doubtful. 0: off (the paper: no path "
+        "is a recovery)",
+    )
+    doubtful_cost: int = Field(
+        252,
+        ge=1,
+        le=252,
+        description="costmap value given to doubtful cells by the camera_trust_range fallback",
+    )
     max_expansions: int = Field(
         2_000_000, ge=1000, le=50_000_000, description="safety cap on expanded cells before giving up"
     )

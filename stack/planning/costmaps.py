@@ -6,6 +6,7 @@ from __future__ import annotations
 import numpy as np
 from scipy import ndimage
 
+from stack.core.distance import exact_distance_cells
 from stack.core.messages import INSCRIBED, LETHAL, Costmap
 
 #: Barakuda footprint half-extents (m): +-0.95 x +-0.6 (DESIGN.md section 3).
@@ -65,3 +66,28 @@ def footprint_collides(
     vals[ok] = costmap.data[ij[ok, 0], ij[ok, 1]]
     hit = (vals >= threshold) & (vals != 255)
     return hit.reshape(len(poses), -1).any(axis=1)
+
+
+def relax_doubtful(
+    costmap: Costmap, doubtful: np.ndarray, inscribed_radius: float, *, cost: int = 252
+) -> Costmap | None:
+    """A copy of the inflated ``costmap`` in which the lethal cells marked ``doubtful`` (ny, nx) bool, and
+    the inscribed cells they alone make impassable, cost ``cost`` (passable, expensive); lethal cells not
+    marked keep their lethal cell and inscribed disc (``inscribed_radius``, m). None when no lethal cell is
+    doubtful (nothing to relax)."""
+    data = costmap.data
+    lethal = data == LETHAL
+    soft = lethal & np.asarray(doubtful, dtype=bool)
+    if not soft.any():
+        return None
+    hard = lethal & ~soft
+    out = data.copy()
+    relax = (data == INSCRIBED) | soft
+    if hard.any():
+        # the mapping's inflation puts 253 at d <= inscribed_radius (+ a float epsilon) of a lethal cell
+        near_hard = exact_distance_cells(~hard) * costmap.resolution <= inscribed_radius + 1e-6
+        relax &= ~near_hard
+    out[relax] = np.uint8(cost)
+    return Costmap(
+        t=costmap.t, frame=costmap.frame, data=out, resolution=costmap.resolution, origin=costmap.origin
+    )

@@ -58,6 +58,7 @@ class GlobalPlannerStage(Stage):
         self.replans = 0
         self.blocked_replans = 0
         self.kept_plans = 0
+        self.optimistic_plans = 0
 
     def rate_hz(self) -> float:
         return self.config.runner.global_tick_hz
@@ -115,19 +116,46 @@ class GlobalPlannerStage(Stage):
         self.replans += 1
         self.blocked_replans += int(blocked)
         current = None if fresh else self._path
-        plan = self.planner.plan(snap.global_, start, np.array([goal.x, goal.y]), current=current)
+        goal_xy = np.array([goal.x, goal.y])
+        plan = self.planner.plan(snap.global_, start, goal_xy, current=current)
+        reason = ""
+        if plan is None:
+            plan, reason = self._plan_optimistic(snap, start, goal_xy)
         self.kept_plans += int(bool(getattr(plan, "kept", False)))
         path = _as_path(plan)
         self._path = path
         if path is None:
             return {"global_plan": GlobalPlanSnapshot(t, goal.id, None, "no_path", reason="A* found no path")}
-        return {"global_plan": GlobalPlanSnapshot(t, goal.id, path, "ok", path_length(path))}
+        return {"global_plan": GlobalPlanSnapshot(t, goal.id, path, "ok", path_length(path), reason=reason)}
+
+    def _plan_optimistic(self, snap: MapSnapshot, start: np.ndarray, goal_xy: np.ndarray) -> tuple[Any, str]:
+        """The ``astar.camera_trust_range`` fallback: a plan through lethal cells last seen by the camera
+        from farther than that range; (None, "") when it is off, nothing is doubtful or still no path."""
+        cfg = self.config.planning.astar
+        view_range = getattr(snap.output, "global_view_range", None)
+        if cfg.camera_trust_range <= 0.0 or view_range is None:
+            return None, ""
+        from stack.planning import relax_doubtful
+
+        with np.errstate(invalid="ignore"):  # NaN: unknown, not a lethal cell
+            doubtful = view_range > cfg.camera_trust_range
+        relaxed = relax_doubtful(
+            snap.global_, doubtful, self.config.mapping.costmap.inscribed_radius, cost=cfg.doubtful_cost
+        )
+        if relaxed is None:
+            return None, ""
+        plan = self.planner.plan(relaxed, start, goal_xy)
+        if plan is None:
+            return None, ""
+        self.optimistic_plans += 1
+        return plan, f"through camera obstacles seen from beyond {cfg.camera_trust_range:g} m"
 
     def info(self) -> dict[str, Any]:
         return {
             "replans": self.replans,
             "blocked_replans": self.blocked_replans,
             "kept_plans": self.kept_plans,
+            "optimistic_plans": self.optimistic_plans,
         }
 
 

@@ -249,3 +249,20 @@ def test_clear_updates_needs_a_streak_height() -> None:
     emap = ElevationMap(ElevationMapConfig(length=4.0, resolution=1.0))
     with pytest.raises(ValueError, match="streak_height"):
         emap.update(np.zeros((1, 2)), np.zeros(1), np.zeros(1), 0.0, clear_updates=2)
+
+
+def test_view_range_is_the_sensor_to_cell_centre_distance_and_zero_without_a_sensor() -> None:
+    emap = ElevationMap(ElevationMapConfig(length=20.0, resolution=0.5))
+    emap.move_to(3.3, -1.2)  # a shifted window: storage and unrolled indices differ
+    pts = np.array([[7.1, 2.2], [0.2, -4.9], [7.3, 2.4]])
+    emap.update(pts, np.array([1.0, 0.1, 0.5]), np.zeros(3), 1.0, sensor_xy=(3.0, -1.0))
+    rng = emap.layer("view_range")
+    (a, b, c) = emap.cell_of(pts)
+    centre = (np.floor(pts / 0.5) + 0.5) * 0.5
+    want = np.hypot(centre[:, 0] - 3.0, centre[:, 1] + 1.0)
+    assert rng[tuple(a)] == pytest.approx(want[0]) and rng[tuple(b)] == pytest.approx(want[1])
+    assert tuple(a) == tuple(c)  # two points, one cell, one range
+    assert np.count_nonzero(~np.isnan(rng)) == 2
+    emap.update(pts[:1], np.array([1.0]), np.zeros(1), 2.0)  # a LiDAR update: a measured range
+    assert emap.layer("view_range")[tuple(a)] == 0.0
+    assert emap.layer("view_range")[tuple(b)] == pytest.approx(want[1])  # not updated: kept

@@ -80,3 +80,20 @@ def test_incremental_inflation_equals_full_recompute(seed: int) -> None:
     np.testing.assert_array_equal(
         gmap.inflated_costs(other), inflate(obstacle_costs(gmap.heights, other.thresholds), 0.25, other)
     )
+
+
+def test_view_range_follows_the_height_it_came_with() -> None:
+    gmap = GlobalHeightMap(1.0, 10.0)
+    local = np.full((4, 4), np.nan, np.float32)
+    rng = np.full((4, 4), np.nan, np.float32)
+    local[1, 1], rng[1, 1] = 2.0, 9.0
+    local[2, 2], rng[2, 2] = 0.5, 4.0
+    gmap.merge(local, (0, 0), "max", rng)
+    assert gmap.view_range[6, 6] == 9.0 and gmap.view_range[7, 7] == 4.0
+    local[1, 1], rng[1, 1] = 0.1, 1.0  # lower: max keeps the height and the range it was seen from
+    local[2, 2], rng[2, 2] = 0.9, 2.0  # higher: both replaced
+    gmap.merge(local, (0, 0), "max", rng)
+    assert gmap.view_range[6, 6] == 9.0 and gmap.view_range[7, 7] == 2.0
+    gmap.merge(local, (0, 0), "overwrite")  # no ranges given (LiDAR): 0 wherever a height is stored
+    assert gmap.view_range[6, 6] == 0.0 and gmap.view_range[7, 7] == 0.0
+    assert np.isnan(gmap.view_range[5, 5]) and np.count_nonzero(~np.isnan(gmap.view_range)) == 2

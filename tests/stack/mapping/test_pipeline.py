@@ -172,3 +172,26 @@ def test_lidar_clear_updates_keeps_a_flickering_obstacle_lethal_for_lidar_not_fo
             assert (out.global_.data[gi, gj] >= INSCRIBED) == (want == LETHAL), (source, clear_updates, k)
         out = pipe.update(PointCloud(t=1.0, frame="odom", points=with_box, source=source), Pose3D())
         assert out.local.data[i, j] == LETHAL  # seen again: marked at once
+
+
+def test_global_view_range_is_the_camera_distance_for_camera_clouds_and_zero_for_lidar() -> None:
+    """Camera cells carry their distance from the robot (no depth view: the robot's position) into the
+    global map, once confirmed; a LiDAR scan of the same cell resets it to 0 (trusted)."""
+    scene = _scene((0.0, 0.0), (6.0, 1.0))
+    pose = Pose3D(x=1.0, y=1.0)
+    pipe = MappingPipeline(
+        ElevationMapConfig(resolution=0.5, camera_confirm_updates=2),
+        CostmapConfig(),
+        None,
+        ground_filter=FlatGround(),
+    )
+    out = pipe.update(PointCloud(t=0.0, frame="odom", points=scene, source="mono"), pose)
+    ((gi, gj),) = out.global_.world_to_cell([[6.0, 1.0]])
+    assert np.isnan(out.global_view_range[gi, gj])  # the box is not confirmed yet: unknown
+    ((fi, fj),) = out.global_.world_to_cell([[-3.0, 1.0]])
+    assert out.global_view_range[fi, fj] == pytest.approx(np.hypot(-2.75 - 1.0, 1.25 - 1.0))  # free ground
+    out = pipe.update(PointCloud(t=0.1, frame="odom", points=scene, source="mono"), pose)
+    assert out.global_.data[gi, gj] == LETHAL
+    assert out.global_view_range[gi, gj] == pytest.approx(np.hypot(6.25 - 1.0, 1.25 - 1.0))
+    out = pipe.update(PointCloud(t=0.2, frame="odom", points=scene, source="lidar"), pose)
+    assert out.global_view_range[gi, gj] == 0.0 and out.global_view_range[fi, fj] == 0.0
