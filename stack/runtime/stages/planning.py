@@ -59,6 +59,7 @@ class GlobalPlannerStage(Stage):
         self.blocked_replans = 0
         self.kept_plans = 0
         self.optimistic_plans = 0
+        self.last_plan = ""  # status of the newest plan, with its reason ("ok", "no_path: ...")
 
     def rate_hz(self) -> float:
         return self.config.runner.global_tick_hz
@@ -112,6 +113,7 @@ class GlobalPlannerStage(Stage):
         self._last_plan_t = t
         self._recoveries = goal.recoveries
         if snap is None:
+            self.last_plan = "no_map: no costmap yet"
             return {"global_plan": GlobalPlanSnapshot(t, goal.id, None, "no_map", reason="no costmap yet")}
         self.replans += 1
         self.blocked_replans += int(blocked)
@@ -125,7 +127,9 @@ class GlobalPlannerStage(Stage):
         path = _as_path(plan)
         self._path = path
         if path is None:
+            self.last_plan = "no_path: A* found no path"
             return {"global_plan": GlobalPlanSnapshot(t, goal.id, None, "no_path", reason="A* found no path")}
+        self.last_plan = f"ok: {reason}" if reason else "ok"
         return {"global_plan": GlobalPlanSnapshot(t, goal.id, path, "ok", path_length(path), reason=reason)}
 
     def _plan_optimistic(self, snap: MapSnapshot, start: np.ndarray, goal_xy: np.ndarray) -> tuple[Any, str]:
@@ -156,6 +160,7 @@ class GlobalPlannerStage(Stage):
             "blocked_replans": self.blocked_replans,
             "kept_plans": self.kept_plans,
             "optimistic_plans": self.optimistic_plans,
+            "last_plan": self.last_plan or None,
         }
 
 

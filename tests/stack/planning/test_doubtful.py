@@ -73,6 +73,8 @@ def test_stage_plans_through_a_far_camera_wall_only_with_the_fallback(
         assert snap.status == "ok" and "beyond 6 m" in snap.reason
         assert snap.path[-1] == pytest.approx([25.0, 15.0])
         assert stage.info()["optimistic_plans"] == 1
+        assert stage.info()["last_plan"] == f"ok: {snap.reason}"  # the operator sees why it drives on
     else:
         assert snap.status == "no_path" and snap.path is None
         assert stage.info()["optimistic_plans"] == 0
+        assert stage.info()["last_plan"].startswith("no_path")
