@@ -9,7 +9,7 @@ only resets the rows/columns that enter the window. Nothing else is copied.
 from __future__ import annotations
 
 import math
-from typing import Literal
+from typing import Literal, get_args
 
 import numpy as np
 
@@ -24,15 +24,7 @@ LayerName = Literal[
     "clear_streak",
     "view_range",
 ]
-LAYERS: tuple[LayerName, ...] = (
-    "obstacle_height",
-    "ground_height",
-    "last_observed",
-    "observations",
-    "obstacle_streak",
-    "clear_streak",
-    "view_range",
-)
+LAYERS: tuple[LayerName, ...] = get_args(LayerName)
 _DTYPES = {
     "obstacle_height": np.float32,
     "ground_height": np.float32,
