@@ -6,6 +6,8 @@ Each is one loop over the points in the reference's double arithmetic (``Rasteri
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from stack.ground.serial import AVAILABLE, numba
@@ -33,18 +35,29 @@ def _bounds(pts, finite):  # pragma: no cover - compiled
     return count, lo, hi
 
 
+def _reciprocal(res):  # pragma: no cover - compiled
+    """(exact, 1 / res): dividing by a power of two equals multiplying by its reciprocal, bit for bit."""
+    mantissa, _ = math.frexp(res)
+    return mantissa == 0.5, 1.0 / res
+
+
 def _raster(pts, finite, ox, oy, res, nx, ny):  # noqa: PLR0917  # pragma: no cover - compiled
     """Nearest point's z per particle (NaN where none); the first point wins a tie."""
     raw = np.full(nx * ny, np.nan)
     best = np.full(nx * ny, np.inf)
+    exact, inv = _reciprocal(res)
     for i in range(pts.shape[0]):
         if not finite[i]:
             continue
         x = np.float64(pts[i, 0])
         y = np.float64(pts[i, 1])
-        col = int((x - ox) / res + 0.5)
-        row = int((y - oy) / res + 0.5)
-        k = row * nx + col
+        if exact:
+            col = int((x - ox) * inv + 0.5)
+            row = int((y - oy) * inv + 0.5)
+        else:
+            col = int((x - ox) / res + 0.5)
+            row = int((y - oy) / res + 0.5)
+        k = np.uint64(row * nx + col)  # unsigned: no negative-index wraparound code
         dx = x - (ox + col * res)
         dy = y - (oy + row * res)
         d = dx * dx + dy * dy
@@ -58,6 +71,8 @@ def _classify(pts, finite, heights, ox, oy, res, threshold, hac, ground):  # noq
     """Bilinear cloth height under each point; hac = z - cloth, ground = |hac| < threshold."""
     nx = heights.shape[1]
     flat = heights.ravel()
+    exact, inv = _reciprocal(res)
+    one = np.uint64(1)
     for i in range(pts.shape[0]):
         if not finite[i]:
             hac[i] = np.nan
@@ -65,16 +80,23 @@ def _classify(pts, finite, heights, ox, oy, res, threshold, hac, ground):  # noq
             continue
         dx = np.float64(pts[i, 0]) - ox
         dy = np.float64(pts[i, 1]) - oy
-        col = int(dx / res)
-        row = int(dy / res)
-        sx = (dx - col * res) / res
-        sy = (dy - row * res) / res
-        k = row * nx + col
+        if exact:
+            col = int(dx * inv)
+            row = int(dy * inv)
+            sx = (dx - col * res) * inv
+            sy = (dy - row * res) * inv
+        else:
+            col = int(dx / res)
+            row = int(dy / res)
+            sx = (dx - col * res) / res
+            sy = (dy - row * res) / res
+        k = np.uint64(row * nx + col)  # unsigned: no negative-index wraparound code
+        up = np.uint64(row * nx + col + nx)
         c = (
             flat[k] * (1 - sx) * (1 - sy)
-            + flat[k + nx] * (1 - sx) * sy
-            + flat[k + nx + 1] * sx * sy
-            + flat[k + 1] * sx * (1 - sy)
+            + flat[up] * (1 - sx) * sy
+            + flat[up + one] * sx * sy
+            + flat[k + one] * sx * (1 - sy)
         )
         rel = np.float64(pts[i, 2]) - c
         hac[i] = rel
@@ -82,6 +104,7 @@ def _classify(pts, finite, heights, ox, oy, res, threshold, hac, ground):  # noq
 
 
 if AVAILABLE:
+    _reciprocal = numba.njit(cache=True, nogil=True, inline="always")(_reciprocal)
     _bounds = numba.njit(cache=True, nogil=True)(_bounds)
     _raster = numba.njit(cache=True, nogil=True)(_raster)
     _classify = numba.njit(cache=True, nogil=True)(_classify)

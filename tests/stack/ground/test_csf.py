@@ -262,3 +262,47 @@ def test_compiled_fill_matches_the_scanline_and_search_fill() -> None:
         np.testing.assert_array_equal(filled, fill_empty(raw))
         checked += 1
     assert checked > 40
+
+
+@pytest.mark.skipif(not HAVE_NUMBA, reason="the compiled point passes need numba")
+@pytest.mark.parametrize("res", [0.5, 0.25, 0.15, 0.3])
+def test_compiled_point_passes_are_bitwise_the_division_arithmetic(res: float) -> None:
+    """At power-of-two resolutions the kernels multiply by 1 / res: the result must not change by a bit."""
+    from stack.ground import pointops
+
+    rng = np.random.default_rng(int(res * 100))
+    xy = rng.uniform(-13.7, 16.1, (6000, 2))
+    pts = np.column_stack([xy, rng.normal(0.0, 0.5, 6000)]).astype(np.float32)
+    pts[::97, 0] = np.nan
+    finite, count, lo, hi = pointops.bounds(pts)
+    assert count == int(np.isfinite(pts).all(axis=1).sum())
+    origin = (lo[0] - 2 * res, lo[1] - 2 * res)
+    shape = (int((hi[1] - lo[1]) / res) + 4, int((hi[0] - lo[0]) / res) + 4)
+    x, y, z = (pts[finite, c].astype(np.float64) for c in range(3))
+
+    col = ((x - origin[0]) / res + 0.5).astype(np.intp)
+    row = ((y - origin[1]) / res + 0.5).astype(np.intp)
+    d = (x - (origin[0] + col * res)) ** 2 + (y - (origin[1] + row * res)) ** 2
+    cell = row * shape[1] + col
+    order = np.lexsort((np.arange(len(d)), d, cell))  # per cell: nearest first, then the first point
+    first = np.r_[True, np.diff(cell[order]) != 0]
+    expected = np.full(shape[0] * shape[1], np.nan)
+    expected[cell[order][first]] = z[order][first]
+    np.testing.assert_array_equal(pointops.raster(pts, finite, origin, res, shape).ravel(), expected)
+
+    heights = rng.normal(0.0, 0.3, shape)
+    hac, ground = pointops.classify(pts, finite, heights, origin, res, 0.05)
+    dx, dy = x - origin[0], y - origin[1]
+    c0, r0 = (dx / res).astype(np.intp), (dy / res).astype(np.intp)
+    sx, sy = (dx - c0 * res) / res, (dy - r0 * res) / res
+    h = heights.ravel()
+    k = r0 * shape[1] + c0
+    cloth = (
+        h[k] * (1 - sx) * (1 - sy)
+        + h[k + shape[1]] * (1 - sx) * sy
+        + h[k + shape[1] + 1] * sx * sy
+        + h[k + 1] * sx * (1 - sy)
+    )
+    np.testing.assert_array_equal(hac[finite], (z - cloth).astype(np.float32))
+    np.testing.assert_array_equal(ground[finite], np.abs(z - cloth) < 0.05)
+    assert np.isnan(hac[~finite]).all() and not ground[~finite].any()
