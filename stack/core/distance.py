@@ -15,6 +15,11 @@ import cv2
 import numpy as np
 from scipy import ndimage
 
+#: Tolerance (m) of distance-to-radius comparisons on the cell lattice: a cell centre exactly on a radius
+#: (up to float rounding of ``cells * resolution``) is within it. Shared by the mapping's inflation and the
+#: planner's relaxed costmaps, so both draw the same inscribed disc.
+RADIUS_EPS = 1e-9
+
 #: Largest grid diagonal (cells) for the rounding: a float32 distance d carries a relative error of a few
 #: 2^-24, so d^2 is off by about 2.4e-7 d^2, which stays under half a unit up to d ~ 1400 cells. Larger
 #: grids (whose distances could exceed that) fall back to scipy.

@@ -7,11 +7,11 @@ from functools import lru_cache
 
 import numpy as np
 
-from stack.core.distance import exact_distance_cells
+from stack.core.distance import RADIUS_EPS, exact_distance_cells
 from stack.core.messages import FREE, INSCRIBED, LETHAL, UNKNOWN
 from stack.mapping.config import CostmapConfig
 
-_EPS = 1e-9
+_EPS = RADIUS_EPS
 
 
 def level_costs(n_thresholds: int) -> np.ndarray:

@@ -78,7 +78,6 @@ class GlobalHeightMap:
         src = local[window]
         dst = self.heights[y0 - gy0 : y1 - gy0, x0 - gx0 : x1 - gx0]
         rdst = self.view_range[y0 - gy0 : y1 - gy0, x0 - gx0 : x1 - gx0]
-        rsrc = 0.0 if view_range is None else view_range[window]
         if mode == "max":
             with np.errstate(invalid="ignore"):
                 take = ~np.isnan(src) & ~(dst >= src)  # fmax keeps dst where dst >= src
@@ -86,7 +85,7 @@ class GlobalHeightMap:
         else:
             take = ~np.isnan(src)
             dst[take] = src[take]
-        rdst[take] = rsrc if np.isscalar(rsrc) else rsrc[take]
+        rdst[take] = 0.0 if view_range is None else view_range[window][take]
         box = (y0 - gy0, y1 - gy0, x0 - gx0, x1 - gx0)
         d = self._dirty
         self._dirty = (

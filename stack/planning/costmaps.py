@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 from scipy import ndimage
 
-from stack.core.distance import exact_distance_cells
+from stack.core.distance import RADIUS_EPS, exact_distance_cells
 from stack.core.messages import INSCRIBED, LETHAL, Costmap
 
 #: Barakuda footprint half-extents (m): +-0.95 x +-0.6 (DESIGN.md section 3).
@@ -84,8 +84,8 @@ def relax_doubtful(
     out = data.copy()
     relax = (data == INSCRIBED) | soft
     if hard.any():
-        # the mapping's inflation puts 253 at d <= inscribed_radius (+ a float epsilon) of a lethal cell
-        near_hard = exact_distance_cells(~hard) * costmap.resolution <= inscribed_radius + 1e-6
+        # the mapping's inflation puts 253 at d <= inscribed_radius + RADIUS_EPS of a lethal cell
+        near_hard = exact_distance_cells(~hard) * costmap.resolution <= inscribed_radius + RADIUS_EPS
         relax &= ~near_hard
     out[relax] = np.uint8(cost)
     return Costmap(
