@@ -2,12 +2,16 @@
 
 The reference relaxes the springs particle by particle in row-major order, each particle meeting its 16
 neighbours in the order its neighbour list was built (``Cloth.cpp``); the result depends strongly on that
-order (run backwards it labels 14 % of a KITTI scan differently), so this kernel keeps it exactly, in
-float64. It skips particles whose whole neighbourhood is pinned (they cannot move anything) and is
-single-threaded, hence deterministic. Heights are in original z: the cloth rises onto the terrain.
+order (run backwards it labels 14 % of a KITTI scan differently), so both kernels keep it exactly, in
+float64, single-threaded, hence deterministic. Heights are in original z: the cloth rises onto the terrain.
+The default is :mod:`stack.ground.skewed` (fronts of the wavefront vectorised, about 2 x faster); the
+row-major kernel here takes clouds whose skewed arrays would pass ``SKEWED_MAX_BYTES``. It goes front by
+front too, one particle at a time, and skips particles whose whole neighbourhood is pinned.
 """
 
 from __future__ import annotations
+
+from typing import Literal
 
 import numpy as np
 
@@ -16,9 +20,12 @@ try:
 except ImportError:  # pragma: no cover - exercised only where numba is missing
     numba = None
 
+from stack.ground import skewed
 from stack.ground.raster import NEIGHBOUR_OFFSETS
 
-AVAILABLE = numba is not None
+AVAILABLE = numba is not None and skewed.AVAILABLE
+SKEWED_MAX_BYTES = 256 * 2**20  # above this the row-major kernel runs: square grids need ~6 x 24 B a particle
+Layout = Literal["auto", "skewed", "row-major"]
 _DX = np.array([o[0] for o in NEIGHBOUR_OFFSETS], dtype=np.int64)
 _DY = np.array([o[1] for o in NEIGHBOUR_OFFSETS], dtype=np.int64)
 PAD = 2  # absent particles around the cloth, so neighbour look-ups need no bounds checks
@@ -143,10 +150,20 @@ def simulate_serial(
     keep: float,
     stop: float,
     max_iterations: int,
+    layout: Layout = "auto",
 ) -> tuple[np.ndarray, np.ndarray, int]:
-    """Serial counterpart of :func:`stack.ground.simulation.simulate` (float64 (ny, nx) arrays)."""
+    """Serial counterpart of :func:`stack.ground.simulation.simulate` (float64 (ny, nx) arrays).
+
+    ``layout``: "skewed" (vectorised fronts), "row-major" (this module's kernel) or "auto" (skewed unless
+    its arrays would exceed ``SKEWED_MAX_BYTES``); all give the same cloth, bit for bit.
+    """
     if not AVAILABLE:
         raise RuntimeError("the serial CSF solver needs numba")
+    if layout not in {"auto", "skewed", "row-major"}:
+        raise ValueError(f"layout must be 'auto', 'skewed' or 'row-major', got {layout!r}")
+    params = np.array([double, single, disp, keep, stop], dtype=np.float64)
+    if layout == "skewed" or (layout == "auto" and skewed.skewed_bytes(terrain.shape) <= SKEWED_MAX_BYTES):
+        return skewed.simulate_skewed(terrain, start, previous, params, max_iterations)
     ny, nx = terrain.shape
     padded = (ny + 2 * PAD, nx + 2 * PAD)
     inner = (slice(PAD, PAD + ny), slice(PAD, PAD + nx))
@@ -159,7 +176,6 @@ def simulate_serial(
     hv = np.full(padded, np.inf)
     hv[inner] = terrain
     offsets = _DY * padded[1] + _DX
-    params = np.array([double, single, disp, keep, stop], dtype=np.float64)
     shape = np.array([ny, nx], dtype=np.int64)
     it = _run(h.ravel(), old.ravel(), state.ravel(), hv.ravel(), shape, params, max_iterations, offsets)
     return h[inner].copy(), state[inner] == MOVABLE, int(it)

@@ -49,11 +49,12 @@ def sweep(terrain, start, previous, *, double, single, disp, keep, stop, max_ite
     return h, movable, it
 
 
-@pytest.mark.parametrize("shape", [(1, 1), (3, 17), (9, 4), (14, 23), (26, 11)])
+@pytest.mark.parametrize("shape", [(1, 1), (3, 17), (9, 4), (14, 23), (26, 11), (5, 6), (12, 40)])
 @pytest.mark.parametrize("rigidness", [1, 3])
-def test_kernel_is_bitwise_the_row_major_sweep(shape: tuple[int, int], rigidness: int) -> None:
-    """The kernel's wavefront order (fronts x + 5 y = t, each front's particles back to back) changes
-    nothing, to the bit."""
+@pytest.mark.parametrize("layout", ["skewed", "row-major"])
+def test_kernel_is_bitwise_the_row_major_sweep(shape: tuple[int, int], rigidness: int, layout: str) -> None:
+    """Both kernels' wavefront order (fronts x + 5 y = t, each front's particles back to back, four at a
+    time in the skewed one) changes nothing, to the bit."""
     rng = np.random.default_rng(shape[0] * 100 + shape[1] + rigidness)
     ny, nx = shape
     x, y = np.meshgrid(np.linspace(0.0, 5.0, nx), np.linspace(0.0, 5.0, ny))
@@ -61,9 +62,36 @@ def test_kernel_is_bitwise_the_row_major_sweep(shape: tuple[int, int], rigidness
     terrain[rng.random(shape) < 0.08] += 1.5  # spikes that pin particles early
     start = np.full(shape, terrain.min() - 0.05)
     kw = dict(double=DOUBLE_MOVE[rigidness], single=SINGLE_MOVE[rigidness], disp=0.02, keep=0.99, stop=0.005)
-    for budget in (1, 7, 60):
-        want = sweep(terrain, start, start, max_iterations=budget, **kw)
-        got = simulate_serial(terrain, start, start, max_iterations=budget, **kw)
+    warm = terrain - rng.uniform(0.0, 0.4, shape)  # a warm start: uneven, some particles above the terrain
+    runs = ((1, start, start), (7, start, start), (60, start, start), (60, warm, warm - 0.01))
+    for budget, begin, previous in runs:
+        want = sweep(terrain, begin, previous, max_iterations=budget, **kw)
+        got = simulate_serial(terrain, begin, previous, max_iterations=budget, layout=layout, **kw)
         assert got[2] == want[2]
         np.testing.assert_array_equal(got[1], want[1])
         np.testing.assert_array_equal(got[0], want[0])  # bitwise, not approximately
+
+
+def test_auto_layout_falls_back_to_the_row_major_kernel(monkeypatch: pytest.MonkeyPatch) -> None:
+    """A cloth whose skewed arrays would pass SKEWED_MAX_BYTES runs the row-major kernel, same cloth."""
+    from stack.ground import serial, skewed
+
+    terrain = np.random.default_rng(3).normal(0.0, 0.3, (20, 30))
+    start = np.full(terrain.shape, terrain.min() - 0.05)
+    kw = dict(double=DOUBLE_MOVE[2], single=SINGLE_MOVE[2], disp=0.02, keep=0.99, stop=0.005)
+    kw["max_iterations"] = 40
+    calls: list[str] = []
+    monkeypatch.setattr(skewed, "simulate_skewed", lambda *a: calls.append("skewed") or (None, None, 0))
+    simulate_serial(terrain, start, start, **kw)
+    assert calls == ["skewed"]
+    monkeypatch.setattr(serial, "SKEWED_MAX_BYTES", skewed.skewed_bytes(terrain.shape) - 1)
+    got = simulate_serial(terrain, start, start, **kw)  # the row-major kernel: not recorded
+    assert calls == ["skewed"]
+    np.testing.assert_array_equal(got[0], sweep(terrain, start, start, **kw)[0])
+
+
+def test_unknown_layout_is_refused() -> None:
+    with pytest.raises(ValueError, match="layout"):
+        grid = np.zeros((2, 2))
+        kw = dict(double=0.3, single=0.2, disp=0.01, keep=0.99, stop=0.005, max_iterations=1)
+        simulate_serial(grid, grid, grid, layout="diagonal", **kw)
