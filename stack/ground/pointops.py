@@ -46,7 +46,7 @@ def _raster(pts, finite, ox, oy, res, nx, ny):  # noqa: PLR0917  # pragma: no co
     raw = np.full(nx * ny, np.nan)
     best = np.full(nx * ny, np.inf)
     exact, inv = _reciprocal(res)
-    # Both arithmetic branches are written out in this loop and in _classify's: an inlined helper choosing
+    # Both arithmetic branches are written out in this loop and in _cell_fractions': an inlined helper choosing
     # between them measured 1.7x (here) and 3x (there) slower.
     for i in range(pts.shape[0]):
         if not finite[i]:
@@ -69,46 +69,79 @@ def _raster(pts, finite, ox, oy, res, nx, ny):  # noqa: PLR0917  # pragma: no co
     return raw.reshape(ny, nx)
 
 
-def _classify(pts, finite, heights, ox, oy, res, threshold, hac, ground):  # noqa: PLR0917  # pragma: no cover
-    """Bilinear cloth height under each point; hac = z - cloth, ground = |hac| < threshold."""
-    nx = heights.shape[1]
-    flat = heights.ravel()
+CHUNK = 256  # points per block of the two-phase classification (its scratch stays in L1)
+
+
+def _cell_fractions(pts, finite, start, m, ox, oy, res, cell, frac):  # noqa: PLR0917  # pragma: no cover
+    """Lower-left particle (cell[q], cell[CHUNK + q]) and fractions (frac[q], frac[CHUNK + q]) of points
+    start .. start + m; non-finite points get cell (0, 0). Gather-free, so the loop vectorises."""
     exact, inv = _reciprocal(res)
-    one = np.uint64(1)
-    for i in range(pts.shape[0]):
-        if not finite[i]:
-            hac[i] = np.nan
-            ground[i] = False
-            continue
-        dx = np.float64(pts[i, 0]) - ox
-        dy = np.float64(pts[i, 1]) - oy
-        if exact:
+    s0 = np.uint64(start)  # unsigned: no negative-index wraparound code, which stops vectorisation
+    if exact:
+        for q in range(m):
+            ok = finite[s0 + np.uint64(q)]
+            dx = np.float64(pts[s0 + np.uint64(q), 0]) - ox if ok else 0.0
+            dy = np.float64(pts[s0 + np.uint64(q), 1]) - oy if ok else 0.0
             col = int(dx * inv)
             row = int(dy * inv)
-            sx = (dx - col * res) * inv
-            sy = (dy - row * res) * inv
-        else:
+            frac[q] = (dx - col * res) * inv
+            frac[CHUNK + q] = (dy - row * res) * inv
+            cell[q] = col
+            cell[CHUNK + q] = row
+    else:
+        for q in range(m):
+            ok = finite[s0 + np.uint64(q)]
+            dx = np.float64(pts[s0 + np.uint64(q), 0]) - ox if ok else 0.0
+            dy = np.float64(pts[s0 + np.uint64(q), 1]) - oy if ok else 0.0
             col = int(dx / res)
             row = int(dy / res)
-            sx = (dx - col * res) / res
-            sy = (dy - row * res) / res
-        k = np.uint64(row * nx + col)  # unsigned: no negative-index wraparound code
-        up = np.uint64(row * nx + col + nx)
-        c = (
-            flat[k] * (1 - sx) * (1 - sy)
-            + flat[up] * (1 - sx) * sy
-            + flat[up + one] * sx * sy
-            + flat[k + one] * sx * (1 - sy)
-        )
-        rel = np.float64(pts[i, 2]) - c
-        hac[i] = rel
-        ground[i] = abs(rel) < threshold
+            frac[q] = (dx - col * res) / res
+            frac[CHUNK + q] = (dy - row * res) / res
+            cell[q] = col
+            cell[CHUNK + q] = row
+
+
+def _classify(pts, finite, heights, ox, oy, res, threshold, hac, ground):  # noqa: PLR0917  # pragma: no cover
+    """Bilinear cloth height under each point; hac = z - cloth, ground = |hac| < threshold.
+
+    Block by block: the cell arithmetic in a vectorised pass, then the four-corner gathers point by point
+    (20 % faster than one scalar loop, same doubles).
+    """
+    nx = heights.shape[1]
+    flat = heights.ravel()
+    one = np.uint64(1)
+    cell = np.empty(2 * CHUNK, dtype=np.int64)
+    frac = np.empty(2 * CHUNK)
+    n = pts.shape[0]
+    for start in range(0, n, CHUNK):
+        m = min(CHUNK, n - start)
+        _cell_fractions(pts, finite, start, m, ox, oy, res, cell, frac)
+        for q in range(m):
+            i = np.uint64(start + q)
+            if not finite[i]:
+                hac[i] = np.nan
+                ground[i] = False
+                continue
+            sx = frac[q]
+            sy = frac[CHUNK + q]
+            k = np.uint64(cell[CHUNK + q] * nx + cell[q])  # unsigned: no negative-index wraparound code
+            up = k + np.uint64(nx)
+            c = (
+                flat[k] * (1 - sx) * (1 - sy)
+                + flat[up] * (1 - sx) * sy
+                + flat[up + one] * sx * sy
+                + flat[k + one] * sx * (1 - sy)
+            )
+            rel = np.float64(pts[i, 2]) - c
+            hac[i] = rel
+            ground[i] = abs(rel) < threshold
 
 
 if AVAILABLE:
     _reciprocal = numba.njit(cache=True, nogil=True, inline="always")(_reciprocal)
     _bounds = numba.njit(cache=True, nogil=True)(_bounds)
     _raster = numba.njit(cache=True, nogil=True)(_raster)
+    _cell_fractions = numba.njit(cache=True, nogil=True)(_cell_fractions)
     _classify = numba.njit(cache=True, nogil=True)(_classify)
 
 
