@@ -52,7 +52,9 @@ class Cloud:
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--repeats", type=int, default=3, help="timed runs per cloud and implementation")
+    parser.add_argument(
+        "--repeats", type=int, default=5, help="timed runs per cloud and implementation, alternating"
+    )
     parser.add_argument(
         "--big-repeats", type=int, default=1, help="timed runs per ISPRS sample (seconds each)"
     )
@@ -99,8 +101,11 @@ def _evaluate(csf_module, clouds: list[Cloud], config: CSFConfig, repeats: int, 
     for cloud in clouds:
         pts64 = np.ascontiguousarray(cloud.points, dtype=np.float64)
         runs = big_repeats if cloud.heavy else repeats
-        t_ours, ours = _timed(lambda c=cloud: cloth_simulation_filter(c.points, config), runs)
-        t_ref, ref = _timed(lambda p=pts64: _reference(csf_module, p, config), runs)
+        t_ours, t_ref, ours, ref = _timed_pair(
+            lambda c=cloud: cloth_simulation_filter(c.points, config),
+            lambda p=pts64: _reference(csf_module, p, config),
+            runs,
+        )
         ours_ms.append(t_ours)
         ref_ms.append(t_ref)
         ratios.append(t_ref / t_ours)
@@ -146,14 +151,19 @@ def _evaluate(csf_module, clouds: list[Cloud], config: CSFConfig, repeats: int, 
     return out
 
 
-def _timed(fn, runs: int):
-    """(median wall-clock ms over ``runs`` calls, the last call's result)."""
-    times = []
+def _timed_pair(ours, reference, runs: int):
+    """(our median ms, the reference's median ms, our last result, its last result) over ``runs`` calls each.
+
+    The calls alternate, ours then the reference's, so that a slow spell of a shared machine falls on both.
+    """
+    times: tuple[list[float], list[float]] = ([], [])
+    outs = [None, None]
     for _ in range(runs):
-        t0 = time.perf_counter()
-        out = fn()
-        times.append((time.perf_counter() - t0) * 1000.0)
-    return median(times), out
+        for k, fn in enumerate((ours, reference)):
+            t0 = time.perf_counter()
+            outs[k] = fn()
+            times[k].append((time.perf_counter() - t0) * 1000.0)
+    return median(times[0]), median(times[1]), outs[0], outs[1]
 
 
 def _import_reference(threads: int):
@@ -269,8 +279,8 @@ def _load_sim(args: argparse.Namespace, skipped: list[str]) -> list[Cloud]:
 def format_text(result: dict) -> str:
     lines = ["CSF: ours vs the authors' cloth-simulation-filter (same clouds, same parameters)"]
     s = result["settings"]
-    lines.append(f"  LiDAR clouds cropped to {s['crop_m']:.0f} m squares; {s['repeats']} timed runs each; "
-                 f"reference on {s['reference_threads']} OpenMP thread(s)")  # fmt: skip
+    lines.append(f"  LiDAR clouds cropped to {s['crop_m']:.0f} m squares; {s['repeats']} timed runs each, "
+                 f"alternating; reference on {s['reference_threads']} OpenMP thread(s)")  # fmt: skip
     head = (f"  {'data set':9s} {'clouds':>6s} {'points':>7s} {'agree':>7s} {'ours ms':>8s} {'ref ms':>8s} "
             f"{'speedup':>7s} {'err ours':>8s} {'err ref':>8s}")  # fmt: skip
     for preset in PRESETS:
