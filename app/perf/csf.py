@@ -9,8 +9,10 @@ OpenMP spring loop races, and two threads on a busy 2-core machine are slower th
 
 JSON: ``{"real-params": {SET: {...}}, "sim-tuned": {...}, "skipped": [...], "settings": {...}}`` with SET in
 sim, rellis3d, isprs, kitti and per set: ``clouds``, ``points`` (median), ``agreement`` (pooled over points),
-``ours_ms`` / ``reference_ms`` (median over clouds of each cloud's median), ``speedup`` (median over clouds of
-reference / ours), ``ours_total_error`` / ``reference_total_error`` (null without labels), ISPRS also
+``ours_ms`` / ``reference_ms`` (median over clouds of each cloud's median, back-to-back calls in two rounds),
+``speedup`` (median over clouds of reference / ours), ``speedup_interleaved`` (the same with the two
+implementations' calls alternating one by one, so each starts on the other's caches; null for ISPRS, whose
+reference takes seconds), ``ours_total_error`` / ``reference_total_error`` (null without labels), ISPRS also
 ``ours_type1`` / ``ours_type2`` / ``reference_type1`` / ``reference_type2``; sim also the warm start
 (``cold_iterations``, ``warm_iterations``, ``warm_ms``, ``warm_agreement``).
 """
@@ -53,7 +55,7 @@ class Cloud:
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
-        "--repeats", type=int, default=5, help="timed runs per cloud and implementation, alternating"
+        "--repeats", type=int, default=5, help="timed runs per cloud, implementation and round"
     )
     parser.add_argument(
         "--big-repeats", type=int, default=1, help="timed runs per ISPRS sample (seconds each)"
@@ -90,7 +92,7 @@ def _preset(name: str) -> CSFConfig:
 
 
 def _evaluate(csf_module, clouds: list[Cloud], config: CSFConfig, repeats: int, big_repeats: int) -> dict:
-    ours_ms, ref_ms, ratios, points = [], [], [], []
+    ours_ms, ref_ms, ratios, interleaved, points = [], [], [], [], []
     agree = n_all = 0
     counts = {
         "ours": np.zeros(4),
@@ -101,14 +103,18 @@ def _evaluate(csf_module, clouds: list[Cloud], config: CSFConfig, repeats: int, 
     for cloud in clouds:
         pts64 = np.ascontiguousarray(cloud.points, dtype=np.float64)
         runs = big_repeats if cloud.heavy else repeats
-        t_ours, t_ref, ours, ref = _timed_pair(
+        timing = _timed_pair(
             lambda c=cloud: cloth_simulation_filter(c.points, config),
             lambda p=pts64: _reference(csf_module, p, config),
             runs,
+            interleave=not cloud.heavy,
         )
-        ours_ms.append(t_ours)
-        ref_ms.append(t_ref)
-        ratios.append(t_ref / t_ours)
+        ours, ref = timing.ours_result, timing.reference_result
+        ours_ms.append(timing.ours_ms)
+        ref_ms.append(timing.reference_ms)
+        ratios.append(timing.reference_ms / timing.ours_ms)
+        if timing.interleaved_ratio is not None:
+            interleaved.append(timing.interleaved_ratio)
         points.append(len(cloud.points))
         agree += int(np.sum(ours.ground_mask == ref))
         n_all += len(ref)
@@ -134,6 +140,7 @@ def _evaluate(csf_module, clouds: list[Cloud], config: CSFConfig, repeats: int, 
         "ours_ms": median(ours_ms),
         "reference_ms": median(ref_ms),
         "speedup": median(ratios),
+        "speedup_interleaved": median(interleaved) if interleaved else None,
         "ours_total_error": None,
         "reference_total_error": None,
     }
@@ -151,19 +158,41 @@ def _evaluate(csf_module, clouds: list[Cloud], config: CSFConfig, repeats: int, 
     return out
 
 
-def _timed_pair(ours, reference, runs: int):
-    """(our median ms, the reference's median ms, our last result, its last result) over ``runs`` calls each.
+@dataclass
+class Timing:
+    """Medians of :func:`_timed_pair` (ms) and each implementation's last result."""
 
-    The calls alternate, ours then the reference's, so that a slow spell of a shared machine falls on both.
+    ours_ms: float
+    reference_ms: float
+    interleaved_ratio: float | None
+    ours_result: object
+    reference_result: object
+
+
+def _timed_pair(ours, reference, runs: int, *, interleave: bool = True) -> Timing:
+    """Time both implementations: two rounds of ``runs`` back-to-back calls each, ours then the reference's.
+
+    Back-to-back calls find their own data and code in the caches (the usual micro-benchmark); two rounds
+    spread a slow spell of the shared machine over both. With ``interleave``, another ``runs`` calls of each
+    alternate one by one, so that each starts where the other left the caches, as a stage beside others
+    does; ``interleaved_ratio`` is their median reference / ours.
     """
     times: tuple[list[float], list[float]] = ([], [])
-    outs = [None, None]
-    for _ in range(runs):
-        for k, fn in enumerate((ours, reference)):
-            t0 = time.perf_counter()
-            outs[k] = fn()
-            times[k].append((time.perf_counter() - t0) * 1000.0)
-    return median(times[0]), median(times[1]), outs[0], outs[1]
+    outs: list[object] = [None, None]
+
+    def call(k: int) -> float:
+        t0 = time.perf_counter()
+        outs[k] = (ours, reference)[k]()
+        return (time.perf_counter() - t0) * 1000.0
+
+    for _ in range(2):
+        for k in (0, 1):
+            times[k].extend(call(k) for _ in range(runs))
+    ratio = None
+    if interleave:
+        pairs = [(call(0), call(1)) for _ in range(runs)]
+        ratio = median([r / o for o, r in pairs])
+    return Timing(median(times[0]), median(times[1]), ratio, outs[0], outs[1])
 
 
 def _import_reference(threads: int):
@@ -280,9 +309,10 @@ def format_text(result: dict) -> str:
     lines = ["CSF: ours vs the authors' cloth-simulation-filter (same clouds, same parameters)"]
     s = result["settings"]
     lines.append(f"  LiDAR clouds cropped to {s['crop_m']:.0f} m squares; {s['repeats']} timed runs each, "
-                 f"alternating; reference on {s['reference_threads']} OpenMP thread(s)")  # fmt: skip
+                 f"two rounds (alt.: calls alternating); "
+                 f"reference on {s['reference_threads']} OpenMP thread(s)")  # fmt: skip
     head = (f"  {'data set':9s} {'clouds':>6s} {'points':>7s} {'agree':>7s} {'ours ms':>8s} {'ref ms':>8s} "
-            f"{'speedup':>7s} {'err ours':>8s} {'err ref':>8s}")  # fmt: skip
+            f"{'speedup':>7s} {'alt.':>6s} {'err ours':>8s} {'err ref':>8s}")  # fmt: skip
     for preset in PRESETS:
         if preset not in result:
             continue
@@ -293,9 +323,11 @@ def format_text(result: dict) -> str:
         for name, r in result[preset].items():
             e_ours = "-" if r["ours_total_error"] is None else f"{100 * r['ours_total_error']:.2f}%"
             e_ref = "-" if r["reference_total_error"] is None else f"{100 * r['reference_total_error']:.2f}%"
+            alt = "-" if r.get("speedup_interleaved") is None else f"{r['speedup_interleaved']:.1f}x"
             lines.append(
                 f"  {name:9s} {r['clouds']:6d} {r['points']:7d} {100 * r['agreement']:6.2f}% "
-                f"{r['ours_ms']:8.1f} {r['reference_ms']:8.1f} {r['speedup']:6.1f}x {e_ours:>8s} {e_ref:>8s}"
+                f"{r['ours_ms']:8.1f} {r['reference_ms']:8.1f} {r['speedup']:6.1f}x {alt:>6s} "
+                f"{e_ours:>8s} {e_ref:>8s}"
             )
             if "ours_type1" in r and name == "isprs":
                 t = {

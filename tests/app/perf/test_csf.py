@@ -15,11 +15,21 @@ from app.perf import csf as perf_csf
 ROOT = Path(__file__).resolve().parents[3]
 
 
-def test_timed_pair_alternates_the_two_implementations():
+def test_timed_pair_runs_two_rounds_of_blocks_then_alternates():
     order: list[str] = []
     got = perf_csf._timed_pair(lambda: order.append("ours") or 1, lambda: order.append("ref") or 2, 3)
-    assert order == ["ours", "ref"] * 3  # a slow spell of the machine falls on both
-    assert got[2:] == (1, 2) and got[0] >= 0.0 and got[1] >= 0.0
+    blocks = ["ours"] * 3 + ["ref"] * 3
+    assert order == blocks + blocks + ["ours", "ref"] * 3
+    assert (got.ours_result, got.reference_result) == (1, 2)
+    assert got.ours_ms >= 0.0 and got.reference_ms >= 0.0 and got.interleaved_ratio > 0.0
+    order.clear()
+    assert (
+        perf_csf._timed_pair(
+            lambda: order.append("o"), lambda: order.append("r"), 1, interleave=False
+        ).interleaved_ratio
+        is None
+    )
+    assert order == ["o", "r", "o", "r"]
 
 
 def test_a_small_run_agrees_with_the_reference_and_reports_every_key():
@@ -35,5 +45,10 @@ def test_a_small_run_agrees_with_the_reference_and_reports_every_key():
     assert sim["clouds"] == 3
     assert sim["agreement"] >= 0.99
     assert sim["ours_total_error"] == pytest.approx(sim["reference_total_error"], abs=0.01)
-    assert sim["ours_ms"] > 0 and sim["reference_ms"] > 0 and sim["speedup"] > 0
+    assert (
+        sim["ours_ms"] > 0
+        and sim["reference_ms"] > 0
+        and sim["speedup"] > 0
+        and sim["speedup_interleaved"] > 0
+    )
     assert result["settings"]["reference_threads"] == 1
