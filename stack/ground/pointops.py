@@ -46,8 +46,8 @@ def _raster(pts, finite, ox, oy, res, nx, ny):  # noqa: PLR0917  # pragma: no co
     raw = np.full(nx * ny, np.nan)
     best = np.full(nx * ny, np.inf)
     exact, inv = _reciprocal(res)
-    # Both arithmetic branches are written out in this loop and in _cell_fractions': an inlined helper choosing
-    # between them measured 1.7x (here) and 3x (there) slower.
+    # Both arithmetic branches are written out in this loop and in _cell_fractions': an inlined helper
+    # choosing between them measured 1.7x (here) and 3x (there) slower.
     for i in range(pts.shape[0]):
         if not finite[i]:
             continue

@@ -6,11 +6,18 @@ from stack.planning.astar import (
     GlobalPlan,
     astar_grid,
     astar_grid_python,
+    blocking_points,
     path_blocked,
     resample_path,
     step_costs,
 )
-from stack.planning.costmaps import footprint_collides, footprint_samples, inflated_costmap, relax_doubtful
+from stack.planning.costmaps import (
+    footprint_collides,
+    footprint_samples,
+    inflated_costmap,
+    penalise,
+    relax_doubtful,
+)
 from stack.planning.hysteresis import path_cost, path_valid, prune_path
 from stack.planning.smoothing import segment_max_cost, smooth_path
 from stack.planning.teb import Candidate, LocalPlan, TEBConfig, TEBPlanner
@@ -25,12 +32,14 @@ __all__ = [
     "TEBPlanner",
     "astar_grid",
     "astar_grid_python",
+    "blocking_points",
     "footprint_collides",
     "footprint_samples",
     "inflated_costmap",
     "path_blocked",
     "path_cost",
     "path_valid",
+    "penalise",
     "prune_path",
     "relax_doubtful",
     "resample_path",

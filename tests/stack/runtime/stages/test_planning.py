@@ -59,3 +59,57 @@ def test_current_path_passed_except_after_new_goal_recovery_or_no_progress() -> 
     assert given[0] is not None and any(c is None for c in given)
     stage.step(_inputs(t, GoalStatus("h", 5.0, 5.0, "odom", 1.0, "active", t), (0.8, 0.0)), t)
     assert rec.currents[-1] is None  # new goal
+
+
+class _CostRecorder(_Recorder):
+    """Also records the costmap each plan was given."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.costmaps: list[Costmap] = []
+
+    def plan(self, costmap, start, goal, *, current=None):  # noqa: ANN001, ANN201
+        self.costmaps.append(costmap)
+        return super().plan(costmap, start, goal, current=current)
+
+
+def _wall_inputs(t: float, goal: GoalStatus, wall: bool) -> Inputs:
+    inputs = _inputs(t, goal, (0.0, 0.0))
+    if wall:  # a lethal wall across the straight path, x in [4, 6.5) m
+        data = inputs["map"].global_.data
+        data[40:60, 58:63] = 254
+    return inputs
+
+
+def test_blocked_route_memory_keeps_where_the_path_was_blocked_expensive_for_a_while() -> None:
+    cfg = load_preset("real-params")
+    cfg = cfg.model_copy(
+        update={"planning": cfg.planning.model_copy(update={"astar": cfg.planning.astar.model_copy(
+            update={"blocked_memory_s": 10.0, "blocked_memory_radius": 1.0})})}
+    )  # fmt: skip
+    stage = GlobalPlannerStage(cfg)
+    stage.setup()
+    rec = _CostRecorder()
+    stage.planner = rec
+    goal = GoalStatus("g", 10.0, 0.0, "odom", 1.0, "active", 0.0)
+    cell = (50, 61)  # (row, col) of (5.75, 0.25): beside the path point (5.56, 0) the wall blocks
+    stage.step(_wall_inputs(0.0, goal, wall=False), 0.0)
+    stage.step(_wall_inputs(0.2, goal, wall=True), 0.2)  # the wall appears: blocked, replan from scratch
+    stage.step(_wall_inputs(0.7, goal, wall=False), 0.7)  # a phantom: it is gone again
+    assert rec.costmaps[0].data[cell] == 0
+    assert rec.costmaps[2].data[cell] == 252  # remembered: passable, expensive
+    assert rec.costmaps[2].data[50, 72] == 0  # 5 m further: untouched
+    for t in np.arange(1.2, 11.0, 0.5):
+        stage.step(_wall_inputs(float(t), goal, wall=False), float(t))
+    assert rec.costmaps[-1].data[cell] == 0  # forgotten after blocked_memory_s
+    stage.step(_wall_inputs(11.0, goal, wall=True), 11.0)
+    stage.step(_wall_inputs(11.2, GoalStatus("h", 10.0, 0.0, "odom", 1.0, "active", 11.2), False), 11.2)
+    assert rec.costmaps[-1].data[cell] == 0  # a new goal starts without memory
+
+
+def test_blocked_route_memory_is_off_by_default_and_on_in_real_params() -> None:
+    from stack.planning import AStarConfig
+
+    assert AStarConfig().blocked_memory_s == 0.0  # the paper
+    assert load_preset("sim-tuned").planning.astar.blocked_memory_s == 0.0
+    assert load_preset("real-params").planning.astar.blocked_memory_s == 20.0
