@@ -49,11 +49,6 @@ planning:
     # one cell, at 6 m) put lethal cells all along the far edge of the mapped region, A* found no path 5 m from
     # the start and the goal was aborted. Driving on re-observes those cells from closer. No effect on LiDAR maps.
     camera_trust_range: 6.0
-    # Blocked-route memory (not in the paper; 0 = the paper): where the newest costmap blocks the current path
-    # stays expensive (252, passable) for 20 s. Traced in mono medium 20 m run 2: phantom obstacles came and went
-    # as the camera moved, each blocked the route and A* switched to the other one and back every second or two;
-    # the robot turned to and fro near (5, 2) for 70 s and timed out 3 m from the goal.
-    blocked_memory_s: 20.0
   teb:
     max_vel_x: 1.5
     max_vel_x_backwards: 0.0

@@ -6,18 +6,11 @@ from stack.planning.astar import (
     GlobalPlan,
     astar_grid,
     astar_grid_python,
-    blocking_points,
     path_blocked,
     resample_path,
     step_costs,
 )
-from stack.planning.costmaps import (
-    footprint_collides,
-    footprint_samples,
-    inflated_costmap,
-    penalise,
-    relax_doubtful,
-)
+from stack.planning.costmaps import footprint_collides, footprint_samples, inflated_costmap, relax_doubtful
 from stack.planning.hysteresis import path_cost, path_valid, prune_path
 from stack.planning.smoothing import segment_max_cost, smooth_path
 from stack.planning.teb import Candidate, LocalPlan, TEBConfig, TEBPlanner
@@ -32,14 +25,12 @@ __all__ = [
     "TEBPlanner",
     "astar_grid",
     "astar_grid_python",
-    "blocking_points",
     "footprint_collides",
     "footprint_samples",
     "inflated_costmap",
     "path_blocked",
     "path_cost",
     "path_valid",
-    "penalise",
     "prune_path",
     "relax_doubtful",
     "resample_path",

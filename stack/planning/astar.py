@@ -123,20 +123,6 @@ class AStarConfig(BaseModel):
         le=10.0,
         description="m; route hysteresis keeps the current path only while the robot is this close to it",
     )
-    blocked_memory_s: float = Field(
-        0.0,
-        ge=0.0,
-        le=300.0,
-        description="s; blocked-route memory (not in the paper): when the newest costmap blocks the current "
-        "path, the cells within blocked_memory_radius of where it is blocked cost at least 252 (passable, "
-        "expensive) in the plans of the next this many seconds, even once they clear. Monocular maps "
-        "flicker (a phantom obstacle comes and goes as the view changes), and without it A* switches back "
-        "to the route blocked a second ago, so the robot turns to and fro between two routes. 0: off "
-        "(the paper)",
-    )
-    blocked_memory_radius: float = Field(
-        1.5, ge=0.0, le=10.0, description="m; reach of the blocked-route memory around each blocking point"
-    )
 
 
 @dataclass(frozen=True)
@@ -538,26 +524,6 @@ def resample_path(path: np.ndarray, spacing: float) -> np.ndarray:
     return np.stack([np.interp(q, s, path[:, 0]), np.interp(q, s, path[:, 1])], axis=1)
 
 
-def blocking_points(
-    costmap: Costmap,
-    path: np.ndarray,
-    *,
-    from_xy: tuple[float, float] | None = None,
-    threshold: int = INSCRIBED,
-) -> np.ndarray:
-    """The points (K, 2) of ``path`` (N, 2) ahead of ``from_xy`` that lie on a cell >= ``threshold`` (not
-    unknown); points outside the costmap are ignored (the map says nothing there)."""
-    path = np.asarray(path, dtype=float).reshape(-1, 2)
-    if len(path) and from_xy is not None:
-        k = int(np.argmin(np.hypot(path[:, 0] - from_xy[0], path[:, 1] - from_xy[1])))
-        path = path[k:]
-    ij = costmap.world_to_cell(path)
-    ok = costmap.in_bounds(ij)
-    vals = np.full(len(path), UNKNOWN, dtype=np.int64)
-    vals[ok] = costmap.data[ij[ok, 0], ij[ok, 1]]
-    return path[(vals >= threshold) & (vals != UNKNOWN)]
-
-
 def path_blocked(
     costmap: Costmap,
     path: np.ndarray,
@@ -569,4 +535,13 @@ def path_blocked(
 
     Points outside the costmap are ignored (the map says nothing there).
     """
-    return len(blocking_points(costmap, path, from_xy=from_xy, threshold=threshold)) > 0
+    path = np.asarray(path, dtype=float)
+    if len(path) == 0:
+        return False
+    if from_xy is not None:
+        k = int(np.argmin(np.hypot(path[:, 0] - from_xy[0], path[:, 1] - from_xy[1])))
+        path = path[k:]
+    ij = costmap.world_to_cell(path)
+    ok = costmap.in_bounds(ij)
+    vals = costmap.data[ij[ok, 0], ij[ok, 1]]
+    return bool(np.any((vals >= threshold) & (vals != UNKNOWN)))

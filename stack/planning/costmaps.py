@@ -7,7 +7,7 @@ import numpy as np
 from scipy import ndimage
 
 from stack.core.distance import RADIUS_EPS, exact_distance_cells
-from stack.core.messages import INSCRIBED, LETHAL, UNKNOWN, Costmap
+from stack.core.messages import INSCRIBED, LETHAL, Costmap
 
 #: Barakuda footprint half-extents (m): +-0.95 x +-0.6 (DESIGN.md section 3).
 HALF_LENGTH = 0.95
@@ -88,31 +88,6 @@ def relax_doubtful(
         near_hard = exact_distance_cells(~hard) * costmap.resolution <= inscribed_radius + RADIUS_EPS
         relax &= ~near_hard
     out[relax] = np.uint8(cost)
-    return Costmap(
-        t=costmap.t, frame=costmap.frame, data=out, resolution=costmap.resolution, origin=costmap.origin
-    )
-
-
-def penalise(costmap: Costmap, points: np.ndarray, radius: float, *, cost: int = 252) -> Costmap:
-    """A copy of ``costmap`` in which every passable or unknown cell whose centre lies within ``radius`` (m)
-    of one of ``points`` (K, 2) costs at least ``cost``; inscribed and lethal cells keep their value."""
-    pts = np.asarray(points, dtype=float).reshape(-1, 2)
-    out = costmap.data.copy()
-    if len(pts):
-        res = costmap.resolution
-        ny, nx = out.shape
-        reach = int(np.ceil(radius / res))
-        near = np.zeros(out.shape, dtype=bool)
-        for (x, y), (i, j) in zip(pts, costmap.world_to_cell(pts), strict=True):
-            i0, i1 = max(i - reach, 0), min(i + reach + 1, ny)
-            j0, j1 = max(j - reach, 0), min(j + reach + 1, nx)
-            if i0 >= i1 or j0 >= j1:
-                continue
-            yc = costmap.origin[1] + (np.arange(i0, i1) + 0.5) * res
-            xc = costmap.origin[0] + (np.arange(j0, j1) + 0.5) * res
-            near[i0:i1, j0:j1] |= np.hypot(xc[None, :] - x, yc[:, None] - y) <= radius
-        soft = near & ((out < INSCRIBED) | (out == UNKNOWN))
-        out[soft] = np.where(out[soft] == UNKNOWN, cost, np.maximum(out[soft], cost))
     return Costmap(
         t=costmap.t, frame=costmap.frame, data=out, resolution=costmap.resolution, origin=costmap.origin
     )

@@ -17,13 +17,9 @@ log = logging.getLogger(__name__)
 
 def path_blocked(path: np.ndarray, costmap: Any, robot_xy: np.ndarray | None = None) -> bool:
     """True when ``path`` (N, 2) ahead of the robot crosses a lethal / inscribed cell (unknown is not)."""
-    return len(_blocking(path, costmap, robot_xy)) > 0
+    from stack.planning import path_blocked as blocked
 
-
-def _blocking(path: np.ndarray, costmap: Any, robot_xy: np.ndarray | None) -> np.ndarray:
-    from stack.planning import blocking_points
-
-    return blocking_points(costmap, path, from_xy=None if robot_xy is None else tuple(robot_xy))
+    return bool(blocked(costmap, path, from_xy=None if robot_xy is None else tuple(robot_xy)))
 
 
 #: The route hysteresis lets go of the current path when the robot moved less than this (m) ...
@@ -45,8 +41,7 @@ class GlobalPlannerStage(Stage):
     as soon as the newest costmap blocks the current path. Periodic replans hand A* the current path (its
     route hysteresis, ``astar.switch_margin``, may keep it); a new goal, a blocked path or a recovery counted
     by the mission since the last plan replan from scratch, and so does a robot that has not moved
-    :data:`NO_PROGRESS_M` in :data:`NO_PROGRESS_S` (a kept path it cannot follow is dropped). With
-    ``astar.blocked_memory_s``, where a path was blocked stays expensive for that long (one goal's plans)."""
+    :data:`NO_PROGRESS_M` in :data:`NO_PROGRESS_S` (a kept path it cannot follow is dropped)."""
 
     name = "global_planner"
     inputs = ("map", "state", "goal")
@@ -60,7 +55,6 @@ class GlobalPlannerStage(Stage):
         self._last_plan_t = -np.inf
         self._recoveries = 0
         self._progress: tuple[float, np.ndarray] | None = None  # (t, robot xy) at the last progress
-        self._blocked_at: list[tuple[float, np.ndarray]] = []  # (expiry t, blocking points (K, 2))
         self.replans = 0
         self.blocked_replans = 0
         self.kept_plans = 0
@@ -79,7 +73,6 @@ class GlobalPlannerStage(Stage):
         self.planner = AStarPlanner(self.config.planning.astar)
         self._goal_id, self._path, self._last_plan_t = None, None, -np.inf
         self._recoveries, self._progress = 0, None
-        self._blocked_at = []
 
     def configure(self, old: StackConfig, new: StackConfig) -> None:
         if new.planning.astar != old.planning.astar and self.planner is not None:
@@ -102,12 +95,12 @@ class GlobalPlannerStage(Stage):
         start = np.array([state.pose.x, state.pose.y])
         rate = float(getattr(self.config.planning.astar, "replan_rate_hz", 2.0))
         due = t - self._last_plan_t >= 1.0 / rate - 1e-9
-        blocking = (
-            _blocking(self._path, snap.global_, start)
-            if self._path is not None and snap is not None and inputs.is_fresh("map")
-            else np.zeros((0, 2))
+        blocked = (
+            self._path is not None
+            and snap is not None
+            and inputs.is_fresh("map")
+            and path_blocked(self._path, snap.global_, start)
         )
-        blocked = len(blocking) > 0
         if not (new_goal or due or blocked):
             return None
         if new_goal or self._progress is None or np.hypot(*(start - self._progress[1])) >= NO_PROGRESS_M:
@@ -126,9 +119,7 @@ class GlobalPlannerStage(Stage):
         self.blocked_replans += int(blocked)
         current = None if fresh else self._path
         goal_xy = np.array([goal.x, goal.y])
-        plan = self.planner.plan(
-            self._remembered(snap.global_, t, blocking, new_goal), start, goal_xy, current=current
-        )
+        plan = self.planner.plan(snap.global_, start, goal_xy, current=current)
         reason = ""
         if plan is None:
             plan, reason = self._plan_optimistic(snap, start, goal_xy)
@@ -140,24 +131,6 @@ class GlobalPlannerStage(Stage):
             return {"global_plan": GlobalPlanSnapshot(t, goal.id, None, "no_path", reason="A* found no path")}
         self.last_plan = f"ok: {reason}" if reason else "ok"
         return {"global_plan": GlobalPlanSnapshot(t, goal.id, path, "ok", path_length(path), reason=reason)}
-
-    def _remembered(self, costmap: Any, t: float, blocking: np.ndarray, new_goal: bool) -> Any:
-        """``costmap`` with the blocked-route memory (``astar.blocked_memory_s``) applied, after recording
-        ``blocking`` (the points where the newest costmap blocks the current path)."""
-        cfg = self.config.planning.astar
-        if new_goal or cfg.blocked_memory_s <= 0.0:
-            self._blocked_at = []  # a new goal's path was never blocked
-        if cfg.blocked_memory_s <= 0.0:
-            return costmap
-        if len(blocking) and not new_goal:
-            self._blocked_at.append((t + cfg.blocked_memory_s, blocking))
-        self._blocked_at = [(until, pts) for until, pts in self._blocked_at if until > t]
-        if not self._blocked_at:
-            return costmap
-        from stack.planning import penalise
-
-        points = np.concatenate([pts for _, pts in self._blocked_at])
-        return penalise(costmap, points, cfg.blocked_memory_radius)
 
     def _plan_optimistic(self, snap: MapSnapshot, start: np.ndarray, goal_xy: np.ndarray) -> tuple[Any, str]:
         """The ``astar.camera_trust_range`` fallback: a plan through lethal cells last seen by the camera

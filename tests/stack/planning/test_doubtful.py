@@ -78,19 +78,3 @@ def test_stage_plans_through_a_far_camera_wall_only_with_the_fallback(
         assert snap.status == "no_path" and snap.path is None
         assert stage.info()["optimistic_plans"] == 0
         assert stage.info()["last_plan"].startswith("no_path")
-
-
-def test_penalise_raises_passable_and_unknown_cells_near_the_points_only() -> None:
-    from stack.planning import blocking_points, penalise
-
-    data = np.zeros((20, 20), np.uint8)
-    data[5, 5], data[5, 6], data[6, 5], data[15, 15] = 254, 253, 255, 100
-    cm = Costmap(t=0.0, frame="odom", data=data, resolution=0.5, origin=(0.0, 0.0))
-    out = penalise(cm, np.array([[2.75, 2.75]]), 1.0, cost=200)  # the centre of cell (5, 5)
-    assert out.data[5, 5] == 254 and out.data[5, 6] == 253  # lethal and inscribed keep their value
-    assert out.data[6, 5] == 200 and out.data[5, 4] == 200 and out.data[3, 5] == 200  # unknown, free: raised
-    assert out.data[2, 5] == 0 and out.data[15, 15] == 100  # beyond 1 m: untouched
-    assert (cm.data == data).all()  # a copy
-    path = np.array([[0.25, 2.75], [1.75, 2.75], [2.75, 2.75], [3.25, 2.75], [3.25, 3.25], [30.0, 30.0]])
-    np.testing.assert_array_equal(blocking_points(cm, path), [[2.75, 2.75], [3.25, 2.75]])
-    assert len(blocking_points(cm, path, from_xy=(3.3, 3.3))) == 0  # behind the robot: not blocking
