@@ -72,7 +72,9 @@ class CSFConfig(BaseModel):
         False,
         description="start from the previous frame's cloth when the caller passes one: 20-40 % fewer "
         "iterations on a moving robot, but labels then differ from a cold start (the reference's result is "
-        "sensitive to the cloth's history: 88-99 % agreement measured); False ignores it (reference)",
+        "sensitive to the cloth's history: 88-99 % agreement measured), and with the compiled solver it is "
+        "not faster (a cold start's first iterations are free fall, done without the springs: 1.6 against "
+        "1.5 ms on perf csf's sim scans); False ignores it (reference)",
     )
     warm_start_margin: float = Field(
         0.0,
