@@ -10,6 +10,7 @@ import math
 
 import numpy as np
 
+from stack.ground.raster import NEIGHBOUR_DX, NEIGHBOUR_DY
 from stack.ground.serial import AVAILABLE, numba
 
 
@@ -234,13 +235,11 @@ if AVAILABLE:
 
 def neighbour_search(raw: np.ndarray, out: np.ndarray, rows: np.ndarray, cols: np.ndarray) -> None:
     """Fill ``out`` in place at (rows, cols) by the reference's breadth-first search over ``raw``."""
-    from stack.ground.serial import _DX, _DY
-
     ny, nx = raw.shape
     flat_out = out.reshape(-1)
     cells = np.sort(rows.astype(np.int64) * nx + cols)
     filled = flat_out.astype(np.float64)
-    _neighbour_search(raw.reshape(-1).astype(np.float64), filled, cells, nx, ny, _DX, _DY)
+    _neighbour_search(raw.reshape(-1).astype(np.float64), filled, cells, nx, ny, NEIGHBOUR_DX, NEIGHBOUR_DY)
     flat_out[cells] = filled[cells]
 
 
@@ -296,6 +295,4 @@ if AVAILABLE:
 
 def fill(raw: np.ndarray) -> np.ndarray:
     """Compiled :func:`stack.ground.raster.fill_empty` for a float64 raster (NaN = no point)."""
-    from stack.ground.serial import _DX, _DY
-
-    return _fill(np.ascontiguousarray(raw, dtype=np.float64), _DX, _DY)
+    return _fill(np.ascontiguousarray(raw, dtype=np.float64), NEIGHBOUR_DX, NEIGHBOUR_DY)

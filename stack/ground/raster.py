@@ -19,6 +19,9 @@ NEIGHBOUR_OFFSETS: tuple[tuple[int, int], ...] = tuple(
     for s in (1, 2)
     for dx, dy in ((-1, -1), (-1, 0), (-1, 1), (0, -1), (1, -1), (1, 0), (0, 1), (1, 1))
 )
+#: The same offsets as int64 arrays (dx, dy), for the compiled kernels.
+NEIGHBOUR_DX = np.array([o[0] for o in NEIGHBOUR_OFFSETS], dtype=np.int64)
+NEIGHBOUR_DY = np.array([o[1] for o in NEIGHBOUR_OFFSETS], dtype=np.int64)
 _MAX_BFS_CELLS = 256
 
 

@@ -21,16 +21,14 @@ except ImportError:  # pragma: no cover - exercised only where numba is missing
     numba = None
 
 from stack.ground import skewed
-from stack.ground.raster import NEIGHBOUR_OFFSETS
+from stack.ground.raster import NEIGHBOUR_DX, NEIGHBOUR_DY
+from stack.ground.skewed import SKEW, _front
 
 AVAILABLE = numba is not None and skewed.AVAILABLE
 SKEWED_MAX_BYTES = 256 * 2**20  # above this the row-major kernel runs: square grids need ~6 x 24 B a particle
 Layout = Literal["auto", "skewed", "row-major"]
-_DX = np.array([o[0] for o in NEIGHBOUR_OFFSETS], dtype=np.int64)
-_DY = np.array([o[1] for o in NEIGHBOUR_OFFSETS], dtype=np.int64)
 PAD = 2  # absent particles around the cloth, so neighbour look-ups need no bounds checks
 ABSENT, PINNED, MOVABLE = 0, 1, 2
-SKEW = 5  # wavefront slope: neighbourhoods reach 2 particles, so fronts need 5 columns between rows
 
 
 def _refresh_active(state, active, offsets, stride, nx, ny):  # noqa: PLR0917  # pragma: no cover
@@ -94,8 +92,8 @@ def _run(h, old, state, terrain, shape, params, max_iterations, offsets):  # noq
         # overlapping pair keeps its row-major order, so this is the serial sweep, bit for bit, with
         # independent particles back to back for the CPU to overlap.
         for t in range(nx + SKEW * (ny - 1)):
-            y_first = max(0, (t - nx + SKEW) // SKEW)
-            for y in range(y_first, min(ny - 1, t // SKEW) + 1):
+            y_first, y_last = _front(t, nx, ny)
+            for y in range(y_first, y_last + 1):
                 # Unsigned indices: numba then emits no negative-index wraparound code (a 30 % faster sweep).
                 i = np.uint64((y + PAD) * stride + PAD + t - SKEW * y)
                 if not active[i]:
@@ -175,7 +173,7 @@ def simulate_serial(
     state[inner] = MOVABLE
     hv = np.full(padded, np.inf)
     hv[inner] = terrain
-    offsets = _DY * padded[1] + _DX
+    offsets = NEIGHBOUR_DY * padded[1] + NEIGHBOUR_DX
     shape = np.array([ny, nx], dtype=np.int64)
     it = _run(h.ravel(), old.ravel(), state.ravel(), hv.ravel(), shape, params, max_iterations, offsets)
     return h[inner].copy(), state[inner] == MOVABLE, int(it)

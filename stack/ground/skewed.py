@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from stack.ground.raster import NEIGHBOUR_OFFSETS
+from stack.ground.raster import NEIGHBOUR_DX, NEIGHBOUR_DY, NEIGHBOUR_OFFSETS
 
 try:
     import numba
@@ -38,8 +38,6 @@ TPAD = 2 + SKEW * 2  # absent fronts on each side: a neighbour is at most dx + 5
 LANES = 4  # particles per block: one 256-bit vector of doubles
 BYTES_PER_CELL = 3 * 8  # skewed h, mv and fa (float64)
 BYTES_PER_PARTICLE = 2 * 8  # compact old and terrain (float64)
-_DX = np.array([o[0] for o in NEIGHBOUR_OFFSETS], dtype=np.int64)
-_DY = np.array([o[1] for o in NEIGHBOUR_OFFSETS], dtype=np.int64)
 
 
 def skewed_bytes(shape: tuple[int, int]) -> int:
@@ -48,9 +46,14 @@ def skewed_bytes(shape: tuple[int, int]) -> int:
     return _cells(nx, ny) * BYTES_PER_CELL + nx * ny * BYTES_PER_PARTICLE
 
 
+def _lanes(ny: int) -> int:
+    """Lanes of a front: the rows, their padding and a last block's overrun."""
+    return ny + 2 * PAD + LANES
+
+
 def _cells(nx: int, ny: int) -> int:
-    """Cells of the skewed arrays: (fronts + padding) x (rows + padding + a block's overrun)."""
-    return (nx + SKEW * (ny - 1) + 2 * TPAD) * (ny + 2 * PAD + LANES)
+    """Cells of the skewed arrays: (fronts + padding) x lanes."""
+    return (nx + SKEW * (ny - 1) + 2 * TPAD) * _lanes(ny)
 
 
 if AVAILABLE:
@@ -111,13 +114,12 @@ def _run(start, previous, terrain, params, max_iterations):  # pragma: no cover 
     """
     ny, nx = terrain.shape
     double, single, disp, keep, stop = params[0], params[1], params[2], params[3], params[4]
-    lanes = ny + 2 * PAD + LANES
+    lanes = _lanes(ny)
     fronts = nx + SKEW * (ny - 1)
-    offsets = (_DX + SKEW * _DY) * lanes + _DY
-    cells = (fronts + 2 * TPAD) * lanes
-    h = np.zeros(cells)
-    mv = np.zeros(cells)
-    fa = np.zeros(cells)
+    offsets = (NEIGHBOUR_DX + SKEW * NEIGHBOUR_DY) * lanes + NEIGHBOUR_DY
+    h = np.zeros(_cells(nx, ny))
+    mv = np.zeros_like(h)
+    fa = np.zeros_like(h)
     old = np.empty(nx * ny)
     hv = np.empty(nx * ny)
     c = 0
@@ -189,6 +191,8 @@ def _run(start, previous, terrain, params, max_iterations):  # pragma: no cover 
 
 if AVAILABLE:
     _front = numba.njit(cache=True, nogil=True, inline="always")(_front)
+    _lanes = numba.njit(cache=True, nogil=True, inline="always")(_lanes)
+    _cells = numba.njit(cache=True, nogil=True, inline="always")(_cells)
     _run = numba.njit(cache=True, nogil=True)(_run)
 
 
