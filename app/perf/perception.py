@@ -13,6 +13,10 @@ world geometry (boxes, trunks, crowns, rocks, grass volumes; ``ObstacleGeometry`
 twin in the blur-free stand-in (same random stream, same scale and shift): a twin that is no phantom means
 the blur made it (``grass_blur`` inside the grass-blur zone, else ``border_blur``), otherwise ``depth_error``
 (the low-frequency error, the noise and their effect on the fit). "blur-only" fractions count the first two.
+Where the phantoms lie is reported too: the true surface their pixel shows (terrain, grass, crown, the world's
+boundary walls, other solids) and the pixel's distance from the nearest true depth discontinuity (0-4, 4-12,
+beyond 12 px), with the share of all points the mask removes in each band; a phantom beyond 12 px shows the
+interior of a surface, out of any edge mask's reach.
 Every frame goes through three pipelines on the same disparity: unmasked, the Sobel mask (default), Canny.
 """
 
@@ -39,6 +43,7 @@ from stack.perception.mono import (
     ObstacleGeometry,
     backproject,
     border_width_px,
+    discontinuity_distance_px,
     disparity_to_depth,
     oracle_metrics,
 )
@@ -51,6 +56,21 @@ FREE_SPACE = 0.5
 MAX_DEPTH = 20.0
 #: Why a phantom exists: the border blur, the grass blur, or plain depth error (low-frequency + noise + fit).
 CAUSES = ("border_blur", "grass_blur", "depth_error")
+#: Where a phantom's pixel lies: the true surface it shows (the world's boundary walls apart from the other
+#: solids, as they fill many frames) ...
+SURFACES = {
+    "terrain": (SemanticClass.NONE, SemanticClass.TERRAIN),
+    "grass": (SemanticClass.GRASS,),
+    "crown": (SemanticClass.CROWN,),
+    "wall": (SemanticClass.WALL,),
+    "solid": (SemanticClass.CUBE, SemanticClass.TRUNK, SemanticClass.ROCK),
+}
+#: ... and its distance from the nearest true depth discontinuity (px, 640 x 360): the border blur reaches
+#: about 7 px (3 sigma of the 6 px 10-90 % rise), the default Sobel mask about 10 (perf perception's
+#: ``points removed`` per band); beyond 12 px no edge mask can reach a point.
+EDGE_BANDS = {"0-4px": (0.0, 4.0), "4-12px": (4.0, 12.0), ">12px": (12.0, np.inf)}
+#: A true depth discontinuity: neighbouring pixels whose depths differ by more than this ratio.
+DISCONTINUITY_RATIO = 1.1
 #: The pipelines every frame goes through (same disparity): no mask, the default Sobel mask, Canny.
 PIPELINES = {
     "unmasked": MonoPerceptionConfig(edge_mask=False),
@@ -157,23 +177,52 @@ class _Counterfactual:
         frame: CameraFrame,
         *,
         gain: np.ndarray | None = None,
+        surface: np.ndarray | None = None,
+        band: np.ndarray | None = None,
     ) -> dict:
         """Phantom / obstacle point counts of one cloud, phantoms split by cause (``gain``: the pipeline's
-        local gain field, applied to the twin too)."""
+        local gain field, applied to the twin too), and, given the flat per-pixel indices ``surface`` (into
+        SURFACES) and ``band`` (into EDGE_BANDS), phantoms by surface and phantoms and points by band."""
+        keys = ("phantom", "obstacle", *CAUSES)
+        keys += tuple(f"surface_{k}" for k in SURFACES) if surface is not None else ()
+        keys += (
+            tuple(f"{w}_{k}" for w in ("band", "points_band") for k in EDGE_BANDS) if band is not None else ()
+        )
         if depth is None:
-            return dict.fromkeys(("phantom", "obstacle", *CAUSES), 0)
+            return dict.fromkeys(keys, 0)
         st = self._status(depth, frame)
         twin = disparity_to_depth(sharp, info["scale"], info["shift"], max_depth=MAX_DEPTH, gain=gain)
         st_sharp = self._status(np.where(np.isfinite(depth), twin, np.inf), frame)
         ph = st == 1
         blur = ph & (st_sharp != 1)
-        return {
+        out = {
             "phantom": int(ph.sum()),
             "obstacle": int((st == 2).sum()),
             "border_blur": int((blur & ~grass_zone).sum()),
             "grass_blur": int((blur & grass_zone).sum()),
             "depth_error": int((ph & (st_sharp == 1)).sum()),
         }
+        if surface is not None:
+            n = np.bincount(surface[ph], minlength=len(SURFACES))
+            out |= {f"surface_{k}": int(n[i]) for i, k in enumerate(SURFACES)}
+        if band is not None:
+            n = np.bincount(band[ph], minlength=len(EDGE_BANDS))
+            pts = np.bincount(band[st != 0], minlength=len(EDGE_BANDS))
+            out |= {f"band_{k}": int(n[i]) for i, k in enumerate(EDGE_BANDS)}
+            out |= {f"points_band_{k}": int(pts[i]) for i, k in enumerate(EDGE_BANDS)}
+        return out
+
+
+def _where(frame: CameraFrame) -> tuple[np.ndarray, np.ndarray]:
+    """Flat per-pixel indices into SURFACES (the true surface) and EDGE_BANDS (distance from the nearest
+    true depth discontinuity)."""
+    lut = np.zeros(max(SemanticClass) + 1, np.int64)
+    for i, classes in enumerate(SURFACES.values()):
+        lut[list(classes)] = i
+    surface = lut[np.asarray(frame.labels).ravel()]
+    dist = discontinuity_distance_px(frame.depth, min_ratio=DISCONTINUITY_RATIO).ravel()
+    edges = [lo for lo, _ in list(EDGE_BANDS.values())[1:]]
+    return surface, np.digitize(dist, edges)
 
 
 def _grass_zone(frame: CameraFrame, cfg: SimulatedDepthConfig) -> np.ndarray:
@@ -238,6 +287,7 @@ def evaluate_world(world_name: str, segments: int, frames: int, seed: int, calib
             widths.append(width)
         sparse = stcd_points(f)
         zone = _grass_zone(f, cfg)
+        surface, band = _where(f)
         row = dict(
             oracle_absrel=o_abs, oracle_delta1=o_d1, oracle_absrel_no_grass=g_abs, oracle_delta1_no_grass=g_d1
         )
@@ -253,7 +303,8 @@ def evaluate_world(world_name: str, segments: int, frames: int, seed: int, calib
             row[f"{name}_absrel"] = a
             row[f"{name}_coverage"] = n / max(n_gt, 1)
             gain = None if pipe.last_gain is None else pipe.last_gain.full()
-            for k, v in cf.counts(depth, info, disp_sharp, zone, f, gain=gain).items():
+            counts = cf.counts(depth, info, disp_sharp, zone, f, gain=gain, surface=surface, band=band)
+            for k, v in counts.items():
                 row[f"{name}_{k}"] = v
         rows.append(row)
     return {
@@ -395,6 +446,9 @@ _HEADLINE = (
     "blur_phantom_removed_frac",
     "border_width_px",
     "phantom_causes",
+    "phantom_surfaces",
+    "phantom_edge_bands",
+    "phantom_removed_bound_12px",
     "fit_kept_previous_frames",
 )
 
@@ -423,6 +477,28 @@ def _summary(rows: list[dict]) -> dict:
         }
         blur_u = causes["border_blur"]["unmasked"] + causes["grass_blur"]["unmasked"]
         blur_m = causes["border_blur"]["masked"] + causes["grass_blur"]["masked"]
+        ph_u = total(f"{unm}_phantom")
+        surfaces = {
+            k: {
+                "unmasked": total(f"{unm}_surface_{k}"),
+                "masked": total(f"{msk}_surface_{k}"),
+                "share": total(f"{unm}_surface_{k}") / ph_u if ph_u else float("nan"),
+                "removed_frac": _frac_removed(total(f"{msk}_surface_{k}"), total(f"{unm}_surface_{k}")),
+            }
+            for k in SURFACES
+        }
+        bands = {
+            k: {
+                "unmasked": total(f"{unm}_band_{k}"),
+                "masked": total(f"{msk}_band_{k}"),
+                "share": total(f"{unm}_band_{k}") / ph_u if ph_u else float("nan"),
+                "removed_frac": _frac_removed(total(f"{msk}_band_{k}"), total(f"{unm}_band_{k}")),
+                "points_removed_frac": _frac_removed(
+                    total(f"{msk}_points_band_{k}"), total(f"{unm}_points_band_{k}")
+                ),
+            }
+            for k in EDGE_BANDS
+        }
         ob_u, ob_m = total(f"{unm}_obstacle"), total(f"{msk}_obstacle")
         detectors[name] = {
             "phantom_points": {"unmasked": total(f"{unm}_phantom"), "masked": total(f"{msk}_phantom")},
@@ -431,6 +507,10 @@ def _summary(rows: list[dict]) -> dict:
             "obstacle_kept_frac": ob_m / ob_u if ob_u else float("nan"),
             "blur_phantom_removed_frac": _frac_removed(blur_m, blur_u),
             "phantom_causes": causes,
+            "phantom_surfaces": surfaces,
+            "phantom_edge_bands": bands,
+            # a mask that removed every phantom within 12 px of a true discontinuity and nothing beyond
+            "phantom_removed_bound_12px": 1.0 - bands[">12px"]["share"],
             "absrel": mean(f"{msk}_absrel"),
             "coverage": mean(f"{msk}_coverage"),
         }
@@ -447,6 +527,9 @@ def _summary(rows: list[dict]) -> dict:
         "obstacle_kept_frac": sob["obstacle_kept_frac"],
         "blur_phantom_removed_frac": sob["blur_phantom_removed_frac"],
         "phantom_causes": sob["phantom_causes"],
+        "phantom_surfaces": sob["phantom_surfaces"],
+        "phantom_edge_bands": sob["phantom_edge_bands"],
+        "phantom_removed_bound_12px": sob["phantom_removed_bound_12px"],
         "border_width_px": float("nan"),
         "fit_kept_previous_frames": int(sum(r["kept_previous"] for r in rows)),
         "detectors": detectors,
@@ -490,6 +573,25 @@ def format_text(result: dict) -> str:
             f"    {name:5s}: all removed {d['phantom_removed_frac']:.3f}, blur-only removed "
             f"{d['blur_phantom_removed_frac']:.3f}, obstacle kept {d['obstacle_kept_frac']:.3f}; {parts}"
         )
+    lines.append(
+        f"  where the sobel pair's phantoms lie (share of the unmasked ones, removed by the mask); true "
+        f"depth discontinuities: neighbour depths differ > {DISCONTINUITY_RATIO:g}x:"
+    )
+    surf = ", ".join(
+        f"{k} {v['share']:.2f} (removed {v['removed_frac']:.2f})"
+        for k, v in result["phantom_surfaces"].items()
+    )
+    lines.append(f"    surface shown: {surf}")
+    bands = ", ".join(
+        f"{k} {v['share']:.2f} (removed {v['removed_frac']:.2f}; "
+        f"of all points there {v['points_removed_frac']:.2f})"
+        for k, v in result["phantom_edge_bands"].items()
+    )
+    lines.append(f"    distance from a discontinuity: {bands}")
+    lines.append(
+        f"    a mask that removed every phantom within 12 px and none beyond would remove "
+        f"{result['phantom_removed_bound_12px']:.2f}"
+    )
     for name, w in result["per_world"].items():
         lines.append(
             f"  {name}: frames {w['frames']} (skipped {w['skipped_frames']}), oracle AbsRel "

@@ -19,6 +19,7 @@ from stack.perception.mono.metrics import (
     absrel_delta1,
     aligned_depth,
     border_width_px,
+    discontinuity_distance_px,
     oracle_affine,
     oracle_metrics,
 )
@@ -49,6 +50,7 @@ __all__ = [
     "aligned_depth",
     "backproject",
     "build_depth_model",
+    "discontinuity_distance_px",
     "disparity_to_depth",
     "edge_mask",
     "export_onnx",
