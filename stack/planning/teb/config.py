@@ -135,6 +135,17 @@ class TEBConfig(BaseModel):
         "eps fractions of the limits) away from the goal after which the warm-start bands are dropped and "
         "re-seeded from the global plan (an optimiser stuck in a local minimum); None: never",
     )
+    stall_progress_cycles: int | None = Field(
+        24,
+        ge=2,
+        le=1000,
+        description="deviation from the paper: also a stall (same re-seed) when the robot's pose over this "
+        "many consecutive 'ok' cycles stayed within stall_progress_dist and stall_progress_yaw of the "
+        "first: a band caught in a local minimum that commands forward / back (e.g. its first edge "
+        "sideways of the robot) is not caught by the ~zero-command test; None: off",
+    )
+    stall_progress_dist: float = Field(0.15, ge=0.0, le=5.0, description="m; see stall_progress_cycles")
+    stall_progress_yaw: float = Field(0.2, ge=0.0, le=3.2, description="rad; see stall_progress_cycles")
     stall_clearance_factor: float = Field(
         1.0,
         gt=0.0,
@@ -149,6 +160,12 @@ class TEBConfig(BaseModel):
     )
     stall_clearance_restore_cycles: int = Field(
         24, ge=1, le=1000, description="consecutive moving cycles before the full min_obstacle_dist returns"
+    )
+    oscillation_reseed: bool = Field(
+        True,
+        description="deviation from the paper: an oscillation also drops the warm-start bands, so the next "
+        "cycle re-seeds them from the global plan (a band caught in a local minimum, e.g. a first edge "
+        "sideways of the robot, commands forward / back without progress and is otherwise kept)",
     )
     oscillation_window: int = Field(12, ge=3, le=100, description="commands in the oscillation detector")
     oscillation_v_eps: float = Field(

@@ -119,6 +119,7 @@ class TEBPlanner:
         )
         self._backup_start: np.ndarray | None = None
         self._stalled = 0  # consecutive ok cycles with a ~zero command
+        self._ok_poses: list[np.ndarray] = []  # robot poses of the last ok cycles (stall_progress_cycles)
         self._moving = 0  # consecutive cycles with a moving command
         self.clearance = self.config.min_obstacle_dist  # min_obstacle_dist the optimiser uses now
         self.stall_resets = 0
@@ -138,6 +139,7 @@ class TEBPlanner:
         self.recovery.reset()
         self.clearance = self.config.min_obstacle_dist
         self._stalled = self._moving = 0
+        self._ok_poses = []
 
     # ------------------------------------------------------------------ cycle
     def step(
@@ -219,10 +221,13 @@ class TEBPlanner:
             b.selected = i == chosen
         best = self.bands[chosen]
         v, w = self._command(best)
-        self._note_stall(v, w)
+        self._note_stall(v, w, robot)
         if self._osc.update(v, w):
             self._osc.clear()
             self._lower_clearance()
+            if cfg.oscillation_reseed:
+                self.bands = []
+                self._goal = None
             return self._fail(t, t0, robot, "oscillating", cands=cands, goal=goal)
         self.recovery.reset()
         return LocalPlan(
@@ -295,9 +300,28 @@ class TEBPlanner:
                 sigs.append(s)
         self.bands = bands
 
-    def _note_stall(self, v: float, w: float) -> None:
-        """Count ok cycles whose command is ~zero; after ``stall_reset_cycles`` drop the bands so the next
-        cycle re-seeds them from the global plan (and explores the homotopy classes afresh)."""
+    def _no_progress(self, robot: np.ndarray | None) -> bool:
+        """Record ``robot`` (x, y, yaw) of this ok cycle; True when the last ``stall_progress_cycles`` ok
+        cycles' poses all stayed within stall_progress_dist / stall_progress_yaw of the first of them."""
+        cfg = self.config
+        n = cfg.stall_progress_cycles
+        if n is None or robot is None:
+            return False
+        self._ok_poses.append(np.asarray(robot, dtype=float).copy())
+        if len(self._ok_poses) > n:
+            del self._ok_poses[0]
+        if len(self._ok_poses) < n:
+            return False
+        p = np.asarray(self._ok_poses)
+        moved = float(np.max(np.hypot(p[:, 0] - p[0, 0], p[:, 1] - p[0, 1])))
+        turned = float(np.max(np.abs(np.arctan2(np.sin(p[:, 2] - p[0, 2]), np.cos(p[:, 2] - p[0, 2])))))
+        return moved < cfg.stall_progress_dist and turned < cfg.stall_progress_yaw
+
+    def _note_stall(self, v: float, w: float, robot: np.ndarray | None = None) -> None:
+        """Count ok cycles whose command is ~zero, and watch the robot's progress over the last ok cycles;
+        after ``stall_reset_cycles`` such commands, or ``stall_progress_cycles`` ok cycles without progress,
+        drop the bands so the next cycle re-seeds them from the global plan (and explores the homotopy
+        classes afresh)."""
         cfg = self.config
         still = (
             abs(v) < cfg.oscillation_v_eps * cfg.max_vel_x
@@ -307,9 +331,13 @@ class TEBPlanner:
         self._moving = 0 if still else self._moving + 1
         if self._moving >= cfg.stall_clearance_restore_cycles:
             self.clearance = cfg.min_obstacle_dist
-        if cfg.stall_reset_cycles is not None and self._stalled >= cfg.stall_reset_cycles:
-            log.debug("TEB: stalled for %d cycles, re-seeding the bands", self._stalled)
+        stuck = self._no_progress(robot)
+        if stuck or (cfg.stall_reset_cycles is not None and self._stalled >= cfg.stall_reset_cycles):
+            log.debug(
+                "TEB: stalled (%d still cycles, no progress: %s), re-seeding the bands", self._stalled, stuck
+            )
             self._stalled = 0
+            self._ok_poses = []
             self.stall_resets += 1
             self.bands = []
             self._goal = None

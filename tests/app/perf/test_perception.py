@@ -34,6 +34,7 @@ def test_perf_perception_quick_reports_the_issue_keys_and_where_phantoms_lie():
         assert np.isclose(sum(v["share"] for v in sob[split].values()), 1.0)
     bands = sob["phantom_edge_bands"]
     # the mask acts at the borders: it removes far more of the points next to a true discontinuity
-    assert bands["0-4px"]["points_removed_frac"] > 0.2 > 0.02 > bands[">12px"]["points_removed_frac"]
+    assert bands["0-4px"]["points_removed_frac"] > 0.2
+    assert bands[">12px"]["points_removed_frac"] < 0.02
     assert np.isclose(r["phantom_removed_bound_12px"], 1 - bands[">12px"]["share"])
     assert "where the sobel pair's phantoms lie" in perception.format_text(r)

@@ -344,3 +344,65 @@ def test_stall_clearance_lets_the_robot_through_a_gap_narrower_than_the_clearanc
     off = TEBPlanner(preset("real-params", stall_clearance_factor=1.0))  # the paper: never lowered
     off._lower_clearance()  # noqa: SLF001
     assert off.clearance == 1.0
+
+
+def _drive_with_stuck_band(config: TEBConfig, cycles: int = 60) -> tuple[float, int]:
+    """Free space, plan straight north; the warm band is the one a sim-tuned run in the hard world kept for
+    20 s (hard 20 m run 1): its first edge sideways of the robot, then a cusp. Integrates the commands at
+    12 Hz; returns (distance driven north, stall re-seeds)."""
+    plan = np.stack([np.zeros(91), np.linspace(0.0, 9.0, 91)], axis=1)
+    planner = TEBPlanner(config)
+    planner.step(state(0.0, 0.0, math.pi / 2), plan, grid(), t=0.0)
+    band = planner.bands[0]
+    band.poses = np.array(
+        [
+            [0.0, 0.0, 1.59],
+            [-0.24, -0.08, 1.54],
+            [-0.24, 0.2, 1.66],
+            [-0.25, 0.27, 1.68],
+            [-0.25, 0.25, 1.63],
+            [-0.25, 0.43, 1.47],
+            [-0.23, 0.57, 1.42],
+            [-0.2, 0.71, 1.37],
+            [-0.11, 1.04, 1.31],
+            [0.26, 2.21, 1.24],
+        ]
+    )
+    band.dts = np.array([0.28, 0.32, 0.26, 0.28, 0.35, 0.26, 0.26, 0.23, 0.23])
+    x, y, yaw, v = 0.0, 0.0, 1.59, 0.0
+    dt = 1.0 / 12.0
+    for k in range(cycles):
+        p = planner.step(state(x, y, yaw, v), plan, grid(), t=k * dt)
+        v = p.cmd.v
+        x, y, yaw = x + v * math.cos(yaw) * dt, y + v * math.sin(yaw) * dt, yaw + p.cmd.omega * dt
+    return y, planner.stall_resets
+
+
+def test_a_band_stuck_forward_and_back_without_progress_is_reseeded():
+    """The stuck band commands -0.5 / -0.5 / +0.9 m/s in turn, so the ~zero-command stall test never fires
+    and the robot stays where it is; the no-progress test (24 ok cycles within 0.15 m and 0.2 rad) re-seeds
+    the band from the plan and the robot drives off."""
+    off = preset("sim-tuned", stall_progress_cycles=None)
+    y_off, resets_off = _drive_with_stuck_band(off)
+    assert abs(y_off) < 0.3 and resets_off == 0
+    y_on, resets_on = _drive_with_stuck_band(preset("sim-tuned"))
+    assert resets_on >= 1 and y_on > 1.0
+
+
+class _AlwaysOscillating:
+    def update(self, v: float, w: float) -> bool:
+        return True
+
+    def clear(self) -> None:
+        pass
+
+
+@pytest.mark.parametrize("reseed", [True, False])
+def test_an_oscillation_drops_the_warm_bands_when_asked(reseed: bool):
+    planner = TEBPlanner(preset("real-params", oscillation_reseed=reseed))
+    assert planner.step(state(), straight_plan(), grid(), t=0.0).status == "ok"
+    assert planner.bands
+    planner._osc = _AlwaysOscillating()  # noqa: SLF001
+    p = planner.step(state(), straight_plan(), grid(), t=0.1)
+    assert p.status == "failed" and p.reason == "oscillating"
+    assert (planner.bands == []) is reseed
