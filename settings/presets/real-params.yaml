@@ -74,7 +74,9 @@ planning:
     penalty_epsilon: 0.1
     obstacle_cost_exponent: 4.0
     # Not in the paper (1.0 = off): each stall / oscillation halves the clearance the optimiser asks for (down
-    # to 0.2 m) until the robot moves again, so gaps narrower than 2 x (footprint + 1.0 m) stay drivable.
+    # to 0.2 m) until the robot moves again, so gaps narrower than 2 x (footprint + 1.0 m) stay drivable. A
+    # stall (TEBConfig defaults): 10 ok cycles of ~zero command, or 24 ok cycles in which the robot moved
+    # < 0.15 m and turned < 0.2 rad; stalls and oscillations also re-seed the bands from the global plan.
     stall_clearance_factor: 0.5
     selection_cost_hysteresis: 0.8
     xy_goal_tolerance: 1.0
