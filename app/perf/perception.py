@@ -101,6 +101,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         default=4,
         help="stand-in random streams averaged for its oracle AbsRel/delta1",
     )
+    parser.add_argument(
+        "--dilations",
+        type=lambda v: tuple(int(x) for x in v.split(",") if x),
+        default=(),
+        help="comma-separated extra Sobel dilation radii (px, up to 30) to report phantom removed / obstacle "
+        "kept for, e.g. 6,10,16,24,30: how far a mask must reach",
+    )
 
 
 class _Fixed:
@@ -234,8 +241,27 @@ def _grass_zone(frame: CameraFrame, cfg: SimulatedDepthConfig) -> np.ndarray:
     return (cv2.GaussianBlur(grass, (0, 0), sigma, sigma) * 2.0 > 0.01).ravel()
 
 
-def evaluate_world(world_name: str, segments: int, frames: int, seed: int, calib_seeds: int = 4) -> dict:
-    """Per-frame metrics of the stand-in and of the unmasked / Sobel-masked / Canny-masked pipelines."""
+def _pipelines(dilations: tuple[int, ...] = ()) -> dict[str, MonoPerceptionConfig]:
+    """PIPELINES plus a Sobel pipeline per extra dilation radius (``sobel_d{r}``)."""
+    return PIPELINES | {f"sobel_d{r}": MonoPerceptionConfig(edge_dilation_px=r) for r in dilations}
+
+
+def _pairs(dilations: tuple[int, ...] = ()) -> dict[str, tuple[str, str]]:
+    """PAIRS plus (``sobel_d{r}``, unmasked) per extra dilation radius."""
+    return PAIRS | {f"sobel_d{r}": (f"sobel_d{r}", "unmasked") for r in dilations}
+
+
+def evaluate_world(
+    world_name: str,
+    segments: int,
+    frames: int,
+    seed: int,
+    calib_seeds: int = 4,
+    *,
+    dilations: tuple[int, ...] = (),
+) -> dict:
+    """Per-frame metrics of the stand-in and of the unmasked / Sobel-masked / Canny-masked pipelines (and of
+    the Sobel mask at each extra dilation radius in ``dilations``)."""
     world, drives, skipped = render_drives(world_name, segments, frames, seed)
     cfg = SimulatedDepthConfig(seed=seed)
     model = SimulatedDepthModel(cfg)
@@ -254,7 +280,7 @@ def evaluate_world(world_name: str, segments: int, frames: int, seed: int, calib
     )
     cf = _Counterfactual(ObstacleGeometry(world))
     pipes = {}
-    for name, mcfg in PIPELINES.items():
+    for name, mcfg in _pipelines(dilations).items():
         fixed = _Fixed()
         pipes[name] = (fixed, MonoPerception(mcfg, fixed))
     rows, post_ms, widths, last_seg = [], [], [], None
@@ -374,20 +400,23 @@ def network_timing(repeats: int) -> tuple[dict, dict]:
 def run(args: argparse.Namespace) -> dict:
     segments = 2 if args.quick else args.segments
     frames = 3 if args.quick else args.frames
+    dilations = tuple(getattr(args, "dilations", ()))
     per_world, rows, post, widths, all_widths = {}, [], [], {}, []
     for i, name in enumerate(args.worlds):
-        res = evaluate_world(name, segments, frames, args.seed + 100 * i, args.calib_seeds)
+        res = evaluate_world(
+            name, segments, frames, args.seed + 100 * i, args.calib_seeds, dilations=dilations
+        )
         r = res["rows"]
         rows += r
         post += res["post_ms"]
         widths[name] = float(np.median(res["border_widths"])) if res["border_widths"] else float("nan")
         all_widths += res["border_widths"]
-        per_world[name] = _summary(r) | {
+        per_world[name] = _summary(r, dilations) | {
             "frames": len(r),
             "skipped_frames": res["skipped"],
             "border_width_px": widths[name],
         }
-    summary = _summary(rows)
+    summary = _summary(rows, dilations)
     summary["border_width_px"] = float(np.median(all_widths)) if all_widths else float("nan")
     if rows:
         from stack.sim import Simulator
@@ -457,7 +486,7 @@ def _frac_removed(after: int, before: int) -> float:
     return 1.0 - after / before if before else float("nan")
 
 
-def _summary(rows: list[dict]) -> dict:
+def _summary(rows: list[dict], dilations: tuple[int, ...] = ()) -> dict:
     def mean(key: str) -> float:
         vals = [r[key] for r in rows if np.isfinite(r[key])]
         return float(np.mean(vals)) if vals else float("nan")
@@ -466,7 +495,7 @@ def _summary(rows: list[dict]) -> dict:
         return int(sum(r[key] for r in rows))
 
     detectors = {}
-    for name, (msk, unm) in PAIRS.items():
+    for name, (msk, unm) in _pairs(dilations).items():
         causes = {
             c: {
                 "unmasked": total(f"{unm}_{c}"),
@@ -567,6 +596,8 @@ def format_text(result: dict) -> str:
         "(solids, crowns, grass); by cause (blur-free twin of each pixel):"
     )
     for name, d in result["detectors"].items():
+        if name not in PAIRS:
+            continue
         c = d["phantom_causes"]
         parts = ", ".join(f"{k} {v['unmasked']} -> removed {v['removed_frac']:.2f}" for k, v in c.items())
         lines.append(
@@ -592,6 +623,14 @@ def format_text(result: dict) -> str:
         f"    a mask that removed every phantom within 12 px and none beyond would remove "
         f"{result['phantom_removed_bound_12px']:.2f}"
     )
+    extra = {k: d for k, d in result["detectors"].items() if k.startswith("sobel_d")}
+    if extra:
+        lines.append("  Sobel mask at other dilation radii (+ the default 4 px on the far side):")
+        for k, d in extra.items():
+            lines.append(
+                f"    {k[len('sobel_d') :]:>3s} px: phantoms removed {d['phantom_removed_frac']:.3f}, "
+                f"obstacle points kept {d['obstacle_kept_frac']:.3f}"
+            )
     for name, w in result["per_world"].items():
         lines.append(
             f"  {name}: frames {w['frames']} (skipped {w['skipped_frames']}), oracle AbsRel "
@@ -599,6 +638,8 @@ def format_text(result: dict) -> str:
             f"AbsRel {w['absrel']:.3f}, border width {w['border_width_px']:.1f} px"
         )
         for det, d in w["detectors"].items():
+            if det not in PAIRS:
+                continue
             c = d["phantom_causes"]
             lines.append(
                 f"    {det:5s}: all removed {d['phantom_removed_frac']:.2f}, blur-only "

@@ -10,7 +10,9 @@ from app.perf import perception
 def test_perf_perception_quick_reports_the_issue_keys_and_where_phantoms_lie():
     parser = argparse.ArgumentParser()
     perception.add_arguments(parser)
-    args = parser.parse_args(["--quick", "--no-network", "--worlds", "medium", "--calib-seeds", "1"])
+    args = parser.parse_args(
+        ["--quick", "--no-network", "--worlds", "medium", "--calib-seeds", "1", "--dilations", "30"]
+    )
     r = perception.run(args)
     for key in (
         "standin_oracle_absrel",
@@ -38,3 +40,8 @@ def test_perf_perception_quick_reports_the_issue_keys_and_where_phantoms_lie():
     assert bands[">12px"]["points_removed_frac"] < 0.02
     assert np.isclose(r["phantom_removed_bound_12px"], 1 - bands[">12px"]["share"])
     assert "where the sobel pair's phantoms lie" in perception.format_text(r)
+    # a wider mask removes more phantoms and more of the true obstacle points
+    wide = r["detectors"]["sobel_d30"]
+    assert wide["phantom_removed_frac"] > sob["phantom_removed_frac"]
+    assert wide["obstacle_kept_frac"] < sob["obstacle_kept_frac"] - 0.1
+    assert "30 px: phantoms removed" in perception.format_text(r)
