@@ -507,27 +507,26 @@ def _summary(rows: list[dict], dilations: tuple[int, ...] = ()) -> dict:
         blur_u = causes["border_blur"]["unmasked"] + causes["grass_blur"]["unmasked"]
         blur_m = causes["border_blur"]["masked"] + causes["grass_blur"]["masked"]
         ph_u = total(f"{unm}_phantom")
-        surfaces = {
-            k: {
-                "unmasked": total(f"{unm}_surface_{k}"),
-                "masked": total(f"{msk}_surface_{k}"),
-                "share": total(f"{unm}_surface_{k}") / ph_u if ph_u else float("nan"),
-                "removed_frac": _frac_removed(total(f"{msk}_surface_{k}"), total(f"{unm}_surface_{k}")),
-            }
-            for k in SURFACES
-        }
-        bands = {
-            k: {
-                "unmasked": total(f"{unm}_band_{k}"),
-                "masked": total(f"{msk}_band_{k}"),
-                "share": total(f"{unm}_band_{k}") / ph_u if ph_u else float("nan"),
-                "removed_frac": _frac_removed(total(f"{msk}_band_{k}"), total(f"{unm}_band_{k}")),
-                "points_removed_frac": _frac_removed(
-                    total(f"{msk}_points_band_{k}"), total(f"{unm}_points_band_{k}")
-                ),
-            }
-            for k in EDGE_BANDS
-        }
+
+        def split(group: str, keys, msk=msk, unm=unm, ph_u=ph_u) -> dict:
+            """Phantoms of each ``{group}_{key}`` count: without / with the mask, share, removed."""
+            out = {}
+            for k in keys:
+                u, m = total(f"{unm}_{group}_{k}"), total(f"{msk}_{group}_{k}")
+                out[k] = {
+                    "unmasked": u,
+                    "masked": m,
+                    "share": u / ph_u if ph_u else float("nan"),
+                    "removed_frac": _frac_removed(m, u),
+                }
+            return out
+
+        surfaces = split("surface", SURFACES)
+        bands = split("band", EDGE_BANDS)
+        for k, v in bands.items():
+            v["points_removed_frac"] = _frac_removed(
+                total(f"{msk}_points_band_{k}"), total(f"{unm}_points_band_{k}")
+            )
         ob_u, ob_m = total(f"{unm}_obstacle"), total(f"{msk}_obstacle")
         detectors[name] = {
             "phantom_points": {"unmasked": total(f"{unm}_phantom"), "masked": total(f"{msk}_phantom")},

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from stack.core.distance import exact_distance_cells
+
 #: Depth range of the evaluation (KITTI's usual cap); predictions are clipped to it as in that protocol.
 EVAL_MIN_DEPTH = 1e-3
 EVAL_MAX_DEPTH = 80.0
@@ -110,8 +112,6 @@ def discontinuity_distance_px(gt_depth: np.ndarray, *, min_ratio: float = 1.1) -
     (terrain at 20 m changes by a few % a row) is no discontinuity. No discontinuity at all: every
     distance is inf.
     """
-    from scipy.ndimage import distance_transform_edt
-
     d = np.asarray(gt_depth, dtype=np.float64)
     has = np.isfinite(d) & (d > 0)
     ld = np.log(np.where(has, d, 1.0))
@@ -128,4 +128,4 @@ def discontinuity_distance_px(gt_depth: np.ndarray, *, min_ratio: float = 1.1) -
         edge[tuple(b)] |= jump
     if not edge.any():
         return np.full(d.shape, np.inf, np.float32)
-    return distance_transform_edt(~edge).astype(np.float32)
+    return exact_distance_cells(~edge).astype(np.float32)

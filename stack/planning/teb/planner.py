@@ -226,8 +226,7 @@ class TEBPlanner:
             self._osc.clear()
             self._lower_clearance()
             if cfg.oscillation_reseed:
-                self.bands = []
-                self._goal = None
+                self._drop_bands()
             return self._fail(t, t0, robot, "oscillating", cands=cands, goal=goal)
         self.recovery.reset()
         return LocalPlan(
@@ -314,7 +313,7 @@ class TEBPlanner:
             return False
         p = np.asarray(self._ok_poses)
         moved = float(np.max(np.hypot(p[:, 0] - p[0, 0], p[:, 1] - p[0, 1])))
-        turned = float(np.max(np.abs(np.arctan2(np.sin(p[:, 2] - p[0, 2]), np.cos(p[:, 2] - p[0, 2])))))
+        turned = float(np.max(np.abs(wrap_angle(p[:, 2] - p[0, 2]))))
         return moved < cfg.stall_progress_dist and turned < cfg.stall_progress_yaw
 
     def _note_stall(self, v: float, w: float, robot: np.ndarray | None = None) -> None:
@@ -339,9 +338,13 @@ class TEBPlanner:
             self._stalled = 0
             self._ok_poses = []
             self.stall_resets += 1
-            self.bands = []
-            self._goal = None
+            self._drop_bands()
             self._lower_clearance()
+
+    def _drop_bands(self) -> None:
+        """Forget the warm-start bands and the local goal; the next cycle re-seeds them from the plan."""
+        self.bands = []
+        self._goal = None
 
     def _lower_clearance(self) -> None:
         """Stall handling (``stall_clearance_factor`` < 1): optimise with a smaller min_obstacle_dist."""
