@@ -7,15 +7,11 @@ from scipy.spatial.transform import Rotation
 
 from stack.core import CameraFrame, CameraIntrinsics, LidarScan, Pose3D
 from stack.localization.measurements import GnssFix, ImuMeasurement, OdometryMeasurement
-
-#: PointField datatype codes -> numpy dtypes.
-_POINTFIELD_DTYPES = {1: "i1", 2: "u1", 3: "i2", 4: "u2", 5: "i4", 6: "u4", 7: "f4", 8: "f8"}
-
-
-def stamp_seconds(msg: object) -> float:
-    """Header stamp of a message, in seconds."""
-    s = msg.header.stamp
-    return float(s.sec) + float(s.nanosec) * 1e-9
+from stack.replay.camera import camera_model_from_ros
+from stack.replay.errors import RecordingError
+from stack.replay.image import decode_image
+from stack.replay.pointcloud import decode_pointcloud2
+from stack.replay.pointcloud import header_stamp as stamp_seconds
 
 
 def _vec(v: object) -> np.ndarray:
@@ -92,52 +88,22 @@ def navsat_from_ros(msg: object) -> GnssFix:
 
 
 def pointcloud2_to_scan(msg: object) -> LidarScan:
-    """sensor_msgs/PointCloud2 -> :class:`LidarScan` (x, y, z float32, sensor frame; NaNs dropped)."""
-    fields = {f.name: f for f in msg.fields}
-    names = [n for n in ("x", "y", "z") if n in fields]
-    if len(names) != 3:
-        raise ValueError(f"PointCloud2 without x/y/z fields: {sorted(fields)}")
-    endian = ">" if msg.is_bigendian else "<"
-    dtype = np.dtype(
-        {
-            "names": names,
-            "formats": [endian + _POINTFIELD_DTYPES[fields[n].datatype] for n in names],
-            "offsets": [fields[n].offset for n in names],
-            "itemsize": msg.point_step,
-        }
-    )
-    n = msg.width * msg.height
-    data = np.frombuffer(np.asarray(msg.data, dtype=np.uint8).tobytes(), dtype=dtype, count=n)
-    pts = np.stack([data["x"], data["y"], data["z"]], axis=1).astype(np.float32)
-    pts = pts[np.all(np.isfinite(pts), axis=1)]
-    return LidarScan(t=stamp_seconds(msg), frame=msg.header.frame_id.lstrip("/"), points=pts)
+    """sensor_msgs/PointCloud2 -> :class:`LidarScan` (x, y, z float32, sensor frame; NaN / zero points
+    dropped). Raises :class:`RecordingError` for a cloud without x/y/z."""
+    return decode_pointcloud2(msg).scan
 
 
 def intrinsics_from_camera_info(msg: object) -> CameraIntrinsics:
-    """sensor_msgs/CameraInfo -> :class:`CameraIntrinsics` (K only; distortion is not modelled)."""
-    K = np.asarray(msg.k if hasattr(msg, "k") else msg.K, dtype=float).reshape(3, 3)
-    return CameraIntrinsics(int(msg.width), int(msg.height), K[0, 0], K[1, 1], K[0, 2], K[1, 2])
+    """sensor_msgs/CameraInfo -> :class:`CameraIntrinsics` of the raw image (K; see
+    :class:`CameraModel` for the distortion)."""
+    return camera_model_from_ros(msg).intrinsics()
 
 
 def image_to_frame(msg: object, intrinsics: CameraIntrinsics | None = None) -> CameraFrame:
-    """sensor_msgs/Image (rgb8, bgr8, rgba8, bgra8, mono8) -> :class:`CameraFrame`, (H, W, 3) uint8 RGB."""
-    h, w, enc = int(msg.height), int(msg.width), msg.encoding.lower()
-    channels = {"rgb8": 3, "bgr8": 3, "rgba8": 4, "bgra8": 4, "mono8": 1, "8uc1": 1, "8uc3": 3}
-    if enc not in channels:
-        raise ValueError(f"unsupported image encoding {msg.encoding!r}")
-    c = channels[enc]
-    buf = np.asarray(msg.data, dtype=np.uint8).reshape(h, int(msg.step))[:, : w * c].reshape(h, w, c)
-    if c == 1:
-        rgb = np.repeat(buf, 3, axis=2)
-    elif enc.startswith("bgr"):
-        rgb = buf[:, :, 2::-1]
-    else:
-        rgb = buf[:, :, :3]
-    if intrinsics is None:
-        intrinsics = CameraIntrinsics(w, h, float(w), float(w), w / 2.0, h / 2.0)
-    return CameraFrame(
-        t=stamp_seconds(msg),
-        frame=msg.header.frame_id.lstrip("/"),
-        rgb=np.ascontiguousarray(rgb),
-        intrinsics=intrinsics,
-    )
+    """A colour / mono sensor_msgs/Image -> :class:`CameraFrame`, (H, W, 3) uint8 RGB; a depth encoding
+    raises :class:`RecordingError` (read those with :func:`decode_image`)."""
+    out = decode_image(msg, intrinsics=intrinsics)
+    if not isinstance(out, CameraFrame):
+        reason = f"{msg.encoding!r} is a depth image, not a camera frame"
+        raise RecordingError("", out.t, reason, "bad_message")
+    return out
