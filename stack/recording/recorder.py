@@ -2,10 +2,10 @@
 payloads), which Foxglove and ``ros2 bag`` open without plugins.
 
 Crash behaviour: messages are gathered in chunks of ``chunk_size`` bytes (zstd-compressed) and each full
-chunk goes straight to the file (unbuffered). A process that dies before :meth:`Recorder.close` leaves a file
-without its summary and footer: index-based readers (rosbags, ``ros2 bag``) refuse it, streaming readers
-(Foxglove, ``mcap recover``, :class:`stack.replay.Playback`) read every complete chunk, so at most the last
-``chunk_size`` bytes of messages are lost.
+chunk is flushed to the file as soon as it is complete. A process that dies before :meth:`Recorder.close`
+leaves a file without its summary and footer: index-based readers (rosbags, ``ros2 bag``) refuse it,
+streaming readers (Foxglove, ``mcap recover``, :class:`stack.replay.Playback`) read every complete chunk,
+so at most the last ``chunk_size`` bytes of messages are lost.
 """
 
 from __future__ import annotations
@@ -98,7 +98,7 @@ class Recorder:
         self.path = Path(path)
         self.topics = dict(default_topics() if topics is None else topics)
         self._lock = threading.Lock()
-        self._file = self.path.open("wb", buffering=0)
+        self._file = self.path.open("wb")
         comp = {"zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4, "none": CompressionType.NONE}
         self._writer = Writer(self._file, chunk_size=chunk_size, compression=comp[compression])
         self._writer.start(profile="ros2", library="offroad-nav")
@@ -138,6 +138,7 @@ class Recorder:
                 self._writer.add_message(ch, log_time=log_ns, data=data, publish_time=log_ns, sequence=seq)
                 self._sequence[name] = seq + 1
                 self.counts[name] = self.counts.get(name, 0) + 1
+            self._file.flush()  # a chunk the writer just completed reaches the file now, not at close
 
     def close(self) -> None:
         """Write the last chunk, the index and the footer; idempotent."""
@@ -147,6 +148,7 @@ class Recorder:
             self.closed = True
             try:
                 self._writer.finish()
+                self._file.flush()
             finally:
                 self._file.close()
         log.info(
