@@ -222,3 +222,39 @@ def test_husky_bag_plays_imu_odometry_and_fixes_in_stamp_order(shared_data):
         assert a.topic == b.topic and a.item.t == b.item.t
     fix = next(m.item for m in got if m.topic == "/fix")
     assert fix.latitude == pytest.approx(42.3758, abs=1e-3) and fix.cov[0, 0] == pytest.approx(0.81)
+
+
+def test_rellis_scan_and_its_camera_transform_play_back(shared_data, tmp_path):
+    """The real Ouster OS1-64 scan (2048 columns of 64 rings, x y z intensity, no-return points at the
+    origin) as an organised PointCloud2 with its os1 -> camera transform on tf_static."""
+    import yaml
+
+    root = shared_data / "real/rellis3d"
+    raw = np.fromfile(root / "000104.bin", dtype="<f4").reshape(-1, 4)
+    tf_yaml = yaml.safe_load((root / "transforms.yaml").read_text())["os1_cloud_node-pylon_camera_node"]
+    q, t = tf_yaml["q"], tf_yaml["t"]
+    T = TS2.types
+    tfm = T["geometry_msgs/msg/TransformStamped"](
+        header=header(0.0, "os1"),
+        child_frame_id="pylon_camera",
+        transform=T["geometry_msgs/msg/Transform"](
+            translation=T["geometry_msgs/msg/Vector3"](x=t["x"], y=t["y"], z=t["z"]),
+            rotation=T["geometry_msgs/msg/Quaternion"](x=q["x"], y=q["y"], z=q["z"], w=q["w"]),
+        ),
+    )
+    msgs = [
+        ("/tf_static", "tf2_msgs/msg/TFMessage", 0.0, T["tf2_msgs/msg/TFMessage"](transforms=[tfm])),
+        ("/os1/points", PC2, 0.1, cloud(0.1, raw[:, :3], height=2048, intensity=raw[:, 3])),
+    ]
+    pb = Playback(write_ros2(tmp_path / "rellis", msgs))
+    (scan,) = [m.item for m in pb if m.topic == "/os1/points"]
+    valid = ~np.all(raw[:, :3] == 0, axis=1)
+    assert len(scan.scan.points) == 77_708 and scan.dropped_zero == 53_364
+    np.testing.assert_array_equal(scan.scan.points, raw[valid, :3])
+    np.testing.assert_array_equal(scan.intensity, raw[valid, 3])
+    M = pb.tf.lookup("os1", "pylon_camera", 0.1)  # static: any time
+    qn = np.array([q["x"], q["y"], q["z"], q["w"]]) / np.linalg.norm([q["x"], q["y"], q["z"], q["w"]])
+    from scipy.spatial.transform import Rotation
+
+    np.testing.assert_allclose(M[:3, :3], Rotation.from_quat(qn).as_matrix(), atol=1e-12)
+    np.testing.assert_allclose(M[:3, 3], [t["x"], t["y"], t["z"]])
