@@ -130,6 +130,26 @@ class SafetyConfig(_Section):
         "abort); None: never forget, every failure of the goal counts",
     )
     goal_timeout_s: float = Field(600.0, gt=0.0, le=36000.0, description="abort a goal active this long")
+    # stage timing, judged by the threaded runner's watchdog (docs/ARCHITECTURE.md, "Stopping")
+    slow_factor: float = Field(
+        1.5, gt=1.0, le=20.0, description="a stage whose steps take longer than this many periods is slow"
+    )
+    slow_speed_scale: float = Field(
+        0.5, ge=0.0, le=1.0, description="factor on the commanded speed while any stage is slow"
+    )
+    stall_factor: float = Field(
+        3.0, gt=1.0, le=100.0, description="a step not returned after this many periods stalls its stage"
+    )
+    stall_min_s: float = Field(
+        0.5, gt=0.0, le=30.0, description="a stage is stalled only after at least this many s in one step"
+    )
+    watchdog_hz: float = Field(50.0, ge=5.0, le=500.0, description="how often the watchdog checks stages")
+    heartbeat_timeout_s: float | None = Field(
+        None,
+        gt=0.0,
+        le=10.0,
+        description="deadman: stop when the operator's heartbeat is older than this (s); None: no deadman",
+    )
 
 
 class StackConfig(_Section):

@@ -197,8 +197,16 @@ async function refreshStatus() {
   const rows = Object.entries(s.stages).map(([name, st]) =>
     `<tr><td>${name}</td><td class="num">${st.hz.toFixed(1)}</td>` +
     `<td class="num">${st.latency_ms == null ? "–" : st.latency_ms.toFixed(1)}</td>` +
-    `<td class="${st.state === "failed" ? "failed" : ""}">${st.state}${st.errors ? " (" + st.errors + ")" : ""}</td></tr>`);
+    `<td class="${["failed", "stalled"].includes(st.state) ? "failed" : st.state === "slow" ? "slow" : ""}">` +
+    `${st.state}${st.state === "stalled" && st.busy_s != null ? " " + st.busy_s.toFixed(1) + " s" : ""}` +
+    `${st.errors ? " (" + st.errors + ")" : ""}</td></tr>`);
   document.querySelector("#stages tbody").innerHTML = rows.join("");
+  const h = s.health || {};
+  const stops = [...(h.failed || []).map((n) => n + " failed"), ...(h.stalled || []).map((n) => n + " stalled")];
+  if (h.localization) stops.push("localization diverged: " + h.localization);
+  $("health").textContent = stops.length ? "robot stopped: " + stops.join(", ")
+    : (h.slow && h.slow.length ? `slow: ${h.slow.join(", ")} · speed × ${h.speed_scale}` : "");
+  $("health").className = stops.length ? "health failed" : "health slow";
 }
 
 async function init() {

@@ -262,6 +262,33 @@ class NavStack:
     def latest(self, name: str) -> Any:
         return self.bus.latest(name)
 
+    def health(self) -> dict[str, Any]:
+        """Why the robot may not move at full speed: ``failed`` / ``stalled`` / ``slow`` stage names (from
+        the runner's health), the diverged ``localization`` reason (None when fine), ``speed_scale`` (the
+        factor the command gate applies: 1, ``safety.slow_speed_scale`` while a stage is slow, 0 when a
+        failed or stalled stage stops the robot) and ``stop_reason`` (the gate's latest zero-command reason,
+        None while it drives)."""
+        snap = self.bus.latest("health")
+        failed = [] if snap is None else snap.failed()
+        stalled = [] if snap is None else snap.stalled()
+        slow = [] if snap is None else snap.slow()
+        loc = self.bus.latest("localization")
+        cmd = self.bus.latest("cmd")
+        scale = 1.0
+        if failed or stalled or (loc is not None and loc.diverged):
+            scale = 0.0
+        elif slow:
+            scale = self._config.safety.slow_speed_scale
+        stopped = cmd is not None and cmd.v == 0.0 and cmd.omega == 0.0 and bool(cmd.reason)
+        return {
+            "failed": failed,
+            "stalled": stalled,
+            "slow": slow,
+            "localization": None if loc is None or not loc.diverged else (loc.reason or "diverged"),
+            "speed_scale": scale,
+            "stop_reason": cmd.reason if stopped else None,
+        }
+
     def status(self) -> dict[str, Any]:
         """Plain-data status: stages (measured Hz, latency, health), robot, command, goal, inputs."""
         now = self.now()
@@ -292,6 +319,7 @@ class NavStack:
             }
         goal = self.current_goal()
         perception = stages.get("perception", {})
+        health = self.health()
         collision = self.bus.latest("collision")
         return plain(
             {
@@ -309,6 +337,7 @@ class NavStack:
                 else {"t": cmd.t, "v": cmd.v, "omega": cmd.omega, "reason": cmd.reason},
                 "goal": goal,
                 "inputs": inputs,
+                "health": health,
                 "collision": collision,
             }
         )

@@ -105,3 +105,13 @@ class MissionStatus:
     laps: int = 0
     reason: str = ""
     goal_ids: tuple[str, ...] = field(default_factory=tuple)
+
+
+@dataclass(frozen=True)
+class LocalizationHealth:
+    """Published on the ``localization`` mailbox by a state estimator (e.g. an EKF): ``diverged`` stops the
+    robot (the command gate) until a sample says otherwise; ``reason`` is shown in ``/status``."""
+
+    t: float
+    diverged: bool
+    reason: str = ""

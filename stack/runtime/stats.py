@@ -11,16 +11,21 @@ from typing import Any, Literal
 import numpy as np
 
 StageState = Literal["starting", "running", "failed", "stopped"]
+#: How a running stage keeps time (threaded runner only; see ``stack.runtime.watchdog``): ``slow`` past
+#: ``safety.slow_factor`` periods per step, ``stalled`` when a step has not returned for the stall time.
+StageTiming = Literal["ok", "slow", "stalled"]
 
 
 @dataclass(frozen=True)
 class StageHealth:
-    """A stage's health: ``state``, error count and the last error (message and runner time)."""
+    """A stage's health: ``state``, error count, the last error (message and runner time) and ``timing``
+    (set by the threaded runner's watchdog; always ``ok`` in the stepped runner)."""
 
     state: StageState = "starting"
     errors: int = 0
     last_error: str = ""
     last_error_t: float | None = None
+    timing: StageTiming = "ok"
 
 
 @dataclass(frozen=True)
@@ -32,6 +37,14 @@ class HealthSnapshot:
 
     def failed(self) -> list[str]:
         return sorted(n for n, h in self.stages.items() if h.state == "failed")
+
+    def stalled(self) -> list[str]:
+        """Stages whose step has not returned within the stall time (the robot must stop)."""
+        return sorted(n for n, h in self.stages.items() if h.timing == "stalled")
+
+    def slow(self) -> list[str]:
+        """Stages that step slower than ``safety.slow_factor`` periods (the robot slows down)."""
+        return sorted(n for n, h in self.stages.items() if h.timing == "slow")
 
 
 class StageMeter:

@@ -6,6 +6,11 @@ on scans, mapping on clouds) whose input has not changed at its deadline waits f
 is processed as it lands rather than up to one period later. The runner's clock (``now()``, seconds since
 start) stamps every output. A stage that raises is logged, reported in its health (the
 command gate then stops the robot) and restarted after ``runner.restart_backoff_s``.
+
+A watchdog thread (``stack.runtime.watchdog``) marks a stage slow or stalled from outside its thread, so a
+step that never returns is reported (and the robot stopped) even though the thread cannot be killed; when
+the command gate itself stalls, the watchdog publishes the zero command in its place. The thresholds are
+the stop timing table in ``docs/ARCHITECTURE.md`` ("Stopping").
 """
 
 from __future__ import annotations
@@ -14,14 +19,17 @@ import logging
 import threading
 import time
 from collections.abc import Sequence
+from dataclasses import replace
 from typing import Any
 
 from stack.config import StackConfig
+from stack.core import VelocityCommand
 from stack.runtime.commands import RunnerCommands
 from stack.runtime.mailbox import Bus
 from stack.runtime.slot import StageSlot
 from stack.runtime.stage import Stage
 from stack.runtime.stats import HealthSnapshot, StageHealth
+from stack.runtime.watchdog import Watchdog
 
 log = logging.getLogger(__name__)
 
@@ -42,6 +50,8 @@ class ThreadedRunner(RunnerCommands):
         self._ready: dict[str, threading.Event] = {}
         self._health_lock = threading.Lock()
         self._t0 = time.monotonic()
+        self.watchdog = Watchdog([s.name for s in self.slots])
+        self._watch_thread: threading.Thread | None = None
 
     # -- public API -------------------------------------------------------------------------------
     def now(self) -> float:
@@ -53,9 +63,17 @@ class ThreadedRunner(RunnerCommands):
         return any(t.is_alive() for t in self._threads)
 
     def stats(self) -> dict[str, dict[str, Any]]:
-        """Per-stage measured output frequency, latency (wall ms), health."""
+        """Per-stage measured output frequency, latency (wall ms), health; ``timing`` and ``busy_s`` from
+        the watchdog, and ``state`` says ``slow`` / ``stalled`` for a running stage that is."""
         now = self.now()
-        return {s.name: s.summary(now) for s in self.slots}
+        out = {}
+        for s in self.slots:
+            summary = s.summary(now)
+            summary.update(self.watchdog.summary(s.name, now))
+            if summary["state"] == "running" and summary["timing"] != "ok":
+                summary["state"] = summary["timing"]
+            out[s.name] = summary
+        return out
 
     def start(self, *, timeout: float = 60.0) -> None:
         """Start one thread per stage and wait until each has set up (raises ``TimeoutError``)."""
@@ -76,14 +94,21 @@ class ThreadedRunner(RunnerCommands):
                 self.stop()
                 raise TimeoutError(f"stage {name} did not become ready within {timeout} s")
         self._publish_health()
+        self._watch_thread = threading.Thread(target=self._watch_loop, name="stage-watchdog", daemon=True)
+        self._watch_thread.start()
 
     def stop(self, *, timeout: float = 10.0) -> None:
-        """Signal every thread and join them (each finishes its current step first)."""
+        """Signal every thread and join them (each finishes its current step first). ``timeout`` bounds
+        the whole stop: a stage stuck in a step is left behind (a daemon thread) with a warning."""
         self._stop.set()
-        for th in self._threads:
-            th.join(timeout)
+        deadline = time.monotonic() + timeout
+        for th in [*self._threads, self._watch_thread]:
+            if th is None:
+                continue
+            th.join(max(0.0, deadline - time.monotonic()))
             if th.is_alive():
                 log.warning("thread %s did not stop within %.1f s", th.name, timeout)
+        self._watch_thread = None
         for slot in self.slots:
             slot.health = StageHealth(
                 "stopped", slot.health.errors, slot.health.last_error, slot.health.last_error_t
@@ -94,7 +119,43 @@ class ThreadedRunner(RunnerCommands):
     def _publish_health(self) -> None:
         with self._health_lock:
             now = self.now()
-            self.bus["health"].put(HealthSnapshot(now, {s.name: s.health for s in self.slots}), now)
+            stages = {s.name: replace(s.health, timing=self.watchdog.timing(s.name)) for s in self.slots}
+            self.bus["health"].put(HealthSnapshot(now, stages), now)
+
+    def _watch_loop(self) -> None:
+        while not self._stop.wait(1.0 / self.config.safety.watchdog_hz):
+            try:
+                self.check_stages()
+            except Exception:  # noqa: BLE001 - the watchdog must outlive any bug in one check
+                log.exception("stage watchdog check failed")
+
+    def check_stages(self) -> dict[str, str]:
+        """Classify every stage now (the watchdog thread's work); publish health when a timing changed,
+        and a zero command while the stage that writes ``cmd`` is stalled. Returns the timings."""
+        now = self.now()
+        safety = self.config.safety
+        changed = False
+        timings: dict[str, str] = {}
+        for slot in self.slots:
+            before = self.watchdog.timing(slot.name)
+            triggers = slot.stage.triggers()
+            timing = self.watchdog.check(
+                slot.name,
+                now,
+                period_s=1.0 / max(slot.stage.rate_hz(), 1e-6),
+                trigger_version=self.bus[triggers[0]].version if len(triggers) == 1 else None,
+                safety=safety,
+                active=slot.health.state in ("starting", "running"),
+            )
+            timings[slot.name] = timing
+            if timing != before:
+                changed = True
+                log.warning("stage %s: %s -> %s", slot.name, before, timing)
+            if timing == "stalled" and "cmd" in slot.stage.outputs:
+                self.bus["cmd"].put(VelocityCommand(now, 0.0, 0.0, f"stage_stalled:{slot.name}"), now)
+        if changed:
+            self._publish_health()
+        return timings
 
     def _setup(self, slot: StageSlot) -> bool:
         try:
@@ -124,13 +185,18 @@ class ThreadedRunner(RunnerCommands):
                 box.wait_newer(slot.seen(box.name), TRIGGER_WAIT_S)
             t = self.now()
             was_running = slot.health.state == "running"
+            self.watchdog.begin(slot.name, t)
+            step_s = None
             try:
-                out, _ = slot.execute(self.bus, t)
+                out, spent = slot.execute(self.bus, t)
+                step_s = spent if out is not None else None
             except Exception as exc:  # noqa: BLE001 - failures are reported and the stage restarted
+                self.watchdog.end(slot.name, self.now(), None)
                 slot.fail(t, exc)
                 self._publish_health()
                 if self._stop.wait(backoff):
                     break
+                self.watchdog.begin(slot.name, self.now())
                 try:
                     slot.restart()
                     slot.health = StageHealth(
@@ -138,9 +204,11 @@ class ThreadedRunner(RunnerCommands):
                     )
                 except Exception as exc2:  # noqa: BLE001
                     slot.fail(self.now(), exc2)
+                self.watchdog.end(slot.name, self.now(), None)
                 self._publish_health()
                 next_t = self.now()
                 continue
+            self.watchdog.end(slot.name, self.now(), step_s)
             if out:
                 for name, value in out.items():
                     self.bus[name].put(value, t)

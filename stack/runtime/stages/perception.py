@@ -43,6 +43,7 @@ class PerceptionStage(Stage):
         self.mono = None
         self._mode = config.perception.mode
         self.switches = 0
+        self.dropped_scans = 0  # LiDAR scans without a single finite point
         #: mono clouds back-project on first read (identical points; unread clouds cost nothing)
         self.lazy_clouds = True
 
@@ -132,6 +133,18 @@ class PerceptionStage(Stage):
             if scan is None or scan.sensor_pose is None:
                 return None
             cloud = self.lidar.process(scan, scan.sensor_pose.matrix(), robot_pose=state.pose)
+            info = cloud.info if isinstance(cloud.info, dict) else {}
+            if info.get("n_in", 0) > 0 and info.get("dropped_invalid") == info["n_in"]:
+                # not one finite point: a blind sensor, not an empty scene; publishing the empty cloud would
+                # keep the input fresh and let the robot drive on, dropping it lets the gate stop on staleness
+                self.dropped_scans += 1
+                log.log(
+                    logging.WARNING if self.dropped_scans == 1 else logging.DEBUG,
+                    "perception: scan at t=%.3f has no finite point, dropped (%d so far)",
+                    scan.t,
+                    self.dropped_scans,
+                )
+                return None
         else:
             frame = inputs["frame"]
             if frame is None or frame.sensor_pose is None:
@@ -177,4 +190,9 @@ class PerceptionStage(Stage):
         model = self.config.perception.mono.depth_model
         if self._depth_model is not None:
             model = depth_model_label(self._depth_model)
-        return {"mode": self._mode, "depth_model": model, "switches": self.switches}
+        return {
+            "mode": self._mode,
+            "depth_model": model,
+            "switches": self.switches,
+            "dropped_scans": self.dropped_scans,
+        }

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from stack.config import StackConfig
+from stack.config import StackConfig, apply_params
 from stack.core import Pose3D, RobotState, VelocityCommand
 from stack.runtime import (
     CancelGoal,
@@ -16,6 +16,7 @@ from stack.runtime import (
     StageHealth,
 )
 from stack.runtime.mailbox import Sample
+from stack.runtime.snapshots import LocalizationHealth
 from stack.runtime.stage import Inputs
 
 
@@ -30,7 +31,16 @@ def _goal(gid: str = "g", state: str = "active") -> GoalStatus:
 
 
 def _inputs(
-    t: float, *, plan_t=0.9, cloud_t=0.9, state_t=0.95, goal=None, plan_goal="g", health=None
+    t: float,
+    *,
+    plan_t=0.9,
+    cloud_t=0.9,
+    state_t=0.95,
+    goal=None,
+    plan_goal="g",
+    health=None,
+    localization=None,
+    heartbeat_t=None,
 ) -> Inputs:
     samples = {
         "local_plan": None
@@ -42,6 +52,8 @@ def _inputs(
         "cloud": None if cloud_t is None else Sample(object(), cloud_t, 1),
         "state": Sample(RobotState(state_t, Pose3D()), state_t, 1),
         "health": None if health is None else Sample(health, 0.0, 1),
+        "localization": None if localization is None else Sample(localization, 0.0, 1),
+        "heartbeat": None if heartbeat_t is None else Sample(object(), heartbeat_t, 1),
     }
     return Inputs(samples, t, frozenset())
 
@@ -81,3 +93,25 @@ def test_cancel_stops_at_once_until_a_new_goal():
     assert _run(gate, _inputs(1.0)).reason == "canceled"
     gate.submit(SetGoal("h", 1.0, 1.0))
     assert _run(gate, _inputs(1.0, goal=_goal("h"), plan_goal="h")).v == 1.2
+
+
+def test_fault_rules_stalled_diverged_and_deadman():
+    gate = CommandGate(StackConfig())
+    stalled = HealthSnapshot(0.0, {"mapping": StageHealth("running", timing="stalled")})
+    diverged = LocalizationHealth(0.9, True, "innovation 40 sigma")
+    assert _run(gate, _inputs(1.0, health=stalled)).reason == "stage_stalled:mapping"
+    assert _run(gate, _inputs(1.0, localization=diverged)).reason == "localization_diverged"
+    assert _run(gate, _inputs(1.0, localization=LocalizationHealth(0.9, False))).v == 1.2
+    assert _run(gate, _inputs(1.0)).v == 1.2  # no deadman configured: no heartbeat needed
+    deadman = CommandGate(apply_params(StackConfig(), {"safety.heartbeat_timeout_s": 0.5}))
+    assert _run(deadman, _inputs(1.0)).reason == "heartbeat_lapsed"  # never renewed
+    assert _run(deadman, _inputs(1.0, heartbeat_t=0.4)).reason == "heartbeat_lapsed"
+    assert _run(deadman, _inputs(1.0, heartbeat_t=0.6)).v == 1.2
+
+
+def test_a_slow_stage_scales_the_command():
+    gate = CommandGate(StackConfig())
+    slow = HealthSnapshot(0.0, {"perception": StageHealth("running", timing="slow")})
+    cmd = _run(gate, _inputs(1.0, health=slow))
+    assert (cmd.v, cmd.omega, cmd.reason) == (0.6, 0.15, "slow:perception")
+    assert gate.info()["reason"] == "slow:perception"
