@@ -150,7 +150,8 @@ class ThreadedRunner(RunnerCommands):
             timings[slot.name] = timing
             if timing != before:
                 changed = True
-                log.warning("stage %s: %s -> %s", slot.name, before, timing)
+                level = logging.WARNING if "stalled" in (before, timing) else logging.INFO
+                log.log(level, "stage %s: %s -> %s", slot.name, before, timing)
             if timing == "stalled" and "cmd" in slot.stage.outputs:
                 self.bus["cmd"].put(VelocityCommand(now, 0.0, 0.0, f"stage_stalled:{slot.name}"), now)
         if changed:
