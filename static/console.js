@@ -197,8 +197,9 @@ async function refreshStatus() {
   const rows = Object.entries(s.stages).map(([name, st]) =>
     `<tr><td>${name}</td><td class="num">${st.hz.toFixed(1)}</td>` +
     `<td class="num">${st.latency_ms == null ? "–" : st.latency_ms.toFixed(1)}</td>` +
-    `<td class="${["failed", "stalled"].includes(st.state) ? "failed" : st.state === "slow" ? "slow" : ""}">` +
-    `${st.state}${st.state === "stalled" && st.busy_s != null ? " " + st.busy_s.toFixed(1) + " s" : ""}` +
+    `<td class="${["failed", "stalled"].includes(st.state) ? "failed" : st.timing === "slow" ? "slow" : ""}">` +
+    `${st.state}${st.timing === "slow" ? " (slow)" : ""}` +
+    `${st.state === "stalled" && st.busy_s != null ? " " + st.busy_s.toFixed(1) + " s" : ""}` +
     `${st.errors ? " (" + st.errors + ")" : ""}</td></tr>`);
   document.querySelector("#stages tbody").innerHTML = rows.join("");
   const h = s.health || {};

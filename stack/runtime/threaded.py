@@ -63,15 +63,16 @@ class ThreadedRunner(RunnerCommands):
         return any(t.is_alive() for t in self._threads)
 
     def stats(self) -> dict[str, dict[str, Any]]:
-        """Per-stage measured output frequency, latency (wall ms), health; ``timing`` and ``busy_s`` from
-        the watchdog, and ``state`` says ``slow`` / ``stalled`` for a running stage that is."""
+        """Per-stage measured output frequency, latency (wall ms), health; ``timing`` (``ok`` / ``slow`` /
+        ``stalled``) and ``busy_s`` from the watchdog, and ``state`` says ``stalled`` for a running stage
+        stuck in a step (a slow stage is still ``running``)."""
         now = self.now()
         out = {}
         for s in self.slots:
             summary = s.summary(now)
             summary.update(self.watchdog.summary(s.name, now))
-            if summary["state"] == "running" and summary["timing"] != "ok":
-                summary["state"] = summary["timing"]
+            if summary["state"] in ("starting", "running") and summary["timing"] == "stalled":
+                summary["state"] = "stalled"
             out[s.name] = summary
         return out
 

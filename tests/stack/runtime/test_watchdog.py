@@ -149,7 +149,8 @@ def test_a_slow_stage_scales_the_speed():
         assert (cmd.v, cmd.omega) == (1.0 * scale, 0.2 * scale)
         status = nav.status()
         assert status["health"]["slow"] == ["faulty"] and status["health"]["speed_scale"] == scale
-        assert status["stages"]["faulty"]["state"] == "slow"
+        assert status["stages"]["faulty"]["timing"] == "slow"
+        assert status["stages"]["faulty"]["state"] == "running"  # slow, not stuck
         faulty.mode = "ok"
         assert wait_for(lambda: nav.latest("cmd").v == 1.0, timeout=4.0)
     finally:
