@@ -10,7 +10,6 @@ sliders: :func:`apply_params` validates dotted keys against the models, all or n
 from __future__ import annotations
 
 import copy
-import importlib
 import logging
 import types
 import typing
@@ -22,31 +21,14 @@ import annotated_types
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
+from stack.ground import CSFConfig
+from stack.mapping import CostmapConfig, ElevationMapConfig
+from stack.perception import LidarPerceptionConfig, MonoPerceptionConfig
+from stack.planning import AStarConfig, TEBConfig
+
 log = logging.getLogger(__name__)
 
 PRESETS_DIR = Path(__file__).resolve().parents[1] / "settings" / "presets"
-
-
-def _stage_config(module: str, name: str) -> type[BaseModel]:
-    """The stage's own config model; a permissive stand-in while that stage's package is not installed."""
-    try:
-        return getattr(importlib.import_module(module), name)
-    except (ImportError, AttributeError):
-        log.debug("%s.%s not available: using a permissive stand-in", module, name)
-        return type(
-            name,
-            (BaseModel,),
-            {"model_config": ConfigDict(extra="allow"), "__doc__": f"stand-in for {module}.{name}"},
-        )
-
-
-LidarPerceptionConfig = _stage_config("stack.perception", "LidarPerceptionConfig")
-MonoPerceptionConfig = _stage_config("stack.perception", "MonoPerceptionConfig")
-CSFConfig = _stage_config("stack.ground", "CSFConfig")
-ElevationMapConfig = _stage_config("stack.mapping", "ElevationMapConfig")
-CostmapConfig = _stage_config("stack.mapping", "CostmapConfig")
-AStarConfig = _stage_config("stack.planning", "AStarConfig")
-TEBConfig = _stage_config("stack.planning", "TEBConfig")
 
 
 class _Section(BaseModel):

@@ -400,7 +400,7 @@ def network_timing(repeats: int) -> tuple[dict, dict]:
 def run(args: argparse.Namespace) -> dict:
     segments = 2 if args.quick else args.segments
     frames = 3 if args.quick else args.frames
-    dilations = tuple(getattr(args, "dilations", ()))
+    dilations = tuple(args.dilations)
     per_world, rows, post, widths, all_widths = {}, [], [], {}, []
     for i, name in enumerate(args.worlds):
         res = evaluate_world(

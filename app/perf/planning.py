@@ -113,8 +113,8 @@ def _reference_graph(cost: np.ndarray) -> csr_matrix:
 
 
 def _astar_world(name: str, astar, repeats: int) -> dict:
-    """Planner (``plan``), its grid search, the pure-Python A* and scipy's Dijkstra on the whole grid."""
-    from stack.planning import astar_grid, astar_grid_python, inflated_costmap, step_costs
+    """Planner (``plan``), its grid search and scipy's Dijkstra on the whole grid."""
+    from stack.planning import astar_grid, inflated_costmap, step_costs
     from stack.worlds import load_world, rasterize_colliders
 
     world = load_world(name)
@@ -130,12 +130,6 @@ def _astar_world(name: str, astar, repeats: int) -> dict:
     margin = astar.config.search_margin / costmap.resolution
     search_ms = time_ms(lambda: astar_grid(cost, s, g, search_margin_cells=margin), repeats=repeats)
     _, total, settled = astar_grid(cost, s, g, search_margin_cells=margin)
-    py = [None]
-
-    def python_astar() -> None:
-        py[0] = astar_grid_python(cost, s, g, tie_breaking=astar.config.tie_breaking)
-
-    py_ms = time_ms(python_astar, repeats=max(3, repeats // 3), warmup=1)
     ref = [math.inf]
     nx = cost.shape[1]
 
@@ -147,12 +141,9 @@ def _astar_world(name: str, astar, repeats: int) -> dict:
     return {
         "astar_ms": median(plan_ms),
         "search_ms": median(search_ms),
-        "python_astar_ms": median(py_ms),
         "reference_ms": median(ref_ms),
         "cost_ratio": total / ref[0],
-        "python_cost_ratio": py[0][1] / ref[0],
         "settled": settled,
-        "python_expanded": py[0][2],
         "plan_length_m": plan.length if plan else float("nan"),
         "grid": list(costmap.shape),
     }
@@ -193,9 +184,7 @@ def format_text(result: dict) -> str:
             f" search {a['search_ms']:.1f} ms, {a['settled']} cells settled, path {a['plan_length_m']:.1f} m",
             f"    vs scipy Dijkstra on the whole graph: {a['reference_ms']:.1f} ms"
             f" (x{a['reference_ms'] / a['search_ms']:.1f} the search's time),"
-            f" cost ratio {a['cost_ratio']:.6f};"
-            f" pure-Python A* {a['python_astar_ms']:.1f} ms (x{a['python_astar_ms'] / a['search_ms']:.1f}),"
-            f" cost ratio {a['python_cost_ratio']:.6f}",
+            f" cost ratio {a['cost_ratio']:.6f}",
         ]
     lines += [
         f"  TEB cycle (closed loop, {r['world']}): {r['teb_ms']:.1f} ms median, p90 {r['teb_p90_ms']:.1f} ms"

@@ -85,10 +85,10 @@ def band_and_candidates(local_plan: Any) -> tuple[list | None, list[list]]:
     if local_plan is None:
         return None, []
     plan = local_plan.plan
-    band = xy_list(getattr(plan, "band", None))
+    band = xy_list(plan.band)
     cands = []
-    for c in getattr(plan, "candidates", None) or []:
-        pts = xy_list(getattr(c, "band", c))
+    for c in plan.candidates:
+        pts = xy_list(c.band)
         if pts:
             cands.append(pts)
     return band, cands

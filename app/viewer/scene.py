@@ -238,10 +238,10 @@ class Viewer:
     def _update_map(self, snap: Any, z: float) -> None:
         h = self.h
         out = snap.output
-        pts = np.asarray(getattr(out, "points", np.zeros((0, 3))), np.float32)
+        pts = np.asarray(out.points, np.float32)
         if len(pts):
-            gm = getattr(out, "ground_mask", None)
-            cloth = getattr(out, "cloth", None)
+            gm = out.ground_mask
+            cloth = out.cloth
             above = None
             if cloth is not None and hasattr(cloth, "height_at"):
                 above = pts[:, 2] - np.asarray(cloth.height_at(pts[:, :2]), np.float32)
@@ -257,8 +257,8 @@ class Viewer:
         h["costmap"].position = (cm.origin[0] + nx * res / 2, cm.origin[1] + ny * res / 2, z + 0.05)
         h["costmap"].render_width = nx * res
         h["costmap"].render_height = ny * res
-        ground = np.asarray(getattr(out, "ground_height", None), dtype=np.float32)
-        obstacle = np.asarray(getattr(out, "obstacle_height", None), dtype=np.float32)
+        ground = np.asarray(out.ground_height, dtype=np.float32)
+        obstacle = np.asarray(out.obstacle_height, dtype=np.float32)
         if ground.shape == (ny, nx) and obstacle.shape == (ny, nx):
             ok = np.isfinite(ground)
             ii, jj = np.nonzero(ok)

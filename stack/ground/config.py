@@ -62,12 +62,6 @@ class CSFConfig(BaseModel):
         "CSF computes (with time_step 0.3 that is 0.0016 m, below stop_threshold: the cloth stops after one "
         "iteration as a flat sheet under the lowest point); 'paper' = 0.2 * time_step**2",
     )
-    solver: Literal["auto", "serial", "vectorised"] = Field(
-        "auto",
-        description="spring relaxation: 'serial' = the authors' particle order, compiled with numba (same "
-        "labels as the reference); 'vectorised' = numpy colour-group Gauss-Seidel (no numba needed, a "
-        "different order: about 86-95 % label agreement); 'auto' = serial when numba is installed",
-    )
     warm_start: bool = Field(
         False,
         description="start from the previous frame's cloth when the caller passes one: 20-40 % fewer "

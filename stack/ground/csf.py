@@ -15,13 +15,11 @@ import numpy as np
 
 from stack.core.transforms import Pose2D, Pose3D
 from stack.ground import pointops
-from stack.ground.cloth import ClothGrid, bilinear
+from stack.ground.cloth import ClothGrid
 from stack.ground.config import DOUBLE_MOVE, SINGLE_MOVE, CSFConfig
-from stack.ground.raster import fill_empty, nearest_point_heights
-from stack.ground.serial import AVAILABLE as serial_available
-from stack.ground.serial import simulate_serial
-from stack.ground.simulation import DAMPING, free_fall, simulate
+from stack.ground.free_fall import DAMPING, free_fall
 from stack.ground.smoothing import smooth_slopes
+from stack.ground.sweep import relax_cloth
 
 MARGIN = 2  # particles of cloth beyond the bounding box on each side (the reference's clothbuffer_d)
 START_OFFSET = 0.05  # the cloth starts this far beyond the extreme point, metres (cloth_y_height)
@@ -65,21 +63,11 @@ def cloth_simulation_filter(
         pts = pts.astype(np.float64)
     n = len(pts)
     res = config.cloth_resolution
-    serial = _use_serial(config)
-    if serial:
-        finite, count, lo, hi = pointops.bounds(pts)
-    else:
-        finite = np.isfinite(pts[:, :3]).all(axis=1)
-        xyz = pts[:, :3] if finite.all() else pts[finite, :3]
-        count = len(xyz)
-        if count:
-            lo = xyz.min(axis=0).astype(np.float64)
-            hi = xyz.max(axis=0).astype(np.float64)
+    finite, count, lo, hi = pointops.bounds(pts)
     if count == 0:
         empty = ClothGrid(np.zeros((0, 0), np.float32), (0.0, 0.0), res)
         return CSFResult(np.full(n, np.nan, np.float32), np.zeros(n, bool), empty, 0)
 
-    dtype = np.float64 if serial else np.float32
     nx = int(np.floor((hi[0] - lo[0]) / res)) + 2 * MARGIN
     ny = int(np.floor((hi[1] - lo[1]) / res)) + 2 * MARGIN
     if nx * ny > config.max_particles:
@@ -88,17 +76,9 @@ def cloth_simulation_filter(
             f"at {res} m (max_particles={config.max_particles}): crop the cloud first"
         )
     origin = (float(lo[0]) - MARGIN * res, float(lo[1]) - MARGIN * res)
-    # Heights relative to z0: absolute in float64 for the serial solver (the reference's arithmetic),
-    # relative to the lowest point in float32 for the vectorised one.
-    z0 = 0.0 if serial else float(lo[2])
-    if serial:
-        raw = pointops.raster(pts, finite, origin, res, (ny, nx))
-    else:
-        u = ((xyz[:, 0] - origin[0]) / res).astype(dtype, copy=False)
-        v = ((xyz[:, 1] - origin[1]) / res).astype(dtype, copy=False)
-        zr = (xyz[:, 2] - z0).astype(dtype, copy=False)
-        raw, _ = nearest_point_heights(u, v, zr, (ny, nx))
-    terrain = pointops.fill(raw) if serial else fill_empty(raw)
+    # Heights are absolute, in float64: the reference's arithmetic.
+    z0 = 0.0
+    terrain = pointops.fill(pointops.raster(pts, finite, origin, res, (ny, nx)))
 
     cold = float(lo[2]) - z0 - START_OFFSET
     if warm_start is not None and config.warm_start:
@@ -106,66 +86,35 @@ def cloth_simulation_filter(
             warm_start, motion, origin=origin, res=res, shape=(ny, nx), z0=z0, margin=config.warm_start_margin
         )
         begin = np.maximum(begin, cold)
-        heights, movable, iterations = _simulate(
-            terrain, begin, begin, config, config.iterations, serial=serial
-        )
+        heights, movable, iterations = _simulate(terrain, begin, begin, config, config.iterations)
     else:
         h, old, done, stopped = free_fall(cold, float(terrain.min()), config)
         if stopped:
-            heights = np.full((ny, nx), h, dtype=dtype)
+            heights = np.full((ny, nx), h, dtype=np.float64)
             movable = np.ones((ny, nx), dtype=bool)
             iterations = done
         else:
-            full = np.full((ny, nx), h, dtype=dtype)
-            prev = np.full((ny, nx), old, dtype=dtype)
-            heights, movable, run = _simulate(
-                terrain, full, prev, config, config.iterations - done, serial=serial
-            )
+            full = np.full((ny, nx), h, dtype=np.float64)
+            prev = np.full((ny, nx), old, dtype=np.float64)
+            heights, movable, run = _simulate(terrain, full, prev, config, config.iterations - done)
             iterations = done + run
     if config.slope_smooth:
         smooth_slopes(heights, movable, terrain, config.slope_smooth_step)
 
-    if serial:
-        hac, ground = pointops.classify(pts, finite, heights, origin, res, config.class_threshold)
-    else:
-        hac = np.full(n, np.nan, dtype=np.float32)
-        ground = np.zeros(n, dtype=bool)
-        i0 = u.astype(np.intp)
-        j0 = v.astype(np.intp)
-        rel = zr - bilinear(heights, i0, j0, u - i0, v - j0)
-        hac[finite] = rel
-        ground[finite] = np.abs(rel) < config.class_threshold
+    hac, ground = pointops.classify(pts, finite, heights, origin, res, config.class_threshold)
     cloth = ClothGrid((heights + z0).astype(np.float32), origin, res, movable)
     return CSFResult(hac, ground, cloth, iterations)
 
 
-def _use_serial(config: CSFConfig) -> bool:
-    if config.solver == "serial":
-        if not serial_available:
-            raise RuntimeError("CSFConfig.solver='serial' needs numba, which is not installed")
-        return True
-    return config.solver == "auto" and serial_available
-
-
 def _simulate(
-    terrain: np.ndarray,
-    start: np.ndarray,
-    previous: np.ndarray,
-    config: CSFConfig,
-    budget: int,
-    *,
-    serial: bool,
+    terrain: np.ndarray, start: np.ndarray, previous: np.ndarray, config: CSFConfig, budget: int
 ) -> tuple[np.ndarray, np.ndarray, int]:
-    if not serial:
-        return simulate(terrain, start, previous, config, budget)
-    double = DOUBLE_MOVE[config.rigidness]
-    single = SINGLE_MOVE[config.rigidness]
-    return simulate_serial(
+    return relax_cloth(
         terrain,
         start,
         previous,
-        double=double,
-        single=single,
+        double=DOUBLE_MOVE[config.rigidness],
+        single=SINGLE_MOVE[config.rigidness],
         disp=config.gravity_displacement,
         keep=1.0 - DAMPING,
         stop=config.stop_threshold,

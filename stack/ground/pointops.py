@@ -1,17 +1,17 @@
 """Per-point passes compiled with numba (bounds, rasterisation, bilinear classification).
 
 Each is one loop over the points in the reference's double arithmetic (``Rasterization.cpp``,
-``c2cdist.cpp``), replacing a dozen numpy passes; only used where numba is installed.
+``c2cdist.cpp``), replacing a dozen numpy passes.
 """
 
 from __future__ import annotations
 
 import math
 
+import numba
 import numpy as np
 
-from stack.ground.raster import NEIGHBOUR_DX, NEIGHBOUR_DY
-from stack.ground.serial import AVAILABLE, numba
+from stack.ground.neighbours import NEIGHBOUR_DX, NEIGHBOUR_DY
 
 
 def _bounds(pts, finite):  # pragma: no cover - compiled
@@ -138,12 +138,11 @@ def _classify(pts, finite, heights, ox, oy, res, threshold, hac, ground):  # noq
             ground[i] = abs(rel) < threshold
 
 
-if AVAILABLE:
-    _reciprocal = numba.njit(cache=True, nogil=True, inline="always")(_reciprocal)
-    _bounds = numba.njit(cache=True, nogil=True)(_bounds)
-    _raster = numba.njit(cache=True, nogil=True)(_raster)
-    _cell_fractions = numba.njit(cache=True, nogil=True)(_cell_fractions)
-    _classify = numba.njit(cache=True, nogil=True)(_classify)
+_reciprocal = numba.njit(cache=True, nogil=True, inline="always")(_reciprocal)
+_bounds = numba.njit(cache=True, nogil=True)(_bounds)
+_raster = numba.njit(cache=True, nogil=True)(_raster)
+_cell_fractions = numba.njit(cache=True, nogil=True)(_cell_fractions)
+_classify = numba.njit(cache=True, nogil=True)(_classify)
 
 
 def bounds(pts: np.ndarray) -> tuple[np.ndarray, int, np.ndarray, np.ndarray]:
@@ -229,22 +228,11 @@ def _neighbour_search(raw, out, cells, nx, ny, dx, dy):  # noqa: PLR0917  # prag
                         tail += 1
 
 
-if AVAILABLE:
-    _neighbour_search = numba.njit(cache=True, nogil=True)(_neighbour_search)
-
-
-def neighbour_search(raw: np.ndarray, out: np.ndarray, rows: np.ndarray, cols: np.ndarray) -> None:
-    """Fill ``out`` in place at (rows, cols) by the reference's breadth-first search over ``raw``."""
-    ny, nx = raw.shape
-    flat_out = out.reshape(-1)
-    cells = np.sort(rows.astype(np.int64) * nx + cols)
-    filled = flat_out.astype(np.float64)
-    _neighbour_search(raw.reshape(-1).astype(np.float64), filled, cells, nx, ny, NEIGHBOUR_DX, NEIGHBOUR_DY)
-    flat_out[cells] = filled[cells]
+_neighbour_search = numba.njit(cache=True, nogil=True)(_neighbour_search)
 
 
 def _fill(raw, dx, dy):  # pragma: no cover - compiled
-    """:func:`stack.ground.raster.fill_empty` in one pass: row towards +x, -x, column -y, +y, then BFS."""
+    """the authors' empty-particle fill in one pass: row towards +x, -x, column -y, +y, then BFS."""
     ny, nx = raw.shape
     flat = raw.ravel()
     out = flat.copy()
@@ -289,10 +277,9 @@ def _fill(raw, dx, dy):  # pragma: no cover - compiled
     return out.reshape(ny, nx)
 
 
-if AVAILABLE:
-    _fill = numba.njit(cache=True, nogil=True)(_fill)
+_fill = numba.njit(cache=True, nogil=True)(_fill)
 
 
 def fill(raw: np.ndarray) -> np.ndarray:
-    """Compiled :func:`stack.ground.raster.fill_empty` for a float64 raster (NaN = no point)."""
+    """Compiled the authors' empty-particle fill for a float64 raster (NaN = no point)."""
     return _fill(np.ascontiguousarray(raw, dtype=np.float64), NEIGHBOUR_DX, NEIGHBOUR_DY)

@@ -12,26 +12,21 @@ The per-particle factor tables are folded into two arrays: ``mv`` (1 movable, 0 
 ``fa`` (``double`` movable, ``single`` pinned, 0 absent). A particle moves by ``mv[i] * fa[j]`` of the gap
 to j, and j by ``mv[j] * fa[i]``: exactly the reference's 0, single or double, products by 0 and 1 being
 exact. Absent particles (padding, and the lanes a last block runs past the front) have both at 0 and move
-nothing. The skewed arrays cost about 6 x the particle count for a square grid; :mod:`stack.ground.serial`
+nothing. The skewed arrays cost about 6 x the particle count for a square grid; :mod:`stack.ground.sweep`
 falls back to the row-major kernel when they would not fit its memory budget.
 """
 
 from __future__ import annotations
 
+import numba
 import numpy as np
+from llvmlite import ir
+from numba import types
+from numba.core import cgutils
+from numba.extending import intrinsic
 
-from stack.ground.raster import NEIGHBOUR_DX, NEIGHBOUR_DY, NEIGHBOUR_OFFSETS
+from stack.ground.neighbours import NEIGHBOUR_DX, NEIGHBOUR_DY, NEIGHBOUR_OFFSETS
 
-try:
-    import numba
-    from llvmlite import ir
-    from numba import types
-    from numba.core import cgutils
-    from numba.extending import intrinsic
-except ImportError:  # pragma: no cover - exercised only where numba is missing
-    numba = None
-
-AVAILABLE = numba is not None
 SKEW = 5  # front slope: neighbourhoods reach 2 particles, so a front needs 5 columns between rows
 PAD = 2  # absent lanes below the first row and above the last (neighbour rows y - 2 .. y + 2)
 TPAD = 2 + SKEW * 2  # absent fronts on each side: a neighbour is at most dx + 5 dy = 12 fronts away
@@ -56,50 +51,48 @@ def _cells(nx: int, ny: int) -> int:
     return (nx + SKEW * (ny - 1) + 2 * TPAD) * _lanes(ny)
 
 
-if AVAILABLE:
+@intrinsic
+def _relax_block(typingctx, h, mv, fa, i, offsets):  # noqa: PLR0917
+    """Relax particles i .. i + 3 against their 16 neighbours (``offsets``), as four scalar loops would.
 
-    @intrinsic
-    def _relax_block(typingctx, h, mv, fa, i, offsets):  # noqa: PLR0917
-        """Relax particles i .. i + 3 against their 16 neighbours (``offsets``), as four scalar loops would.
+    For each neighbour j in order: gap = h[j] - h[i]; h[i] += gap * (mv[i] * fa[j]);
+    h[j] -= gap * (mv[j] * fa[i]); h[i] stays in a register over the 16 steps, as in the reference.
+    """
+    float_arrays = all(
+        isinstance(a, types.Array) and a.dtype == types.float64 and a.ndim == 1 and a.layout == "C"
+        for a in (h, mv, fa)
+    )
+    if not (float_arrays and isinstance(i, types.Integer) and isinstance(offsets, types.Array)):
+        return None
+    if offsets.dtype != types.int64 or offsets.layout != "C":
+        return None
 
-        For each neighbour j in order: gap = h[j] - h[i]; h[i] += gap * (mv[i] * fa[j]);
-        h[j] -= gap * (mv[j] * fa[i]); h[i] stays in a register over the 16 steps, as in the reference.
-        """
-        float_arrays = all(
-            isinstance(a, types.Array) and a.dtype == types.float64 and a.ndim == 1 and a.layout == "C"
-            for a in (h, mv, fa)
+    def codegen(context, builder, signature, args):
+        hv, mvv, fav, iv, offv = args
+        hp, mp, fp = (
+            context.make_array(ty)(context, builder, value).data
+            for ty, value in zip(signature.args[:3], (hv, mvv, fav), strict=True)
         )
-        if not (float_arrays and isinstance(i, types.Integer) and isinstance(offsets, types.Array)):
-            return None
-        if offsets.dtype != types.int64 or offsets.layout != "C":
-            return None
+        op = context.make_array(signature.args[4])(context, builder, offv).data
+        vec = ir.VectorType(ir.DoubleType(), LANES)
 
-        def codegen(context, builder, signature, args):
-            hv, mvv, fav, iv, offv = args
-            hp, mp, fp = (
-                context.make_array(ty)(context, builder, value).data
-                for ty, value in zip(signature.args[:3], (hv, mvv, fav), strict=True)
-            )
-            op = context.make_array(signature.args[4])(context, builder, offv).data
-            vec = ir.VectorType(ir.DoubleType(), LANES)
+        def at(ptr, index):
+            return builder.bitcast(cgutils.gep(builder, ptr, index), vec.as_pointer())
 
-            def at(ptr, index):
-                return builder.bitcast(cgutils.gep(builder, ptr, index), vec.as_pointer())
+        def load(ptr, index):
+            return builder.load(at(ptr, index), align=8)
 
-            def load(ptr, index):
-                return builder.load(at(ptr, index), align=8)
+        hi, mi, fi = load(hp, iv), load(mp, iv), load(fp, iv)
+        for k in range(len(NEIGHBOUR_OFFSETS)):
+            j = builder.add(iv, builder.load(cgutils.gep(builder, op, k)))
+            hj, mj, fj = load(hp, j), load(mp, j), load(fp, j)
+            gap = builder.fsub(hj, hi)
+            hi = builder.fadd(hi, builder.fmul(gap, builder.fmul(mi, fj)))
+            builder.store(builder.fsub(hj, builder.fmul(gap, builder.fmul(mj, fi))), at(hp, j), align=8)
+        builder.store(hi, at(hp, iv), align=8)
+        return context.get_dummy_value()
 
-            hi, mi, fi = load(hp, iv), load(mp, iv), load(fp, iv)
-            for k in range(len(NEIGHBOUR_OFFSETS)):
-                j = builder.add(iv, builder.load(cgutils.gep(builder, op, k)))
-                hj, mj, fj = load(hp, j), load(mp, j), load(fp, j)
-                gap = builder.fsub(hj, hi)
-                hi = builder.fadd(hi, builder.fmul(gap, builder.fmul(mi, fj)))
-                builder.store(builder.fsub(hj, builder.fmul(gap, builder.fmul(mj, fi))), at(hp, j), align=8)
-            builder.store(hi, at(hp, iv), align=8)
-            return context.get_dummy_value()
-
-        return types.void(h, mv, fa, i, offsets), codegen
+    return types.void(h, mv, fa, i, offsets), codegen
 
 
 def _front(t, nx, ny):  # pragma: no cover - compiled
@@ -189,11 +182,10 @@ def _run(start, previous, terrain, params, max_iterations):  # pragma: no cover 
     return heights, movable, it
 
 
-if AVAILABLE:
-    _front = numba.njit(cache=True, nogil=True, inline="always")(_front)
-    _lanes = numba.njit(cache=True, nogil=True, inline="always")(_lanes)
-    _cells = numba.njit(cache=True, nogil=True, inline="always")(_cells)
-    _run = numba.njit(cache=True, nogil=True)(_run)
+_front = numba.njit(cache=True, nogil=True, inline="always")(_front)
+_lanes = numba.njit(cache=True, nogil=True, inline="always")(_lanes)
+_cells = numba.njit(cache=True, nogil=True, inline="always")(_cells)
+_run = numba.njit(cache=True, nogil=True)(_run)
 
 
 def simulate_skewed(

@@ -155,7 +155,7 @@ class MappingPipeline:
             )
         emap, gmap, ecfg, ccfg = self.map, self.global_map, self.elevation_cfg, self.costmap_cfg
         emap.move_to(robot_pose.x, robot_pose.y)
-        camera = getattr(cloud, "source", "lidar") == "mono"
+        camera = cloud.source == "mono"
         if ecfg.footprint_clearing == "all" or (ecfg.footprint_clearing == "camera" and camera):
             held = emap.clear_footprint(
                 robot_pose.x, robot_pose.y, robot_pose.yaw, ecfg.footprint_length, ecfg.footprint_width

@@ -36,7 +36,7 @@ class MapSnapshot:
 
     @property
     def local_inflated(self) -> Costmap:
-        return getattr(self.output, "local_inflated", self.output.local)
+        return self.output.local_inflated
 
     @property
     def global_(self) -> Costmap:
@@ -70,7 +70,7 @@ class LocalPlanSnapshot:
 
     @property
     def status(self) -> str:
-        return str(getattr(self.plan, "status", "ok"))
+        return str(self.plan.status)
 
 
 @dataclass(frozen=True)

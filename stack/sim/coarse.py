@@ -3,14 +3,13 @@
 ``spread`` turns the traced even-even samples into a full triangle image (a pixel between samples that all
 hit the same triangle takes it, others are marked unknown and traced); ``fill`` gives the pixels that were
 not traced their distance to their triangle's plane. Both do the numpy version's float32 operations in the
-same order (bit-identical frames, tests/stack/sim/test_coarse.py); without numba the numpy path runs.
+same order (bit-identical frames, tests/stack/sim/test_coarse.py); the numpy path is the tests' reference.
 """
 
 from __future__ import annotations
 
+import numba
 import numpy as np
-
-from stack.sim.shading import AVAILABLE, numba
 
 UNKNOWN = -2
 
@@ -68,9 +67,8 @@ def _fill_loop(  # noqa: PLR0917 - a compiled kernel takes arrays positionally
         dist[k] = num[t] / den
 
 
-if AVAILABLE:
-    _spread_loop = numba.njit(cache=True, nogil=True)(_spread_loop)
-    _fill_loop = numba.njit(cache=True, nogil=True)(_fill_loop)
+_spread_loop = numba.njit(cache=True, nogil=True)(_spread_loop)
+_fill_loop = numba.njit(cache=True, nogil=True)(_fill_loop)
 
 
 def _spread_numpy(tc: np.ndarray, dc: np.ndarray, h: int, w: int) -> tuple[np.ndarray, np.ndarray]:
@@ -96,7 +94,7 @@ def spread(
     from the samples of the even rows and columns: ``tri_coarse``/``dist_coarse`` ((H+1)//2, (W+1)//2)."""
     tc = np.ascontiguousarray(tri_coarse, dtype=np.int32)
     dc = np.ascontiguousarray(dist_coarse, dtype=np.float32)
-    if not (AVAILABLE and compiled):
+    if not compiled:
         return _spread_numpy(tc, dc, height, width)
     tri = np.empty(height * width, dtype=np.int32)
     dist = np.empty(height * width, dtype=np.float32)
@@ -120,7 +118,7 @@ def fill(
     nx, ny, nz, c = planes
     o = np.asarray(origin, dtype=np.float32)
     num = c - (nx * o[0] + ny * o[1] + nz * o[2])  # per triangle first: T << N
-    if not (AVAILABLE and compiled):
+    if not compiled:
         idx = np.flatnonzero(~traced & (tri >= 0))
         if len(idx):
             t = np.take(tri, idx)

@@ -11,9 +11,9 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 
-from stack.sim.shading import AVAILABLE, numba
 from stack.worlds import GrassPatch
 
 #: Corner pairs of a box's 12 edges, corners ordered as :meth:`GrassVolumes.corners` (index 4 sx + 2 sy
@@ -151,7 +151,7 @@ def grass_returns(
         rays = cand[g]
         if len(rays) == 0:
             continue
-        if shared and AVAILABLE:
+        if shared:
             rays, t_in, t_out = _crossings_shared(volumes, g, origin, dirs=dirs, limit=limit, rays=rays)
         else:
             o = origin if shared else origins[rays]
@@ -232,5 +232,4 @@ def _crossing_loop(o, c, s, half, dirs, limit, rays, out_rays, t_in, t_out):  # 
     return k
 
 
-if AVAILABLE:
-    _crossing_loop = numba.njit(cache=True, nogil=True, error_model="numpy")(_crossing_loop)
+_crossing_loop = numba.njit(cache=True, nogil=True, error_model="numpy")(_crossing_loop)

@@ -1,20 +1,14 @@
 """The camera's per-pixel shading pass (texture, albedo x Lambert colour, z-depth) in one loop.
 
-Compiled with numba where it is installed (one pass over the image instead of a dozen numpy temporaries of
+Compiled with numba (one pass over the image instead of a dozen numpy temporaries of
 H*W floats); the numpy version computes the same float32 operations in the same order, so both give
 bit-identical images (tests/stack/sim/test_shading.py).
 """
 
 from __future__ import annotations
 
+import numba
 import numpy as np
-
-try:  # numba is a dependency (the CSF solver); the numpy path stays as a fallback
-    import numba
-except ImportError:  # pragma: no cover - exercised only without numba
-    numba = None
-
-AVAILABLE = numba is not None
 
 
 def _shade_loop(  # noqa: PLR0917 - a compiled kernel takes arrays positionally
@@ -51,8 +45,7 @@ def _shade_loop(  # noqa: PLR0917 - a compiled kernel takes arrays positionally
             rgb[j, c] = np.uint8(colour[row, c] * shade)
 
 
-if AVAILABLE:
-    _shade_loop = numba.njit(cache=True, nogil=True)(_shade_loop)
+_shade_loop = numba.njit(cache=True, nogil=True)(_shade_loop)
 
 
 def _shade_numpy(  # noqa: PLR0917 - the kernel's signature
@@ -98,10 +91,11 @@ def shade(
     ``dist`` (N,) float32 ray distances (inf = sky), ``rows`` (N,) int colour rows, ``origin`` (3,) float32,
     ``ws`` (3, N) float32 unit directions in odom, ``dz`` (N,) float32 optical z of the directions,
     ``textured`` (rows,) bool, ``colour`` (rows, 3) float32 0-255, ``noise`` (65536,) float32 texture table
-    indexed by cells of ``cell`` metres, ``contrast`` its amplitude. ``compiled=False`` forces numpy.
+    indexed by cells of ``cell`` metres, ``contrast`` its amplitude. ``compiled=False`` runs the numpy version
+    (the tests' reference).
     """
     k, c = np.float32(1.0 / cell), np.float32(contrast)
-    if not (AVAILABLE and compiled):
+    if not compiled:
         return _shade_numpy(dist, rows, origin, ws, dz, textured, colour, noise, k, c)
     n = len(dist)
     rgb = np.empty((n, 3), dtype=np.uint8)

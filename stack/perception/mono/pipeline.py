@@ -174,7 +174,7 @@ class MonoPerception:
         cfg = self.config
         disparity = predict_frame(self.depth_model, frame)
         bad = ~np.isfinite(disparity)
-        info: dict = {"model": getattr(self.depth_model, "name", type(self.depth_model).__name__)}
+        info: dict = {"model": self.depth_model.name}
         if bad.any():
             info["n_nonfinite_disparity"] = int(bad.sum())
         edges = None

@@ -149,11 +149,6 @@ class _Assembler:
         return ab[: (_U + 1) * N].reshape(_U + 1, N), g[:N]
 
 
-def _normal_equations(blocks: list[Block], free: np.ndarray, N: int) -> tuple[np.ndarray, np.ndarray]:
-    """Upper banded J^T J (U+1, N) and J^T r (N,) with the fixed variables' columns removed."""
-    return _Assembler(blocks, free, N)(blocks)
-
-
 def _mix(new: list[Block], old: list[Block], accept: np.ndarray) -> list[Block]:
     out = []
     for bn, bo in zip(new, old, strict=True):

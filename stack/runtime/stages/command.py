@@ -74,7 +74,7 @@ class CommandGate(Stage):
         if reason is not None:
             return {"cmd": VelocityCommand(t, 0.0, 0.0, reason)}
         cmd = inputs["local_plan"].cmd
-        return {"cmd": VelocityCommand(t, float(cmd.v), float(cmd.omega), getattr(cmd, "reason", "") or "")}
+        return {"cmd": VelocityCommand(t, float(cmd.v), float(cmd.omega), cmd.reason)}
 
     def info(self) -> dict[str, Any]:
         return {"reason": self.last_reason}

@@ -80,9 +80,9 @@ class MappingStage(Stage):
         if cloud is None or state is None:
             return None
         output = self.pipeline.update(cloud, state.pose)
-        self.last_timings = dict(getattr(output, "timings", {}) or {})
+        self.last_timings = dict(output.timings)
         params = self.params()
-        snap = MapSnapshot(t, output, params, self.config_version, getattr(cloud, "source", "lidar"))
+        snap = MapSnapshot(t, output, params, self.config_version, cloud.source)
         self.last_map_version = self.config_version
         self.last_csf = {k: v for k, v in params.items() if k.startswith("ground.csf.")}
         return {"map": snap}

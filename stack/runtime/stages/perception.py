@@ -139,7 +139,7 @@ class PerceptionStage(Stage):
             mono = self._mono()
             T = frame.sensor_pose.matrix()
             cloud = self._mono_cloud(mono, frame, T)
-            depth = getattr(mono, "last_depth", None)
+            depth = mono.last_depth
             if depth is not None and isinstance(cloud.info, dict):
                 from stack.mapping import DepthView
 

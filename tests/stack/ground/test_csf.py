@@ -9,9 +9,6 @@ import pytest
 
 from stack.ground import ClothGrid, CSFConfig, CSFResult, cloth_simulation_filter
 from stack.ground.config import MAX_RIGIDNESS
-from stack.ground.serial import AVAILABLE as HAVE_NUMBA
-
-SOLVERS = ["serial", "vectorised"] if HAVE_NUMBA else ["vectorised"]
 
 
 def plane(n: int = 8000, size: float = 20.0, seed: int = 0, noise: float = 0.01) -> np.ndarray:
@@ -54,10 +51,9 @@ def reference_mask(points: np.ndarray, config: CSFConfig) -> np.ndarray:
     return mask
 
 
-@pytest.mark.parametrize("solver", SOLVERS)
-def test_flat_plane_is_all_ground(solver: str) -> None:
+def test_flat_plane_is_all_ground() -> None:
     pts = plane()
-    out = cloth_simulation_filter(pts, CSFConfig(solver=solver))
+    out = cloth_simulation_filter(pts, CSFConfig())
     assert isinstance(out, CSFResult)
     assert out.ground_mask.all()
     assert out.height_above_cloth.dtype == np.float32
@@ -68,14 +64,13 @@ def test_flat_plane_is_all_ground(solver: str) -> None:
     assert out.iterations_run >= 1
 
 
-@pytest.mark.parametrize("solver", SOLVERS)
-def test_box_on_slope_found_with_its_height(solver: str) -> None:
+def test_box_on_slope_found_with_its_height() -> None:
     rng = np.random.default_rng(1)
     xy = rng.uniform(0.0, 20.0, (20000, 2))
     z = 0.05 * xy[:, 0]  # a 5 % slope
     on_box = (np.abs(xy[:, 0] - 10.0) < 1.0) & (np.abs(xy[:, 1] - 10.0) < 1.0)
     z = z + np.where(on_box, 1.0, 0.0)
-    config = CSFConfig(cloth_resolution=0.5, rigidness=3, time_step=0.65, solver=solver)
+    config = CSFConfig(cloth_resolution=0.5, rigidness=3, time_step=0.65)
     out = cloth_simulation_filter(np.column_stack([xy, z]), config)
     inner = (np.abs(xy[:, 0] - 10.0) < 0.5) & (np.abs(xy[:, 1] - 10.0) < 0.5)
     assert not out.ground_mask[inner].any()
@@ -84,16 +79,14 @@ def test_box_on_slope_found_with_its_height(solver: str) -> None:
     assert out.ground_mask[far].mean() > 0.95
 
 
-@pytest.mark.parametrize("solver", SOLVERS)
-def test_soft_cloth_follows_a_hill_that_a_stiff_one_bridges(solver: str) -> None:
+def test_soft_cloth_follows_a_hill_that_a_stiff_one_bridges() -> None:
     pts, on_hill = hill()
-    soft = cloth_simulation_filter(pts, CSFConfig(rigidness=1, solver=solver))
-    stiff = cloth_simulation_filter(pts, CSFConfig(rigidness=3, solver=solver))
+    soft = cloth_simulation_filter(pts, CSFConfig(rigidness=1))
+    stiff = cloth_simulation_filter(pts, CSFConfig(rigidness=3))
     assert soft.ground_mask[on_hill].mean() > stiff.ground_mask[on_hill].mean() + 0.2
     assert stiff.ground_mask[on_hill].mean() < 0.4
     assert soft.ground_mask[~on_hill].mean() > 0.97
-    if solver == "serial":
-        assert soft.ground_mask[on_hill].mean() > 0.6
+    assert soft.ground_mask[on_hill].mean() > 0.6
 
 
 def test_every_table_rigidness_runs() -> None:
@@ -105,10 +98,9 @@ def test_every_table_rigidness_runs() -> None:
     assert fractions[0] > fractions[1] >= fractions[2]
 
 
-@pytest.mark.parametrize("solver", SOLVERS)
-def test_deterministic(solver: str) -> None:
+def test_deterministic() -> None:
     pts, _ = hill()
-    config = CSFConfig(solver=solver)
+    config = CSFConfig()
     a = cloth_simulation_filter(pts, config)
     b = cloth_simulation_filter(pts.copy(), config)
     np.testing.assert_array_equal(a.ground_mask, b.ground_mask)
@@ -116,15 +108,14 @@ def test_deterministic(solver: str) -> None:
     np.testing.assert_array_equal(a.cloth.heights, b.cloth.heights)
 
 
-@pytest.mark.parametrize("solver", SOLVERS)
-def test_non_finite_points_are_dropped_with_aligned_outputs(solver: str) -> None:
+def test_non_finite_points_are_dropped_with_aligned_outputs() -> None:
     pts, _ = hill()
     dirty = pts.copy()
     bad = np.zeros(len(pts), dtype=bool)
     bad[::97] = True
     dirty[bad[:, None] & np.array([True, False, False])] = np.nan
     dirty[np.flatnonzero(bad)[::2], 2] = np.inf
-    config = CSFConfig(solver=solver)
+    config = CSFConfig()
     out = cloth_simulation_filter(dirty, config)
     clean = cloth_simulation_filter(pts[~bad], config)
     assert np.isnan(out.height_above_cloth[bad]).all()
@@ -133,11 +124,10 @@ def test_non_finite_points_are_dropped_with_aligned_outputs(solver: str) -> None
     np.testing.assert_allclose(out.height_above_cloth[~bad], clean.height_above_cloth)
 
 
-@pytest.mark.parametrize("solver", SOLVERS)
 @pytest.mark.parametrize("n", [0, 1, 2, 5])
-def test_empty_and_tiny_clouds(solver: str, n: int) -> None:
+def test_empty_and_tiny_clouds(n: int) -> None:
     pts = plane(n=n)
-    out = cloth_simulation_filter(pts, CSFConfig(solver=solver))
+    out = cloth_simulation_filter(pts, CSFConfig())
     assert out.ground_mask.shape == (n,)
     assert out.height_above_cloth.shape == (n,)
     if n:
@@ -226,7 +216,7 @@ def test_agrees_with_the_reference_on_a_synthetic_cloud(config: CSFConfig) -> No
     pts[box, 2] += 1.2
     expected = reference_mask(pts, config)
     ours = cloth_simulation_filter(pts, config)
-    threshold = 0.99 if HAVE_NUMBA else 0.85
+    threshold = 0.99
     assert np.mean(ours.ground_mask == expected) >= threshold
 
 
@@ -238,14 +228,13 @@ def test_agrees_with_the_reference_on_the_real_rellis_scan(shared_data, rigidnes
     config = CSFConfig(cloth_resolution=0.5, rigidness=rigidness, time_step=0.65)
     expected = reference_mask(pts, config)
     ours = cloth_simulation_filter(pts, config)
-    threshold = 0.99 if HAVE_NUMBA else 0.85
+    threshold = 0.99
     assert np.mean(ours.ground_mask == expected) >= threshold
 
 
-@pytest.mark.skipif(not HAVE_NUMBA, reason="the compiled fill needs numba")
 def test_compiled_fill_matches_the_scanline_and_search_fill() -> None:
     from stack.ground import pointops
-    from stack.ground.raster import fill_empty
+    from tests.stack.ground.reference_raster import fill_empty
 
     rng = np.random.default_rng(3)
     checked = 0
@@ -264,7 +253,6 @@ def test_compiled_fill_matches_the_scanline_and_search_fill() -> None:
     assert checked > 40
 
 
-@pytest.mark.skipif(not HAVE_NUMBA, reason="the compiled point passes need numba")
 @pytest.mark.parametrize("res", [0.5, 0.25, 0.15, 0.3])
 def test_compiled_point_passes_are_bitwise_the_division_arithmetic(res: float) -> None:
     """At power-of-two resolutions the kernels multiply by 1 / res: the result must not change by a bit."""

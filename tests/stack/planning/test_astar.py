@@ -71,7 +71,7 @@ def test_maze_cost_matches_dijkstra_within_one_percent() -> None:
     cfg = AStarConfig()
     cost = step_costs(cm, cfg)
     s, g = (1, 1), (39, 39)
-    cells, total, _ = astar_grid(cost, s, g, tie_breaking=cfg.tie_breaking)
+    cells, total, _ = astar_grid(cost, s, g)
     ref = _dijkstra_cost(cost, s, g)
     assert cells is not None and np.isfinite(ref)
     assert total == pytest.approx(ref, rel=0.01)

@@ -8,8 +8,9 @@ import math
 import numpy as np
 import pytest
 
-from stack.planning import astar_grid, astar_grid_python
+from stack.planning import astar_grid
 from stack.planning.grid_search import path_cost, reduced_cost_astar
+from tests.stack.planning.reference_astar import astar_grid_heap
 from tests.stack.planning.test_astar import _dijkstra_cost
 
 
@@ -38,7 +39,7 @@ def test_random_fields_match_dijkstra_exactly(seed: int) -> None:
     assert tuple(arr[0]) == s and tuple(arr[-1]) == g
     assert np.all(np.abs(np.diff(arr, axis=0)).max(axis=1) == 1)
     assert np.all(np.isfinite(cost[arr[1:, 0], arr[1:, 1]]))
-    py_cells, py_total, _ = astar_grid_python(cost, s, g)
+    py_cells, py_total, _ = astar_grid_heap(cost, s, g)
     assert py_total == pytest.approx(ref, rel=1e-9)
 
 

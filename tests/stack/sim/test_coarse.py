@@ -8,8 +8,6 @@ import pytest
 from stack.core import Pose2D
 from stack.sim import Simulator, coarse
 
-pytestmark = pytest.mark.skipif(not coarse.AVAILABLE, reason="numba not installed")
-
 
 @pytest.mark.parametrize(("h", "w"), [(6, 8), (7, 9), (5, 4)])
 def test_spread_matches_numpy_for_even_and_odd_sizes(h: int, w: int) -> None:

@@ -112,8 +112,6 @@ def test_front_part_of_a_unit_box_cut_by_the_near_plane() -> None:
 def test_compiled_crossings_equal_the_numpy_slab_bit_for_bit() -> None:
     from stack.sim import grass as grass_module
 
-    if not grass_module.AVAILABLE:
-        pytest.skip("numba is not installed: only the numpy path exists")
     volumes = GrassVolumes(
         centre=np.array([[2.0, 0.5, 0.4], [0.0, 0.0, 0.0]]),
         half=np.array([[1.0, 0.7, 0.6], [0.5, 0.5, 0.5]]),

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import numpy as np
-import pytest
 
 from stack.core import Pose2D
 from stack.sim import Simulator, shading
@@ -11,8 +10,6 @@ from stack.sim.camera import TEXTURE_CELL
 
 
 def test_compiled_shading_is_bit_identical_to_numpy(world_factory) -> None:
-    if not shading.AVAILABLE:
-        pytest.skip("numba not installed")
     rock = {
         "kind": "rock",
         "id": "r",

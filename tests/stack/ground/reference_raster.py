@@ -1,4 +1,4 @@
-"""Rasterisation of the points onto the cloth particles, as the authors' ``Rasterization.cpp`` does it.
+"""Reference rasterisation in numpy, for the compiled :mod:`stack.ground.pointops` passes.
 
 Each particle takes the height of the point nearest to it (in x, y) among the points whose rounded grid
 position is that particle. A particle without a point takes, in this order, the first raw height found
@@ -8,21 +8,10 @@ column are both empty, the first one reached by a breadth-first search over its 
 
 from __future__ import annotations
 
-from collections import deque
-
 import numpy as np
-from scipy import ndimage
 
-# Neighbour offsets (dx, dy) in the order the reference's neighbour lists hold them.
-NEIGHBOUR_OFFSETS: tuple[tuple[int, int], ...] = tuple(
-    (dx * s, dy * s)
-    for s in (1, 2)
-    for dx, dy in ((-1, -1), (-1, 0), (-1, 1), (0, -1), (1, -1), (1, 0), (0, 1), (1, 1))
-)
-#: The same offsets as int64 arrays (dx, dy), for the compiled kernels.
-NEIGHBOUR_DX = np.array([o[0] for o in NEIGHBOUR_OFFSETS], dtype=np.int64)
-NEIGHBOUR_DY = np.array([o[1] for o in NEIGHBOUR_OFFSETS], dtype=np.int64)
-_MAX_BFS_CELLS = 256
+from stack.ground import pointops
+from stack.ground.neighbours import NEIGHBOUR_DX, NEIGHBOUR_DY
 
 
 def nearest_point_heights(
@@ -81,32 +70,13 @@ def fill_empty(raw: np.ndarray) -> np.ndarray:
 
 
 def _fill_isolated(raw: np.ndarray, out: np.ndarray, rr: np.ndarray, cc: np.ndarray) -> None:
-    """Particles whose row and column hold no point: breadth-first search over the cloth neighbours."""
-    from stack.ground import pointops
-
-    if pointops.AVAILABLE:
-        pointops.neighbour_search(raw, out, rr, cc)
-        return
-    if len(rr) > _MAX_BFS_CELLS:
-        # Many isolated particles (a very sparse cloud): the nearest raw cell stands in for the search.
-        idx = ndimage.distance_transform_cdt(np.isnan(raw), metric="chessboard", return_indices=True)[1]
-        out[rr, cc] = raw[idx[0][rr, cc], idx[1][rr, cc]]
-        return
+    """Particles whose row and column hold no point: the compiled breadth-first search over the cloth
+    neighbours (what this reference checks is the scanline part)."""
     ny, nx = raw.shape
-    for r0, c0 in zip(rr.tolist(), cc.tolist(), strict=True):
-        seen = {(r0, c0)}
-        queue = deque()
-        for dx, dy in NEIGHBOUR_OFFSETS:
-            r, c = r0 + dy, c0 + dx
-            if 0 <= r < ny and 0 <= c < nx:
-                queue.append((r, c))
-        while queue:
-            r, c = queue.popleft()
-            if not np.isnan(raw[r, c]):
-                out[r0, c0] = raw[r, c]
-                break
-            for dx, dy in NEIGHBOUR_OFFSETS:
-                rn, cn = r + dy, c + dx
-                if 0 <= rn < ny and 0 <= cn < nx and (rn, cn) not in seen:
-                    seen.add((rn, cn))
-                    queue.append((rn, cn))
+    flat_out = out.reshape(-1)
+    cells = np.sort(rr.astype(np.int64) * nx + cc)
+    filled = flat_out.astype(np.float64)
+    pointops._neighbour_search(  # noqa: SLF001
+        raw.reshape(-1).astype(np.float64), filled, cells, nx, ny, NEIGHBOUR_DX, NEIGHBOUR_DY
+    )
+    flat_out[cells] = filled[cells]

@@ -1,30 +1,26 @@
-"""The authors' serial cloth update, compiled with numba: their loop order, so the same cloth.
+"""The cloth's spring relaxation in the authors' particle order, compiled with numba: the same cloth.
 
 The reference relaxes the springs particle by particle in row-major order, each particle meeting its 16
 neighbours in the order its neighbour list was built (``Cloth.cpp``); the result depends strongly on that
 order (run backwards it labels 14 % of a KITTI scan differently), so both kernels keep it exactly, in
 float64, single-threaded, hence deterministic. Heights are in original z: the cloth rises onto the terrain.
-The default is :mod:`stack.ground.skewed` (fronts of the wavefront vectorised, about 2 x faster); the
-row-major kernel here takes clouds whose skewed arrays would pass ``SKEWED_MAX_BYTES``. It goes front by
-front too, one particle at a time, and skips particles whose whole neighbourhood is pinned.
+The default kernel is :mod:`stack.ground.skewed` (a wavefront's particles four to a SIMD instruction,
+about 2 x faster); the scalar row-major kernel here takes clouds whose skewed arrays would pass
+``SKEWED_MAX_BYTES``. It goes front by front too, one particle at a time, and skips particles whose whole
+neighbourhood is pinned.
 """
 
 from __future__ import annotations
 
 from typing import Literal
 
+import numba
 import numpy as np
 
-try:
-    import numba
-except ImportError:  # pragma: no cover - exercised only where numba is missing
-    numba = None
-
 from stack.ground import skewed
-from stack.ground.raster import NEIGHBOUR_DX, NEIGHBOUR_DY
+from stack.ground.neighbours import NEIGHBOUR_DX, NEIGHBOUR_DY
 from stack.ground.skewed import SKEW, _front
 
-AVAILABLE = numba is not None and skewed.AVAILABLE
 SKEWED_MAX_BYTES = 256 * 2**20  # above this the row-major kernel runs: square grids need ~6 x 24 B a particle
 Layout = Literal["auto", "skewed", "row-major"]
 PAD = 2  # absent particles around the cloth, so neighbour look-ups need no bounds checks
@@ -131,13 +127,12 @@ def _run(h, old, state, terrain, shape, params, max_iterations, offsets):  # noq
     return it
 
 
-if AVAILABLE:
-    _is_active = numba.njit(cache=True, nogil=True, inline="always")(_is_active)
-    _refresh_active = numba.njit(cache=True, nogil=True)(_refresh_active)
-    _run = numba.njit(cache=True, nogil=True)(_run)
+_is_active = numba.njit(cache=True, nogil=True, inline="always")(_is_active)
+_refresh_active = numba.njit(cache=True, nogil=True)(_refresh_active)
+_run = numba.njit(cache=True, nogil=True)(_run)
 
 
-def simulate_serial(
+def relax_cloth(
     terrain: np.ndarray,
     start: np.ndarray,
     previous: np.ndarray,
@@ -150,13 +145,14 @@ def simulate_serial(
     max_iterations: int,
     layout: Layout = "auto",
 ) -> tuple[np.ndarray, np.ndarray, int]:
-    """Serial counterpart of :func:`stack.ground.simulation.simulate` (float64 (ny, nx) arrays).
+    """Run the cloth on ``terrain`` ((ny, nx) float64 particle heights, original z) from ``start``.
+
+    ``previous`` holds the heights one iteration earlier (Verlet velocity); a particle that passes its terrain
+    height is set to it and pinned. Returns (heights (ny, nx) float64, movable (ny, nx) bool, iterations run).
 
     ``layout``: "skewed" (vectorised fronts), "row-major" (this module's kernel) or "auto" (skewed unless
     its arrays would exceed ``SKEWED_MAX_BYTES``); all give the same cloth, bit for bit.
     """
-    if not AVAILABLE:
-        raise RuntimeError("the serial CSF solver needs numba")
     if layout not in {"auto", "skewed", "row-major"}:
         raise ValueError(f"layout must be 'auto', 'skewed' or 'row-major', got {layout!r}")
     params = np.array([double, single, disp, keep, stop], dtype=np.float64)

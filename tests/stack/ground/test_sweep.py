@@ -1,4 +1,4 @@
-"""The compiled serial spring kernel against a plain row-major sweep written from the authors' loop order."""
+"""The compiled spring relaxation (both kernels) against a plain row-major sweep in the authors' order."""
 
 from __future__ import annotations
 
@@ -6,10 +6,8 @@ import numpy as np
 import pytest
 
 from stack.ground.config import DOUBLE_MOVE, SINGLE_MOVE
-from stack.ground.raster import NEIGHBOUR_OFFSETS
-from stack.ground.serial import AVAILABLE, simulate_serial
-
-pytestmark = pytest.mark.skipif(not AVAILABLE, reason="the serial kernel needs numba")
+from stack.ground.neighbours import NEIGHBOUR_OFFSETS
+from stack.ground.sweep import relax_cloth
 
 
 def sweep(terrain, start, previous, *, double, single, disp, keep, stop, max_iterations):  # noqa: PLR0913
@@ -66,7 +64,7 @@ def test_kernel_is_bitwise_the_row_major_sweep(shape: tuple[int, int], rigidness
     runs = ((1, start, start), (7, start, start), (60, start, start), (60, warm, warm - 0.01))
     for budget, begin, previous in runs:
         want = sweep(terrain, begin, previous, max_iterations=budget, **kw)
-        got = simulate_serial(terrain, begin, previous, max_iterations=budget, layout=layout, **kw)
+        got = relax_cloth(terrain, begin, previous, max_iterations=budget, layout=layout, **kw)
         assert got[2] == want[2]
         np.testing.assert_array_equal(got[1], want[1])
         np.testing.assert_array_equal(got[0], want[0])  # bitwise, not approximately
@@ -74,7 +72,8 @@ def test_kernel_is_bitwise_the_row_major_sweep(shape: tuple[int, int], rigidness
 
 def test_auto_layout_falls_back_to_the_row_major_kernel(monkeypatch: pytest.MonkeyPatch) -> None:
     """A cloth whose skewed arrays would pass SKEWED_MAX_BYTES runs the row-major kernel, same cloth."""
-    from stack.ground import serial, skewed
+    from stack.ground import skewed
+    from stack.ground import sweep as sweep_module
 
     terrain = np.random.default_rng(3).normal(0.0, 0.3, (20, 30))
     start = np.full(terrain.shape, terrain.min() - 0.05)
@@ -82,10 +81,10 @@ def test_auto_layout_falls_back_to_the_row_major_kernel(monkeypatch: pytest.Monk
     kw["max_iterations"] = 40
     calls: list[str] = []
     monkeypatch.setattr(skewed, "simulate_skewed", lambda *a: calls.append("skewed") or (None, None, 0))
-    simulate_serial(terrain, start, start, **kw)
+    relax_cloth(terrain, start, start, **kw)
     assert calls == ["skewed"]
-    monkeypatch.setattr(serial, "SKEWED_MAX_BYTES", skewed.skewed_bytes(terrain.shape) - 1)
-    got = simulate_serial(terrain, start, start, **kw)  # the row-major kernel: not recorded
+    monkeypatch.setattr(sweep_module, "SKEWED_MAX_BYTES", skewed.skewed_bytes(terrain.shape) - 1)
+    got = relax_cloth(terrain, start, start, **kw)  # the row-major kernel: not recorded
     assert calls == ["skewed"]
     np.testing.assert_array_equal(got[0], sweep(terrain, start, start, **kw)[0])
 
@@ -94,4 +93,4 @@ def test_unknown_layout_is_refused() -> None:
     with pytest.raises(ValueError, match="layout"):
         grid = np.zeros((2, 2))
         kw = dict(double=0.3, single=0.2, disp=0.01, keep=0.99, stop=0.005, max_iterations=1)
-        simulate_serial(grid, grid, grid, layout="diagonal", **kw)
+        relax_cloth(grid, grid, grid, layout="diagonal", **kw)
