@@ -22,6 +22,7 @@ from stack.bench.metrics import distance_ratio, is_success, polyline_length, spl
 from stack.bench.oracle import OracleConfig, OraclePath, oracle_path
 from stack.bench.protocol import EpisodeSpec, Protocol, stack_config, start_jitter
 from stack.bench.results import EpisodeResult
+from stack.runtime.observer import RunnerObserver
 from stack.worlds import World, load_world
 from stack.worlds.schema import StartPose
 
@@ -51,19 +52,15 @@ def jittered_world(world: World, seed: int, protocol: Protocol) -> tuple[World, 
     return World(spec=spec, path=world.path, heights=world.heights), (start.x, start.y, start.yaw)
 
 
-def _time_steps(stage: Any, busy: dict[str, float]) -> None:
-    """Accumulate the CPU time of ``stage.step`` (this thread's, so other processes' load does not count)
-    into ``busy[stage.name]``: where an episode's time goes."""
-    step = stage.step
+class _StepCPU(RunnerObserver):
+    """The CPU seconds of each stage's steps (their thread's, so other processes' load does not count):
+    where an episode's time goes."""
 
-    def timed(inputs: Any, t: float) -> Any:
-        t0 = time.thread_time()
-        try:
-            return step(inputs, t)
-        finally:
-            busy[stage.name] += time.thread_time() - t0
+    def __init__(self, stages: list[Any]) -> None:
+        self.busy = {s.name: 0.0 for s in stages}
 
-    stage.step = timed
+    def on_step(self, stage: str, t: float, outputs: dict[str, Any], cpu_s: float) -> None:
+        self.busy[stage] += cpu_s
 
 
 def _default_sim_config() -> Any:
@@ -113,10 +110,9 @@ def run_episode(
         for s in stages:
             if s.name == "mapping":
                 s.ground_filter = hooks.ground_filter
-    busy = {s.name: 0.0 for s in stages}
-    for s in stages:
-        _time_steps(s, busy)
+    cpu = _StepCPU(stages)
     runner = SteppedRunner(stages, cfg, record_dt=protocol.record_dt)
+    runner.add_observer(cpu)
     if hooks.on_runner is not None:
         hooks.on_runner(runner)
     runner.submit("mission", SetGoal(GOAL_ID, goal_xy[0], goal_xy[1]))
@@ -154,7 +150,7 @@ def run_episode(
         outcome, reason = "abort", goal.reason or goal.state
     else:
         outcome, reason = "timeout", f"no goal after {timeout:.0f} s"
-    traj = np.asarray(runner._traj, dtype=float).reshape(-1, 5)  # noqa: SLF001 - full run incl. settling
+    traj = runner.trajectory()  # the whole run, settling included
     state = runner.bus.latest("state")
     final = (float(state.pose.x), float(state.pose.y)) if state is not None else start[:2]
     xy = traj[:, 1:3] if len(traj) else np.array([start[:2]])
@@ -196,6 +192,6 @@ def run_episode(
             "total_s": round(wall_total, 3),
             "cpu_s": round(cpu_total, 3),
             "sim_per_wall": round(runner.t / max(wall_total, 1e-9), 3),
-            **{f"{name}_s": round(v, 3) for name, v in busy.items()},
+            **{f"{name}_s": round(v, 3) for name, v in cpu.busy.items()},
         },
     )

@@ -1,8 +1,7 @@
 """The stage framework and the two runners that schedule the same stages.
 
 ``SteppedRunner`` (simulated time, deterministic: benchmarks and tests) and ``ThreadedRunner`` (one
-thread per stage, wall clock: the service). See DESIGN.md section 1.
-"""
+thread per stage, wall clock: the service)."""
 
 from stack.runtime.build import build_stages
 from stack.runtime.mailbox import Bus, Mailbox, Sample
@@ -14,6 +13,7 @@ from stack.runtime.mission import (
     StartMission,
 )
 from stack.runtime.navstack import NavStack, plain
+from stack.runtime.observer import RunnerObserver
 from stack.runtime.snapshots import (
     GlobalPlanSnapshot,
     GoalState,
@@ -59,6 +59,7 @@ __all__ = [
     "PerceptionStage",
     "ResetStage",
     "RunResult",
+    "RunnerObserver",
     "Sample",
     "SetConfig",
     "SetGoal",

@@ -8,6 +8,7 @@ become visible.
 from __future__ import annotations
 
 import logging
+import time
 import traceback
 from dataclasses import replace
 from typing import Any
@@ -32,6 +33,8 @@ class StageSlot:
         self.tick_base = 0.0
         self.tick_k = 0
         self.tick_period: float | None = None
+        #: CPU seconds (this thread's) of the last step that ran
+        self.last_cpu_s = 0.0
 
     def seen(self, name: str) -> int:
         """The version of input ``name`` this stage last stepped on (0 before)."""
@@ -59,7 +62,8 @@ class StageSlot:
 
     def execute(self, bus: Bus, t: float) -> tuple[dict[str, Any] | None, float]:
         """One tick at runner time ``t``: apply queued commands, skip when no trigger input changed,
-        else step. Returns (outputs or None, wall seconds spent). Exceptions propagate to the runner."""
+        else step. Returns (outputs, wall seconds spent); outputs None when the step was skipped, a possibly
+        empty dict when it ran (its CPU seconds in ``last_cpu_s``). Exceptions propagate to the runner."""
         stage = self.stage
         stage.apply_pending(t)
         samples = {name: bus[name].latest() for name in stage.inputs}
@@ -71,8 +75,11 @@ class StageSlot:
         for n, s in samples.items():
             if s is not None:
                 self._seen[n] = s.version
-        t0 = wall()
-        out = stage.step(Inputs(samples, t, fresh), t)
+        t0, c0 = wall(), time.thread_time()
+        try:
+            out = stage.step(Inputs(samples, t, fresh), t)
+        finally:
+            self.last_cpu_s = time.thread_time() - c0
         spent = wall() - t0
         out = {k: v for k, v in (out or {}).items() if v is not None}
         self.meter.record(t, spent, bool(out))

@@ -31,6 +31,7 @@ import numpy as np
 from stack.config import StackConfig
 from stack.runtime.commands import RunnerCommands
 from stack.runtime.mailbox import Bus
+from stack.runtime.observer import Observable
 from stack.runtime.slot import StageSlot
 from stack.runtime.stage import Stage
 from stack.runtime.stats import HealthSnapshot, StageHealth, wall
@@ -59,8 +60,9 @@ class RunResult:
     collision: Any = None
 
 
-class SteppedRunner(RunnerCommands):
-    """Schedules ``stages`` in simulated time (see module docstring)."""
+class SteppedRunner(RunnerCommands, Observable):
+    """Schedules ``stages`` in simulated time (see module docstring); ``add_observer`` sees each step and
+    publication (:mod:`stack.runtime.observer`)."""
 
     def __init__(
         self,
@@ -105,6 +107,7 @@ class SteppedRunner(RunnerCommands):
             if kind == _PUBLISH:
                 name, value, stamp = payload
                 self.bus[name].put(value, stamp)
+                self._notify_publish(name, value, t)
                 continue
             self._tick(payload)
             if predicate is not None and predicate(self):
@@ -117,7 +120,7 @@ class SteppedRunner(RunnerCommands):
             reason=reason,
             t_end=self.t,
             wall_s=wall() - w0,
-            trajectory=np.asarray(self._traj, dtype=float).reshape(-1, 5),
+            trajectory=self.trajectory(),
             stages=self.stats(),
             errors=self._errors[start_errors:],
             goal=goal,
@@ -127,6 +130,11 @@ class SteppedRunner(RunnerCommands):
     def run_for(self, duration: float, predicate: Callable[[SteppedRunner], bool] | None = None) -> RunResult:
         """:meth:`run_until` ``self.t + duration``."""
         return self.run_until(predicate, self.t + duration)
+
+    def trajectory(self) -> np.ndarray:
+        """(N, 5) rows (t, x, y, yaw, v) of the robot state every ``record_dt`` since the run began (all
+        :meth:`run_until` calls together)."""
+        return np.asarray(self._traj, dtype=float).reshape(-1, 5)
 
     def stats(self) -> dict[str, dict[str, Any]]:
         """Per-stage measurements in simulated time (``hz``, ``steps``, ``state``...)."""
@@ -177,11 +185,14 @@ class SteppedRunner(RunnerCommands):
             return
         if not was_running and slot.health.state == "running":
             self._publish_health()
+        if out is not None:
+            self._notify_step(slot.name, t, out, slot.last_cpu_s)
         if out:
             delay = slot.stage.latency_s()
             for name, value in out.items():
                 if delay <= 0.0:
                     self.bus[name].put(value, t)
+                    self._notify_publish(name, value, t)
                 else:
                     self._push(t + delay, _PUBLISH, slot.index, (name, value, t))
             state = out.get("state")

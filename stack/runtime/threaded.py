@@ -19,6 +19,7 @@ from typing import Any
 from stack.config import StackConfig
 from stack.runtime.commands import RunnerCommands
 from stack.runtime.mailbox import Bus
+from stack.runtime.observer import Observable
 from stack.runtime.slot import StageSlot
 from stack.runtime.stage import Stage
 from stack.runtime.stats import HealthSnapshot, StageHealth
@@ -29,9 +30,10 @@ log = logging.getLogger(__name__)
 TRIGGER_WAIT_S = 0.1
 
 
-class ThreadedRunner(RunnerCommands):
+class ThreadedRunner(RunnerCommands, Observable):
     """Schedules ``stages`` in threads. ``start()`` returns once every stage has finished ``setup()``
-    (the ready handshake); ``stop()`` joins every thread."""
+    (the ready handshake); ``stop()`` joins every thread. ``add_observer`` sees each step and publication,
+    on the stage's thread (:mod:`stack.runtime.observer`)."""
 
     def __init__(self, stages: Sequence[Stage], config: StackConfig | None = None, *, bus: Bus | None = None):
         self.config = config or StackConfig()
@@ -141,9 +143,11 @@ class ThreadedRunner(RunnerCommands):
                 self._publish_health()
                 next_t = self.now()
                 continue
-            if out:
-                for name, value in out.items():
-                    self.bus[name].put(value, t)
+            if out is not None:
+                self._notify_step(slot.name, t, out, slot.last_cpu_s)
+            for name, value in (out or {}).items():
+                self.bus[name].put(value, t)
+                self._notify_publish(name, value, t)
             if not was_running and slot.health.state == "running":
                 self._publish_health()
             period = 1.0 / max(slot.stage.rate_hz(), 1e-6)
