@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from enum import IntEnum
 from typing import Literal
 
@@ -97,10 +97,22 @@ class SparseDepthPoints:
 
 
 @dataclass(frozen=True)
+class DepthView:
+    """What a camera saw: ``depth`` (H, W) metric z-depth (inf = no depth: sky, masked edge, beyond range),
+    its ``intrinsics`` and ``T_odom_cam`` (4x4, optical frame -> odom)."""
+
+    depth: np.ndarray
+    intrinsics: CameraIntrinsics
+    T_odom_cam: np.ndarray
+
+
+@dataclass(frozen=True)
 class PointCloud:
     """A metric point cloud, the common output of both perception paths.
 
-    ``points``: (N, 3) float32 in ``frame`` (normally ``odom``); ``labels`` optional ground-truth classes.
+    ``points``: (N, 3) float32 in ``frame`` (normally ``odom``); ``labels`` optional ground-truth classes;
+    ``info``: what the perception path reports about the frame (for display and logs); ``depth_view``: the
+    camera's depth image behind a monocular cloud (mapping clears the obstacles it looks through), else None.
     """
 
     t: float
@@ -109,6 +121,11 @@ class PointCloud:
     source: Literal["lidar", "mono"] = "lidar"
     labels: np.ndarray | None = None
     info: dict = field(default_factory=dict)
+    depth_view: DepthView | None = None
+
+    def with_depth_view(self, view: DepthView | None) -> PointCloud:
+        """This cloud carrying ``view``, the depth image behind its points (a copy sharing the points)."""
+        return replace(self, depth_view=view)
 
 
 @dataclass(frozen=True)

@@ -1,4 +1,4 @@
-"""Ground segmentation: our own vectorised cloth simulation filter (Zhang et al. 2016)."""
+"""Ground segmentation: the cloth simulation filter (Zhang et al. 2016) in the authors' particle order."""
 
 from __future__ import annotations
 

@@ -175,7 +175,7 @@ class MappingPipeline:
             ground_mask = np.ones(len(pts), dtype=bool)
         t1 = time.perf_counter()
         low = min(ccfg.thresholds)
-        view = cloud.info.get("depth_view") if isinstance(cloud.info, dict) else None
+        view = cloud.depth_view
         upd_pts, upd_above = pts, above
         if camera and view is not None and ecfg.camera_drop_blind_points and len(pts):
             cam_z = float(np.asarray(view.T_odom_cam)[2, 3])

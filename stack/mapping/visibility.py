@@ -15,25 +15,13 @@ and cells the view does not cover keep their memory.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
 
-from stack.core.messages import CameraIntrinsics
+from stack.core.messages import DepthView
 from stack.mapping.elevation import ElevationMap
 
 #: Cell-top samples: centre and four corners, as fractions of a cell from its lower-left corner.
 _SAMPLES = np.array([[0.5, 0.5], [0.02, 0.02], [0.98, 0.02], [0.02, 0.98], [0.98, 0.98]])
-
-
-@dataclass(frozen=True)
-class DepthView:
-    """What a camera saw: ``depth`` (H, W) metric z-depth (inf = no depth: sky, masked edge, beyond range),
-    its ``intrinsics`` and ``T_odom_cam`` (4x4, optical frame -> odom)."""
-
-    depth: np.ndarray
-    intrinsics: CameraIntrinsics
-    T_odom_cam: np.ndarray
 
 
 def contradicted(

@@ -13,7 +13,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-from stack.core.messages import PointCloud
+from stack.core.messages import DepthView, PointCloud
 
 #: ``make() -> (points (N, 3) float32, labels (N,) or None)``
 CloudMaker = Callable[[], tuple[np.ndarray, np.ndarray | None]]
@@ -22,11 +22,21 @@ CloudMaker = Callable[[], tuple[np.ndarray, np.ndarray | None]]
 class LazyPointCloud(PointCloud):
     """A :class:`PointCloud` with ``points`` and ``labels`` from ``make`` on first access (thread-safe)."""
 
-    def __init__(self, t: float, frame: str, source: str, info: dict, make: CloudMaker):
+    def __init__(
+        self,
+        t: float,
+        frame: str,
+        source: str,
+        info: dict,
+        make: CloudMaker,
+        *,
+        depth_view: DepthView | None = None,
+    ):
         object.__setattr__(self, "t", t)
         object.__setattr__(self, "frame", frame)
         object.__setattr__(self, "source", source)
         object.__setattr__(self, "info", info)
+        object.__setattr__(self, "depth_view", depth_view)
         object.__setattr__(self, "_make", make)
         object.__setattr__(self, "_data", None)
         object.__setattr__(self, "_lock", threading.Lock())
@@ -41,6 +51,13 @@ class LazyPointCloud(PointCloud):
                     object.__setattr__(self, "_data", data)
                     object.__setattr__(self, "_make", None)
         return data
+
+    def with_depth_view(self, view: DepthView | None) -> LazyPointCloud:
+        """This cloud carrying ``view``; the points stay lazy and are computed once for both copies."""
+        out = LazyPointCloud(self.t, self.frame, self.source, self.info, self._get, depth_view=view)
+        if self._data is not None:
+            object.__setattr__(out, "_data", self._data)
+        return out
 
     @property
     def points(self) -> np.ndarray:  # type: ignore[override]

@@ -11,6 +11,7 @@ import logging
 from typing import Any, Literal
 
 from stack.config import StackConfig
+from stack.core.messages import DepthView
 from stack.runtime.stage import Inputs, Stage
 
 log = logging.getLogger(__name__)
@@ -140,11 +141,9 @@ class PerceptionStage(Stage):
             T = frame.sensor_pose.matrix()
             cloud = self._mono_cloud(mono, frame, T)
             depth = mono.last_depth
-            if depth is not None and isinstance(cloud.info, dict):
-                from stack.mapping import DepthView
-
+            if depth is not None:
                 # the view lets mapping clear stored obstacles this frame looks through
-                cloud.info["depth_view"] = DepthView(depth, frame.intrinsics, T)
+                cloud = cloud.with_depth_view(DepthView(depth, frame.intrinsics, T))
         return {"cloud": cloud}
 
     def _mono_cloud(self, mono: Any, frame: Any, T: Any) -> Any:

@@ -85,8 +85,8 @@ def test_pipeline_clears_a_remembered_phantom_from_a_mono_cloud_view():
     )
     i, j = pipe.map.cell_of(np.array([[1.75, 0.25]]))[0]
     assert first.local.data[i, j] == 254
-    info = {"depth_view": DepthView(flat_ground_depth(), K, T)}
-    second = pipe.update(PointCloud(2.0, "odom", ground.astype(np.float32), "mono", None, info), pose)
+    view = DepthView(flat_ground_depth(), K, T)
+    second = pipe.update(PointCloud(2.0, "odom", ground.astype(np.float32), "mono", depth_view=view), pose)
     assert second.local.data[i, j] == 0
     kept = MappingPipeline(
         ElevationMapConfig(length=10.0, resolution=0.5, clear_seen_through=False, camera_confirm_updates=1),
@@ -95,7 +95,7 @@ def test_pipeline_clears_a_remembered_phantom_from_a_mono_cloud_view():
         ground_filter=_flat_filter,
     )
     kept.update(PointCloud(1.0, "odom", np.vstack([ground, phantom]).astype(np.float32), "mono"), pose)
-    again = kept.update(PointCloud(2.0, "odom", ground.astype(np.float32), "mono", None, info), pose)
+    again = kept.update(PointCloud(2.0, "odom", ground.astype(np.float32), "mono", depth_view=view), pose)
     assert again.local.data[i, j] == 254
 
 
@@ -165,10 +165,10 @@ def _blind_phantom_run(drop: bool) -> tuple[int, int]:
     ground = [[x, y, 0.0] for x in np.arange(2.2, 4.0, 0.2) for y in np.arange(-1.0, 1.0, 0.2)]
     phantom = [[1.25, 0.25, 0.35]]  # below the camera, over ground the camera cannot see
     trunk = [[1.25, -0.75, z] for z in (0.9, 1.2, 1.5)]  # above the camera's height: a real surface
-    info = {"depth_view": DepthView(flat_ground_depth(), K, T)}
+    view = DepthView(flat_ground_depth(), K, T)
     for t in (1.0, 2.0, 3.0):
         pts = np.asarray(ground + phantom + trunk, np.float32)
-        out = pipe.update(PointCloud(t, "odom", pts, "mono", None, dict(info)), pose)
+        out = pipe.update(PointCloud(t, "odom", pts, "mono", depth_view=view), pose)
     i, j = pipe.map.cell_of(np.array([[1.25, 0.25]]))[0]
     ti, tj = pipe.map.cell_of(np.array([[1.25, -0.75]]))[0]
     return int(out.local.data[i, j]), int(out.local.data[ti, tj])
