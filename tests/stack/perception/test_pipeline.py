@@ -102,18 +102,32 @@ def test_smoothing_toggle_resets_and_alpha_applies_live():
 
 
 def test_nan_disparity_is_tolerated():
+    """NaN pixels in an otherwise valid disparity: the fit still succeeds, the other pixels give finite points
+    and the NaN pixels give none."""
     frame = _scene()
+    exact = _exact_model()
+    nan = np.zeros((K.height, K.width), bool)
+    nan[300:310] = True  # a band of rows
+    nan[:, 100:180] = True  # and a band of columns
+    u0, u1 = 100, 180
 
-    class Broken:
-        name = "broken"
+    class PartlyNaN:
+        name = "partly_nan"
 
         def predict(self, rgb):
-            d = np.full(rgb.shape[:2], 5.0, np.float32)
-            d[::7] = np.nan
+            d = exact.predict_frame(frame).copy()
+            d[nan] = np.nan
             return d
 
-    c = MonoPerception(MonoPerceptionConfig(), Broken()).process(frame, stcd_points(frame), np.eye(4))
-    assert np.all(np.isfinite(c.points)) and c.info["n_nonfinite_disparity"] > 0
+    pipe = MonoPerception(MonoPerceptionConfig(smoothing=False), PartlyNaN())
+    c = pipe.process(frame, stcd_points(frame), np.eye(4))
+    assert c.info["n_nonfinite_disparity"] == nan.sum()
+    assert len(c.points) > 10_000 and np.all(np.isfinite(c.points))
+    assert not np.isfinite(pipe.last_depth[nan]).any()  # no depth, hence no point, from a NaN pixel
+    assert len(c.points) == np.isfinite(pipe.last_depth).sum()
+    # the points are in the optical frame (T = I): none projects into the NaN column band
+    u = K.fx * c.points[:, 0] / c.points[:, 2] + K.cx
+    assert not ((u > u0 + 0.5) & (u < u1 - 1.5)).any()
 
 
 def test_standin_effects_and_determinism():

@@ -164,7 +164,14 @@ def test_explore_paths_finds_left_right_and_through() -> None:
         corridor_width=3.0,
         max_obstacles=6,
     )
-    assert len(paths) >= 3
+
+    def side(path: np.ndarray) -> str:
+        """Where the path crosses x = 3 (the discs' column): above, between or below the two discs."""
+        y = float(np.interp(3.0, path[:, 0], path[:, 1]))
+        return "left" if y > 1.8 else "right" if y < -1.8 else "through"
+
+    assert all(np.all(np.diff(p[:, 0]) > 0) for p in paths)  # monotone in x: one crossing of x = 3
+    assert {side(p) for p in paths} == {"left", "right", "through"}
 
 
 def test_blocked_corridor_gives_zero_command_and_reason() -> None:
