@@ -26,6 +26,8 @@ test: $(STAMP)
 
 lint: $(STAMP)
 	$(BIN)/ruff check app stack tests scripts
+	# no block of 8 or more lines repeated between modules (tests/test_lint.py checks the same limit)
+	$(BIN)/pylint --disable=all --enable=duplicate-code --min-similarity-lines=8 --score=n app stack
 
 clean:
 	rm -rf $(VENV)
