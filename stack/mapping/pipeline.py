@@ -155,7 +155,7 @@ class MappingPipeline:
             )
         emap, gmap, ecfg, ccfg = self.map, self.global_map, self.elevation_cfg, self.costmap_cfg
         emap.move_to(robot_pose.x, robot_pose.y)
-        camera = getattr(cloud, "source", "lidar") == "mono"
+        camera = cloud.source == "mono"
         if ecfg.footprint_clearing == "all" or (ecfg.footprint_clearing == "camera" and camera):
             held = emap.clear_footprint(
                 robot_pose.x, robot_pose.y, robot_pose.yaw, ecfg.footprint_length, ecfg.footprint_width
@@ -175,7 +175,7 @@ class MappingPipeline:
             ground_mask = np.ones(len(pts), dtype=bool)
         t1 = time.perf_counter()
         low = min(ccfg.thresholds)
-        view = cloud.info.get("depth_view") if isinstance(cloud.info, dict) else None
+        view = cloud.depth_view
         upd_pts, upd_above = pts, above
         if camera and view is not None and ecfg.camera_drop_blind_points and len(pts):
             cam_z = float(np.asarray(view.T_odom_cam)[2, 3])

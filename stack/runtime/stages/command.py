@@ -96,7 +96,7 @@ class CommandGate(Stage):
         if reason is not None:
             return {"cmd": VelocityCommand(t, 0.0, 0.0, reason)}
         cmd = inputs["local_plan"].cmd
-        v, omega, why = float(cmd.v), float(cmd.omega), getattr(cmd, "reason", "") or ""
+        v, omega, why = float(cmd.v), float(cmd.omega), cmd.reason
         health: HealthSnapshot | None = inputs["health"]
         slow = [] if health is None else health.slow()
         if slow:  # a late pipeline sees obstacles late: drive slower until it keeps its rates again
