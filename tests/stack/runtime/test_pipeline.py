@@ -11,7 +11,8 @@ from stack.runtime import SetConfig, SetGoal, SteppedRunner, build_stages
 
 @pytest.mark.slow
 def test_lidar_reaches_a_short_goal_and_switches_to_mono_within_one_cycle():
-    config = load_preset("sim-tuned", world="easy")
+    # the benchmark's planning budget: TEB's wall-clock cut-off would make the drive depend on machine load
+    config = apply_params(load_preset("sim-tuned", world="easy"), {"planning.teb.max_planning_time": 5.0})
     runner = SteppedRunner(build_stages(config, world="easy", seed=0), config)
     runner.submit("mission", SetGoal("g", 5.0, 0.0))
     result = runner.run_until(lambda r: r.goal_state() in ("succeeded", "aborted"), t_max=30.0)
