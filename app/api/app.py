@@ -11,13 +11,15 @@ from typing import Any
 
 from fastapi import FastAPI, Request, status
 from fastapi.exceptions import RequestValidationError
-from fastapi.middleware.cors import CORSMiddleware
+from fastapi.openapi.utils import get_openapi
 from fastapi.responses import FileResponse, JSONResponse
 from fastapi.staticfiles import StaticFiles
 
-from app.api.fastpath import StatusFastPath
-from app.api.routes import costmap, goals, missions, params
+from app.api.deps import Read
+from app.api.door import OPEN_PATHS, door_layers
+from app.api.routes import costmap, goals, missions, params, session
 from app.api.routes import status as status_routes
+from app.api.stream import SubscriberLimit
 from app.service.frames import FrameCache
 from app.service.settings import ServiceSettings
 from app.service.status_cache import StatusCache
@@ -51,6 +53,36 @@ async def _param_error(request: Request, exc: ParamError) -> JSONResponse:
     )
 
 
+def service_status(settings: ServiceSettings) -> dict[str, Any]:
+    """The ``service`` block of ``/status``: how the console is served (the page shows ``warning``)."""
+    return {
+        "tls": settings.tls,
+        "loopback": settings.loopback,
+        "protect_reads": settings.protect_reads,
+        "warning": settings.transport_warning(),
+    }
+
+
+def _openapi(app: FastAPI, *, protect_reads: bool) -> dict[str, Any]:
+    """The OpenAPI document, saying truthfully which operations need the token: every command (declared
+    by its dependency) and, when reads are protected, every read but the open documents."""
+    if app.openapi_schema is None:
+        schema = get_openapi(
+            title=app.title, version=app.version, description=app.description, routes=app.routes
+        )
+        schemes = schema.setdefault("components", {}).setdefault("securitySchemes", {})
+        schemes.setdefault("HTTPBearer", {"type": "http", "scheme": "bearer"})
+        for path, ops in schema.get("paths", {}).items():
+            for method, op in ops.items():
+                if method in ("get", "head") and path not in OPEN_PATHS:
+                    if protect_reads:
+                        op["security"] = [{"HTTPBearer": []}]
+                    else:
+                        op.pop("security", None)
+        app.openapi_schema = schema
+    return app.openapi_schema
+
+
 def create_app(
     nav: NavStack,
     settings: ServiceSettings | None = None,
@@ -78,38 +110,45 @@ def create_app(
             if manage_stack:
                 await asyncio.to_thread(nav.stop)
 
+    reads = (
+        "Reads (GET, the costmap stream) need it too: the service listens beyond loopback or was started "
+        "with `--protect-reads`."
+        if settings.protect_reads
+        else "Reads (GET, the costmap stream) are open."
+    )
     app = FastAPI(
         title="offroad-nav console",
         description="Goals, missions, live mode switching and tuning, status and costmap streaming. "
-        "Commanding endpoints need `Authorization: Bearer <token>` (printed by `offroad-nav serve`).",
+        "Commanding endpoints need `Authorization: Bearer <token>` (printed by `offroad-nav serve`). "
+        + reads,
         version="0.1.0",
         lifespan=lifespan,
     )
     app.state.nav = nav
     app.state.settings = settings
     app.state.frames = FrameCache(nav)
-    app.state.status_cache = StatusCache(nav)
+    app.state.status_cache = StatusCache(nav, service=service_status(settings))
+    app.state.stream_limit = SubscriberLimit(settings.max_streams_per_client)
     app.state.viewer = None
     app.add_exception_handler(RequestValidationError, _validation_error)
     app.add_exception_handler(ParamError, _param_error)
-    app.add_middleware(StatusFastPath, cache=app.state.status_cache, enabled=not settings.protect_reads)
-    app.add_middleware(
-        CORSMiddleware,
-        allow_origins=settings.origins(),
-        allow_methods=["GET", "POST", "PUT", "PATCH", "DELETE"],
-        allow_headers=["Authorization", "Content-Type"],
-    )
-    for module in (goals, missions, params, status_routes, costmap):
+    for cls, kwargs in door_layers(settings, app.state.status_cache.body):
+        app.add_middleware(cls, **kwargs)
+    for module in (goals, missions, params, status_routes, costmap, session):
         app.include_router(module.router)
+    app.openapi = lambda: _openapi(app, protect_reads=bool(settings.protect_reads))  # type: ignore[method-assign]
 
-    @app.get("/console", tags=["status"])
+    @app.get("/console", tags=["status"], dependencies=[Read])
     def console_info(request: Request) -> dict[str, Any]:
-        """Where the 3D view is (the page links to it) and the stream path."""
+        """Where the 3D view is (the page links to it: ``viewer_path`` through the public door, else the
+        loopback-only ``viser_port``), the stream path and whether reads need the token."""
         viewer = request.app.state.viewer
         return {
             "viser_port": getattr(viewer, "port", None),
+            "viewer_path": "/viewer/" if viewer is not None and settings.front_process else None,
             "ws_path": "/ws/costmap",
             "ws_hz": settings.ws_hz,
+            "protect_reads": settings.protect_reads,
         }
 
     if STATIC_DIR.is_dir():

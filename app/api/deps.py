@@ -1,13 +1,18 @@
-"""Dependencies: the running stack, the service settings and the bearer-token check."""
+"""Dependencies: the running stack, the service settings and the token checks.
+
+The public door (:mod:`app.api.door`) applies the same rules to every request before it reaches a route;
+these dependencies repeat them inside the app (so a route is never open by accident) and put the bearer
+scheme into the OpenAPI document of the operations that need it.
+"""
 
 from __future__ import annotations
 
-import secrets
 from typing import Annotated
 
 from fastapi import Depends, HTTPException, Request, status
 from fastapi.security import HTTPAuthorizationCredentials, HTTPBearer
 
+from app.api.door import UNAUTHORIZED, bearer, session_ok, token_ok
 from app.service.settings import ServiceSettings
 from stack.runtime import NavStack
 
@@ -22,13 +27,8 @@ def get_settings(request: Request) -> ServiceSettings:
     return request.app.state.settings
 
 
-def _check(settings: ServiceSettings, creds: HTTPAuthorizationCredentials | None) -> None:
-    if creds is None or not secrets.compare_digest(creds.credentials.encode(), settings.token.encode()):
-        raise HTTPException(
-            status.HTTP_401_UNAUTHORIZED,
-            "missing or invalid bearer token (header Authorization: Bearer <token>)",
-            headers={"WWW-Authenticate": "Bearer"},
-        )
+def _unauthorized() -> HTTPException:
+    return HTTPException(status.HTTP_401_UNAUTHORIZED, UNAUTHORIZED, headers={"WWW-Authenticate": "Bearer"})
 
 
 def require_token(
@@ -36,16 +36,19 @@ def require_token(
     creds: Annotated[HTTPAuthorizationCredentials | None, Depends(_bearer)],
 ) -> None:
     """Commanding endpoints: 401 without the right bearer token."""
-    _check(settings, creds)
+    if creds is None or not token_ok(creds.credentials, settings.token):
+        raise _unauthorized()
 
 
-def read_access(
-    settings: Annotated[ServiceSettings, Depends(get_settings)],
-    creds: Annotated[HTTPAuthorizationCredentials | None, Depends(_bearer)],
-) -> None:
-    """Read-only endpoints: open unless ``protect_reads``."""
-    if settings.protect_reads:
-        _check(settings, creds)
+def read_access(request: Request, settings: Annotated[ServiceSettings, Depends(get_settings)]) -> None:
+    """Read-only endpoints: open unless ``protect_reads`` (then the bearer token or the session cookie).
+    Not declared as a security dependency: ``create_app`` documents the scheme on reads only when it is
+    enforced."""
+    if settings.protect_reads and not (
+        token_ok(bearer(request.headers.raw), settings.token)
+        or session_ok(request.headers.get("cookie"), settings.token)
+    ):
+        raise _unauthorized()
 
 
 Nav = Annotated[NavStack, Depends(get_stack)]

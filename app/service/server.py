@@ -3,8 +3,9 @@
 ``start()`` returns when the port is bound and the stack's threads are ready (the app's lifespan starts
 them); ``stop()`` asks uvicorn to exit, which runs the lifespan's shutdown (viewer stopped, stage threads
 joined) and frees the ports. With ``settings.front_process`` (the default) the public port belongs to the
-front process (:mod:`app.service.front`): the FastAPI app then listens on a loopback port of its own and a
-:class:`~app.service.publisher.SnapshotPublisher` thread feeds the front.
+front process (:mod:`app.service.front`): the FastAPI app then listens on a loopback port of its own, a
+:class:`~app.service.publisher.SnapshotPublisher` thread feeds the front, and the front is the only public
+listener (the Viser server always listens on loopback; the front proxies it at ``/viewer/``).
 """
 
 from __future__ import annotations
@@ -24,18 +25,44 @@ from typing import Any
 import uvicorn
 
 from app.service.priority import ComputePriority
-from app.service.settings import ServiceSettings
+from app.service.settings import TOKEN_ENV, ServiceSettings
 from stack.runtime import NavStack
 
 log = logging.getLogger(__name__)
 
 
+def viewer_authorize(settings: ServiceSettings, viser_origins: list[str]):
+    """The 3D view's command check: the session cookie, from the view's own origin (the front rewrites a
+    proxied client's checked ``Origin`` to it) or an allowed one."""
+    from app.api.door import origin_allowed, session_ok
+
+    allowed = [*settings.origins(), *viser_origins]
+
+    def authorize(headers) -> bool:
+        return session_ok(headers.get("cookie"), settings.token) and origin_allowed(
+            headers.get("origin"), headers.get("host"), "http", allowed
+        )
+
+    return authorize
+
+
 def _viewer_factory(nav: NavStack, settings: ServiceSettings):
     from app.viewer import Viewer
 
-    viewer = Viewer(nav, host=settings.host, port=settings.viser_port)
+    viewer = Viewer(nav, host="127.0.0.1", port=settings.viser_port, authorize=None)
     viewer.start()
+    port = viewer.port
+    viewer.access.authorize = viewer_authorize(
+        settings, [f"http://127.0.0.1:{port}", f"http://localhost:{port}"]
+    )
     return viewer
+
+
+def tls_options(settings: ServiceSettings) -> dict[str, Any]:
+    """uvicorn's TLS arguments for the public listener (none without a certificate)."""
+    if not settings.tls:
+        return {}
+    return {"ssl_certfile": str(settings.tls_cert), "ssl_keyfile": str(settings.tls_key)}
 
 
 class Service:
@@ -50,10 +77,12 @@ class Service:
             nav, self.settings, viewer_factory=_viewer_factory if self.settings.viewer else None
         )
         front = self.settings.front_process
+        tls = {} if front else tls_options(self.settings)
         config = uvicorn.Config(
             self.app,
             host="127.0.0.1" if front else self.settings.host,
             port=0 if front else self.settings.port,
+            **tls,
             log_level="warning",
             lifespan="on",
             ws="websockets-sansio",
@@ -93,10 +122,13 @@ class Service:
     @property
     def url(self) -> str:
         host = "127.0.0.1" if self.settings.host in ("0.0.0.0", "") else self.settings.host
-        return f"http://{host}:{self.port}"
+        return f"{'https' if self.settings.tls else 'http'}://{host}:{self.port}"
 
     def start(self, *, timeout: float = 120.0) -> None:
         """Serve in a background thread; returns once the API answers (raises ``RuntimeError`` otherwise)."""
+        warning = self.settings.transport_warning()
+        if warning:
+            log.warning(warning)
         self._thread = threading.Thread(target=self.server.run, name="uvicorn", daemon=True)
         self._thread.start()
         deadline = time.monotonic() + timeout
@@ -120,21 +152,20 @@ class Service:
         from app.service.publisher import SnapshotPublisher
 
         s = self.settings
-        opts = {
-            "protect_reads": s.protect_reads,
-            "token": s.token,
-            "ws_hz": s.ws_hz,
-            "ws_send_timeout_s": s.ws_send_timeout_s,
-        }
         here, there = socket.socketpair()
         env = dict(os.environ)
+        env.pop(TOKEN_ENV, None)  # the token travels on the pipe only
         root = str(Path(front.__file__).resolve().parents[2])
         env["PYTHONPATH"] = os.pathsep.join(p for p in (root, env.get("PYTHONPATH")) if p)
-        backend = f"http://127.0.0.1:{self.backend_port}"
-        args = {"host": s.host, "port": s.port, "backend": backend, "opts": opts}
-        # a fresh interpreter (never fork a process that runs threads), the pipe on an inherited socket
+        args = {
+            "settings": json.loads(s.model_dump_json()),
+            "backend": f"http://127.0.0.1:{self.backend_port}",
+            "viser_port": self.viser_port,
+        }
+        # a fresh interpreter (never fork a process that runs threads), the pipe on an inherited socket;
+        # the settings (with the token) go over the pipe, never on the command line
         self._front = subprocess.Popen(
-            [sys.executable, "-m", "app.service.front", str(there.fileno()), json.dumps(args)],
+            [sys.executable, "-m", "app.service.front", str(there.fileno())],
             pass_fds=[there.fileno()],
             env=env,
             start_new_session=True,  # Ctrl-C goes to the stack process, which stops the front
@@ -142,6 +173,7 @@ class Service:
         there.close()
         here.setblocking(True)
         self._front_conn = Connection(here.detach())
+        self._front_conn.send(("args", args))
         try:
             ready = self._front_conn.poll(timeout)
             msg = self._front_conn.recv() if ready else None

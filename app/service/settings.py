@@ -2,10 +2,12 @@
 
 from __future__ import annotations
 
+import ipaddress
 import os
 import secrets
+from pathlib import Path
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 TOKEN_ENV = "OFFROAD_NAV_TOKEN"
 NICE_ENV = "OFFROAD_NAV_COMPUTE_NICE"
@@ -31,7 +33,11 @@ class ServiceSettings(BaseModel):
     viser_port: int = Field(8080, ge=0, le=65535, description="Viser 3D view port (0 = any free port)")
     viewer: bool = Field(True, description="start the Viser 3D scene")
     token: str = Field(default_factory=default_token, min_length=8, description="bearer token for commands")
-    protect_reads: bool = Field(False, description="also require the token on read-only endpoints")
+    protect_reads: bool | None = Field(
+        None,
+        description="also require the token on read-only endpoints and the stream (None: on whenever the "
+        "service listens beyond loopback, off on loopback; resolved to a bool at construction)",
+    )
     cors_origins: list[str] | None = Field(None, description="allowed origins (default: the console's own)")
     ws_hz: float = Field(10.0, gt=0.0, le=30.0, description="default costmap stream rate (frames per second)")
     front_process: bool = Field(
@@ -54,6 +60,51 @@ class ServiceSettings(BaseModel):
     ws_send_timeout_s: float = Field(
         1.0, gt=0.0, le=10.0, description="a send slower than this drops the client"
     )
+    max_body_bytes: int = Field(
+        1 << 20,
+        ge=1024,
+        le=1 << 30,
+        description="largest request body accepted (413 beyond, while streaming)",
+    )
+    max_streams_per_client: int = Field(
+        4, ge=1, le=64, description="costmap stream subscribers one client address may hold at once"
+    )
+    tls_cert: Path | None = Field(None, description="PEM certificate: serve the public port over HTTPS")
+    tls_key: Path | None = Field(None, description="PEM private key of ``tls_cert``")
+
+    @model_validator(mode="after")
+    def _resolve(self) -> ServiceSettings:
+        if self.protect_reads is None:
+            self.protect_reads = not self.loopback
+        if (self.tls_cert is None) != (self.tls_key is None):
+            raise ValueError("tls_cert and tls_key go together")
+        for path in (self.tls_cert, self.tls_key):
+            if path is not None and not path.is_file():
+                raise ValueError(f"no such file: {path}")
+        return self
+
+    @property
+    def loopback(self) -> bool:
+        """True when the public port listens on a loopback interface only."""
+        if self.host == "localhost":
+            return True
+        try:
+            return ipaddress.ip_address(self.host).is_loopback
+        except ValueError:
+            return False
+
+    @property
+    def tls(self) -> bool:
+        return self.tls_cert is not None
+
+    def transport_warning(self) -> str | None:
+        """Why the transport is unsafe: plain HTTP beyond loopback (the token would cross the network)."""
+        if self.loopback or self.tls:
+            return None
+        return (
+            f"listening on {self.host} over plain HTTP: the token crosses the network in clear "
+            "(serve --tls-cert FILE --tls-key FILE)"
+        )
 
     def origins(self, port: int | None = None) -> list[str]:
         """CORS origins: the configured ones, else the page's own origin (with localhost for loopback)."""

@@ -1,9 +1,11 @@
 """The viewer's GUI panel, generated from ``stack.config.tunables``: one control per leaf, grouped by
-section, every change sent through ``NavStack.patch_params`` (the same validation as ``PATCH /params``)."""
+section, every change sent through ``NavStack.patch_params`` (the same validation as ``PATCH /params``)
+when the client that made it may command (``allowed``); a refused change is put back."""
 
 from __future__ import annotations
 
 import logging
+from collections.abc import Callable
 from typing import Any
 
 from stack.config import ParamError, Tunable, get_param, tunables
@@ -31,8 +33,9 @@ def _slider_step(t: Tunable) -> float:
     return float(f"{span / 100:.1g}") or 0.01
 
 
-def add_control(gui: Any, t: Tunable, on_change) -> Any | None:
-    """One viser control for a tunable (None for kinds the panel does not edit, e.g. lists)."""
+def add_control(gui: Any, t: Tunable, on_change: Callable[[str, Any, int | None], None]) -> Any | None:
+    """One viser control for a tunable (None for kinds the panel does not edit, e.g. lists);
+    ``on_change(key, value, client_id)`` gets every edit with the id of the client that made it."""
     label = t.key.split(".")[-1]
     hint = t.description or t.key
     if t.type == "choice":
@@ -54,19 +57,19 @@ def add_control(gui: Any, t: Tunable, on_change) -> Any | None:
         handle = gui.add_number(label, float(t.value[0]), hint=hint)  # single-threshold lists (costmap)
 
         @handle.on_update
-        def _(_event, key=t.key, h=handle) -> None:
-            on_change(key, [float(h.value)])
+        def _(event, key=t.key, h=handle) -> None:
+            on_change(key, [float(h.value)], event.client_id)
 
         return handle
     else:
         return None
 
     @handle.on_update
-    def _(_event, key=t.key, h=handle, kind=t.type) -> None:
+    def _(event, key=t.key, h=handle, kind=t.type) -> None:
         value = h.value
         if kind == "int":
             value = int(round(value))
-        on_change(key, value)
+        on_change(key, value, event.client_id)
 
     return handle
 
@@ -74,9 +77,10 @@ def add_control(gui: Any, t: Tunable, on_change) -> Any | None:
 class ParamPanel:
     """Builds the panel once; ``sync()`` moves the controls to the stack's current values."""
 
-    def __init__(self, gui: Any, nav: NavStack):
+    def __init__(self, gui: Any, nav: NavStack, allowed: Callable[[int | None], bool]):
         self.gui = gui
         self.nav = nav
+        self.allowed = allowed
         self.handles: dict[str, Any] = {}
         self._syncing = False
         self.error = gui.add_markdown("")
@@ -96,9 +100,17 @@ class ParamPanel:
                     self._add(t)
 
     def _add(self, t: Tunable) -> None:
-        handle = add_control(self.gui, t, self._changed)
+        handle = add_control(self.gui, t, self._from_client)
         if handle is not None:
             self.handles[t.key] = handle
+
+    def _from_client(self, key: str, value: Any, client_id: int | None) -> None:
+        if self._syncing:
+            return
+        if not self.allowed(client_id):
+            self.sync()  # viser already moved the control: put it back to the stack's value
+            return
+        self._changed(key, value)
 
     def _changed(self, key: str, value: Any) -> None:
         if self._syncing:

@@ -2,7 +2,9 @@
 
 Scene nodes are created once under hierarchical names (``/world/...``, ``/robot``, ``/map/costmap``,
 ``/plan/global``...) and updated in place inside ``server.atomic()`` by one update thread; a click on the
-ground becomes a goal (``NavStack.set_goal``), the panel is generated from the config models.
+ground becomes a goal (``NavStack.set_goal``), the panel is generated from the config models. Commands
+(goals, cancel, every panel control) are taken only from clients that :class:`~app.viewer.access.
+ClientAccess` allows; everyone else gets a read-only view.
 """
 
 from __future__ import annotations
@@ -15,6 +17,7 @@ from typing import Any
 import numpy as np
 
 from app.service.encoding import band_and_candidates, costmap_rgba
+from app.viewer.access import Authorize, ClientAccess
 from app.viewer.controls import ParamPanel
 from stack.core import SemanticClass
 from stack.runtime import NavStack
@@ -52,10 +55,20 @@ def height_colours(above: np.ndarray, ground_mask: np.ndarray | None) -> np.ndar
 
 
 class Viewer:
-    """Viser server + update thread; ``start()`` / ``stop()``; ``port`` is the bound port."""
+    """Viser server + update thread; ``start()`` / ``stop()``; ``port`` is the bound port. ``authorize``
+    decides from a client's handshake headers whether it may command (None: no client may)."""
 
-    def __init__(self, nav: NavStack, *, host: str = "127.0.0.1", port: int = 8080, hz: float = 5.0):
+    def __init__(
+        self,
+        nav: NavStack,
+        *,
+        host: str = "127.0.0.1",
+        port: int = 8080,
+        hz: float = 5.0,
+        authorize: Authorize | None = None,
+    ):
         self.nav = nav
+        self.access = ClientAccess(authorize)
         self.host = host
         self.requested_port = port
         self.hz = hz
@@ -74,6 +87,8 @@ class Viewer:
         self.server = viser.ViserServer(host=self.host, port=self.requested_port, verbose=False)
         self.port = int(self.server.get_port())
         self.server.scene.set_up_direction("+z")
+        self.server.on_client_connect(self._connected)
+        self.server.on_client_disconnect(lambda client: self.access.disconnected(client.client_id))
         self._build()
         self._thread = threading.Thread(target=self._loop, name="viewer", daemon=True)
         self._thread.start()
@@ -119,12 +134,13 @@ class Viewer:
 
         @s.on_click()
         def _(event) -> None:
-            self._click(np.asarray(event.ray_origin, float), np.asarray(event.ray_direction, float))
+            if self.access.allowed(event.client_id):
+                self._click(np.asarray(event.ray_origin, float), np.asarray(event.ray_direction, float))
 
         with gui.add_folder("Goal"):
             self.h["goal_md"] = gui.add_markdown("no goal")
             cancel = gui.add_button("Cancel goal")
-            cancel.on_click(lambda _e: self.nav.cancel_goal())
+            cancel.on_click(lambda e: self.access.allowed(e.client_id) and self.nav.cancel_goal())
             gui.add_markdown("Click on the ground to send a goal.")
         with gui.add_folder("Layers"):
             for key, label in (
@@ -151,7 +167,14 @@ class Viewer:
             ],
         )
         self.h["plot"] = gui.add_uplot(data, series, title="stage output (Hz)", aspect=1.6)
-        self.panel = ParamPanel(gui, self.nav)
+        self.panel = ParamPanel(gui, self.nav, self.access.allowed)
+
+    def _connected(self, client: Any) -> None:
+        if not self.access.connected(self.server, client.client_id):
+            client.gui.add_markdown(
+                "**Read-only view.** To command the robot, open the 3D view from the console page after "
+                "entering the token."
+            )
 
     def _build_world(self) -> None:
         source = next((st for st in self.nav.stages if st.name == "source"), None)

@@ -4,14 +4,15 @@ from __future__ import annotations
 
 import asyncio
 import base64
-import contextlib
 import json
 import logging
 from typing import Annotated, Literal
 
-from fastapi import APIRouter, HTTPException, Query, Request, Response, WebSocket, WebSocketDisconnect, status
+from fastapi import APIRouter, HTTPException, Query, Request, Response, WebSocket, status
 
 from app.api.deps import Read
+from app.api.stream import Format, Layer, serve_costmap
+from app.service.frames import FrameCache
 
 log = logging.getLogger(__name__)
 router = APIRouter(tags=["costmap"])
@@ -50,56 +51,37 @@ def get_costmap(request: Request, layer: LayerQ = "local", format: FormatQ = "pn
     return Response(json.dumps(body), media_type="application/json", headers=headers)
 
 
+class CacheFrames:
+    """The stream's frames from the stack's own :class:`~app.service.frames.FrameCache`: the image is
+    encoded once per map version for every client, off the event loop when it is new."""
+
+    def __init__(self, frames: FrameCache):
+        self.frames = frames
+
+    async def frame(self, layer: Layer, fmt: Format) -> str | None:
+        if self.frames.cached(layer, fmt):
+            entry = self.frames.frame(layer, fmt)
+        else:
+            entry = await asyncio.to_thread(self.frames.frame, layer, fmt)
+        return None if entry is None else json.dumps(entry[1])
+
+    def want(self, key: int, layer: Layer | None, fmt: Format | None) -> None:
+        """Nothing to do: the cache encodes what is asked for."""
+
+
 @router.websocket("/ws/costmap")
-async def ws_costmap(
-    ws: WebSocket, layer: str = "local", format: str = "png", rate: float | None = None
-) -> None:  # noqa: A002
+async def ws_costmap(ws: WebSocket) -> None:
     """JSON frames ``{type: "costmap", layer, width, height, resolution, origin, png | data, robot,
-    global_path, band, candidates, goal, cmd}`` at ``rate`` Hz (default the service's ``ws_hz``); ``version``
-    tells whether the image changed. The client may send ``{"rate": hz, "layer": ..., "format": ...}`` at any
-    time. A slow client only ever gets the newest frame (nothing queues), and one slower than
-    ``ws_send_timeout_s`` is dropped: the stack never waits for a socket."""
-    settings = ws.app.state.settings
-    frames = ws.app.state.frames
-    if settings.protect_reads and ws.query_params.get("token") != settings.token:
-        await ws.close(code=1008, reason="token required")
-        return
-    await ws.accept()
-    opts = {
-        "layer": layer if layer in ("local", "global") else "local",
-        "format": format if format in ("png", "raw") else "png",
-    }
-    period = [1.0 / min(max(rate or settings.ws_hz, 0.5), 30.0)]
-
-    async def receive() -> None:
-        while True:
-            msg = json.loads(await ws.receive_text())
-            if msg.get("layer") in ("local", "global"):
-                opts["layer"] = msg["layer"]
-            if msg.get("format") in ("png", "raw"):
-                opts["format"] = msg["format"]
-            if isinstance(msg.get("rate"), int | float) and msg["rate"] > 0:
-                period[0] = 1.0 / min(max(float(msg["rate"]), 0.5), 30.0)
-
-    reader = asyncio.create_task(receive())
-    loop = asyncio.get_running_loop()
-    try:
-        while not reader.done():
-            t0 = loop.time()
-            # the image is encoded once per map version for all clients: off the event loop when it is new
-            layer, fmt = opts["layer"], opts["format"]
-            if frames.cached(layer, fmt):
-                entry = frames.frame(layer, fmt)
-            else:
-                entry = await asyncio.to_thread(frames.frame, layer, fmt)
-            if entry is not None:  # the image is encoded once per map version; the overlay is always fresh
-                await asyncio.wait_for(ws.send_text(json.dumps(entry[1])), settings.ws_send_timeout_s)
-            await asyncio.sleep(max(0.0, period[0] - (loop.time() - t0)))
-    except (TimeoutError, WebSocketDisconnect, RuntimeError, ConnectionError) as err:
-        log.debug("costmap stream closed: %r", err)
-    finally:
-        reader.cancel()
-        with contextlib.suppress(BaseException):
-            await reader
-        with contextlib.suppress(Exception):
-            await ws.close()
+    global_path, band, candidates, goal, cmd}``. Query: ``layer`` (local | global), ``format`` (png | raw),
+    ``rate`` (Hz, clamped to [0.5, 30]; default the service's ``ws_hz``); ``version`` tells whether the
+    image changed. The client may send ``{"rate": hz, "layer": ..., "format": ...}`` at any time. With
+    protected reads it needs ``?token=`` (or the bearer header or the session cookie)."""
+    state = ws.app.state
+    settings = state.settings
+    await serve_costmap(
+        ws,
+        CacheFrames(state.frames),
+        default_hz=settings.ws_hz,
+        send_timeout_s=settings.ws_send_timeout_s,
+        limit=state.stream_limit,
+    )
