@@ -21,7 +21,18 @@ window.consoleState = state; // for tests and debugging
 const fromHash = new URLSearchParams(location.hash.slice(1)).get("token");
 if (fromHash) { localStorage.setItem("offroadNavToken", fromHash); history.replaceState(null, "", location.pathname); }
 $("token").value = localStorage.getItem("offroadNavToken") || "";
-$("token").addEventListener("change", (e) => localStorage.setItem("offroadNavToken", e.target.value.trim()));
+$("token").addEventListener("change", (e) => {
+  localStorage.setItem("offroadNavToken", e.target.value.trim());
+  openSession();
+  if (state.ws) state.ws.close(); // reconnects with the new token
+});
+
+// The 3D view (/viewer/) and a page load cannot carry the bearer header: trade the token for the session
+// cookie, which lets the 3D view command the robot.
+async function openSession() {
+  if (!$("token").value.trim()) return;
+  try { await api("POST", "/session"); } catch (e) { message("session: " + e.message); }
+}
 
 function message(text, ok) {
   const el = $("message");
@@ -103,7 +114,9 @@ function draw() {
 // ---- stream ----------------------------------------------------------------------------------------
 function connect() {
   const proto = location.protocol === "https:" ? "wss" : "ws";
-  const ws = new WebSocket(`${proto}://${location.host}/ws/costmap?layer=${state.layer}&format=png`);
+  const token = $("token").value.trim();
+  const auth = token ? `&token=${encodeURIComponent(token)}` : "";
+  const ws = new WebSocket(`${proto}://${location.host}/ws/costmap?layer=${state.layer}&format=png${auth}`);
   state.ws = ws;
   ws.onmessage = (ev) => {
     const f = JSON.parse(ev.data);
@@ -180,6 +193,9 @@ async function refreshStatus() {
   let s;
   try { s = await api("GET", "/status"); } catch (e) { $("summary").textContent = "offline"; return; }
   state.mode = s.mode;
+  const warning = s.service && s.service.warning;
+  $("transport-warning").textContent = warning ? "⚠ " + warning : "";
+  $("transport-warning").hidden = !warning;
   $("summary").textContent = `${s.world} · ${s.mode} · ${s.preset}` +
     (s.robot ? ` · (${s.robot.x.toFixed(1)}, ${s.robot.y.toFixed(1)}) ${s.robot.v.toFixed(2)} m/s` : "") +
     (s.command && s.command.reason ? ` · ${s.command.reason}` : "");
@@ -202,9 +218,11 @@ async function refreshStatus() {
 }
 
 async function init() {
+  await openSession();
   try {
     const info = await api("GET", "/console");
-    if (info.viser_port) $("viewer-link").href = `${location.protocol}//${location.hostname}:${info.viser_port}`;
+    if (info.viewer_path) $("viewer-link").href = info.viewer_path;
+    else if (info.viser_port) $("viewer-link").href = `http://127.0.0.1:${info.viser_port}`; // loopback only
     else $("viewer-link").style.display = "none";
   } catch (e) { /* older server */ }
   try { await buildSliders(); } catch (e) { $("param-error").textContent = e.message; }

@@ -30,6 +30,25 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="monocular depth network (default: the preset's perception.mono.depth_model)",
     )
     p.add_argument("--cors-origin", action="append", default=None, help="extra allowed origin (repeatable)")
+    reads = p.add_mutually_exclusive_group()
+    reads.add_argument(
+        "--protect-reads",
+        dest="protect_reads",
+        action="store_true",
+        default=None,
+        help="reads and the stream need the token too (default whenever --host is beyond loopback)",
+    )
+    reads.add_argument(
+        "--open-reads",
+        dest="protect_reads",
+        action="store_false",
+        help="reads and the stream open without the token, even beyond loopback",
+    )
+    p.add_argument("--tls-cert", default=None, help="PEM certificate: serve the console over HTTPS")
+    p.add_argument("--tls-key", default=None, help="PEM private key of --tls-cert")
+    p.add_argument(
+        "--max-body", type=int, default=1 << 20, help="largest request body in bytes (default 1 MiB)"
+    )
     p.add_argument(
         "--in-process-api",
         action="store_true",
@@ -57,6 +76,10 @@ def run(args: argparse.Namespace) -> int:
         viser_port=args.viser_port,
         viewer=not args.no_viewer,
         front_process=not args.in_process_api,
+        protect_reads=args.protect_reads,
+        tls_cert=args.tls_cert,
+        tls_key=args.tls_key,
+        max_body_bytes=args.max_body,
         cors_origins=None
         if args.cors_origin is None
         else [*ServiceSettings(host=args.host, port=args.port).origins(), *args.cors_origin],
@@ -75,9 +98,17 @@ def run(args: argparse.Namespace) -> int:
         print(f"console:  {service.url}/#token={settings.token}", flush=True)
         print(f"REST API: {service.url}/docs", flush=True)
         if service.viser_port is not None:
-            host = settings.host if settings.host != "0.0.0.0" else "127.0.0.1"
-            print(f"3D view:  http://{host}:{service.viser_port}", flush=True)
+            where = (
+                f"{service.url}/viewer/"
+                if settings.front_process
+                else f"http://127.0.0.1:{service.viser_port}"
+            )
+            print(f"3D view:  {where} (commands from the console's session only)", flush=True)
         print(f"token:    {settings.token}", flush=True)
+        print(f"reads:    {'need the token' if settings.protect_reads else 'open'}", flush=True)
+        warning = settings.transport_warning()
+        if warning:
+            print(f"WARNING:  {warning}", flush=True)
         print(
             f"world {world.name}, mode {args.mode}, preset {config.name}, seed {args.seed}; Ctrl-C stops",
             flush=True,

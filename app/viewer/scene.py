@@ -88,7 +88,7 @@ class Viewer:
         self.port = int(self.server.get_port())
         self.server.scene.set_up_direction("+z")
         self.server.on_client_connect(self._connected)
-        self.server.on_client_disconnect(lambda client: self.access.disconnected(client.client_id))
+        self.server.on_client_disconnect(self._disconnected)
         self._build()
         self._thread = threading.Thread(target=self._loop, name="viewer", daemon=True)
         self._thread.start()
@@ -169,7 +169,11 @@ class Viewer:
         self.h["plot"] = gui.add_uplot(data, series, title="stage output (Hz)", aspect=1.6)
         self.panel = ParamPanel(gui, self.nav, self.access.allowed)
 
-    def _connected(self, client: Any) -> None:
+    async def _disconnected(self, client: Any) -> None:
+        self.access.disconnected(client.client_id)
+
+    async def _connected(self, client: Any) -> None:
+        # async: viser runs it on its event loop, before it handles the client's next message
         if not self.access.connected(self.server, client.client_id):
             client.gui.add_markdown(
                 "**Read-only view.** To command the robot, open the 3D view from the console page after "
