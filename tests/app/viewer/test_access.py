@@ -35,7 +35,9 @@ def _commands(viewer: Viewer) -> list[bytes]:
 
 def _cancel_button(viewer: Viewer):
     gui = viewer.server.gui
-    return next(h for h in gui._gui_input_handle_from_uuid.values() if getattr(h, "label", "") == "Cancel goal")
+    return next(
+        h for h in gui._gui_input_handle_from_uuid.values() if getattr(h, "label", "") == "Cancel goal"
+    )
 
 
 def test_goal_cancel_and_params_without_a_session_do_nothing(nav):
