@@ -86,52 +86,54 @@ class SnapshotFrames:
 
 class Backend:
     """The HTTP client to one loopback backend. After a transport error or a 5xx answer its pooled
-    connections are not used again: the next request opens a fresh pool (the old one is closed once its
-    requests are done)."""
+    connections are not used again: the next request opens a fresh pool, and the old one is closed once
+    its last request is done."""
 
     def __init__(self, base_url: str, timeout: float = 60.0):
         self.base_url = base_url
         self.timeout = timeout
         self._client: Any = None
         self._busy: dict[int, int] = {}
+        self._closing: set[asyncio.Task] = set()
 
-    def _fresh(self) -> Any:
-        import httpx
+    def _current(self) -> Any:
+        if self._client is None:
+            import httpx
 
-        self._client = httpx.AsyncClient(base_url=self.base_url, timeout=self.timeout)
-        self._busy[id(self._client)] = 0
+            self._client = httpx.AsyncClient(base_url=self.base_url, timeout=self.timeout)
+            self._busy[id(self._client)] = 0
         return self._client
 
-    def _discard(self, client: Any) -> None:
-        if client is self._client:
-            self._client = None
-        if self._busy.get(id(client), 0) == 0:
-            self._busy.pop(id(client), None)
-            asyncio.get_running_loop().create_task(client.aclose())
+    def _done(self, client: Any, *, failed: bool) -> None:
+        if failed and client is self._client:
+            self._client = None  # no request goes out on these connections again
+        self._busy[id(client)] -= 1
+        if client is not self._client and self._busy[id(client)] == 0:
+            del self._busy[id(client)]
+            task = asyncio.get_running_loop().create_task(client.aclose())
+            self._closing.add(task)
+            task.add_done_callback(self._closing.discard)
 
     async def request(self, method: str, url: str, *, headers: list, content: bytes) -> Any:
-        """One request; a transport error of an idempotent request (or one that never reached the
+        """One request; a transport error of an idempotent request (or of one that never reached the
         backend) is retried once on a fresh connection."""
         import httpx
 
         for attempt in (0, 1):
-            client = self._client or self._fresh()
+            client = self._current()
             self._busy[id(client)] += 1
             try:
                 response = await client.request(method, url, headers=headers, content=content)
             except httpx.TransportError as err:
+                self._done(client, failed=True)
                 retry = attempt == 0 and (method in IDEMPOTENT or isinstance(err, httpx.ConnectError))
                 log.info("backend %s %s failed (%r)%s", method, url, err, ": retrying" if retry else "")
-                self._busy[id(client)] -= 1
-                self._discard(client)
                 if not retry:
                     raise
                 continue
-            self._busy[id(client)] -= 1
-            if response.status_code >= 500 or client is not self._client:
-                self._discard(client)
+            self._done(client, failed=response.status_code >= 500)
             return response
-        raise AssertionError("unreachable")
+        raise AssertionError("unreachable: the second attempt returns or raises")
 
     async def aclose(self) -> None:
         if self._client is not None:

@@ -49,9 +49,10 @@ def viewer_authorize(settings: ServiceSettings, viser_origins: list[str]):
 def _viewer_factory(nav: NavStack, settings: ServiceSettings):
     from app.viewer import Viewer
 
+    # loopback only: the public door proxies it; no client commands until the check below is in place
     viewer = Viewer(nav, host="127.0.0.1", port=settings.viser_port, authorize=None)
     viewer.start()
-    port = viewer.port
+    port = viewer.port  # known once bound (viser_port may be 0)
     viewer.access.authorize = viewer_authorize(
         settings, [f"http://127.0.0.1:{port}", f"http://localhost:{port}"]
     )

@@ -16,7 +16,9 @@ router = APIRouter(tags=["status"])
 @router.get("/status", dependencies=[Read], response_model=dict[str, Any])
 def get_status(request: Request) -> Response:
     """Measured output frequency and latency of every stage, robot pose and velocity, goal state, the age
-    and staleness of each input, the active depth model (a snapshot at most 50 ms old)."""
+    and staleness of each input, the active depth model, and ``service`` (TLS, protected reads, the
+    plain-HTTP warning); a snapshot at most 50 ms old. The public door answers it from
+    :mod:`app.api.fastpath` with these same bytes; this route documents it."""
     return Response(request.app.state.status_cache.body(), media_type="application/json")
 
 
