@@ -130,6 +130,20 @@ class SafetyConfig(_Section):
         "abort); None: never forget, every failure of the goal counts",
     )
     goal_timeout_s: float = Field(600.0, gt=0.0, le=36000.0, description="abort a goal active this long")
+    no_path_abort_s: float = Field(
+        30.0,
+        gt=0.0,
+        le=3600.0,
+        description="abort a goal for which the global planner has found no path for this long (s), "
+        "whatever the recovery count: an unreachable goal is never driven after for minutes",
+    )
+    goal_map_margin_m: float = Field(
+        0.0,
+        ge=0.0,
+        le=100.0,
+        description="how far outside the global map's square (m) a goal or waypoint may lie; goals "
+        "farther out are refused (the global planner cannot plan there)",
+    )
 
 
 class StackConfig(_Section):

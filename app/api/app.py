@@ -16,13 +16,14 @@ from fastapi.responses import FileResponse, JSONResponse
 from fastapi.staticfiles import StaticFiles
 
 from app.api.fastpath import StatusFastPath
+from app.api.models import ErrorResponse
 from app.api.routes import costmap, goals, missions, params
 from app.api.routes import status as status_routes
 from app.service.frames import FrameCache
 from app.service.settings import ServiceSettings
 from app.service.status_cache import StatusCache
 from stack.config import ParamError
-from stack.runtime import NavStack
+from stack.runtime import GoalRejected, NavStack
 
 log = logging.getLogger(__name__)
 
@@ -49,6 +50,19 @@ async def _param_error(request: Request, exc: ParamError) -> JSONResponse:
         {"detail": str(exc), "field": exc.key, "errors": errors},
         status_code=status.HTTP_422_UNPROCESSABLE_CONTENT,
     )
+
+
+async def _goal_rejected(request: Request, exc: GoalRejected) -> JSONResponse:
+    return JSONResponse(
+        {"detail": str(exc), "field": exc.field, "errors": [{"field": exc.field, "message": exc.reason}]},
+        status_code=status.HTTP_422_UNPROCESSABLE_CONTENT,
+    )
+
+
+#: What every route documents for its errors: the one body shape the handlers above produce.
+ERROR_RESPONSES: dict[int | str, dict[str, Any]] = {
+    422: {"model": ErrorResponse, "description": "invalid input (``field`` names it)"},
+}
 
 
 def create_app(
@@ -92,6 +106,7 @@ def create_app(
     app.state.viewer = None
     app.add_exception_handler(RequestValidationError, _validation_error)
     app.add_exception_handler(ParamError, _param_error)
+    app.add_exception_handler(GoalRejected, _goal_rejected)
     app.add_middleware(StatusFastPath, cache=app.state.status_cache, enabled=not settings.protect_reads)
     app.add_middleware(
         CORSMiddleware,
@@ -100,7 +115,7 @@ def create_app(
         allow_headers=["Authorization", "Content-Type"],
     )
     for module in (goals, missions, params, status_routes, costmap):
-        app.include_router(module.router)
+        app.include_router(module.router, responses=ERROR_RESPONSES)
 
     @app.get("/console", tags=["status"])
     def console_info(request: Request) -> dict[str, Any]:

@@ -2,13 +2,15 @@
 
 from __future__ import annotations
 
-from typing import Any, Literal
+from typing import Annotated, Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field
 
 
 class _Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid")
+    """Request bodies: unknown fields refused, and strict types (``false`` or ``"5"`` is not a number)."""
+
+    model_config = ConfigDict(extra="forbid", strict=True)
 
 
 class GoalRequest(_Strict):
@@ -60,7 +62,9 @@ class MissionRequest(_Strict):
 
 class MissionResponse(BaseModel):
     id: str
-    waypoints: list[tuple[float, float]]
+    waypoints: list[Annotated[list[float], Field(min_length=2, max_length=2)]] = Field(
+        description="[x, y] pairs (m), in visiting order"
+    )
     loop: bool
     state: Literal["active", "succeeded", "aborted", "canceled"]
     index: int
@@ -111,6 +115,29 @@ class WorldsResponse(BaseModel):
     current: str
 
 
+class FieldError(BaseModel):
+    field: str = Field(description="dotted path of the offending field, parameter or key")
+    message: str
+
+
 class ErrorResponse(BaseModel):
+    """Every 4xx body: ``detail`` (one line), ``field`` (the first field at fault), ``errors`` (all)."""
+
     detail: str
     field: str | None = None
+    errors: list[FieldError] = []
+
+
+class MissionsResponse(BaseModel):
+    """Every mission the manager keeps (the active one and the most recent finished ones)."""
+
+    missions: list[MissionResponse]
+
+
+class PresetSaveRequest(_Strict):
+    name: str = Field(
+        min_length=1,
+        max_length=64,
+        pattern=r"^[A-Za-z0-9][A-Za-z0-9_-]*$",
+        description="user preset name: letters, digits, '-' and '_' (a built-in name is refused)",
+    )

@@ -17,7 +17,7 @@ import numpy as np
 from app.service.encoding import band_and_candidates, costmap_rgba
 from app.viewer.controls import ParamPanel
 from stack.core import SemanticClass
-from stack.runtime import NavStack
+from stack.runtime import GoalRejected, NavStack
 
 log = logging.getLogger(__name__)
 
@@ -188,7 +188,12 @@ class Viewer:
         if s <= 0:
             return
         p = origin + s * direction
-        gid = self.nav.set_goal(float(p[0]), float(p[1]))
+        try:
+            gid = self.nav.set_goal(float(p[0]), float(p[1]))
+        except GoalRejected as err:
+            log.warning("viewer goal refused: %s", err)
+            self.panel.error.content = f"**goal refused**: {err}"
+            return
         log.info("viewer goal %s at (%.2f, %.2f)", gid, p[0], p[1])
 
     # -- updates ----------------------------------------------------------------------------------

@@ -5,6 +5,7 @@ thread per stage, wall clock: the service). See DESIGN.md section 1.
 """
 
 from stack.runtime.build import build_stages
+from stack.runtime.goal_validation import GoalRejected, MapExtent
 from stack.runtime.mailbox import Bus, Mailbox, Sample
 from stack.runtime.mission import (
     CancelGoal,
@@ -44,6 +45,7 @@ __all__ = [
     "CommandGate",
     "GlobalPlanSnapshot",
     "GlobalPlannerStage",
+    "GoalRejected",
     "GoalState",
     "GoalStatus",
     "HealthSnapshot",
@@ -51,6 +53,7 @@ __all__ = [
     "LocalPlanSnapshot",
     "LocalPlannerStage",
     "Mailbox",
+    "MapExtent",
     "MapSnapshot",
     "MappingStage",
     "MissionManager",

@@ -6,6 +6,7 @@ schedules it.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, replace
 from typing import Any
 
@@ -70,10 +71,26 @@ def remaining_along(path: np.ndarray | None, xy: np.ndarray, goal: np.ndarray) -
     )
 
 
-class MissionManager:
-    """Tracks one goal at a time and the missions that feed it goals."""
+#: Finished missions kept for ``GET /missions`` (oldest pruned first); active ones are always kept.
+KEEP_FINISHED = 20
 
-    def __init__(self, safety: SafetyConfig, default_tolerance: float = 1.0):
+
+def _finite_goal(x: float, y: float) -> bool:
+    return math.isfinite(x) and math.isfinite(y)
+
+
+class MissionManager:
+    """Tracks one goal at a time and the missions that feed it goals.
+
+    A goal aborts on a collision, when the local planner gives up, after more than
+    ``safety.max_recoveries`` failures close together, when the global planner has found no path for
+    ``safety.no_path_abort_s`` or after ``safety.goal_timeout_s``. A goal with a non-finite coordinate
+    (which ``NavStack`` refuses before it gets here) is aborted at once, never driven.
+    """
+
+    def __init__(
+        self, safety: SafetyConfig, default_tolerance: float = 1.0, *, keep_finished: int = KEEP_FINISHED
+    ):
         self.safety = safety
         self.default_tolerance = default_tolerance
         self.goal: GoalStatus | None = None
@@ -84,6 +101,8 @@ class MissionManager:
         self._ids = 0
         self._recent = 0  # failures counted towards max_recoveries (reset after recovery_reset_s of success)
         self._ok_since: float | None = None
+        self._no_path_since: float | None = None  # first of the current run of "no_path" global plans
+        self.keep_finished = keep_finished
 
     # -- commands ---------------------------------------------------------------------------------
     def set_goal(self, cmd: SetGoal, t: float) -> None:
@@ -105,7 +124,11 @@ class MissionManager:
         )
         self._last_global_t = None
         self._local_bad = False
-        self._recent, self._ok_since = 0, None
+        self._recent, self._ok_since, self._no_path_since = 0, None, None
+        if not _finite_goal(self.goal.x, self.goal.y):
+            self.goal = self._finish(self.goal, "aborted", t, "goal is not a finite point")
+            if cmd.mission_id is not None:
+                self._advance_mission(self.goal, t)
 
     def cancel(self, t: float, reason: str = "canceled by operator") -> None:
         if self.goal is not None and self.goal.state == "active":
@@ -116,6 +139,7 @@ class MissionManager:
         self.cancel(t, "preempted by a new mission")
         m = MissionStatus(cmd.mission_id, tuple(cmd.waypoints), cmd.loop, "active")
         self.missions[m.id] = m
+        self._prune()
         self._mission_frame = (cmd.frame, cmd.tolerance)
         self._next_waypoint(m, t)
 
@@ -147,6 +171,10 @@ class MissionManager:
         if global_plan is not None and global_plan.goal_id == g.id:
             path = global_plan.path
             global_bad = global_plan.status == "no_path"
+            if not global_bad:
+                self._no_path_since = None
+            elif self._no_path_since is None:
+                self._no_path_since = global_plan.t
             if global_plan.t != self._last_global_t:
                 self._last_global_t = global_plan.t
                 if global_bad:
@@ -192,6 +220,9 @@ class MissionManager:
             g = self._finish(
                 g, "aborted", t, f"too many recoveries ({self._recent}){': ' + why if why else ''}"
             )
+        elif self._no_path_since is not None and t - self._no_path_since >= self.safety.no_path_abort_s:
+            why = (global_plan.reason if global_plan is not None else "") or "no path"
+            g = self._finish(g, "aborted", t, f"unreachable: {why} for {t - self._no_path_since:.1f} s")
         elif t - g.t_start > self.safety.goal_timeout_s:
             g = self._finish(g, "aborted", t, "timeout")
         self.goal = g
@@ -206,6 +237,12 @@ class MissionManager:
 
     def _active_mission(self) -> MissionStatus | None:
         return next((m for m in self.missions.values() if m.state == "active"), None)
+
+    def _prune(self) -> None:
+        """Forget the oldest finished missions beyond ``keep_finished`` (dicts keep insertion order)."""
+        finished = [mid for mid, m in self.missions.items() if m.state != "active"]
+        for mid in finished[: max(0, len(finished) - self.keep_finished)]:
+            del self.missions[mid]
 
     def _end_mission(self, t: float, state: str, reason: str) -> None:
         m = self._active_mission()

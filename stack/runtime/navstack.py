@@ -18,6 +18,7 @@ from typing import Any, Literal
 
 from stack.config import StackConfig, apply_params, get_param, load_preset
 from stack.runtime.build import build_stages
+from stack.runtime.goal_validation import GoalRejected, MapExtent, check_goal, check_waypoints
 from stack.runtime.mission import CancelGoal, CancelMission, SetGoal, StartMission
 from stack.runtime.snapshots import GoalStatus, MissionStatus
 from stack.runtime.stage import ResetStage, SetConfig, Stage
@@ -156,10 +157,27 @@ class NavStack:
         return self.patch_params({"perception.mode": mode})
 
     # -- goals and missions -----------------------------------------------------------------------
+    def map_extent(self) -> MapExtent:
+        """The global map's area: the newest global costmap's, else the square of
+        ``mapping.costmap.global_length`` the mapping stage will build around the robot."""
+        snap = self.bus.latest("map")
+        global_ = getattr(getattr(snap, "output", None), "global_", None)
+        if global_ is not None:
+            return MapExtent.of_costmap(global_)
+        state = self.bus.latest("state")
+        center = (0.0, 0.0) if state is None else (float(state.pose.x), float(state.pose.y))
+        return MapExtent.around(center, self._config.mapping.costmap.global_length)
+
     def set_goal(self, x: float, y: float, *, frame: str = "odom", tolerance: float | None = None) -> str:
-        """Navigate to (x, y) in ``frame`` (map -> odom is the identity here); returns the goal id."""
+        """Navigate to (x, y) in ``frame`` (map -> odom is the identity here); returns the goal id.
+
+        ``GoalRejected`` (naming ``x`` or ``y``) when a coordinate is not finite or lies outside the global
+        map by more than ``safety.goal_map_margin_m``; nothing is sent then."""
+        x, y = check_goal(x, y, self.map_extent(), margin=self._config.safety.goal_map_margin_m)
+        if tolerance is not None and not (math.isfinite(tolerance) and tolerance > 0):
+            raise GoalRejected("tolerance", f"must be a positive finite number, got {tolerance}")
         gid = self._new_id("g")
-        cmd = SetGoal(gid, float(x), float(y), frame, tolerance)
+        cmd = SetGoal(gid, x, y, frame, tolerance)
         tol = (
             tolerance
             if tolerance is not None
@@ -198,8 +216,13 @@ class NavStack:
         frame: str = "odom",
         tolerance: float | None = None,
     ) -> str:
+        """Run ``waypoints`` in order (``loop``: start over after the last); returns the mission id.
+
+        ``GoalRejected`` naming ``waypoints.<i>.x`` / ``.y`` as :meth:`set_goal` for any waypoint."""
+        wps = check_waypoints(waypoints, self.map_extent(), margin=self._config.safety.goal_map_margin_m)
+        if tolerance is not None and not (math.isfinite(tolerance) and tolerance > 0):
+            raise GoalRejected("tolerance", f"must be a positive finite number, got {tolerance}")
         mid = self._new_id("m")
-        wps = tuple((float(x), float(y)) for x, y in waypoints)
         with self._lock:
             self._pending_missions[mid] = MissionStatus(mid, wps, loop, "active")
             self._pending_goal = None

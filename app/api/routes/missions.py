@@ -5,7 +5,7 @@ from __future__ import annotations
 from fastapi import APIRouter, HTTPException, status
 
 from app.api.deps import Command, Nav, Read
-from app.api.models import Accepted, MissionRequest, MissionResponse
+from app.api.models import Accepted, MissionRequest, MissionResponse, MissionsResponse
 from stack.runtime import plain
 
 router = APIRouter(prefix="/missions", tags=["missions"])
@@ -13,6 +13,7 @@ router = APIRouter(prefix="/missions", tags=["missions"])
 
 @router.post("", status_code=status.HTTP_202_ACCEPTED, dependencies=[Command])
 def post_mission(mission: MissionRequest, nav: Nav) -> Accepted:
+    """Run the waypoints in order (each checked as a goal: a 422 names ``waypoints.<i>.x``)."""
     mid = nav.start_mission(
         [(w.x, w.y) for w in mission.waypoints],
         loop=mission.loop,
@@ -20,6 +21,13 @@ def post_mission(mission: MissionRequest, nav: Nav) -> Accepted:
         tolerance=mission.tolerance,
     )
     return Accepted(id=mid)
+
+
+@router.get("", dependencies=[Read])
+def list_missions(nav: Nav) -> MissionsResponse:
+    """Every mission kept: the active one and the most recent finished ones (older ones are pruned,
+    ``stack.runtime.mission.KEEP_FINISHED``), oldest first."""
+    return MissionsResponse(missions=[MissionResponse(**plain(m)) for m in nav.missions().values()])
 
 
 def _get(nav, mission_id: str) -> MissionResponse:

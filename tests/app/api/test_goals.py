@@ -20,7 +20,7 @@ def test_goal_lifecycle_succeeds(client):
 
 
 def test_cancel_stops_the_robot(client, nav):
-    client.post("/goals", json={"x": 50.0, "y": 0.0, "frame": "map", "tolerance": 0.5}, headers=AUTH)
+    client.post("/goals", json={"x": 9.5, "y": 0.0, "frame": "map", "tolerance": 0.5}, headers=AUTH)
     poll(lambda: (s := client.get("/status").json())["robot"] and s["robot"]["v"] > 0.5)
     r = client.delete("/goals/current", headers=AUTH)
     assert r.status_code == 200 and r.json()["state"] == "canceled"
@@ -74,7 +74,7 @@ def test_mission_runs_in_order(client):
 
 def test_mission_cancel_and_errors(client):
     mid = client.post(
-        "/missions", json={"waypoints": [{"x": 40, "y": 0}], "loop": True}, headers=AUTH
+        "/missions", json={"waypoints": [{"x": 9, "y": 0}], "loop": True}, headers=AUTH
     ).json()["id"]
     assert client.delete(f"/missions/{mid}").status_code == 401
     r = client.delete(f"/missions/{mid}", headers=AUTH)
@@ -88,3 +88,35 @@ def test_mission_cancel_and_errors(client):
     r = client.post("/missions", json={"waypoints": [{"x": 1}]}, headers=AUTH)
     assert r.status_code == 422 and r.json()["field"] == "waypoints.0.y"
     assert client.post("/missions", json={"waypoints": [{"x": 1, "y": 2}]}).status_code == 401
+
+
+@pytest.mark.parametrize(
+    ("content", "field"),
+    [
+        ('{"x": NaN, "y": 0}', "x"),
+        ('{"x": 0, "y": Infinity}', "y"),
+        ('{"x": 500, "y": 500}', "x"),
+        ('{"x": 10000, "y": -10000}', "x"),
+        ('{"x": false, "y": 0}', "x"),
+        ('{"x": "5", "y": 0}', "x"),
+        ('{"x": 1, "y": 1, "tolerance": "0.5"}', "tolerance"),
+        ('{"x": 1, "y": 1, "frame": 3}', "frame"),
+    ],
+)
+def test_bad_goals_get_422_and_leave_the_goal_endpoints_working(client, content, field):
+    headers = {**AUTH, "Content-Type": "application/json"}
+    r = client.post("/goals", content=content, headers=headers)
+    assert r.status_code == 422, r.text
+    j = r.json()
+    assert j["field"] == field and j["errors"][0]["field"] == field and field in j["detail"]
+    assert client.get("/goals/current").status_code == 404
+    assert client.delete("/goals/current", headers=AUTH).status_code == 404
+
+
+def test_out_of_map_waypoint_gets_422_naming_it(client):
+    body = {"waypoints": [{"x": 1.0, "y": 0.0}, {"x": 1.0, "y": 900.0}]}
+    r = client.post("/missions", json=body, headers=AUTH)
+    assert r.status_code == 422 and r.json()["field"] == "waypoints.1.y"
+    r = client.post("/missions", json={"waypoints": [{"x": True, "y": 0.0}]}, headers=AUTH)
+    assert r.status_code == 422 and r.json()["field"] == "waypoints.0.x"
+    assert client.get("/missions").json() == {"missions": []}

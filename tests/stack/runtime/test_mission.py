@@ -132,3 +132,47 @@ def test_isolated_local_failures_far_apart_do_not_abort():
         g = m3.update(t, _state(0.0), plan, _local(t, "failed"))
         g = m3.update(t + 15.0, _state(0.0), plan, _local(t + 15.0, "ok"))
     assert g.state == "aborted"
+
+
+def test_unreachable_goal_aborts_after_no_path_abort_s():
+    # recoveries are forgotten between failures (recovery_reset_s 0): only the no-path timer can end it
+    m = MissionManager(SafetyConfig(max_recoveries=100, recovery_reset_s=0.0, no_path_abort_s=10.0))
+    m.set_goal(SetGoal("g", 10.0, 0.0), 0.0)
+    g = None
+    for k in range(12):
+        fail = GlobalPlanSnapshot(float(k), "g", None, "no_path", reason="A* found no path")
+        g = m.update(k + 0.5, _state(0.0), fail, None)
+        if k < 10:
+            assert g.state == "active", k
+    assert g.state == "aborted" and g.reason.startswith("unreachable: A* found no path for 10.5 s")
+
+
+def test_a_path_found_again_restarts_the_no_path_timer():
+    m = MissionManager(SafetyConfig(max_recoveries=100, recovery_reset_s=0.0, no_path_abort_s=5.0))
+    m.set_goal(SetGoal("g", 10.0, 0.0), 0.0)
+    path = np.array([[0.0, 0.0], [10.0, 0.0]])
+    for k in range(20):
+        plan = (
+            GlobalPlanSnapshot(float(k), "g", path, "ok", 10.0)
+            if k % 4 == 0
+            else GlobalPlanSnapshot(float(k), "g", None, "no_path")
+        )
+        g = m.update(k + 0.5, _state(0.0), plan, None)
+    assert g.state == "active"
+
+
+def test_non_finite_goal_is_aborted_at_once_never_driven():
+    m = MissionManager(SafetyConfig())
+    m.set_goal(SetGoal("g", float("nan"), 0.0), 0.0)
+    assert m.goal.state == "aborted" and "finite" in m.goal.reason
+    m.start_mission(StartMission("m", ((1.0, 0.0), (float("inf"), 0.0))), 0.0)
+    m.update(1.0, _state(0.9), None, None)  # waypoint 0 reached -> waypoint 1 is not finite
+    assert m.missions["m"].state == "aborted" and "waypoint 1" in m.missions["m"].reason
+
+
+def test_finished_missions_are_pruned_to_keep_finished():
+    m = MissionManager(SafetyConfig(), keep_finished=3)
+    for k in range(6):
+        m.start_mission(StartMission(f"m{k}", ((5.0, 0.0),)), float(k))
+    assert list(m.missions) == ["m2", "m3", "m4", "m5"]
+    assert [s.state for s in m.missions.values()] == ["canceled"] * 3 + ["active"]
