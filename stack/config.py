@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import copy
 import importlib
+import json
 import logging
 import types
 import typing
@@ -180,14 +181,80 @@ def _deep_merge(base: dict, over: dict) -> dict:
 
 
 def _loc_key(loc: tuple) -> str:
-    return ".".join(str(p) for p in loc if not isinstance(p, int)) or "<root>"
+    """The dotted key of a pydantic error location: the config fields along it, without list indices or
+    the union branch names pydantic appends below a leaf (``input_size.constrained-int``)."""
+    parts: list[str] = []
+    model: Any = StackConfig
+    for p in loc:
+        if isinstance(p, int):
+            continue
+        if model is None:
+            break
+        parts.append(str(p))
+        info = model.model_fields.get(p)
+        if info is None:
+            break
+        ann = info.annotation
+        model = ann if isinstance(ann, type) and issubclass(ann, BaseModel) else None
+    return ".".join(parts) or "<root>"
 
 
-def _validate(data: dict) -> StackConfig:
+#: Largest maps :func:`check_map_budget` accepts, in cells: the robot-centric elevation map (about ten
+#: float32 layers: 2048 x 2048 cells ~ 170 MB) and the global height map (two float32 layers plus the
+#: inflated costs: 4096 x 4096 cells ~ 150 MB plus planner scratch).
+MAX_LOCAL_MAP_CELLS = 2048**2
+MAX_GLOBAL_MAP_CELLS = 4096**2
+
+
+def check_map_budget(config: StackConfig) -> None:
+    """``ParamError`` naming both keys when a map's side / resolution would need more cells than
+    :data:`MAX_LOCAL_MAP_CELLS` / :data:`MAX_GLOBAL_MAP_CELLS` (each key alone is within its bounds, their
+    ratio squared is what allocates memory)."""
+    elev, cost = config.mapping.elevation, config.mapping.costmap
+    errors = []
+    for length_key, length, limit in (
+        ("mapping.elevation.length", elev.length, MAX_LOCAL_MAP_CELLS),
+        ("mapping.costmap.global_length", cost.global_length, MAX_GLOBAL_MAP_CELLS),
+    ):
+        side = round(length / elev.resolution)
+        if side * side > limit:
+            msg = (
+                f"{length:g} m at {elev.resolution:g} m cells is {side} x {side} cells, more than the "
+                f"{limit:,} cells memory budget: raise mapping.elevation.resolution or lower {length_key}"
+            )
+            errors += [(length_key, msg), ("mapping.elevation.resolution", msg)]
+    if errors:
+        raise ParamError(errors)
+
+
+def _validate(data: dict, *, strict: bool = False) -> StackConfig:
     try:
-        return StackConfig.model_validate(data)
+        if strict:  # JSON semantics: arrays are tuples, but "5" and false are not numbers
+            config = StackConfig.model_validate_json(json.dumps(data), strict=True)
+        else:
+            config = StackConfig.model_validate(data)
     except ValidationError as err:
-        raise ParamError([(_loc_key(e["loc"]), e["msg"]) for e in err.errors()]) from None
+        errors = [(_loc_key(e["loc"]), e["msg"]) for e in err.errors()]
+        raise ParamError(list(dict.fromkeys(errors))) from None
+    check_map_budget(config)
+    return config
+
+
+def check_model_path(config: StackConfig) -> None:
+    """``ParamError`` on ``perception.mono.model_path`` when the depth network it names cannot be loaded
+    (missing, not a model folder / file, unreadable header), or when ``depth_model`` is the real network and
+    no path is set: checked before a change is accepted, so perception never fails on it later."""
+    from stack.perception.mono.depth_anything import check_model_files
+
+    mono = config.perception.mono
+    if mono.model_path is None:
+        if mono.depth_model == "depth_anything_v2":
+            raise ParamError([("perception.mono.model_path", "depth_anything_v2 needs a model_path")])
+        return
+    try:
+        check_model_files(mono.model_path)
+    except (OSError, ValueError) as err:
+        raise ParamError([("perception.mono.model_path", str(err))]) from None
 
 
 def load_preset(
@@ -213,13 +280,17 @@ def load_preset(
     return _validate(data)
 
 
-def apply_params(config: StackConfig, params: dict[str, Any]) -> StackConfig:
+def apply_params(config: StackConfig, params: dict[str, Any], *, strict: bool = False) -> StackConfig:
     """A new config with dotted-key ``params`` applied (``{"ground.csf.rigidness": 2}``).
 
-    All or nothing: an unknown key or a value the models refuse raises ``ParamError`` naming the key and
-    leaves ``config`` untouched.
+    ``strict``: the values are JSON data validated without coercion (REST: ``"2"`` or ``true`` is not a
+    number); otherwise pydantic's lax mode (YAML presets, the viewer's controls).
+
+    All or nothing: an unknown key, a section key (``{"planning.teb": {...}}``, which would reset the
+    section's other fields), a value the models refuse, a map over the memory budget or a depth model that
+    cannot be loaded raises ``ParamError`` naming the key and leaves ``config`` untouched.
     """
-    data = config.model_dump()
+    data = config.model_dump(mode="json" if strict else "python")
     unknown = []
     for key, value in params.items():
         parts = key.split(".")
@@ -231,10 +302,17 @@ def apply_params(config: StackConfig, params: dict[str, Any]) -> StackConfig:
         if not isinstance(node, dict) or parts[-1] not in node or key == "name":
             unknown.append((key, "unknown parameter"))
             continue
+        if isinstance(node[parts[-1]], dict):
+            unknown.append((key, "a section, not a parameter: give each field as a dotted key"))
+            continue
         node[parts[-1]] = value
     if unknown:
         raise ParamError(unknown)
-    return _validate(data)
+    new = _validate(data, strict=strict)
+    mono_keys = ("perception.mono.model_path", "perception.mono.depth_model")
+    if any(k in params for k in mono_keys):
+        check_model_path(new)
+    return new
 
 
 def get_param(config: StackConfig, key: str) -> Any:
@@ -260,23 +338,56 @@ class Tunable:
     ge: float | None = None
     le: float | None = None
     choices: tuple[Any, ...] | None = None
+    #: ``ge`` / ``le`` themselves are refused (the model says ``gt`` / ``lt``)
+    exclusive_min: bool = False
+    exclusive_max: bool = False
 
 
-def _bounds(metadata: list) -> tuple[float | None, float | None]:
+@dataclass(frozen=True)
+class _Bounds:
+    ge: float | None = None
+    le: float | None = None
+    exclusive_min: bool = False
+    exclusive_max: bool = False
+
+
+def _bounds(metadata: list) -> _Bounds:
     ge = le = None
+    xmin = xmax = False
     for m in metadata:
-        if isinstance(m, annotated_types.Ge | annotated_types.Gt):
-            ge = float(getattr(m, "ge", getattr(m, "gt", None)))
-        if isinstance(m, annotated_types.Le | annotated_types.Lt):
-            le = float(getattr(m, "le", getattr(m, "lt", None)))
+        if isinstance(m, annotated_types.Ge):
+            ge, xmin = float(m.ge), False
+        if isinstance(m, annotated_types.Gt):
+            ge, xmin = float(m.gt), True
+        if isinstance(m, annotated_types.Le):
+            le, xmax = float(m.le), False
+        if isinstance(m, annotated_types.Lt):
+            le, xmax = float(m.lt), True
         if isinstance(m, annotated_types.Interval):
-            ge = m.ge if m.ge is not None else m.gt
-            le = m.le if m.le is not None else m.lt
-    return ge, le
+            if m.ge is not None or m.gt is not None:
+                ge, xmin = float(m.ge if m.ge is not None else m.gt), m.ge is None
+            if m.le is not None or m.lt is not None:
+                le, xmax = float(m.le if m.le is not None else m.lt), m.le is None
+    return _Bounds(ge, le, xmin, xmax)
+
+
+def _leaf_metadata(annotation: Any) -> list:
+    """Constraints declared on the first member of a union (``Annotated[int, Field(ge=14)] | tuple``)."""
+    if typing.get_origin(annotation) in (typing.Union, types.UnionType):
+        args = [a for a in typing.get_args(annotation) if a is not type(None)]
+        return _leaf_metadata(args[0]) if args else []
+    if typing.get_origin(annotation) is typing.Annotated:
+        meta = []
+        for extra in typing.get_args(annotation)[1:]:
+            meta.extend(getattr(extra, "metadata", [extra]))
+        return meta
+    return []
 
 
 def _kind(annotation: Any) -> tuple[str, tuple | None]:
     origin = typing.get_origin(annotation)
+    if origin is typing.Annotated:
+        return _kind(typing.get_args(annotation)[0])
     if origin is Literal:
         return "choice", typing.get_args(annotation)
     if origin in (list, tuple) or annotation in (list, tuple):
@@ -307,9 +418,22 @@ def tunables(config: StackConfig, *, prefix: str = "") -> list[Tunable]:
                 walk(value, key + ".")
                 continue
             kind, choices = _kind(info.annotation)
-            ge, le = _bounds(info.metadata)
+            b = _bounds(info.metadata or _leaf_metadata(info.annotation))
             default = info.get_default(call_default_factory=True)
-            out.append(Tunable(key, kind, value, default, info.description or "", ge, le, choices))
+            out.append(
+                Tunable(
+                    key,
+                    kind,
+                    value,
+                    default,
+                    info.description or "",
+                    b.ge,
+                    b.le,
+                    choices,
+                    b.exclusive_min,
+                    b.exclusive_max,
+                )
+            )
         extra = getattr(model, "__pydantic_extra__", None) or {}
         for name, value in extra.items():  # stand-in configs of stages that are not installed yet
             out.append(Tunable(f"{base}{name}", _kind(type(value))[0], value, value, ""))

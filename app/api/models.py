@@ -96,9 +96,11 @@ class TunableModel(BaseModel):
     value: Any
     default: Any
     description: str
-    ge: float | None = None
-    le: float | None = None
+    ge: float | None = Field(None, description="lower bound (refused itself when exclusive_min)")
+    le: float | None = Field(None, description="upper bound (refused itself when exclusive_max)")
     choices: list[Any] | None = None
+    exclusive_min: bool = False
+    exclusive_max: bool = False
 
 
 class PresetRequest(_Strict):

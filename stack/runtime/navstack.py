@@ -126,10 +126,11 @@ class NavStack:
         self.runner.broadcast(SetConfig(new, version))
         return new
 
-    def patch_params(self, params: dict[str, Any]) -> StackConfig:
-        """Validate and apply dotted-key params, all or nothing (``ParamError`` names the key)."""
+    def patch_params(self, params: dict[str, Any], *, strict: bool = False) -> StackConfig:
+        """Validate and apply dotted-key params, all or nothing (``ParamError`` names the key);
+        ``strict``: JSON values, no coercion (REST)."""
         with self._lock:
-            new = apply_params(self._config, params)
+            new = apply_params(self._config, params, strict=strict)
         return self._set_config(new)
 
     def param(self, key: str) -> Any:

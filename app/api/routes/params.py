@@ -13,25 +13,47 @@ from stack.config import StackConfig, list_presets, tunables
 router = APIRouter(tags=["params"])
 
 _PATCH_EXAMPLE = {"ground.csf.rigidness": 2, "mapping.costmap.inflation_radius": 0.8}
-_JSON_TYPES = {"float": "number", "int": "integer", "bool": "boolean", "str": "string", "list": "array"}
+
+
+def _leaf_schemas() -> dict[str, dict[str, Any]]:
+    """Each tunable's JSON Schema exactly as pydantic validates it (types, unions with null,
+    ``minimum`` / ``exclusiveMinimum``...), keyed by its dotted path."""
+    root = StackConfig.model_json_schema()
+    defs = root.get("$defs", {})
+
+    def resolve(schema: dict[str, Any]) -> dict[str, Any]:
+        while "$ref" in schema:
+            schema = defs[schema["$ref"].rsplit("/", 1)[-1]]
+        return schema
+
+    out: dict[str, dict[str, Any]] = {}
+
+    def walk(schema: dict[str, Any], base: str) -> None:
+        for name, prop in resolve(schema).get("properties", {}).items():
+            key = base + name
+            target = resolve(prop)
+            if target.get("type") == "object" and "properties" in target:
+                walk(target, key + ".")
+            elif key != "name":
+                out[key] = {k: v for k, v in prop.items() if k not in ("title", "default")}
+
+    walk(root, "")
+    return out
 
 
 def params_json_schema() -> dict[str, Any]:
     """The PATCH /params body as JSON Schema, one optional property per tunable (derived from the config
-    models, so /docs lists every dotted key with its bounds)."""
-    props: dict[str, Any] = {}
-    for t in tunables(StackConfig()):
-        prop: dict[str, Any] = {"description": t.description or t.key}
-        if t.type == "choice":
-            prop["enum"] = list(t.choices or ())
-        else:
-            prop["type"] = _JSON_TYPES.get(t.type, "string")
-        if t.ge is not None:
-            prop["minimum"] = t.ge
-        if t.le is not None:
-            prop["maximum"] = t.le
-        props[t.key] = prop
-    schema = {"type": "object", "additionalProperties": False, "properties": props, "example": _PATCH_EXAMPLE}
+    models, so /docs lists every dotted key with its exact bounds)."""
+    props = {t.key: {"description": t.description or t.key} for t in tunables(StackConfig())}
+    for key, schema in _leaf_schemas().items():
+        props[key] = {**schema, "description": props.get(key, {}).get("description") or key}
+    schema = {
+        "type": "object",
+        "additionalProperties": False,
+        "minProperties": 1,
+        "properties": props,
+        "example": _PATCH_EXAMPLE,
+    }
     return {"requestBody": {"required": True, "content": {"application/json": {"schema": schema}}}}
 
 
@@ -84,7 +106,7 @@ def patch_params(
 ) -> ParamsResponse:
     """Apply dotted keys atomically (all or nothing) and live; each stage picks its section up between two
     steps."""
-    nav.patch_params(params)  # ParamError -> 422 naming the key (handler in app.api.app)
+    nav.patch_params(params, strict=True)  # ParamError -> 422 naming the key (handler in app.api.app)
     return _params(nav)
 
 

@@ -3,6 +3,7 @@ backend. Weights are only ever read from a local path: nothing is downloaded at 
 
 from __future__ import annotations
 
+import json
 import logging
 import math
 import warnings
@@ -30,6 +31,63 @@ _MISSING_HELP = (
 
 class DepthModelNotFoundError(FileNotFoundError):
     """The configured model path does not exist; the message says what to put where."""
+
+
+#: File types ``model_path`` may name (a folder needs ``config.json`` and one of the weight files).
+MODEL_SUFFIXES = (".safetensors", ".pt", ".pth", ".bin", ".onnx")
+
+
+def _check_weights_file(path: Path) -> None:
+    """A weights file whose header reads as its format's: safetensors' JSON header, a torch zip or
+    pickle, an ONNX graph (weights stored outside the graph are not opened)."""
+    if path.suffix not in MODEL_SUFFIXES:
+        raise ValueError(f"{path}: not a model file (expected one of {', '.join(MODEL_SUFFIXES)})")
+    if not path.is_file():
+        raise ValueError(f"{path}: not a regular file")
+    with path.open("rb") as fh:
+        head = fh.read(8)
+        if path.suffix == ".safetensors":
+            n = int.from_bytes(head, "little") if len(head) == 8 else 0
+            try:
+                if not 0 < n <= 100_000_000 or not isinstance(json.loads(fh.read(n)), dict):
+                    raise ValueError
+            except ValueError:
+                raise ValueError(f"{path}: not a safetensors file (unreadable header)") from None
+            return
+    if path.suffix == ".onnx":
+        import onnx
+
+        try:
+            onnx.load(str(path), load_external_data=False)
+        except Exception as err:  # noqa: BLE001 - onnx raises protobuf's DecodeError among others
+            raise ValueError(f"{path}: not an ONNX model ({type(err).__name__})") from None
+        return
+    if not (head.startswith(b"PK\x03\x04") or head[:1] == b"\x80"):
+        raise ValueError(f"{path}: not a torch state dict (neither a torch zip nor a pickle)")
+
+
+def check_model_files(model_path: str | Path) -> None:
+    """Check, without building the network, that ``model_path`` names what :func:`load_torch_network` or
+    :class:`DepthAnythingOnnx` loads: a Hugging Face folder (``config.json`` holding an object, plus
+    ``model.safetensors`` or ``pytorch_model.bin``) or a weights file whose header reads as its format's.
+    ``DepthModelNotFoundError`` when it does not exist, ``ValueError`` otherwise."""
+    path = Path(model_path).expanduser()
+    if not path.exists():
+        raise DepthModelNotFoundError(f"{path}: no such file or folder")
+    if not path.is_dir():
+        _check_weights_file(path)
+        return
+    config = path / "config.json"
+    try:
+        ok = isinstance(json.loads(config.read_text()), dict)
+    except (OSError, ValueError):
+        ok = False
+    if not ok:
+        raise ValueError(f"{config}: missing or not a JSON object (not a Hugging Face model folder)")
+    weights = [path / n for n in ("model.safetensors", "pytorch_model.bin") if (path / n).exists()]
+    if not weights:
+        raise ValueError(f"{path}: no model.safetensors or pytorch_model.bin in the folder")
+    _check_weights_file(weights[0])
 
 
 def network_input_size(width: int, height: int, input_size: InputSize = 518) -> tuple[int, int]:

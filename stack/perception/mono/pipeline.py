@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import logging
-from typing import Literal
+from typing import Annotated, Literal
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
@@ -19,6 +19,11 @@ from stack.perception.mono.smoothing import ScaleShiftEMA
 logger = logging.getLogger(__name__)
 
 
+#: One side of the depth network's input (px): at least one 14 px patch, at most 146 patches (2044 px,
+#: ~21k tokens, already minutes per frame on a CPU).
+InputSide = Annotated[int, Field(ge=14, le=2044)]
+
+
 class MonoPerceptionConfig(BaseModel):
     """Monocular depth path (DESIGN.md section 3; paper: RANSAC rescaling, Sobel mask, EMA 0.8, 20 m)."""
 
@@ -30,8 +35,10 @@ class MonoPerceptionConfig(BaseModel):
     model_path: str | None = Field(
         None, description="local Depth Anything V2 folder / state dict / .onnx (never downloaded)"
     )
-    input_size: int | tuple[int, int] = Field(
-        518, description="network input: shorter side (DA V2 rule) or exact (width, height), multiples of 14"
+    input_size: InputSide | tuple[InputSide, InputSide] = Field(
+        518,
+        description="network input: shorter side (DA V2 rule) or exact (width, height), multiples of 14 "
+        "(px, 14..2044)",
     )
     sparse_source: Literal["stcd", "external", "vins_sim"] = Field(
         "stcd", description="metric points: ground-truth corners (sim), external SLAM, simulated VINS"

@@ -73,9 +73,9 @@ def test_mission_runs_in_order(client):
 
 
 def test_mission_cancel_and_errors(client):
-    mid = client.post(
-        "/missions", json={"waypoints": [{"x": 9, "y": 0}], "loop": True}, headers=AUTH
-    ).json()["id"]
+    mid = client.post("/missions", json={"waypoints": [{"x": 9, "y": 0}], "loop": True}, headers=AUTH).json()[
+        "id"
+    ]
     assert client.delete(f"/missions/{mid}").status_code == 401
     r = client.delete(f"/missions/{mid}", headers=AUTH)
     assert r.status_code == 200 and r.json()["state"] == "canceled"

@@ -60,3 +60,51 @@ def test_presets(client):
     r = client.post("/params/preset", json={}, headers=AUTH)
     assert r.status_code == 422 and r.json()["field"] == "name"
     assert client.post("/params/preset", json={"name": "sim-tuned"}).status_code == 401
+
+
+def test_section_key_is_422_naming_it_and_siblings_keep_their_values(client):
+    before = client.get("/params").json()["values"]
+    r = client.patch("/params", json={"planning.teb": {"max_vel_x": 4}}, headers=AUTH)
+    assert r.status_code == 422 and r.json()["field"] == "planning.teb"
+    assert client.get("/params").json()["values"] == before
+
+
+def test_strict_param_values(client):
+    for bad in ("2", True):
+        r = client.patch("/params", json={"ground.csf.rigidness": bad}, headers=AUTH)
+        assert r.status_code == 422 and r.json()["field"] == "ground.csf.rigidness"
+
+
+def test_schema_shows_exclusive_bounds(client):
+    schema = {t["key"]: t for t in client.get("/params/schema").json()}
+    assert schema["safety.cmd_timeout_s"]["ge"] == 0.0 and schema["safety.cmd_timeout_s"]["exclusive_min"]
+    assert not schema["runner.planning_hz"]["exclusive_min"]
+    body = client.get("/openapi.json").json()["paths"]["/params"]["patch"]["requestBody"]
+    props = body["content"]["application/json"]["schema"]["properties"]
+    assert (
+        props["safety.cmd_timeout_s"]["exclusiveMinimum"] == 0.0
+        and "minimum" not in props["safety.cmd_timeout_s"]
+    )
+    assert props["runner.planning_hz"]["minimum"] == 1.0
+
+
+def test_missing_model_path_is_refused_atomically(client, tmp_path):
+    before = client.get("/params").json()["values"]
+    r = client.patch(
+        "/params",
+        json={"perception.mono.model_path": str(tmp_path / "nope"), "runner.planning_hz": 9.0},
+        headers=AUTH,
+    )
+    assert r.status_code == 422 and r.json()["field"] == "perception.mono.model_path"
+    assert client.get("/params").json()["values"] == before
+
+
+def test_map_budget_is_422_naming_both_keys(client):
+    r = client.patch(
+        "/params",
+        json={"mapping.costmap.global_length": 1000.0, "mapping.elevation.resolution": 0.02},
+        headers=AUTH,
+    )
+    assert r.status_code == 422
+    fields = {e["field"] for e in r.json()["errors"]}
+    assert fields == {"mapping.costmap.global_length", "mapping.elevation.resolution"}
