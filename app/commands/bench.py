@@ -7,6 +7,8 @@ import shlex
 import sys
 from pathlib import Path
 
+from app.commands import UsageError
+
 
 def _csv(text: str) -> list[str]:
     return [t.strip() for t in text.split(",") if t.strip()]
@@ -72,6 +74,8 @@ def _run(args: argparse.Namespace) -> int:
     from stack.bench import CONFIG_NAMES
 
     if args.report_only is not None:
+        if not any((args.report_only / n).is_file() for n in ("runs.jsonl", "runs.partial.jsonl")):
+            raise UsageError(f"--report-only {args.report_only}: no runs.jsonl or runs.partial.jsonl there")
         summary = report_from(args.report_only, figures=not args.no_figures)
         print(f"report: {args.report_only / 'report.md'} ({summary['wall']['episodes']} runs)")
         return 0

@@ -4,6 +4,9 @@ from __future__ import annotations
 
 import argparse
 import logging
+from pathlib import Path
+
+from app.commands import UsageError
 
 logger = logging.getLogger(__name__)
 
@@ -19,14 +22,14 @@ def _export(args: argparse.Namespace) -> int:
         torch.manual_seed(0)
         net = DepthAnythingForDepthEstimation(vits_config())
     elif args.model_dir:
+        if not Path(args.model_dir).expanduser().exists():
+            raise UsageError(f"--model-dir {args.model_dir}: no such folder or file")
         try:
             net = load_torch_network(args.model_dir)
-        except DepthModelNotFoundError as err:
-            logger.error("%s", err)
-            return 2
+        except (DepthModelNotFoundError, ValueError) as err:
+            raise UsageError(str(err)) from None
     else:
-        logger.error("give --model-dir DIR (local weights) or --random-vits")
-        return 2
+        raise UsageError("give --model-dir DIR (local weights) or --random-vits")
     w, h = network_input_size(args.width, args.height, (args.width, args.height))
     out = export_onnx(net, args.out, width=w, height=h)
     print(f"exported {out} for a 1x3x{h}x{w} input")

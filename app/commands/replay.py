@@ -9,6 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
+from app.commands import UsageError
 from stack.localization import FilterState, NavSatTransform, load_ekf_config
 from stack.localization.measurements import GnssFix
 from stack.replay import replay_through_ekf
@@ -89,8 +90,41 @@ def plot_tracks(
     plt.close(fig)
 
 
+def _load_ekf(path: str):
+    """The EKF config, or ``UsageError`` naming the file and the first bad field."""
+    from pydantic import ValidationError
+
+    try:
+        return load_ekf_config(path)
+    except ValidationError as err:
+        e = err.errors()[0]
+        field = ".".join(str(p) for p in e["loc"]) or "(root)"
+        raise UsageError(f"{path}: {field}: {e['msg']} ({err.error_count()} errors)") from None
+    except AttributeError:  # a YAML file that is not a mapping
+        raise UsageError(f"{path}: an EKF config is a mapping of its fields") from None
+
+
+def _check_recording(bag: str, topics: set[str]) -> None:
+    """``UsageError`` when ``bag`` is missing, not a recording, or holds none of ``topics``."""
+    from rosbags.highlevel import AnyReaderError
+
+    from stack.replay import BagReplay
+
+    if not Path(bag).exists():
+        raise UsageError(f"{bag}: no such recording")
+    try:
+        types = BagReplay(bag).topic_types()
+    except AnyReaderError as err:
+        raise UsageError(f"{bag}: not a readable ROS 1 / ROS 2 bag or MCAP ({err})") from None
+    if topics and not topics & set(types):
+        raise UsageError(
+            f"{bag}: none of the EKF config's topics {sorted(topics)} is recorded (it has {sorted(types)})"
+        )
+
+
 def _handler(args: argparse.Namespace) -> int:
-    cfg = load_ekf_config(args.ekf)
+    cfg = _load_ekf(args.ekf)
+    _check_recording(args.bag, {s.topic for s in cfg.sensors.values() if s.topic})
     run = replay_through_ekf(args.bag, cfg)
     if not run.track:
         print("no messages of the configured topics in the recording")

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import os
 import secrets
+from pathlib import Path
 
 from pydantic import BaseModel, ConfigDict, Field
 
@@ -50,6 +51,23 @@ class ServiceSettings(BaseModel):
         description="OS niceness of the stack's compute threads (the API's threads and the front process "
         "keep theirs), so the API answers while the stack is CPU-bound; 0 = leave priorities alone "
         "(default: $OFFROAD_NAV_COMPUTE_NICE, else 10)",
+    )
+    worlds_dirs: list[Path] = Field(
+        default_factory=list,
+        description="folders whose world files POST /sim/reset may load, besides the built-in worlds "
+        "(serve --worlds-dir); no other path on the server is opened",
+    )
+    state_file: Path | None = Field(
+        None,
+        description="where live params and mode are saved on every change and restored from at start "
+        "(serve: --state-file / $OFFROAD_NAV_STATE, else $XDG_STATE_HOME/offroad-nav/state.json); "
+        "None = nothing saved",
+    )
+    restore_state: bool = Field(True, description="restore the state file at start (serve --fresh: no)")
+    presets_dir: Path | None = Field(
+        None,
+        description="folder of user presets (POST /params/preset/save writes there; POST /params/preset "
+        "and serve --preset read it); None = built-in presets only",
     )
     ws_send_timeout_s: float = Field(
         1.0, gt=0.0, le=10.0, description="a send slower than this drops the client"

@@ -121,6 +121,8 @@ def resolve_world_path(name_or_path: str | Path) -> Path:
     if p.suffix in (".yaml", ".yml") or p.exists():
         if not p.exists():
             raise WorldFileError(f"{p}: no such world file")
+        if not p.is_file():  # a folder, or a device that would be read forever
+            raise WorldFileError(f"{p}: not a regular file")
         return p
     candidate = WORLDS_DIR / f"{name_or_path}.yaml"
     if candidate.exists():

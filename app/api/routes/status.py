@@ -6,8 +6,9 @@ from typing import Any
 
 from fastapi import APIRouter, HTTPException, Request, Response, status
 
-from app.api.deps import Command, Nav, Read
+from app.api.deps import Command, Nav, Read, Settings
 from app.api.models import Accepted, ResetRequest, WorldsResponse
+from app.api.worlds import WorldRefused, resolve_reset_world
 from stack.worlds import WorldFileError, list_worlds
 
 router = APIRouter(tags=["status"])
@@ -26,10 +27,12 @@ def get_worlds(nav: Nav) -> WorldsResponse:
 
 
 @router.post("/sim/reset", status_code=status.HTTP_202_ACCEPTED, dependencies=[Command])
-def reset_sim(body: ResetRequest, nav: Nav) -> Accepted:
-    """Reload a world (or the current one) with a seed; cancels the goal and clears the maps."""
+def reset_sim(body: ResetRequest, nav: Nav, settings: Settings) -> Accepted:
+    """Reload a world (or the current one) with a seed; cancels the goal and clears the maps. ``world``: a
+    built-in name or a world file under the service's worlds folders (``serve --worlds-dir``)."""
     try:
-        nav.reset_sim(body.world, body.seed)
-    except WorldFileError as err:
+        world = None if body.world is None else resolve_reset_world(body.world, settings.worlds_dirs)
+        nav.reset_sim(world, body.seed)
+    except (WorldRefused, WorldFileError) as err:
         raise HTTPException(status.HTTP_422_UNPROCESSABLE_CONTENT, f"world: {err}") from None
     return Accepted(id=f"reset-{nav.world_name}-{nav.seed}", state="accepted")
