@@ -21,6 +21,7 @@ from app.api.routes import costmap, goals, missions, params
 from app.api.routes import status as status_routes
 from app.service.frames import FrameCache
 from app.service.settings import ServiceSettings
+from app.service.state import StateFile
 from app.service.status_cache import StatusCache
 from stack.config import ParamError
 from stack.runtime import GoalRejected, NavStack
@@ -104,6 +105,8 @@ def create_app(
     app.state.frames = FrameCache(nav)
     app.state.status_cache = StatusCache(nav)
     app.state.viewer = None
+    if settings.state_file is not None:
+        StateFile(settings.state_file).attach(nav, restore=settings.restore_state)
     app.add_exception_handler(RequestValidationError, _validation_error)
     app.add_exception_handler(ParamError, _param_error)
     app.add_exception_handler(GoalRejected, _goal_rejected)

@@ -7,6 +7,7 @@ import logging
 import signal
 import sys
 import threading
+from pathlib import Path
 
 log = logging.getLogger(__name__)
 
@@ -35,12 +36,35 @@ def register(sub: argparse._SubParsersAction) -> None:
         action="store_true",
         help="serve /status and the costmap stream from the stack's own process (no front process)",
     )
+    p.add_argument(
+        "--state-file",
+        type=Path,
+        default=None,
+        help="live params and mode are saved here on every change and restored at start (default: "
+        "$OFFROAD_NAV_STATE, else $XDG_STATE_HOME/offroad-nav/state.json)",
+    )
+    p.add_argument("--fresh", action="store_true", help="ignore the state file at start (still save to it)")
+    p.add_argument(
+        "--presets-dir",
+        type=Path,
+        default=None,
+        help="user presets folder (default: $XDG_CONFIG_HOME/offroad-nav/presets)",
+    )
+    p.add_argument(
+        "--worlds-dir",
+        type=Path,
+        action="append",
+        default=[],
+        help="folder whose world files POST /sim/reset may load (repeatable; default: built-in worlds only)",
+    )
     p.add_argument("--switch-interval", type=float, default=0.001, help="Python GIL switch interval (s)")
     p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
     from app.service import Service, ServiceSettings
+    from app.service.presets import default_presets_dir, resolve_preset
+    from app.service.state import default_state_file
     from stack.config import apply_params, load_preset
     from stack.runtime import NavStack
     from stack.worlds import load_world
@@ -48,7 +72,8 @@ def run(args: argparse.Namespace) -> int:
     # Stage threads are CPU-bound Python: a short GIL switch interval keeps the API's event loop responsive.
     sys.setswitchinterval(args.switch_interval)
     world = load_world(args.world)
-    config = load_preset(args.preset, world=world.name, mode=args.mode)
+    presets_dir = args.presets_dir or default_presets_dir()
+    config = load_preset(resolve_preset(args.preset, presets_dir), world=world.name, mode=args.mode)
     if args.depth_model is not None:
         config = apply_params(config, {"perception.mono.depth_model": args.depth_model})
     settings = ServiceSettings(
@@ -57,6 +82,10 @@ def run(args: argparse.Namespace) -> int:
         viser_port=args.viser_port,
         viewer=not args.no_viewer,
         front_process=not args.in_process_api,
+        state_file=args.state_file or default_state_file(),
+        restore_state=not args.fresh,
+        presets_dir=presets_dir,
+        worlds_dirs=args.worlds_dir,
         cors_origins=None
         if args.cors_origin is None
         else [*ServiceSettings(host=args.host, port=args.port).origins(), *args.cors_origin],
@@ -79,7 +108,8 @@ def run(args: argparse.Namespace) -> int:
             print(f"3D view:  http://{host}:{service.viser_port}", flush=True)
         print(f"token:    {settings.token}", flush=True)
         print(
-            f"world {world.name}, mode {args.mode}, preset {config.name}, seed {args.seed}; Ctrl-C stops",
+            f"world {world.name}, mode {nav.mode}, preset {nav.config.name}, seed {args.seed}; "
+            f"state {settings.state_file}; Ctrl-C stops",
             flush=True,
         )
         while not stop.wait(0.5):

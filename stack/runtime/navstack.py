@@ -12,8 +12,9 @@ import logging
 import math
 import secrets
 import threading
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import asdict, is_dataclass, replace
+from pathlib import Path
 from typing import Any, Literal
 
 from stack.config import StackConfig, apply_params, get_param, load_preset
@@ -85,6 +86,7 @@ class NavStack:
         self._ids = itertools.count(1)
         self._pending_goal: GoalStatus | None = None
         self._pending_missions: dict[str, MissionStatus] = {}
+        self._config_listeners: list[Callable[[StackConfig], None]] = []
 
     # -- lifecycle --------------------------------------------------------------------------------
     def start(self, *, timeout: float = 60.0) -> None:
@@ -124,7 +126,20 @@ class NavStack:
             version = self._version
         self.runner.config = new
         self.runner.broadcast(SetConfig(new, version))
+        for listener in list(self._config_listeners):
+            try:
+                listener(new)
+            except Exception:  # a listener (e.g. the state file) must not undo an accepted change
+                log.exception("config listener %r failed", listener)
         return new
+
+    def on_config_change(self, listener: Callable[[StackConfig], None]) -> None:
+        """Call ``listener(config)`` after every accepted config change (params, mode, preset)."""
+        self._config_listeners.append(listener)
+
+    def use_config(self, config: StackConfig) -> StackConfig:
+        """Replace the whole config (already validated: a restored state, a user preset)."""
+        return self._set_config(config)
 
     def patch_params(self, params: dict[str, Any], *, strict: bool = False) -> StackConfig:
         """Validate and apply dotted-key params, all or nothing (``ParamError`` names the key);
@@ -136,7 +151,7 @@ class NavStack:
     def param(self, key: str) -> Any:
         return get_param(self._config, key)
 
-    def use_preset(self, name: str) -> StackConfig:
+    def use_preset(self, name: str | Path) -> StackConfig:
         """Load a preset (with this world's overrides), keeping the current perception mode."""
         new = load_preset(name, world=self.world_name, mode=self._config.perception.mode)
         return self._set_config(new)

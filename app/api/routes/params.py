@@ -6,9 +6,17 @@ from typing import Annotated, Any
 
 from fastapi import APIRouter, Body, HTTPException, status
 
-from app.api.deps import Command, Nav, Read
-from app.api.models import ModeRequest, ModeResponse, ParamsResponse, PresetRequest, TunableModel
-from stack.config import StackConfig, list_presets, tunables
+from app.api.deps import Command, Nav, Read, Settings
+from app.api.models import (
+    ModeRequest,
+    ModeResponse,
+    ParamsResponse,
+    PresetRequest,
+    PresetSaveRequest,
+    TunableModel,
+)
+from app.service.presets import all_presets, resolve_preset, save_preset
+from stack.config import ParamError, StackConfig, tunables
 
 router = APIRouter(tags=["params"])
 
@@ -111,16 +119,36 @@ def patch_params(
 
 
 @router.get("/params/presets", dependencies=[Read])
-def get_presets() -> list[str]:
-    return list_presets()
+def get_presets(settings: Settings) -> list[str]:
+    """Built-in presets, then the user's (``POST /params/preset/save``)."""
+    return all_presets(settings.presets_dir)
 
 
 @router.post("/params/preset", dependencies=[Command], responses={404: {"description": "unknown preset"}})
-def post_preset(body: PresetRequest, nav: Nav) -> ParamsResponse:
-    """Load a preset (with the current world's overrides), keeping the perception mode."""
-    if body.name not in list_presets():
-        raise HTTPException(
-            status.HTTP_404_NOT_FOUND, f"name: no preset {body.name!r} (known: {list_presets()})"
-        )
-    nav.use_preset(body.name)
+def post_preset(body: PresetRequest, nav: Nav, settings: Settings) -> ParamsResponse:
+    """Load a preset, built-in or the user's (with the current world's overrides), keeping the mode."""
+    try:
+        preset = resolve_preset(body.name, settings.presets_dir)
+    except FileNotFoundError as err:
+        raise HTTPException(status.HTTP_404_NOT_FOUND, f"name: {err}") from None
+    nav.use_preset(preset)
+    return _params(nav)
+
+
+@router.post(
+    "/params/preset/save",
+    dependencies=[Command],
+    status_code=status.HTTP_201_CREATED,
+    responses={409: {"description": "no user preset folder configured"}},
+)
+def save_user_preset(body: PresetSaveRequest, nav: Nav, settings: Settings) -> ParamsResponse:
+    """Save the live params as user preset ``name`` (overwrites the user's own; a built-in name is 422);
+    ``POST /params/preset`` and ``serve --preset`` load it."""
+    if settings.presets_dir is None:
+        raise HTTPException(status.HTTP_409_CONFLICT, "name: this service has no user preset folder")
+    try:
+        save_preset(body.name, nav.config, settings.presets_dir)
+    except ValueError as err:
+        raise ParamError([("name", str(err))]) from None
+    nav.use_config(nav.config.model_copy(update={"name": body.name}))
     return _params(nav)
