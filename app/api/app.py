@@ -62,6 +62,8 @@ async def _goal_rejected(request: Request, exc: GoalRejected) -> JSONResponse:
 
 #: What every route documents for its errors: the one body shape the handlers above produce.
 ERROR_RESPONSES: dict[int | str, dict[str, Any]] = {
+    400: {"model": ErrorResponse, "description": "a body that is not JSON"},
+    401: {"model": ErrorResponse, "description": "missing or wrong bearer token"},
     422: {"model": ErrorResponse, "description": "invalid input (``field`` names it)"},
 }
 

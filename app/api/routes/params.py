@@ -114,6 +114,8 @@ def patch_params(
 ) -> ParamsResponse:
     """Apply dotted keys atomically (all or nothing) and live; each stage picks its section up between two
     steps."""
+    if not params:
+        raise ParamError([("body", "no parameter given")])
     nav.patch_params(params, strict=True)  # ParamError -> 422 naming the key (handler in app.api.app)
     return _params(nav)
 
