@@ -17,14 +17,16 @@ from fastapi.staticfiles import StaticFiles
 
 from app.api.deps import Read
 from app.api.door import OPEN_PATHS, door_layers
+from app.api.models import ErrorResponse
 from app.api.routes import costmap, goals, missions, params, session
 from app.api.routes import status as status_routes
 from app.api.stream import SubscriberLimit
 from app.service.frames import FrameCache
 from app.service.settings import ServiceSettings
+from app.service.state import StateFile
 from app.service.status_cache import StatusCache
 from stack.config import ParamError
-from stack.runtime import NavStack
+from stack.runtime import GoalRejected, NavStack
 
 log = logging.getLogger(__name__)
 
@@ -83,6 +85,21 @@ def _openapi(app: FastAPI, *, protect_reads: bool) -> dict[str, Any]:
     return app.openapi_schema
 
 
+async def _goal_rejected(request: Request, exc: GoalRejected) -> JSONResponse:
+    return JSONResponse(
+        {"detail": str(exc), "field": exc.field, "errors": [{"field": exc.field, "message": exc.reason}]},
+        status_code=status.HTTP_422_UNPROCESSABLE_CONTENT,
+    )
+
+
+#: What every route documents for its errors: the one body shape the handlers above produce.
+ERROR_RESPONSES: dict[int | str, dict[str, Any]] = {
+    400: {"model": ErrorResponse, "description": "a body that is not JSON"},
+    401: {"model": ErrorResponse, "description": "missing or wrong bearer token"},
+    422: {"model": ErrorResponse, "description": "invalid input (``field`` names it)"},
+}
+
+
 def create_app(
     nav: NavStack,
     settings: ServiceSettings | None = None,
@@ -130,12 +147,15 @@ def create_app(
     app.state.status_cache = StatusCache(nav, service=service_status(settings))
     app.state.stream_limit = SubscriberLimit(settings.max_streams_per_client)
     app.state.viewer = None
+    if settings.state_file is not None:
+        StateFile(settings.state_file).attach(nav, restore=settings.restore_state)
     app.add_exception_handler(RequestValidationError, _validation_error)
     app.add_exception_handler(ParamError, _param_error)
+    app.add_exception_handler(GoalRejected, _goal_rejected)
     for cls, kwargs in door_layers(settings, app.state.status_cache.body):
         app.add_middleware(cls, **kwargs)
     for module in (goals, missions, params, status_routes, costmap, session):
-        app.include_router(module.router)
+        app.include_router(module.router, responses=ERROR_RESPONSES)
     app.openapi = lambda: _openapi(app, protect_reads=bool(settings.protect_reads))  # type: ignore[method-assign]
 
     @app.get("/console", tags=["status"], dependencies=[Read])

@@ -4,6 +4,7 @@
 thread per stage, wall clock: the service)."""
 
 from stack.runtime.build import build_stages
+from stack.runtime.goal_validation import GoalRejected, MapExtent
 from stack.runtime.mailbox import Bus, Mailbox, Sample
 from stack.runtime.mission import (
     CancelGoal,
@@ -45,6 +46,7 @@ __all__ = [
     "CommandGate",
     "GlobalPlanSnapshot",
     "GlobalPlannerStage",
+    "GoalRejected",
     "GoalState",
     "GoalStatus",
     "HealthSnapshot",
@@ -53,6 +55,7 @@ __all__ = [
     "LocalPlanSnapshot",
     "LocalPlannerStage",
     "Mailbox",
+    "MapExtent",
     "MapSnapshot",
     "MappingStage",
     "MissionManager",

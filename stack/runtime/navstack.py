@@ -12,12 +12,14 @@ import logging
 import math
 import secrets
 import threading
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import asdict, is_dataclass, replace
+from pathlib import Path
 from typing import Any, Literal
 
 from stack.config import StackConfig, apply_params, get_param, load_preset
 from stack.runtime.build import build_stages
+from stack.runtime.goal_validation import GoalRejected, MapExtent, check_goal, check_waypoints
 from stack.runtime.mission import CancelGoal, CancelMission, SetGoal, StartMission
 from stack.runtime.snapshots import GoalStatus, MissionStatus
 from stack.runtime.stage import ResetStage, SetConfig, Stage
@@ -84,6 +86,7 @@ class NavStack:
         self._ids = itertools.count(1)
         self._pending_goal: GoalStatus | None = None
         self._pending_missions: dict[str, MissionStatus] = {}
+        self._config_listeners: list[Callable[[StackConfig], None]] = []
 
     # -- lifecycle --------------------------------------------------------------------------------
     def start(self, *, timeout: float = 60.0) -> None:
@@ -123,18 +126,32 @@ class NavStack:
             version = self._version
         self.runner.config = new
         self.runner.broadcast(SetConfig(new, version))
+        for listener in list(self._config_listeners):
+            try:
+                listener(new)
+            except Exception:  # a listener (e.g. the state file) must not undo an accepted change
+                log.exception("config listener %r failed", listener)
         return new
 
-    def patch_params(self, params: dict[str, Any]) -> StackConfig:
-        """Validate and apply dotted-key params, all or nothing (``ParamError`` names the key)."""
+    def on_config_change(self, listener: Callable[[StackConfig], None]) -> None:
+        """Call ``listener(config)`` after every accepted config change (params, mode, preset)."""
+        self._config_listeners.append(listener)
+
+    def use_config(self, config: StackConfig) -> StackConfig:
+        """Replace the whole config (already validated: a restored state, a user preset)."""
+        return self._set_config(config)
+
+    def patch_params(self, params: dict[str, Any], *, strict: bool = False) -> StackConfig:
+        """Validate and apply dotted-key params, all or nothing (``ParamError`` names the key);
+        ``strict``: JSON values, no coercion (REST)."""
         with self._lock:
-            new = apply_params(self._config, params)
+            new = apply_params(self._config, params, strict=strict)
         return self._set_config(new)
 
     def param(self, key: str) -> Any:
         return get_param(self._config, key)
 
-    def use_preset(self, name: str) -> StackConfig:
+    def use_preset(self, name: str | Path) -> StackConfig:
         """Load a preset (with this world's overrides), keeping the current perception mode."""
         new = load_preset(name, world=self.world_name, mode=self._config.perception.mode)
         return self._set_config(new)
@@ -156,10 +173,27 @@ class NavStack:
         return self.patch_params({"perception.mode": mode})
 
     # -- goals and missions -----------------------------------------------------------------------
+    def map_extent(self) -> MapExtent:
+        """The global map's area: the newest global costmap's, else the square of
+        ``mapping.costmap.global_length`` the mapping stage will build around the robot."""
+        snap = self.bus.latest("map")
+        global_ = getattr(getattr(snap, "output", None), "global_", None)
+        if global_ is not None:
+            return MapExtent.of_costmap(global_)
+        state = self.bus.latest("state")
+        center = (0.0, 0.0) if state is None else (float(state.pose.x), float(state.pose.y))
+        return MapExtent.around(center, self._config.mapping.costmap.global_length)
+
     def set_goal(self, x: float, y: float, *, frame: str = "odom", tolerance: float | None = None) -> str:
-        """Navigate to (x, y) in ``frame`` (map -> odom is the identity here); returns the goal id."""
+        """Navigate to (x, y) in ``frame`` (map -> odom is the identity here); returns the goal id.
+
+        ``GoalRejected`` (naming ``x`` or ``y``) when a coordinate is not finite or lies outside the global
+        map by more than ``safety.goal_map_margin_m``; nothing is sent then."""
+        x, y = check_goal(x, y, self.map_extent(), margin=self._config.safety.goal_map_margin_m)
+        if tolerance is not None and not (math.isfinite(tolerance) and tolerance > 0):
+            raise GoalRejected("tolerance", f"must be a positive finite number, got {tolerance}")
         gid = self._new_id("g")
-        cmd = SetGoal(gid, float(x), float(y), frame, tolerance)
+        cmd = SetGoal(gid, x, y, frame, tolerance)
         tol = (
             tolerance
             if tolerance is not None
@@ -198,8 +232,13 @@ class NavStack:
         frame: str = "odom",
         tolerance: float | None = None,
     ) -> str:
+        """Run ``waypoints`` in order (``loop``: start over after the last); returns the mission id.
+
+        ``GoalRejected`` naming ``waypoints.<i>.x`` / ``.y`` as :meth:`set_goal` for any waypoint."""
+        wps = check_waypoints(waypoints, self.map_extent(), margin=self._config.safety.goal_map_margin_m)
+        if tolerance is not None and not (math.isfinite(tolerance) and tolerance > 0):
+            raise GoalRejected("tolerance", f"must be a positive finite number, got {tolerance}")
         mid = self._new_id("m")
-        wps = tuple((float(x), float(y)) for x, y in waypoints)
         with self._lock:
             self._pending_missions[mid] = MissionStatus(mid, wps, loop, "active")
             self._pending_goal = None
