@@ -158,7 +158,7 @@ def create_app(
         app.include_router(module.router, responses=ERROR_RESPONSES)
     app.openapi = lambda: _openapi(app, protect_reads=bool(settings.protect_reads))  # type: ignore[method-assign]
 
-    @app.get("/console", tags=["status"], dependencies=[Read])
+    @app.get("/console", tags=["status"], dependencies=[Read], responses=ERROR_RESPONSES)
     def console_info(request: Request) -> dict[str, Any]:
         """Where the 3D view is (the page links to it: ``viewer_path`` through the public door, else the
         loopback-only ``viser_port``), the stream path and whether reads need the token."""

@@ -34,8 +34,10 @@ def test_perf_faults_reduced_reports_finite_stop_times_and_a_live_service():
     nav.start(timeout=10)
     t0 = time.monotonic()
     try:
+        # the fake pipeline's global map spans +-10 m: goals inside it, alternating so one is always ahead
+        goals = [(9.0, 0.0), (-9.0, 0.0)]
         rows = faults.run_faults(
-            nav, ["crash", "hang", "lost_pose"], stage="mapping", goals=[(40.0, 0.0)], speed=0.9, timeout=5.0
+            nav, ["crash", "hang", "lost_pose"], stage="mapping", goals=goals, speed=0.9, timeout=5.0
         )
     finally:
         nav.stop()
