@@ -20,7 +20,10 @@ from typing import Any, Literal
 
 import annotated_types
 import yaml
-from pydantic import BaseModel, ConfigDict, Field, ValidationError
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+from pydantic_core import InitErrorDetails, PydanticCustomError
+
+from stack.core.robot import RobotModel
 
 log = logging.getLogger(__name__)
 
@@ -136,12 +139,43 @@ class StackConfig(_Section):
     """Every tunable of the stack under one tree (dotted paths such as ``ground.csf.rigidness``)."""
 
     name: str = Field("default", description="preset this config came from")
+    robot: RobotModel = Field(default_factory=RobotModel, description="the robot (fixed for a run)")
     perception: PerceptionSection = Field(default_factory=PerceptionSection, description="perception")
     ground: GroundSection = Field(default_factory=GroundSection, description="ground segmentation")
     mapping: MappingSection = Field(default_factory=MappingSection, description="mapping")
     planning: PlanningSection = Field(default_factory=PlanningSection, description="planning")
     runner: RunnerConfig = Field(default_factory=RunnerConfig, description="rates and latencies")
     safety: SafetyConfig = Field(default_factory=SafetyConfig, description="stop conditions")
+
+    @model_validator(mode="after")
+    def _planner_within_robot_limits(self) -> StackConfig:
+        """Refuse a planner limit above the robot's (the command gate would clamp what it plans)."""
+        errors = [
+            InitErrorDetails(
+                type=PydanticCustomError(
+                    "robot_limit", "above the robot's {limit} ({value})", {"limit": r, "value": v}
+                ),
+                loc=("planning", "teb", key),
+                input=getattr(self.planning.teb, key),
+            )
+            for key, r, v in planner_limits(self)
+            if getattr(self.planning.teb, key) > v
+        ]
+        if errors:
+            raise ValidationError.from_exception_data(type(self).__name__, errors)
+        return self
+
+
+def planner_limits(config: StackConfig) -> list[tuple[str, str, float]]:
+    """(TEB key, robot field, robot value) pairs: the planner's limit may not exceed the robot's."""
+    r = config.robot
+    return [
+        ("max_vel_x", "max_vel_forward", r.max_vel_forward),
+        ("max_vel_x_backwards", "max_vel_backward", r.max_vel_backward),
+        ("max_vel_theta", "max_yaw_rate", r.max_yaw_rate),
+        ("acc_lim_x", "max_acc_linear", r.max_acc_linear),
+        ("acc_lim_theta", "max_acc_angular", r.max_acc_angular),
+    ]
 
 
 class ParamError(ValueError):
@@ -209,6 +243,9 @@ def apply_params(config: StackConfig, params: dict[str, Any]) -> StackConfig:
     unknown = []
     for key, value in params.items():
         parts = key.split(".")
+        if parts[0] == "robot":
+            unknown.append((key, "the robot is fixed for a run (set it in the preset)"))
+            continue
         node = data
         for p in parts[:-1]:
             node = node.get(p) if isinstance(node, dict) else None
@@ -286,7 +323,7 @@ def tunables(config: StackConfig, *, prefix: str = "") -> list[Tunable]:
     def walk(model: BaseModel, base: str) -> None:
         for name, info in type(model).model_fields.items():
             key = f"{base}{name}"
-            if key == "name":
+            if key in ("name", "robot"):  # the robot is not a live tunable
                 continue
             value = getattr(model, name)
             if isinstance(value, BaseModel):

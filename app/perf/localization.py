@@ -106,13 +106,13 @@ def _route(name: str = "medium", goal: str = "30m") -> tuple[object, np.ndarray]
 
 def run_sim(seed: int, plot_dir: Path | None = None) -> dict:
     """Drive the robot model along the route, fuse the simulated sensors, compare with ground truth."""
-    from stack.core import RobotState
-    from stack.sim import RobotConfig, terrain_pose
+    from stack.core import RobotModel, RobotState
+    from stack.sim import DriveConfig, terrain_pose
     from stack.sim.robot import PlanarState, advance
     from stack.sim.sensors import SimulatedSensors
 
     world, route = _route()
-    rcfg = RobotConfig()
+    drive, robot = DriveConfig(), RobotModel()
     sensors = SimulatedSensors(seed=seed)
     odom_ekf = EKF(load_ekf_config(ROOT / "settings/localization/sim_odom.yaml"))
     map_ekf = EKF(load_ekf_config(ROOT / "settings/localization/sim_gnss.yaml"))
@@ -131,9 +131,9 @@ def run_sim(seed: int, plot_dir: Path | None = None) -> dict:
         alpha = (alpha + math.pi) % (2 * math.pi) - math.pi
         omega = 2.0 * v_ref * math.sin(alpha) / lookahead
         v = v_ref * max(0.2, math.cos(alpha))
-        s = advance(s, v, omega, dt, rcfg)
+        s = advance(s, v, omega, dt, drive)
         t += dt
-        tp = terrain_pose(world, s.x, s.y, s.yaw, rcfg)
+        tp = terrain_pose(world, s.x, s.y, s.yaw, robot)
         state = RobotState(t, tp.pose, s.v, s.omega)
         for name, meas in sensors.observe(state):
             if name in odom_ekf.config.sensors:  # the odom-frame instance gets no GNSS

@@ -26,9 +26,8 @@ from matplotlib.patches import Circle, FancyArrow, Patch, Polygon
 
 from app.plots import palette
 from app.plots.palette import TrajectoryEnd, goal_color
-from stack.worlds import World, obstacle_footprints, rectangle_corners
-
-ROBOT_FOOTPRINT = (1.9, 1.2)  # Barakuda length x width (m)
+from stack.core import RobotModel
+from stack.worlds import World, obstacle_footprints
 
 
 @dataclass(frozen=True)
@@ -146,7 +145,7 @@ def _draw_start(ax: Axes, world: World) -> None:
     s = world.spec.start
     ax.add_patch(
         Polygon(
-            rectangle_corners(s.x, s.y, s.yaw, *ROBOT_FOOTPRINT),
+            RobotModel().footprint_at(s.x, s.y, s.yaw),
             facecolor="white",
             edgecolor=palette.START,
             linewidth=1.0,

@@ -101,11 +101,13 @@ class Viewer:
         blank = np.zeros((2, 2, 4), np.uint8)
         self.h["costmap"] = s.add_image("/map/costmap", blank, 1.0, 1.0, format="png", visible=False)
         self.h["robot"] = s.add_frame("/robot", axes_length=0.8, axes_radius=0.03)
+        robot = self.nav.config.robot  # its footprint's bounding box, 0.5 m tall from the ground
+        (x0, x1), (y0, y1) = robot.x_range, robot.y_range
         s.add_box(
             "/robot/footprint",
             color=(40, 90, 200),
-            dimensions=(1.9, 1.2, 0.5),
-            position=(0.0, 0.0, -0.21),
+            dimensions=(robot.length, robot.width, 0.5),
+            position=(0.5 * (x0 + x1), 0.5 * (y0 + y1), 0.25 - robot.base_height),
             opacity=0.6,
         )
         self.h["global"] = s.add_line_segments(
@@ -181,7 +183,7 @@ class Viewer:
     def _click(self, origin: np.ndarray, direction: np.ndarray) -> None:
         """Intersect the click ray with the ground plane under the robot; send the point as a goal."""
         state = self.nav.latest("state")
-        z0 = 0.0 if state is None else state.pose.z - 0.46
+        z0 = 0.0 if state is None else state.pose.z - self.nav.config.robot.base_height
         if abs(direction[2]) < 1e-6:
             return
         s = (z0 - origin[2]) / direction[2]

@@ -93,11 +93,11 @@ def run_episode(
         raise ValueError(f"world {base.name!r} has no goal {spec.goal!r} (goals: {list(base.spec.goals)})")
     g = base.spec.goals[spec.goal]
     goal_xy = (float(g.x), float(g.y))
-    ref = reference or oracle_path(base, goal_xy, config=oracle_config)
+    cfg = stack_config(spec.config, base.name, edge_mask=spec.edge_mask, smoothing=spec.smoothing)
+    ref = reference or oracle_path(base, goal_xy, config=oracle_config, robot=cfg.robot)
     timeout = protocol.timeout_s(ref.length)
     run_world, start = jittered_world(base, spec.seed, protocol)
 
-    cfg = stack_config(spec.config, base.name, edge_mask=spec.edge_mask, smoothing=spec.smoothing)
     params = {
         "safety.goal_timeout_s": min(timeout + 60.0, 36000.0),
         # TEB stops optimising at a wall-clock budget: in simulated time that would make the outcome depend

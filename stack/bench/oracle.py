@@ -1,10 +1,11 @@
 """The benchmark's reference paths l*: shortest collision-free paths on the ground-truth map, smoothed.
 
 Deterministic and offline: the world's colliders (and terrain steeper than the robot can climb) are
-rasterized at ``resolution`` with every footprint grown by the robot's inscribed radius (the robot centre
-must stay that far from any collider), a 16-connected Dijkstra (scipy.sparse.csgraph) finds the shortest
-grid path from the start to the goal, and greedy string pulling with an exact-resolution segment check
-straightens it (any-angle result, within about 1 % of the true shortest path). Each (world, start, goal,
+rasterized at ``resolution`` with every footprint grown by the robot's inscribed radius
+(``RobotModel.inscribed_radius``: the robot centre must stay that far from any collider), a 16-connected
+Dijkstra (scipy.sparse.csgraph) finds the shortest grid path from the start to the goal, and greedy string
+pulling with an exact-resolution segment check straightens it (any-angle result, within about 1 % of the
+true shortest path). Each (world, start, goal,
 parameters) is computed once and cached as JSON under ``cache_dir()/oracle``.
 """
 
@@ -24,6 +25,7 @@ from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import dijkstra
 
 from stack.bench.metrics import polyline_length
+from stack.core.robot import RobotModel
 from stack.worlds import OccupancyGrid, World, rasterize_colliders
 
 log = logging.getLogger(__name__)
@@ -50,13 +52,22 @@ class OracleConfig(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True)
 
     resolution: float = Field(0.1, ge=0.02, le=1.0, description="grid cell size (m)")
-    clearance: float = Field(
-        0.6, ge=0.0, le=5.0, description="footprint growth (m): the robot's inscribed radius (1.2 m wide)"
+    clearance: float | None = Field(
+        None, ge=0.0, le=5.0, description="collider growth (m); None: the robot's inscribed radius"
     )
-    max_slope_deg: float | None = Field(
-        30.0, ge=1.0, le=90.0, description="steeper terrain is impassable (the simulator's limit); None = off"
+    slope_limit: bool = Field(
+        True, description="terrain steeper than the robot's max_slope_deg is impassable"
     )
     smooth: bool = Field(True, description="string-pull the grid path (any-angle shortest path)")
+
+    def resolved(self, robot: RobotModel) -> dict:
+        """The parameters in use for ``robot``: clearance and slope limit resolved (the cache key's part)."""
+        return {
+            "resolution": self.resolution,
+            "clearance": robot.inscribed_radius if self.clearance is None else self.clearance,
+            "max_slope_deg": robot.max_slope_deg if self.slope_limit else None,
+            "smooth": self.smooth,
+        }
 
 
 class OracleError(RuntimeError):
@@ -96,26 +107,27 @@ def world_digest(world: World) -> str:
     return h.hexdigest()
 
 
-def oracle_key(world: World, start_xy, goal_xy, config: OracleConfig) -> str:
+def oracle_key(world: World, start_xy, goal_xy, config: OracleConfig, robot: RobotModel) -> str:
     """The cache key of one reference path."""
     payload = {
         "v": ORACLE_VERSION,
         "world": world_digest(world),
         "start": [round(float(v), 4) for v in start_xy],
         "goal": [round(float(v), 4) for v in goal_xy],
-        "config": config.model_dump(),
+        "config": config.resolved(robot),
     }
     return hashlib.sha256(json.dumps(payload, sort_keys=True).encode()).hexdigest()[:24]
 
 
-def oracle_grid(world: World, config: OracleConfig) -> OccupancyGrid:
-    """Blocked cells for the robot centre: colliders grown by ``clearance``, plus too-steep terrain."""
+def oracle_grid(world: World, config: OracleConfig, robot: RobotModel) -> OccupancyGrid:
+    """Blocked cells for ``robot``'s centre: colliders grown by the clearance, plus too-steep terrain."""
+    p = config.resolved(robot)
     return rasterize_colliders(
         world,
         config.resolution,
-        margin=config.clearance,
+        margin=p["clearance"],
         coverage="center",
-        max_slope_deg=config.max_slope_deg,
+        max_slope_deg=p["max_slope_deg"],
     )
 
 
@@ -187,14 +199,21 @@ def string_pull(grid: OccupancyGrid, points: np.ndarray) -> np.ndarray:
 
 
 def compute_oracle_path(
-    world: World, goal_xy, *, start_xy=None, config: OracleConfig | None = None
+    world: World,
+    goal_xy,
+    *,
+    start_xy=None,
+    config: OracleConfig | None = None,
+    robot: RobotModel | None = None,
 ) -> OraclePath:
-    """The reference path from ``start_xy`` (default the world's start) to ``goal_xy``, not cached."""
+    """The reference path of ``robot`` (default ``RobotModel()``) from ``start_xy`` (default the world's
+    start) to ``goal_xy``, not cached."""
     config = config or OracleConfig()
+    robot = robot if robot is not None else RobotModel()
     s = world.spec.start
     start = np.array(start_xy if start_xy is not None else (s.x, s.y), dtype=float)
     goal = np.asarray(goal_xy, dtype=float)
-    grid = oracle_grid(world, config)
+    grid = oracle_grid(world, config, robot)
     blocked = grid.occupied
     ny, nx = blocked.shape
     cells = grid.world_to_cell(np.stack([start, goal]))
@@ -212,7 +231,7 @@ def compute_oracle_path(
     grid_len = polyline_length(pts)
     if config.smooth:
         pts = string_pull(grid, pts)
-    key = oracle_key(world, start, goal, config)
+    key = oracle_key(world, start, goal, config, robot)
     return OraclePath(points=pts, length=polyline_length(pts), grid_length=grid_len, key=key)
 
 
@@ -222,6 +241,7 @@ def oracle_path(
     *,
     start_xy=None,
     config: OracleConfig | None = None,
+    robot: RobotModel | None = None,
     cache: Path | bool = True,
 ) -> OraclePath:
     """:func:`compute_oracle_path`, cached on disk (``cache``: True = :func:`cache_dir`, a folder, or False).
@@ -229,9 +249,10 @@ def oracle_path(
     A cache file is trusted only if its key matches (world content, start, goal, parameters, version).
     """
     config = config or OracleConfig()
+    robot = robot if robot is not None else RobotModel()
     s = world.spec.start
     start = np.array(start_xy if start_xy is not None else (s.x, s.y), dtype=float)
-    key = oracle_key(world, start, goal_xy, config)
+    key = oracle_key(world, start, goal_xy, config, robot)
     path = None
     if cache is not False:
         folder = (cache_dir() if cache is True else Path(cache)) / "oracle"
@@ -245,7 +266,7 @@ def oracle_path(
                     )
             except (OSError, ValueError, KeyError):
                 log.warning("oracle cache %s unreadable: recomputing", path)
-    result = compute_oracle_path(world, goal_xy, start_xy=start, config=config)
+    result = compute_oracle_path(world, goal_xy, start_xy=start, config=config, robot=robot)
     if path is not None:
         path.parent.mkdir(parents=True, exist_ok=True)
         tmp = path.with_suffix(f".{os.getpid()}.tmp")

@@ -1,4 +1,4 @@
-"""Shared types: transforms and the snapshots stages exchange."""
+"""Shared types: transforms, the snapshots stages exchange and the robot model."""
 
 from stack.core.messages import (
     FREE,
@@ -16,6 +16,7 @@ from stack.core.messages import (
     SparseDepthPoints,
     VelocityCommand,
 )
+from stack.core.robot import RobotModel
 from stack.core.transforms import (
     Pose2D,
     Pose3D,
@@ -43,6 +44,7 @@ __all__ = [
     "PointCloud",
     "Pose2D",
     "Pose3D",
+    "RobotModel",
     "RobotState",
     "SemanticClass",
     "SparseDepthPoints",

@@ -70,8 +70,6 @@ class ElevationMapConfig(BaseModel):
         "default: a LiDAR sees around the robot, and at coarse cells a cell the footprint overlaps may "
         "hold a real obstacle just outside it",
     )
-    footprint_length: float = Field(1.9, gt=0.0, le=20.0, description="robot footprint along x (m)")
-    footprint_width: float = Field(1.2, gt=0.0, le=20.0, description="robot footprint along y (m)")
 
 
 class CostmapConfig(BaseModel):
@@ -80,8 +78,9 @@ class CostmapConfig(BaseModel):
     ``thresholds`` (strictly increasing, m): a cell whose obstacle height reaches the highest one is
     lethal (254); reaching the k-th of K thresholds (k < K) gives the graded cost ``round(252 * k / K)``;
     below the first it is free (0); unobserved cells are unknown (255). Lethal cells are inflated with Nav2's
-    inflation-layer formula: 253 within ``inscribed_radius``, then
-    ``int(252 * exp(-cost_scaling_factor * (d - inscribed_radius)))`` up to ``inflation_radius``, 0 beyond.
+    inflation-layer formula: 253 within the robot's inscribed radius (``RobotModel.inscribed_radius``, derived
+    from the footprint), then ``int(252 * exp(-cost_scaling_factor * (d - inscribed_radius)))`` up to
+    ``inflation_radius``, 0 beyond.
     """
 
     model_config = ConfigDict(extra="forbid")
@@ -92,15 +91,12 @@ class CostmapConfig(BaseModel):
         max_length=8,
         description="obstacle-height thresholds (m, strictly increasing, each in [0, 10]); last = lethal",
     )
-    inscribed_radius: float = Field(
-        0.6, ge=0.0, le=5.0, description="robot inscribed radius (m): 1.9 x 1.2 m footprint -> 0.6"
-    )
-    inflation_radius: float = Field(
-        0.6,
+    inflation_radius: float | None = Field(
+        None,
         ge=0.0,
         le=10.0,
-        description="cells within this distance of a lethal cell are inflated (m); equal to the inscribed "
-        "radius by default (pure robot-radius inflation), larger adds the exponential decay band",
+        description="cells within this distance of a lethal cell are inflated (m); None: the robot's "
+        "inscribed radius (pure robot-radius inflation); larger adds the exponential decay band",
     )
     cost_scaling_factor: float = Field(
         3.0, ge=0.0, le=100.0, description="Nav2 exponential decay rate beyond the inscribed radius (1/m)"

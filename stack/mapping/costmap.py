@@ -49,16 +49,21 @@ def _inflation_lut(
     return lut.astype(np.uint8)
 
 
-def inflation_cost(distance: float | np.ndarray, config: CostmapConfig) -> np.ndarray:
+def inflation_radius(config: CostmapConfig, inscribed_radius: float) -> float:
+    """The inflation radius in use (m): the configured one, or the robot's inscribed radius when unset."""
+    return inscribed_radius if config.inflation_radius is None else config.inflation_radius
+
+
+def inflation_cost(
+    distance: float | np.ndarray, config: CostmapConfig, inscribed_radius: float
+) -> np.ndarray:
     """Nav2's inflation cost at ``distance`` metres from the nearest lethal cell centre: 254 at 0, 253 within
-    the inscribed radius, ``int(252 * exp(-cost_scaling_factor * (d - inscribed_radius)))`` up to the
-    inflation radius, 0 beyond."""
+    ``inscribed_radius`` (m, the robot's), ``int(252 * exp(-cost_scaling_factor * (d - inscribed_radius)))``
+    up to the inflation radius, 0 beyond."""
     d = np.asarray(distance, dtype=np.float64)
-    decay = np.floor(
-        (INSCRIBED - 1) * np.exp(-config.cost_scaling_factor * (d - config.inscribed_radius)) + _EPS
-    )
-    out = np.where(d <= config.inscribed_radius + _EPS, float(INSCRIBED), decay)
-    out = np.where(d > config.inflation_radius + _EPS, float(FREE), out)
+    decay = np.floor((INSCRIBED - 1) * np.exp(-config.cost_scaling_factor * (d - inscribed_radius)) + _EPS)
+    out = np.where(d <= inscribed_radius + _EPS, float(INSCRIBED), decay)
+    out = np.where(d > inflation_radius(config, inscribed_radius) + _EPS, float(FREE), out)
     return np.where(d <= _EPS, float(LETHAL), out).astype(np.uint8)
 
 
@@ -71,21 +76,23 @@ def lethal_distance_cells(costs: np.ndarray) -> np.ndarray | None:
     return exact_distance_cells(not_lethal)
 
 
-def inflate(costs: np.ndarray, resolution: float, config: CostmapConfig) -> np.ndarray:
-    """Inflate the lethal cells of a raw uint8 costmap (Nav2 InflationLayer semantics).
+def inflate(
+    costs: np.ndarray, resolution: float, config: CostmapConfig, inscribed_radius: float
+) -> np.ndarray:
+    """Inflate the lethal cells of a raw uint8 costmap (Nav2 InflationLayer semantics); ``inscribed_radius``
+    (m) is the robot's (``RobotModel.inscribed_radius``).
 
     Each cell takes max(own cost, inflation cost); an unknown (255) cell is overwritten only by a cost of 253
     or more, or by any cost > 0 when ``inflate_unknown``. Graded (non-lethal) cells are not inflated.
     """
     costs = np.asarray(costs, dtype=np.uint8)
-    if config.inflation_radius <= 0.0:
+    radius = inflation_radius(config, inscribed_radius)
+    if radius <= 0.0:
         return costs.copy()
     dist = lethal_distance_cells(costs)
     if dist is None:
         return costs.copy()
-    lut = _inflation_lut(
-        float(resolution), config.inscribed_radius, config.inflation_radius, config.cost_scaling_factor
-    )
+    lut = _inflation_lut(float(resolution), inscribed_radius, radius, config.cost_scaling_factor)
     sq = np.rint(np.square(dist, dtype=np.float32))
     np.minimum(sq, len(lut) - 1, out=sq)
     inflated = lut[sq.astype(np.intp)]

@@ -12,7 +12,7 @@ from typing import Literal
 import numpy as np
 
 from stack.mapping.config import CostmapConfig
-from stack.mapping.costmap import inflate, obstacle_costs
+from stack.mapping.costmap import inflate, inflation_radius, obstacle_costs
 
 MergeMode = Literal["overwrite", "max"]
 
@@ -98,24 +98,28 @@ class GlobalHeightMap:
         self.view_range.fill(np.nan)
         self._inflated = None
 
-    def inflated_costs(self, config: CostmapConfig) -> np.ndarray:
-        """The inflated uint8 costmap of the whole square (255 unknown; a fresh copy each call)."""
+    def inflated_costs(self, config: CostmapConfig, inscribed_radius: float) -> np.ndarray:
+        """The inflated uint8 costmap of the whole square (255 unknown; a fresh copy each call);
+        ``inscribed_radius``: the robot's (m)."""
+        radius = inflation_radius(config, inscribed_radius)
         key = (
             tuple(config.thresholds),
-            config.inscribed_radius,
-            config.inflation_radius,
+            inscribed_radius,
+            radius,
             config.cost_scaling_factor,
             config.inflate_unknown,
         )
         if self._inflated is None or key != self._key:
-            self._inflated = inflate(obstacle_costs(self.heights, config.thresholds), self.resolution, config)
+            self._inflated = inflate(
+                obstacle_costs(self.heights, config.thresholds), self.resolution, config, inscribed_radius
+            )
         elif self._dirty is not None:
-            r = math.ceil(config.inflation_radius / self.resolution) + 1  # reach of one lethal cell, cells
+            r = math.ceil(radius / self.resolution) + 1  # reach of one lethal cell, cells
             y0, y1, x0, x1 = self._dirty
             inner = (max(y0 - r, 0), min(y1 + r, self.n), max(x0 - r, 0), min(x1 + r, self.n))
             outer = (max(y0 - 2 * r, 0), min(y1 + 2 * r, self.n), max(x0 - 2 * r, 0), min(x1 + 2 * r, self.n))
             src = self.heights[outer[0] : outer[1], outer[2] : outer[3]]
-            patch = inflate(obstacle_costs(src, config.thresholds), self.resolution, config)
+            patch = inflate(obstacle_costs(src, config.thresholds), self.resolution, config, inscribed_radius)
             self._inflated[inner[0] : inner[1], inner[2] : inner[3]] = patch[
                 inner[0] - outer[0] : inner[1] - outer[0], inner[2] - outer[2] : inner[3] - outer[2]
             ]

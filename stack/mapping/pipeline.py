@@ -11,6 +11,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from stack.core.messages import Costmap, PointCloud
+from stack.core.robot import RobotModel
 from stack.core.transforms import Pose3D
 from stack.mapping.config import CostmapConfig, ElevationMapConfig
 from stack.mapping.costmap import finalize_unknown, inflate, obstacle_costs
@@ -75,7 +76,8 @@ class MappingPipeline:
     per-point heights into the elevation map and derives the costmaps.
 
     ``ground_filter`` replaces ``stack.ground.cloth_simulation_filter`` (tests, other segmenters); with it,
-    ``csf_cfg`` is passed through untouched. Configs change between updates with :meth:`set_config`.
+    ``csf_cfg`` is passed through untouched. ``robot`` gives the footprint (footprint clearing) and the
+    inscribed radius (inflation). Configs change between updates with :meth:`set_config`.
     """
 
     def __init__(
@@ -85,11 +87,14 @@ class MappingPipeline:
         csf_cfg: CSFConfig | None = None,
         *,
         ground_filter: GroundFilter | None = None,
+        robot: RobotModel | None = None,
     ):
         if ground_filter is None:
             ground_filter, csf_type = _default_filter()
             csf_cfg = csf_cfg if csf_cfg is not None else csf_type()
         self._filter = ground_filter
+        self.robot = robot if robot is not None else RobotModel()
+        self._inscribed = self.robot.inscribed_radius
         self.elevation_cfg = elevation_cfg if elevation_cfg is not None else ElevationMapConfig()
         self.costmap_cfg = costmap_cfg if costmap_cfg is not None else CostmapConfig()
         self.csf_cfg = csf_cfg
@@ -157,8 +162,9 @@ class MappingPipeline:
         emap.move_to(robot_pose.x, robot_pose.y)
         camera = getattr(cloud, "source", "lidar") == "mono"
         if ecfg.footprint_clearing == "all" or (ecfg.footprint_clearing == "camera" and camera):
+            r = self.robot  # its footprint's centred bounding rectangle
             held = emap.clear_footprint(
-                robot_pose.x, robot_pose.y, robot_pose.yaw, ecfg.footprint_length, ecfg.footprint_width
+                robot_pose.x, robot_pose.y, robot_pose.yaw, 2 * r.half_length, 2 * r.half_width
             )
             if held:
                 log.debug("footprint clearing: %d cells under the robot held an obstacle", held)
@@ -204,8 +210,8 @@ class MappingPipeline:
         t2 = time.perf_counter()
 
         raw = obstacle_costs(heights, ccfg.thresholds)
-        local_inflated = finalize_unknown(inflate(raw, res, ccfg), ccfg.unknown_cost)
-        global_inflated = finalize_unknown(gmap.inflated_costs(ccfg), ccfg.unknown_cost)
+        local_inflated = finalize_unknown(inflate(raw, res, ccfg, self._inscribed), ccfg.unknown_cost)
+        global_inflated = finalize_unknown(gmap.inflated_costs(ccfg, self._inscribed), ccfg.unknown_cost)
         t3 = time.perf_counter()
 
         frame = cloud.frame

@@ -7,13 +7,15 @@ import logging
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
-from stack.core import LidarScan, PointCloud, Pose3D, invert_transform, transform_points
+from stack.core import LidarScan, PointCloud, Pose3D, RobotModel, invert_transform, transform_points
 
 logger = logging.getLogger(__name__)
 
 
 class LidarPerceptionConfig(BaseModel):
-    """Cropping and filtering of LiDAR returns (DESIGN.md section 3: range 0.5-200 m)."""
+    """Cropping and filtering of LiDAR returns (range 0.5-200 m by default). The self-filter box is the
+    robot's footprint rectangle (+-half_length x +-half_width) from the ground up to ``self_box_z_max``,
+    grown by ``self_box_margin`` on every side: returns inside it are the robot's own body."""
 
     model_config = ConfigDict(extra="forbid")
 
@@ -23,12 +25,19 @@ class LidarPerceptionConfig(BaseModel):
         -5.0, ge=-50.0, le=50.0, description="drop points below this z in base_link (m)"
     )
     max_height: float = Field(5.0, ge=-50.0, le=50.0, description="drop points above this z in base_link (m)")
-    self_box_half_length: float = Field(0.95, ge=0.0, le=5.0, description="robot box half length along x (m)")
-    self_box_half_width: float = Field(0.6, ge=0.0, le=5.0, description="robot box half width along y (m)")
-    self_box_z_min: float = Field(-0.46, ge=-5.0, le=5.0, description="robot box bottom in base_link (m)")
-    self_box_z_max: float = Field(0.6, ge=-5.0, le=5.0, description="robot box top in base_link (m)")
+    self_box_z_max: float = Field(
+        0.6,
+        ge=-5.0,
+        le=5.0,
+        description="top of the self-filter box in base_link (m): the body and the sensor head below it; "
+        "the box's bottom is the ground under base_link",
+    )
     self_box_margin: float = Field(
-        0.1, ge=0.0, le=1.0, description="margin added on every side of the robot box (self-returns) (m)"
+        0.1,
+        ge=0.0,
+        le=1.0,
+        description="margin added on every side of the self-filter box (m): returns this close to the body "
+        "are self-returns (mounting, cables, mud)",
     )
     voxel_size: float | None = Field(
         None, gt=0.0, le=2.0, description="voxel edge for downsampling (one point per voxel); None = off (m)"
@@ -47,8 +56,12 @@ def voxel_downsample(points: np.ndarray, voxel_size: float) -> np.ndarray:
 class LidarPerception:
     """Transforms a scan to odom and drops invalid, self, out-of-range and out-of-height returns."""
 
-    def __init__(self, config: LidarPerceptionConfig | None = None) -> None:
+    def __init__(
+        self, config: LidarPerceptionConfig | None = None, *, robot: RobotModel | None = None
+    ) -> None:
+        """``robot``: whose footprint and base height bound the self-filter box (default ``RobotModel()``)."""
         self.config = config or LidarPerceptionConfig()
+        self.robot = robot if robot is not None else RobotModel()
 
     def process(self, scan: LidarScan, T_odom_sensor: np.ndarray, *, robot_pose: Pose3D) -> PointCloud:
         """``scan.points`` (N, 3) sensor frame -> PointCloud (M, 3) float32 in odom, labels carried through.
@@ -75,11 +88,11 @@ class LidarPerception:
 
         T_base_sensor = invert_transform(robot_pose.matrix()) @ np.asarray(T_odom_sensor, dtype=float)
         base = transform_points(T_base_sensor, np.where(finite[:, None], pts, 0.0).astype(np.float64))
-        m = cfg.self_box_margin
+        m, robot = cfg.self_box_margin, self.robot
         inside = (
-            (np.abs(base[:, 0]) <= cfg.self_box_half_length + m)
-            & (np.abs(base[:, 1]) <= cfg.self_box_half_width + m)
-            & (base[:, 2] >= cfg.self_box_z_min - m)
+            (np.abs(base[:, 0]) <= robot.half_length + m)
+            & (np.abs(base[:, 1]) <= robot.half_width + m)
+            & (base[:, 2] >= -robot.base_height - m)
             & (base[:, 2] <= cfg.self_box_z_max + m)
         )
         info["dropped_self"] = int((keep & inside).sum())

@@ -10,7 +10,7 @@ from stack.planning.astar import (
     resample_path,
     step_costs,
 )
-from stack.planning.costmaps import footprint_collides, footprint_samples, inflated_costmap, relax_doubtful
+from stack.planning.costmaps import footprint_collides, inflated_costmap, relax_doubtful
 from stack.planning.hysteresis import path_cost, path_valid, prune_path
 from stack.planning.smoothing import segment_max_cost, smooth_path
 from stack.planning.teb import Candidate, LocalPlan, TEBConfig, TEBPlanner
@@ -26,7 +26,6 @@ __all__ = [
     "astar_grid",
     "astar_grid_python",
     "footprint_collides",
-    "footprint_samples",
     "inflated_costmap",
     "path_blocked",
     "path_cost",

@@ -1,5 +1,5 @@
 """Small costmap helpers for the planners: Nav2-style inflation of an occupancy grid (ground-truth costmaps
-for tests and benchmarks, independent of the mapping stage) and footprint sampling."""
+for tests and benchmarks, independent of the mapping stage) and footprint collision checks."""
 
 from __future__ import annotations
 
@@ -8,10 +8,7 @@ from scipy import ndimage
 
 from stack.core.distance import RADIUS_EPS, exact_distance_cells
 from stack.core.messages import INSCRIBED, LETHAL, Costmap
-
-#: Barakuda footprint half-extents (m): +-0.95 x +-0.6 (DESIGN.md section 3).
-HALF_LENGTH = 0.95
-HALF_WIDTH = 0.6
+from stack.core.robot import RobotModel
 
 
 def inflated_costmap(
@@ -19,14 +16,17 @@ def inflated_costmap(
     resolution: float,
     origin: tuple[float, float],
     *,
-    inscribed_radius: float = HALF_WIDTH,
+    inscribed_radius: float | None = None,
     inflation_radius: float = 2.0,
     cost_scaling_factor: float = 3.0,
     t: float = 0.0,
     frame: str = "odom",
 ) -> Costmap:
-    """Nav2 inflation of a boolean grid (ny, nx): 254 on obstacles, 253 within ``inscribed_radius`` (m),
-    ``252 * exp(-cost_scaling_factor * (d - inscribed_radius))`` out to ``inflation_radius``, 0 beyond."""
+    """Nav2 inflation of a boolean grid (ny, nx): 254 on obstacles, 253 within ``inscribed_radius`` (m;
+    default: the default robot's), ``252 * exp(-cost_scaling_factor * (d - inscribed_radius))`` out to
+    ``inflation_radius``, 0 beyond."""
+    if inscribed_radius is None:
+        inscribed_radius = RobotModel().inscribed_radius
     occ = np.asarray(occupied, dtype=bool)
     data = np.zeros(occ.shape, dtype=np.uint8)
     if occ.any():
@@ -41,21 +41,12 @@ def inflated_costmap(
     )
 
 
-def footprint_samples(
-    half_length: float = HALF_LENGTH, half_width: float = HALF_WIDTH, spacing: float = 0.1
-) -> np.ndarray:
-    """(K, 2) points filling the footprint rectangle (base_link frame), boundary included, at ``spacing``."""
-    nx = max(2, int(np.ceil(2 * half_length / spacing)) + 1)
-    ny = max(2, int(np.ceil(2 * half_width / spacing)) + 1)
-    gx, gy = np.meshgrid(np.linspace(-half_length, half_length, nx), np.linspace(-half_width, half_width, ny))
-    return np.stack([gx.ravel(), gy.ravel()], axis=1)
-
-
 def footprint_collides(
     costmap: Costmap, poses: np.ndarray, samples: np.ndarray, *, threshold: int = LETHAL
 ) -> np.ndarray:
-    """(N,) bool: whether the footprint ``samples`` (K, 2) at each pose (N, 3) x, y, yaw touches a cell with
-    cost >= ``threshold`` other than unknown (cells outside the map are free)."""
+    """(N,) bool: whether the footprint ``samples`` (K, 2) (``RobotModel.footprint_samples``) at each pose
+    (N, 3) x, y, yaw touches a cell with cost >= ``threshold`` other than unknown (cells outside the map are
+    free)."""
     poses = np.atleast_2d(np.asarray(poses, dtype=float))
     c, s = np.cos(poses[:, 2])[:, None], np.sin(poses[:, 2])[:, None]
     x = poses[:, 0:1] + c * samples[None, :, 0] - s * samples[None, :, 1]

@@ -1,13 +1,13 @@
-"""Configuration of the built-in simulator: LiDAR, camera, robot and high-grass models.
+"""Configuration of the built-in simulator: LiDAR, camera, drive and high-grass models.
 
-Mounts (documented defaults, base_link = centre of the footprint 0.46 m above the ground, x forward, y left,
-z up):
+The robot itself (footprint, heights, wheels, limits) is ``stack.core.RobotModel``, passed to the
+simulator. Mounts (documented defaults; base_link = centre of the footprint, x forward, y left, z up):
 
-- LiDAR: at (0, 0, +0.55) in base_link, i.e. 1.01 m above flat ground, axes aligned with base_link. The dome
-  spans elevations -60 deg to +30 deg (128 channels uniformly, 90 deg in all), so the lowest ring meets flat
-  ground 0.58 m from the sensor axis: it sees the ground all around the 1.9 x 1.2 m footprint. Column 0 looks
-  along +x; azimuth grows counter-clockwise (towards +y).
-- Camera: optical centre at (+0.85, 0, +0.30) in base_link (front edge of the body, 0.76 m above ground),
+- LiDAR: at (0, 0, +0.55) in base_link, axes aligned with base_link. The dome spans elevations -60 deg to
+  +30 deg (128 channels uniformly, 90 deg in all), so with the default robot the lowest ring meets flat
+  ground 0.58 m from the sensor axis: it sees the ground all around the footprint. Column 0 looks along +x;
+  azimuth grows counter-clockwise (towards +y).
+- Camera: optical centre at (+0.85, 0, +0.30) in base_link (the front edge of the default robot's body),
   looking forward, level (roll = pitch = yaw = 0). Its frame is the optical frame: z forward, x right, y down.
 """
 
@@ -73,29 +73,23 @@ class CameraConfig(_Config):
     )
 
 
-class RobotConfig(_Config):
-    """Skid-steer kinematics of the Barakuda with velocity/acceleration limits and a first-order response."""
+class DriveConfig(_Config):
+    """How the simulated skid-steer drive follows a command: saturation, a first-order response with
+    acceleration limits, and the integration sub-step. The robot's geometry and declared limits are the
+    stack's ``RobotModel``; the drive may be weaker than declared (it never exceeds it)."""
 
-    length: float = Field(1.9, gt=0.0, le=10.0, description="footprint length along x (m)")
-    width: float = Field(1.2, gt=0.0, le=10.0, description="footprint width along y (m)")
-    wheel_x: float = Field(0.525, gt=0.0, le=5.0, description="wheel contact |x| in base_link (m)")
-    wheel_y: float = Field(0.3625, gt=0.0, le=5.0, description="wheel contact |y| in base_link (m)")
-    base_height: float = Field(0.46, gt=0.0, le=3.0, description="base_link height above the ground (m)")
-    body_height: float = Field(
-        1.2,
-        gt=0.0,
-        le=5.0,
-        description="top of the body above the ground, for vertical collision overlap (m)",
+    max_v: float = Field(5.0, ge=0.0, le=20.0, description="highest forward speed the drive reaches (m/s)")
+    max_v_backwards: float = Field(
+        0.5, ge=0.0, le=20.0, description="highest backward speed the drive reaches (m/s)"
     )
-    max_v: float = Field(5.0, ge=0.0, le=20.0, description="maximum forward speed (m/s)")
-    max_v_backwards: float = Field(0.5, ge=0.0, le=20.0, description="maximum backward speed (m/s)")
-    max_omega: float = Field(1.0, ge=0.0, le=10.0, description="maximum yaw rate (rad/s)")
-    acc_lim_v: float = Field(2.0, gt=0.0, le=50.0, description="linear acceleration limit (m/s^2)")
-    acc_lim_omega: float = Field(2.0, gt=0.0, le=50.0, description="angular acceleration limit (rad/s^2)")
+    max_omega: float = Field(1.0, ge=0.0, le=10.0, description="highest yaw rate the drive reaches (rad/s)")
+    acc_lim_v: float = Field(2.0, gt=0.0, le=50.0, description="linear acceleration of the drive (m/s^2)")
+    acc_lim_omega: float = Field(
+        2.0, gt=0.0, le=50.0, description="angular acceleration of the drive (rad/s^2)"
+    )
     time_constant: float = Field(
         0.15, ge=0.0, le=5.0, description="first-order response time constant towards the command (s)"
     )
-    max_slope_deg: float = Field(30.0, gt=0.0, le=90.0, description="steeper terrain is impassable (deg)")
     max_substep: float = Field(0.02, gt=0.0, le=1.0, description="integration sub-step (s)")
 
 
@@ -121,6 +115,6 @@ class SimConfig(_Config):
 
     lidar: LidarConfig = Field(default_factory=LidarConfig, description="LiDAR model and mount")
     camera: CameraConfig = Field(default_factory=CameraConfig, description="camera model and mount")
-    robot: RobotConfig = Field(default_factory=RobotConfig, description="robot kinematics and footprint")
+    drive: DriveConfig = Field(default_factory=DriveConfig, description="response of the simulated drive")
     grass: GrassConfig = Field(default_factory=GrassConfig, description="high-grass sensor model")
     threads: int = Field(2, ge=1, le=64, description="ray-casting threads (Embree runs without the GIL)")

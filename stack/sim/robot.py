@@ -1,4 +1,4 @@
-"""Skid-steer kinematics of the Barakuda and its pose on the terrain.
+"""Skid-steer kinematics of the simulated robot and its pose on the terrain.
 
 The planar state (x, y, yaw, v, omega) of base_link follows the commanded (v, omega) through velocity
 limits, a first-order lag and acceleration limits. Height, roll and pitch come from the terrain under the
@@ -12,8 +12,8 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from stack.core import Pose3D, wrap_angle
-from stack.sim.config import RobotConfig
+from stack.core import Pose3D, RobotModel, wrap_angle
+from stack.sim.config import DriveConfig
 from stack.worlds import World
 
 
@@ -34,7 +34,7 @@ def _approach(value: float, target: float, h: float, tau: float, acc: float) -> 
     return value + float(np.clip((target - value) * alpha, -acc * h, acc * h))
 
 
-def advance(s: PlanarState, v_cmd: float, omega_cmd: float, h: float, cfg: RobotConfig) -> PlanarState:
+def advance(s: PlanarState, v_cmd: float, omega_cmd: float, h: float, cfg: DriveConfig) -> PlanarState:
     """Integrate one sub-step of length ``h`` (s): limits, response, then an exact arc for the motion."""
     v_target = float(np.clip(v_cmd, -cfg.max_v_backwards, cfg.max_v))
     w_target = float(np.clip(omega_cmd, -cfg.max_omega, cfg.max_omega))
@@ -64,15 +64,10 @@ class TerrainPose:
     tilt: float
 
 
-def wheel_offsets(cfg: RobotConfig) -> np.ndarray:
-    """Wheel contact offsets (4, 2) in base_link: front-left, front-right, rear-left, rear-right."""
-    wx, wy = cfg.wheel_x, cfg.wheel_y
-    return np.array([[wx, wy], [wx, -wy], [-wx, wy], [-wx, -wy]])
-
-
-def terrain_pose(world: World, x: float, y: float, yaw: float, cfg: RobotConfig) -> TerrainPose:
+def terrain_pose(world: World, x: float, y: float, yaw: float, robot: RobotModel) -> TerrainPose:
     """Place base_link at planar (x, y, yaw) on the terrain (two fixed-point passes of the contact plane)."""
-    offsets = wheel_offsets(cfg)
+    offsets = robot.wheel_offsets
+    wheel_x, wheel_y = 0.5 * robot.wheel_base, 0.5 * robot.track_width
     c, s = np.cos(yaw), np.sin(yaw)
     heading = np.array([[c, -s], [s, c]])
     centre = np.array([x, y], dtype=float)  # ground point under base_link along the plane normal
@@ -82,17 +77,17 @@ def terrain_pose(world: World, x: float, y: float, yaw: float, cfg: RobotConfig)
         # least-squares plane h = a + b*u + c*v in the heading frame (u forward, v left) through the 4 wheels
         # (FL, FR, RL, RR at u = +-wheel_x, v = +-wheel_y): closed form of the normal equations
         a = 0.25 * float(h.sum())
-        b = (h[0] + h[1] - h[2] - h[3]) / (4.0 * cfg.wheel_x)
-        cc = (h[0] - h[1] + h[2] - h[3]) / (4.0 * cfg.wheel_y)
+        b = (h[0] + h[1] - h[2] - h[3]) / (4.0 * wheel_x)
+        cc = (h[0] - h[1] + h[2] - h[3]) / (4.0 * wheel_y)
         pitch = float(np.arctan(-b))
         roll = float(np.arcsin(cc / np.sqrt(1.0 + b * b + cc * cc)))
         n_body = np.array([np.sin(pitch) * np.cos(roll), -np.sin(roll), np.cos(pitch) * np.cos(roll)])
         n_xy = heading @ n_body[:2]
-        centre = np.array([x, y]) - cfg.base_height * n_xy
-    z = a + cfg.base_height * n_body[2]
+        centre = np.array([x, y]) - robot.base_height * n_xy
+    z = a + robot.base_height * n_body[2]
     pose = Pose3D(float(x), float(y), float(z), roll, pitch, float(yaw))
     R = pose.rotation()
-    local = np.c_[offsets, np.full(4, -cfg.base_height)]
+    local = np.c_[offsets, np.full(4, -robot.base_height)]
     contacts = local @ R.T + np.array([x, y, z])
     tilt = float(np.arccos(np.clip(n_body[2], -1.0, 1.0)))
     return TerrainPose(pose, contacts, tilt)

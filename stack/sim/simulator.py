@@ -11,7 +11,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from stack.core import CameraFrame, LidarScan, Pose2D, RobotState, make_transform, rpy_to_matrix
+from stack.core import CameraFrame, LidarScan, Pose2D, RobotModel, RobotState, make_transform, rpy_to_matrix
 from stack.sim.camera import R_BODY_OPTICAL, CameraModel
 from stack.sim.collision import ColliderSet, Collision
 from stack.sim.config import MountConfig, SimConfig
@@ -49,12 +49,32 @@ def _log_so3(R: np.ndarray) -> np.ndarray:
     return w if angle < 1e-6 else w * (angle / np.sin(angle))
 
 
+def _check_drive(config: SimConfig, robot: RobotModel) -> None:
+    d = config.drive
+    pairs = (
+        ("max_v", d.max_v, "max_vel_forward", robot.max_vel_forward),
+        ("max_v_backwards", d.max_v_backwards, "max_vel_backward", robot.max_vel_backward),
+        ("max_omega", d.max_omega, "max_yaw_rate", robot.max_yaw_rate),
+        ("acc_lim_v", d.acc_lim_v, "max_acc_linear", robot.max_acc_linear),
+        ("acc_lim_omega", d.acc_lim_omega, "max_acc_angular", robot.max_acc_angular),
+    )
+    for name, value, limit, bound in pairs:
+        if value > bound:
+            raise ValueError(f"sim drive.{name} = {value} exceeds the robot's {limit} = {bound}")
+
+
 class Simulator:
     """Steps the robot in ``world`` and renders its sensors; see the module contracts in ARCHITECTURE.md."""
 
-    def __init__(self, world: World, config: SimConfig | None = None, *, seed: int = 0) -> None:
+    def __init__(
+        self, world: World, config: SimConfig | None = None, *, seed: int = 0, robot: RobotModel | None = None
+    ) -> None:
+        """``robot``: the simulated robot's geometry (default ``RobotModel()``); its drive must not exceed
+        the robot's declared limits (``ValueError``)."""
         self.world = world
         self.config = config or SimConfig()
+        self.robot = robot if robot is not None else RobotModel()
+        _check_drive(self.config, self.robot)
         self.scene = Scene(world, self.config.grass, threads=self.config.threads)
         self.colliders = ColliderSet(world)
         self._lidar = LidarModel(self.config.lidar, self.config.grass)
@@ -79,7 +99,7 @@ class Simulator:
         self.collision: Collision | None = None
         self.slope_impassable = False
         self._planar = PlanarState(start.x, start.y, start.yaw)
-        self._terrain = terrain_pose(self.world, start.x, start.y, start.yaw, self.config.robot)
+        self._terrain = terrain_pose(self.world, start.x, start.y, start.yaw, self.robot)
         self._imu = ImuTruth(t=0.0, linear_acceleration=self._terrain.pose.rotation().T @ [0.0, 0.0, GRAVITY])
         self._velocity = np.zeros(3)
         return self.state
@@ -100,14 +120,15 @@ class Simulator:
 
     # ------------------------------------------------------------------ motion
     def _blocked(self, nxt: PlanarState, tp: TerrainPose) -> str | None:
-        cfg = self.config.robot
+        # the footprint's bounding rectangle +-half_length x +-half_width against the colliders
+        robot = self.robot
         ground = float(np.min(tp.contacts[:, 2]))
         return self.colliders.first_overlap(
             nxt.x,
             nxt.y,
             nxt.yaw,
-            (0.5 * cfg.length, 0.5 * cfg.width),
-            (ground + 0.02, ground + cfg.body_height),
+            (robot.half_length, robot.half_width),
+            (ground + 0.02, ground + robot.body_height),
         )
 
     def step(self, v_cmd: float, omega_cmd: float, dt: float) -> RobotState:
@@ -115,18 +136,18 @@ class Simulator:
         a pose steeper than ``robot.max_slope_deg`` is refused (the robot stops, ``slope_impassable``)."""
         if dt <= 0.0:
             return self.state
-        cfg = self.config.robot
+        cfg = self.config.drive
         prev_pose = self._terrain.pose
         n_sub = max(1, int(np.ceil(dt / cfg.max_substep - 1e-9)))
         h = dt / n_sub
-        max_tilt = np.deg2rad(cfg.max_slope_deg)
+        max_tilt = np.deg2rad(self.robot.max_slope_deg)
         t0 = self.t
         for k in range(n_sub):
             if self.collision is not None:
                 self._planar = stopped(self._planar)
                 break
             nxt = advance(self._planar, v_cmd, omega_cmd, h, cfg)
-            tp = terrain_pose(self.world, nxt.x, nxt.y, nxt.yaw, cfg)
+            tp = terrain_pose(self.world, nxt.x, nxt.y, nxt.yaw, self.robot)
             if tp.tilt > max_tilt:
                 self.slope_impassable = True
                 self._planar = stopped(self._planar)

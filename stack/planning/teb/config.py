@@ -1,6 +1,7 @@
 """``TEBConfig``: every tunable of the Timed-Elastic-Band local planner (``planning.teb`` in the presets).
 
-Names follow teb_local_planner so the paper's released values (DESIGN.md section 3) load unchanged.
+Names follow teb_local_planner so the paper's released values load unchanged. The footprint is the robot's
+(``StackConfig.robot``), passed to the planner; the limits here may not exceed the robot's.
 """
 
 from __future__ import annotations
@@ -13,7 +14,7 @@ class TEBConfig(BaseModel):
 
     model_config = ConfigDict(extra="forbid")
 
-    # Robot limits.
+    # Planning limits (at most the robot's: StackConfig refuses higher ones).
     max_vel_x: float = Field(1.5, gt=0.0, le=10.0, description="m/s, forward speed limit")
     max_vel_x_backwards: float = Field(
         0.0, ge=0.0, le=5.0, description="m/s, reverse speed limit (0: forward only)"
@@ -21,13 +22,11 @@ class TEBConfig(BaseModel):
     max_vel_theta: float = Field(2.0, gt=0.0, le=5.0, description="rad/s, yaw-rate limit")
     acc_lim_x: float = Field(4.0, gt=0.0, le=20.0, description="m/s^2, linear acceleration limit")
     acc_lim_theta: float = Field(1.5, gt=0.0, le=20.0, description="rad/s^2, angular acceleration limit")
-    footprint_half_length: float = Field(0.95, gt=0.0, le=5.0, description="m, footprint half-length (x)")
-    footprint_half_width: float = Field(0.6, gt=0.0, le=5.0, description="m, footprint half-width (y)")
     footprint_circles: int = Field(
         3,
         ge=1,
         le=8,
-        description="circles along x covering the footprint rectangle (obstacle distance model)",
+        description="circles along x covering the robot's footprint rectangle (obstacle distance model)",
     )
     # Goal and horizon.
     max_global_plan_lookahead_dist: float = Field(
@@ -123,7 +122,10 @@ class TEBConfig(BaseModel):
         3.0, ge=0.0, le=20.0, description="m; clusters this close to the start-goal segment make keypoints"
     )
     homotopy_keypoint_clearance: float = Field(
-        0.4, ge=0.0, le=5.0, description="m added to half-width + min_obstacle_dist to place keypoints"
+        0.4,
+        ge=0.0,
+        le=5.0,
+        description="m beyond the footprint's side + min_obstacle_dist at which keypoints are placed",
     )
     # Feasibility and failure handling.
     feasibility_check_no_poses: int = Field(5, ge=1, le=50, description="poses checked against the footprint")

@@ -12,6 +12,7 @@ import time
 import numpy as np
 from scipy.linalg import LinAlgError, solveh_banded
 
+from stack.core.robot import RobotModel
 from stack.planning.teb.band import Band, resize_band
 from stack.planning.teb.config import TEBConfig
 from stack.planning.teb.costs import Batch, Block, Weights, evaluate
@@ -21,19 +22,20 @@ _U = 10  # upper bandwidth of the Hessian
 _PAIRS = {W: np.triu_indices(W) for W in (2, 3, 7, 11)}
 
 
-def footprint_circles(cfg: TEBConfig) -> tuple[np.ndarray, float]:
-    """Centres (C,) along x and common radius (m) of circles covering the footprint rectangle."""
+def footprint_circles(cfg: TEBConfig, robot: RobotModel) -> tuple[np.ndarray, float]:
+    """Centres (C,) along x and common radius (m) of circles covering the robot's footprint rectangle
+    (+-half_length x +-half_width)."""
     n = cfg.footprint_circles
-    L, H = cfg.footprint_half_length, cfg.footprint_half_width
+    L, H = robot.half_length, robot.half_width
     half_seg = L / n
     xs = -L + half_seg * (2 * np.arange(n) + 1)
     return xs, math.hypot(half_seg, H)
 
 
-def make_weights(cfg: TEBConfig, obstacle_scale: float) -> Weights:
+def make_weights(cfg: TEBConfig, obstacle_scale: float, robot: RobotModel) -> Weights:
     """Square-rooted weights (residuals are squared) and the limits, with margins ``penalty_epsilon``."""
     eps = cfg.penalty_epsilon
-    xs, r = footprint_circles(cfg)
+    xs, r = footprint_circles(cfg, robot)
     sq = math.sqrt
     return Weights(
         vel=sq(cfg.weight_max_vel_x),
@@ -172,9 +174,11 @@ def optimize(
     v0: float,
     w0: float,
     via: np.ndarray,
+    robot: RobotModel,
     deadline: float | None = None,
 ) -> tuple[np.ndarray, int]:
-    """Optimise ``bands`` in place. Returns (cost per band at the final weights, outer loops completed)."""
+    """Optimise ``bands`` in place for ``robot``'s footprint. Returns (cost per band at the final weights,
+    outer loops completed)."""
     costs = np.full(len(bands), math.inf)
     done = 0
     for outer in range(cfg.no_outer_iterations):
@@ -183,7 +187,7 @@ def optimize(
         for b in bands:
             resize_band(b, cfg.dt_ref, cfg.dt_hysteresis, cfg.min_samples, cfg.max_samples)
         X, batch = pack(bands, v0, w0, via, cfg.dt_ref)
-        w = make_weights(cfg, cfg.weight_adapt_factor**outer)
+        w = make_weights(cfg, cfg.weight_adapt_factor**outer, robot)
         N = X.size
         band_var = np.repeat(batch.band, 4)
         free = batch.free

@@ -13,8 +13,9 @@ from typing import Literal
 import numpy as np
 
 from stack.core.messages import Costmap, RobotState, VelocityCommand
+from stack.core.robot import RobotModel
 from stack.core.transforms import wrap_angle
-from stack.planning.costmaps import footprint_collides, footprint_samples
+from stack.planning.costmaps import footprint_collides
 from stack.planning.teb.band import Band, band_from_path, update_band
 from stack.planning.teb.config import TEBConfig
 from stack.planning.teb.homotopy import explore_paths, same_class, winding_signature
@@ -108,15 +109,15 @@ def band_length(poses: np.ndarray) -> float:
 class TEBPlanner:
     """Timed-Elastic-Band local planner with homotopy-class exploration (stateful: warm starts)."""
 
-    def __init__(self, config: TEBConfig | None = None) -> None:
+    def __init__(self, config: TEBConfig | None = None, *, robot: RobotModel | None = None) -> None:
+        """``robot``: the footprint planned for (default ``RobotModel()``)."""
         self.config = config if config is not None else TEBConfig()
+        self.robot = robot if robot is not None else RobotModel()
         self.bands: list[Band] = []
         self._goal: np.ndarray | None = None
         self._osc = OscillationDetector(self.config)
         self.recovery = RecoveryState()
-        self._samples = footprint_samples(
-            self.config.footprint_half_length, self.config.footprint_half_width, 0.1
-        )
+        self._samples = self.robot.footprint_samples(0.1)
         self._backup_start: np.ndarray | None = None
         self._stalled = 0  # consecutive ok cycles with a ~zero command
         self._ok_poses: list[np.ndarray] = []  # robot poses of the last ok cycles (stall_progress_cycles)
@@ -128,7 +129,6 @@ class TEBPlanner:
         """Apply a new config between cycles, keeping the warm-start bands."""
         self.config = config
         self._osc = OscillationDetector(config)
-        self._samples = footprint_samples(config.footprint_half_length, config.footprint_half_width, 0.1)
         self.clearance = config.min_obstacle_dist
 
     def reset(self) -> None:
@@ -177,7 +177,7 @@ class TEBPlanner:
         goal, vias, pruned, is_end = local_goal_and_vias(
             plan, robot[:2], lookahead, cfg.global_plan_viapoint_sep, local_costmap
         )
-        radius = lookahead + cfg.obstacle_window_margin + cfg.footprint_half_length
+        radius = lookahead + cfg.obstacle_window_margin + self.robot.half_length
         fld = build_obstacle_field(
             local_costmap,
             (robot[0], robot[1]),
@@ -191,7 +191,9 @@ class TEBPlanner:
         ocfg = cfg
         if self.clearance < cfg.min_obstacle_dist:
             ocfg = cfg.model_copy(update={"min_obstacle_dist": self.clearance})
-        costs, done = optimize(self.bands, ocfg, fld, v0=state.v, w0=state.omega, via=vias, deadline=deadline)
+        costs, done = optimize(
+            self.bands, ocfg, fld, v0=state.v, w0=state.omega, via=vias, robot=self.robot, deadline=deadline
+        )
         if done == 0:
             return self._fail(t, t0, robot, "timeout")
         for b, c in zip(self.bands, costs, strict=True):
@@ -270,7 +272,7 @@ class TEBPlanner:
         spacing = max(0.2, min(cfg.max_vel_x * cfg.dt_ref, 0.5))
         paths = [pruned[1:-1]]
         if self._max_classes() > 1:
-            half = cfg.footprint_half_width
+            half = self.robot.half_width
             for p in explore_paths(
                 robot[:2],
                 goal[:2],

@@ -2,7 +2,8 @@
 
 Zero velocity (with a ``reason``) when there is no active goal, after a cancel, when the local plan is
 older than ``safety.cmd_timeout_s`` or belongs to another goal, when the perception input or the robot
-state is stale, or while any stage is failed. The robot never keeps moving on stale data.
+state is stale, or while any stage is failed. The robot never keeps moving on stale data. Every command
+it passes is clamped to the robot's velocity limits.
 """
 
 from __future__ import annotations
@@ -10,10 +11,16 @@ from __future__ import annotations
 from typing import Any
 
 from stack.config import StackConfig
-from stack.core import VelocityCommand
+from stack.core import RobotModel, VelocityCommand
 from stack.runtime.mission import CancelGoal, SetGoal
 from stack.runtime.snapshots import GoalStatus, LocalPlanSnapshot
 from stack.runtime.stage import Inputs, Stage
+
+
+def clamp_to_robot(v: float, omega: float, robot: RobotModel) -> tuple[float, float]:
+    """(v, omega) within the robot's forward / backward speed and yaw-rate limits."""
+    v = min(max(v, -robot.max_vel_backward), robot.max_vel_forward)
+    return v, min(max(omega, -robot.max_yaw_rate), robot.max_yaw_rate)
 
 
 class CommandGate(Stage):
@@ -74,7 +81,8 @@ class CommandGate(Stage):
         if reason is not None:
             return {"cmd": VelocityCommand(t, 0.0, 0.0, reason)}
         cmd = inputs["local_plan"].cmd
-        return {"cmd": VelocityCommand(t, float(cmd.v), float(cmd.omega), getattr(cmd, "reason", "") or "")}
+        v, omega = clamp_to_robot(float(cmd.v), float(cmd.omega), self.config.robot)
+        return {"cmd": VelocityCommand(t, v, omega, getattr(cmd, "reason", "") or "")}
 
     def info(self) -> dict[str, Any]:
         return {"reason": self.last_reason}

@@ -43,7 +43,11 @@ class MappingStage(Stage):
 
         c = self.config
         self.pipeline = MappingPipeline(
-            c.mapping.elevation, c.mapping.costmap, c.ground.csf, ground_filter=self.ground_filter
+            c.mapping.elevation,
+            c.mapping.costmap,
+            c.ground.csf,
+            ground_filter=self.ground_filter,
+            robot=c.robot,
         )
 
     def configure(self, old: StackConfig, new: StackConfig) -> None:

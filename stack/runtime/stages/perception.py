@@ -64,7 +64,7 @@ class PerceptionStage(Stage):
     def setup(self) -> None:
         from stack.perception import LidarPerception
 
-        self.lidar = LidarPerception(self.config.perception.lidar)
+        self.lidar = LidarPerception(self.config.perception.lidar, robot=self.config.robot)
         self.mono = None  # built on first use: the depth network is heavy
 
     def _mono(self):
@@ -109,7 +109,7 @@ class PerceptionStage(Stage):
         if new.perception.lidar != old.perception.lidar and self.lidar is not None:
             from stack.perception import LidarPerception
 
-            self.lidar = LidarPerception(new.perception.lidar)
+            self.lidar = LidarPerception(new.perception.lidar, robot=new.robot)
         if new.perception.mono != old.perception.mono:
             if not self._injected_model and any(
                 getattr(new.perception.mono, f) != getattr(old.perception.mono, f) for f in _MODEL_FIELDS

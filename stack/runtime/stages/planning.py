@@ -144,7 +144,7 @@ class GlobalPlannerStage(Stage):
         with np.errstate(invalid="ignore"):  # NaN: unknown, not a lethal cell
             doubtful = view_range > cfg.camera_trust_range
         relaxed = relax_doubtful(
-            snap.global_, doubtful, self.config.mapping.costmap.inscribed_radius, cost=cfg.doubtful_cost
+            snap.global_, doubtful, self.config.robot.inscribed_radius, cost=cfg.doubtful_cost
         )
         if relaxed is None:
             return None, ""
@@ -185,7 +185,7 @@ class LocalPlannerStage(Stage):
     def setup(self) -> None:
         from stack.planning import TEBPlanner
 
-        self.planner = TEBPlanner(self.config.planning.teb)
+        self.planner = TEBPlanner(self.config.planning.teb, robot=self.config.robot)
 
     def configure(self, old: StackConfig, new: StackConfig) -> None:
         if new.planning.teb != old.planning.teb and self.planner is not None:
@@ -194,7 +194,7 @@ class LocalPlannerStage(Stage):
             else:
                 from stack.planning import TEBPlanner
 
-                self.planner = TEBPlanner(new.planning.teb)
+                self.planner = TEBPlanner(new.planning.teb, robot=new.robot)
 
     def on_reset(self, command: ResetStage) -> None:
         self.setup()

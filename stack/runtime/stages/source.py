@@ -73,7 +73,7 @@ class SimSource(Stage):
         from stack.sim import Simulator
 
         self.world = _load_world(self.world_ref)
-        self.sim = Simulator(self.world, self.sim_config, seed=self.seed)
+        self.sim = Simulator(self.world, self.sim_config, seed=self.seed, robot=self.config.robot)
         self._offset = self.now
         self._next_scan = self._next_frame = self.now
         self._announce = True

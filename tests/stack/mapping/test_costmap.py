@@ -8,6 +8,7 @@ import numpy as np
 import pydantic
 import pytest
 
+from stack.core import RobotModel
 from stack.mapping import CostmapConfig, finalize_unknown, inflate, inflation_cost, obstacle_costs
 
 
@@ -45,10 +46,10 @@ def _nav2_cost(d: float, inscribed: float, radius: float, factor: float) -> int:
 
 
 def test_inflation_values_at_known_distances() -> None:
-    cfg = CostmapConfig(inscribed_radius=0.6, inflation_radius=1.5, cost_scaling_factor=3.0)
+    cfg = CostmapConfig(inflation_radius=1.5, cost_scaling_factor=3.0)
     costs = np.zeros((41, 41), np.uint8)
     costs[20, 20] = 254
-    out = inflate(costs, 0.1, cfg)
+    out = inflate(costs, 0.1, cfg, 0.6)
     expect = {  # (di, dj) -> cost
         (0, 0): 254,
         (0, 1): 253,
@@ -63,14 +64,14 @@ def test_inflation_values_at_known_distances() -> None:
     for (di, dj), value in expect.items():
         assert out[20 + di, 20 + dj] == value, (di, dj)
         assert out[20 - dj, 20 - di] == value, (di, dj)
-    assert inflation_cost(np.array([0.0, 0.5, 0.7, 1.0, 1.6]), cfg).tolist() == [254, 253, 186, 75, 0]
+    assert inflation_cost(np.array([0.0, 0.5, 0.7, 1.0, 1.6]), cfg, 0.6).tolist() == [254, 253, 186, 75, 0]
 
 
 def test_default_inflation_is_the_inscribed_radius_only() -> None:
     cfg = CostmapConfig()
     costs = np.zeros((31, 31), np.uint8)
     costs[15, 15] = 254
-    out = inflate(costs, 0.15, cfg)
+    out = inflate(costs, 0.15, cfg, RobotModel().inscribed_radius)
     d = np.hypot(*np.meshgrid(np.arange(31) - 15, np.arange(31) - 15)) * 0.15
     assert set(np.unique(out).tolist()) == {0, 253, 254}
     np.testing.assert_array_equal(out == 253, (d > 0) & (d <= 0.6 + 1e-9))
@@ -79,16 +80,14 @@ def test_default_inflation_is_the_inscribed_radius_only() -> None:
 @pytest.mark.parametrize("seed", range(4))
 def test_inflation_matches_brute_force_nav2(seed: int) -> None:
     rng = np.random.default_rng(seed)
-    cfg = CostmapConfig(
-        inscribed_radius=0.6, inflation_radius=1.2, cost_scaling_factor=float(rng.uniform(0.5, 8.0))
-    )
+    cfg = CostmapConfig(inflation_radius=1.2, cost_scaling_factor=float(rng.uniform(0.5, 8.0)))
     res = 0.15
     costs = rng.choice(
         np.array([0, 0, 0, 0, 100, 254, 255], np.uint8),
         size=(40, 30),
         p=[0.5, 0.1, 0.1, 0.1, 0.05, 0.03, 0.12],
     )
-    out = inflate(costs, res, cfg)
+    out = inflate(costs, res, cfg, 0.6)
     lethal = np.argwhere(costs == 254)
     ii, jj = np.indices(costs.shape)
     dist = np.min(np.hypot(ii[..., None] - lethal[:, 0], jj[..., None] - lethal[:, 1]), axis=-1) * res
@@ -102,10 +101,10 @@ def test_inflation_matches_brute_force_nav2(seed: int) -> None:
 def test_unknown_cells_and_inflate_unknown() -> None:
     costs = np.full((1, 12), 255, np.uint8)
     costs[0, 0] = 254
-    cfg = CostmapConfig(inscribed_radius=0.3, inflation_radius=1.0, cost_scaling_factor=2.0)
-    out = inflate(costs, 0.1, cfg)
+    cfg = CostmapConfig(inflation_radius=1.0, cost_scaling_factor=2.0)
+    out = inflate(costs, 0.1, cfg, 0.3)
     assert out[0].tolist() == [254, 253, 253, 253] + [255] * 8
-    out = inflate(costs, 0.1, cfg.model_copy(update={"inflate_unknown": True}))
+    out = inflate(costs, 0.1, cfg.model_copy(update={"inflate_unknown": True}), 0.3)
     assert out[0, :4].tolist() == [254, 253, 253, 253]
     assert out[0, 4] == int(252 * math.exp(-2.0 * 0.1)) and out[0, 10] == int(252 * math.exp(-2.0 * 0.7))
     assert out[0, 11] == 255
@@ -114,4 +113,4 @@ def test_unknown_cells_and_inflate_unknown() -> None:
 
 def test_no_lethal_cell_leaves_the_map_unchanged() -> None:
     costs = np.array([[0, 126, 255]], np.uint8)
-    np.testing.assert_array_equal(inflate(costs, 0.5, CostmapConfig(inflation_radius=3.0)), costs)
+    np.testing.assert_array_equal(inflate(costs, 0.5, CostmapConfig(inflation_radius=3.0), 0.6), costs)

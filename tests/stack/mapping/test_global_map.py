@@ -73,12 +73,13 @@ def test_incremental_inflation_equals_full_recompute(seed: int) -> None:
             np.array([np.nan, 0.0, 0.3, 1.0], np.float32), size=(16, 16), p=[0.3, 0.5, 0.1, 0.1]
         )
         gmap.merge(local, tuple(rng.integers(-44, 36, size=2)), "overwrite" if step % 2 else "max")
-        got = gmap.inflated_costs(cfg)
-        expect = inflate(obstacle_costs(gmap.heights, cfg.thresholds), 0.25, cfg)
+        got = gmap.inflated_costs(cfg, 0.6)
+        expect = inflate(obstacle_costs(gmap.heights, cfg.thresholds), 0.25, cfg, 0.6)
         np.testing.assert_array_equal(got, expect)
     other = cfg.model_copy(update={"inflation_radius": 0.5})
     np.testing.assert_array_equal(
-        gmap.inflated_costs(other), inflate(obstacle_costs(gmap.heights, other.thresholds), 0.25, other)
+        gmap.inflated_costs(other, 0.6),
+        inflate(obstacle_costs(gmap.heights, other.thresholds), 0.25, other, 0.6),
     )
 
 

@@ -66,7 +66,7 @@ def test_stage_plans_through_a_far_camera_wall_only_with_the_fallback(
     stage = GlobalPlannerStage(cfg)
     stage.setup()
     occ = _wall()
-    cm = inflated_costmap(occ, RES, (0.0, 0.0), inscribed_radius=cfg.mapping.costmap.inscribed_radius)
+    cm = inflated_costmap(occ, RES, (0.0, 0.0), inscribed_radius=cfg.robot.inscribed_radius)
     view_range = np.where(occ, wall_range, 1.0).astype(np.float32)  # 0: a LiDAR wall
     snap = stage.step(_inputs(cm, view_range), 0.0)["global_plan"]
     if trust > 0.0 and wall_range > trust:

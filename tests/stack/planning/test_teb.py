@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 import yaml
 
-from stack.core import LETHAL, Costmap, Pose3D, RobotState
+from stack.core import LETHAL, Costmap, Pose3D, RobotModel, RobotState
 from stack.planning import TEBConfig, TEBPlanner
 from stack.planning.teb import Band, explore_paths, resize_band, same_class, winding_signature
 from stack.planning.teb.costs import evaluate
@@ -57,7 +57,7 @@ def state(x: float = 0.0, y: float = 0.0, yaw: float = 0.0, v: float = 0.0) -> R
 
 def footprint_clearance(band: np.ndarray, cx: float, cy: float, r: float) -> float:
     """Smallest distance (m) from the footprint rectangles at the band's poses to a disc obstacle."""
-    hx, hy = 0.95, 0.6
+    hx, hy = RobotModel().half_length, RobotModel().half_width
     s = np.linspace(-1.0, 1.0, 21)
     edge = np.concatenate(
         [
@@ -123,7 +123,7 @@ def test_single_obstacle_on_the_line_is_avoided_with_clearance(name: str) -> Non
     assert clearance >= cfg.min_obstacle_dist - 0.05
     assert out.cmd.v > 0.0
     lateral = out.band[np.argmin(np.abs(out.band[:, 0] - obstacle[0])), 1]
-    assert abs(lateral) > obstacle[2] + cfg.footprint_half_width
+    assert abs(lateral) > obstacle[2] + RobotModel().half_width
 
 
 def test_two_obstacles_with_a_gap_give_distinct_homotopy_classes() -> None:
@@ -251,7 +251,7 @@ def test_analytic_jacobian_matches_finite_differences() -> None:
         th = rng.normal(0, 0.3, n)
         bands.append(Band(poses=np.column_stack([xy, th]), dts=rng.uniform(0.2, 0.5, n - 1)))
     X, batch = pack(bands, 0.7, 0.1, np.array([[1.0, 0.2], [3.0, -0.1]]), 0.3)
-    w = make_weights(cfg, 2.0)
+    w = make_weights(cfg, 2.0, RobotModel())
     blocks, _ = evaluate(X, batch, w, fld)
     free = batch.free.reshape(X.shape)
     h = 1e-6

@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 
 from stack.core import Pose2D
-from stack.sim import RobotConfig, SimConfig, Simulator
+from stack.core import RobotModel
+from stack.sim import DriveConfig, SimConfig, Simulator
 from stack.worlds import load_world, parse_world
 
 CUBE = {"kind": "cube", "id": "the_cube", "x": 5.0, "y": 0.0, "z": 0.5, "size": [1.0, 1.0, 1.0]}
@@ -23,7 +24,7 @@ def test_velocity_and_acceleration_limits(world_factory) -> None:
     assert 0.0 < sim.state.v <= 2.0 * 0.1 + 1e-9  # acc_lim_v = 2 m/s^2
     assert 0.0 < sim.state.omega <= 2.0 * 0.1 + 1e-9
     _drive(sim, 10.0, 5.0, 5.0)
-    cfg = RobotConfig()
+    cfg = DriveConfig()
     assert sim.state.v == pytest.approx(cfg.max_v, abs=1e-3)
     assert sim.state.omega == pytest.approx(cfg.max_omega, abs=1e-3)
     sim.reset()
@@ -107,7 +108,7 @@ def test_trunk_and_rock_collide_but_crowns_and_grass_do_not(world_factory) -> No
 
 def test_terrain_following_keeps_wheels_on_hard_heightfield() -> None:
     world = load_world("hard")
-    sim = Simulator(world, SimConfig(robot=RobotConfig(max_slope_deg=60.0)))
+    sim = Simulator(world, robot=RobotModel(max_slope_deg=60.0))
     zs, pitches = [], []
     for k in range(120):
         sim.step(2.0, 0.25 * np.sin(0.05 * k), 0.1)
@@ -137,7 +138,7 @@ def test_slope_above_limit_is_impassable(tmp_path) -> None:
         "terrain": {"kind": "heightfield", "file": "ramp.npy", "origin": [-5.0, -5.0], "resolution": 0.25},
     }
     world = parse_world(data, base_dir=tmp_path)
-    sim = Simulator(world, SimConfig(robot=RobotConfig(max_slope_deg=30.0)))
+    sim = Simulator(world, robot=RobotModel(max_slope_deg=30.0))
     _drive(sim, 1.0, 0.0, 15.0)
     assert sim.slope_impassable and sim.collision is None
     assert 3.0 < sim.state.pose.x < 5.5 and sim.state.v == 0.0
