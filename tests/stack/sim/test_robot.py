@@ -5,9 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from stack.core import Pose2D
-from stack.core import RobotModel
-from stack.sim import DriveConfig, SimConfig, Simulator
+from stack.core import Pose2D, RobotModel
+from stack.sim import DriveConfig, Simulator
 from stack.worlds import load_world, parse_world
 
 CUBE = {"kind": "cube", "id": "the_cube", "x": 5.0, "y": 0.0, "z": 0.5, "size": [1.0, 1.0, 1.0]}
