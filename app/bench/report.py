@@ -12,6 +12,7 @@ import numpy as np
 
 from app.bench.paper import REFERENCE_LENGTHS, TABLE_I_AVERAGE, TABLE_IV_SPL
 from stack.bench import EpisodeResult, OraclePath, polyline_length
+from stack.core import RobotModel
 from stack.worlds import World
 
 
@@ -198,8 +199,9 @@ def write_report(
         "SPL = (1/N) Σ S_i ℓ*/ℓ̂_i (no max, so a run that stops inside the 1 m goal tolerance before the "
         "goal can score above 1); DR = 1 for a success, else the largest reference progress over the "
         "robot's positions within δ = 2 m of the reference. ℓ* is our oracle's shortest collision-free path "
-        "for the robot (colliders grown by its 0.6 m inscribed radius), shorter than the paper's hand-drawn "
-        "paths, so our SPL is stricter than the paper's for the same driving.",
+        f"for the robot (colliders grown by its {RobotModel().inscribed_radius:g} m inscribed radius), "
+        "shorter than the paper's hand-drawn paths, so our SPL is stricter than the paper's for the same "
+        "driving.",
         "",
         "## Table I: SR / SPL / DR",
         "",

@@ -1,4 +1,4 @@
-# The paper's "sim-tuned" configuration (LARIAD/Offroad-Nav released values; DESIGN.md section 3).
+# The paper's "sim-tuned" configuration (LARIAD/Offroad-Nav released values), for the default robot.
 # `world_overrides` apply on top for a given world name (the hard world used a softer cloth with slope smoothing).
 name: sim-tuned
 ground:
@@ -16,11 +16,11 @@ mapping:
   costmap:
     thresholds: [0.30]
     # The released global costmap's inflation_radius (1.5 m): A* pays for cells near obstacles, so it prefers
-    # passages TEB's clearance can pass. (Decay rate: our cost_scaling_factor default 3.0 /m; the released
-    # config left ROS's default 10, which leaves almost no cost beyond the robot radius.)
+    # passages TEB's clearance can pass. The decay rate is cost_scaling_factor's default 3.0 /m (ROS's
+    # default 10 leaves almost no cost beyond the robot's inscribed radius).
     inflation_radius: 1.5
 planning:
-  # Grid A* on the inflated global costmap (DESIGN.md section 3: unknown allowed, replanning at 1-5 Hz).
+  # Grid A* on the inflated global costmap (unknown cells allowed, periodic replanning).
   astar:
     neutral_cost: 50.0
     cost_factor: 0.8
@@ -29,8 +29,9 @@ planning:
     goal_tolerance: 1.0
     path_resolution: 0.15
     replan_rate_hz: 2.0
-    # Planning safety margin (not in the paper; 0 = the paper): prefer paths 0.8 m from lethal cells (half-width 0.6 + min_obstacle_dist 0.2),
-    # so A* avoids passages TEB's clearance cannot pass; falls back to the plain costmap when none exists.
+    # Planning safety margin (not in the paper; 0 = the paper): prefer paths whose centre line keeps 0.8 m
+    # from lethal cells, i.e. 0.2 m of clearance beyond the footprint's sides (TEB's min_obstacle_dist), so A*
+    # avoids passages TEB's clearance cannot pass; falls back to the plain costmap when none exists.
     min_clearance: 0.8
     # Route hysteresis (not in the paper; 0 = the paper; Nav2 / move_base practice): a periodic replan keeps the
     # current path while it stays collision-free and the robot near it unless the fresh plan is 15 % cheaper, so
@@ -61,9 +62,9 @@ planning:
     max_samples: 500
     penalty_epsilon: 0.1
     # obstacle_cost_exponent: the released 4 would make intrusions into this preset's 0.2 m clearance nearly
-    # free (clearance ~0.1 m left); we keep the plain hinge (1.0) here, real-params uses 4.
-    # selection_cost_hysteresis: the released 1.0 means no hysteresis; we keep the default 0.85 so the chosen
-    # homotopy class does not flip between cycles (issue 5).
+    # free (about 0.1 m would be left); the plain hinge (default 1.0) keeps it, real-params uses 4.
+    # selection_cost_hysteresis: the released 1.0 means no hysteresis; the default 0.85 keeps the chosen
+    # homotopy class from flipping between cycles.
     xy_goal_tolerance: 1.0
     yaw_goal_tolerance: 1.0
     costmap_obstacles_behind_robot_dist: 1.5
