@@ -9,7 +9,7 @@ from stack.planning.astar import (
     resample_path,
     step_costs,
 )
-from stack.planning.costmaps import footprint_collides, footprint_samples, inflated_costmap, relax_doubtful
+from stack.planning.costmaps import footprint_collides, inflated_costmap, relax_doubtful
 from stack.planning.hysteresis import path_cost, path_valid, prune_path
 from stack.planning.smoothing import segment_max_cost, smooth_path
 from stack.planning.teb import Candidate, LocalPlan, TEBConfig, TEBPlanner
@@ -24,7 +24,6 @@ __all__ = [
     "TEBPlanner",
     "astar_grid",
     "footprint_collides",
-    "footprint_samples",
     "inflated_costmap",
     "path_blocked",
     "path_cost",

@@ -4,9 +4,10 @@ Zero velocity (with a ``reason``) while any stage is failed or stalled, while th
 divergence (``localization``), when the operator's heartbeat lapsed (``heartbeat``, with
 ``safety.heartbeat_timeout_s`` set), when there is no active goal, after a cancel, when the robot state or
 the perception input is stale, or when the local plan is older than ``safety.cmd_timeout_s`` or belongs to
-another goal. While any stage is slow the command is scaled by ``safety.slow_speed_scale``. The robot
-never keeps moving on stale data; the gate ticks at ``runner.command_hz``, so a zero command follows a
-condition within one gate period (the stop timing table, ``docs/ARCHITECTURE.md``, "Stopping").
+another goal. While any stage is slow the command is scaled by ``safety.slow_speed_scale``; every command
+it passes is clamped to the robot's velocity limits. The robot never keeps moving on stale data; the gate
+ticks at ``runner.command_hz``, so a zero command follows a condition within one gate period (the stop
+timing table, ``docs/ARCHITECTURE.md``, "Stopping").
 
 ``heartbeat``: any value, published by whatever renews the operator's deadman; only its age is read.
 """
@@ -16,11 +17,17 @@ from __future__ import annotations
 from typing import Any
 
 from stack.config import StackConfig
-from stack.core import VelocityCommand
+from stack.core import RobotModel, VelocityCommand
 from stack.runtime.mission import CancelGoal, SetGoal
 from stack.runtime.snapshots import GoalStatus, LocalizationHealth, LocalPlanSnapshot
 from stack.runtime.stage import Inputs, Stage
 from stack.runtime.stats import HealthSnapshot
+
+
+def clamp_to_robot(v: float, omega: float, robot: RobotModel) -> tuple[float, float]:
+    """(v, omega) within the robot's forward / backward speed and yaw-rate limits."""
+    v = min(max(v, -robot.max_vel_backward), robot.max_vel_forward)
+    return v, min(max(omega, -robot.max_yaw_rate), robot.max_yaw_rate)
 
 
 class CommandGate(Stage):
@@ -96,7 +103,8 @@ class CommandGate(Stage):
         if reason is not None:
             return {"cmd": VelocityCommand(t, 0.0, 0.0, reason)}
         cmd = inputs["local_plan"].cmd
-        v, omega, why = float(cmd.v), float(cmd.omega), cmd.reason
+        v, omega = clamp_to_robot(float(cmd.v), float(cmd.omega), self.config.robot)
+        why = cmd.reason
         health: HealthSnapshot | None = inputs["health"]
         slow = [] if health is None else health.slow()
         if slow:  # a late pipeline sees obstacles late: drive slower until it keeps its rates again
