@@ -148,8 +148,8 @@ def _draw_snapshot(fig: Figure, row: int, nrows: int, snap: dict[str, Any], goal
             ax.plot(gp.path[:, 0], gp.path[:, 1], "c-", lw=1.2, label="A*")
         for c in p.candidates:
             ax.plot(c.band[:, 0], c.band[:, 1], "-", color="lime" if c.feasible else "red", lw=0.8)
-        if len(p.band) > 1:
-            ax.plot(p.band[:, 0], p.band[:, 1], "g-", lw=2)
+        if len(p.trajectory) > 1:
+            ax.plot(p.trajectory[:, 0], p.trajectory[:, 1], "g-", lw=2)
         ax.plot(*p.local_goal[:2], "y*", ms=10)
         ax.plot(*robot, "bo", ms=5)
         ax.plot(*goal_xy, "m*", ms=12)

@@ -47,6 +47,7 @@ ElevationMapConfig = _stage_config("stack.mapping", "ElevationMapConfig")
 CostmapConfig = _stage_config("stack.mapping", "CostmapConfig")
 AStarConfig = _stage_config("stack.planning", "AStarConfig")
 TEBConfig = _stage_config("stack.planning", "TEBConfig")
+LocalPlannerConfig = _stage_config("stack.planning.local", "LocalPlannerConfig")
 
 
 class _Section(BaseModel):
@@ -75,9 +76,13 @@ class MappingSection(_Section):
 
 
 class PlanningSection(_Section):
-    """Global (A*) and local (TEB) planners."""
+    """The global planner (A*), the local planner stage (``local.kind`` picks the planner, e.g. ``teb``) and
+    each local planner's own section."""
 
     astar: AStarConfig = Field(default_factory=AStarConfig, description="global grid A*")
+    local: LocalPlannerConfig = Field(
+        default_factory=LocalPlannerConfig, description="local planner choice, goal check, recoveries"
+    )
     teb: TEBConfig = Field(default_factory=TEBConfig, description="timed elastic band")
 
 

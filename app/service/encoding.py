@@ -85,7 +85,7 @@ def band_and_candidates(local_plan: Any) -> tuple[list | None, list[list]]:
     if local_plan is None:
         return None, []
     plan = local_plan.plan
-    band = xy_list(getattr(plan, "band", None))
+    band = xy_list(getattr(plan, "trajectory", None))
     cands = []
     for c in getattr(plan, "candidates", None) or []:
         pts = xy_list(getattr(c, "band", c))

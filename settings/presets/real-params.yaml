@@ -31,7 +31,7 @@ planning:
     cost_factor: 0.8
     allow_unknown: true
     unknown_cost: 50.0
-    goal_tolerance: 1.0
+    goal_snap_radius: 1.0
     path_resolution: 0.5
     replan_rate_hz: 2.0
     # Planning safety margin (not in the paper; 0 = the paper): prefer paths 1.1 m from lethal cells (half-width 0.6 + 0.5),
@@ -49,6 +49,11 @@ planning:
     # one cell, at 6 m) put lethal cells all along the far edge of the mapped region, A* found no path 5 m from
     # the start and the goal was aborted. Driving on re-observes those cells from closer. No effect on LiDAR maps.
     camera_trust_range: 6.0
+  # The local planner stage: the planner and the goal check it shares with the mission manager.
+  local:
+    kind: teb
+    xy_goal_tolerance: 1.0
+    yaw_goal_tolerance: 1.0
   teb:
     max_vel_x: 1.5
     max_vel_x_backwards: 0.0
@@ -79,6 +84,4 @@ planning:
     # < 0.15 m and turned < 0.2 rad; stalls and oscillations also re-seed the bands from the global plan.
     stall_clearance_factor: 0.5
     selection_cost_hysteresis: 0.8
-    xy_goal_tolerance: 1.0
-    yaw_goal_tolerance: 1.0
     costmap_obstacles_behind_robot_dist: 1.5

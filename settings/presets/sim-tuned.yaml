@@ -26,7 +26,7 @@ planning:
     cost_factor: 0.8
     allow_unknown: true
     unknown_cost: 50.0
-    goal_tolerance: 1.0
+    goal_snap_radius: 1.0
     path_resolution: 0.15
     replan_rate_hz: 2.0
     # Planning safety margin (not in the paper; 0 = the paper): prefer paths 0.8 m from lethal cells (half-width 0.6 + min_obstacle_dist 0.2),
@@ -37,6 +37,11 @@ planning:
     # A* does not alternate between two near-equal routes around an obstacle group (a new goal, a blocked path
     # or a recovery always replan from scratch).
     switch_margin: 0.15
+  # The local planner stage: the planner and the goal check it shares with the mission manager.
+  local:
+    kind: teb
+    xy_goal_tolerance: 1.0
+    yaw_goal_tolerance: 1.0
   teb:
     max_vel_x: 5.0
     max_vel_x_backwards: 0.5
@@ -64,8 +69,6 @@ planning:
     # free (clearance ~0.1 m left); we keep the plain hinge (1.0) here, real-params uses 4.
     # selection_cost_hysteresis: the released 1.0 means no hysteresis; we keep the default 0.85 so the chosen
     # homotopy class does not flip between cycles (issue 5).
-    xy_goal_tolerance: 1.0
-    yaw_goal_tolerance: 1.0
     costmap_obstacles_behind_robot_dist: 1.5
 world_overrides:
   hard:

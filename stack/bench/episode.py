@@ -1,9 +1,9 @@
 """One benchmark run in the stepped runner (simulated time): build the stack, drive to the goal, score it.
 
-The run ends on the first of: the goal reached (the mission manager's goal tolerance, i.e. TEB's
-``xy_goal_tolerance``, met; the run then waits up to ``settle_s`` for the robot to stop), a collision
-(with the obstacle's id), a planner abort (too many failed replans or blocked bands, with the reason) or
-the timeout (3 x l* / 1 m/s + 30 s). Success is the paper's: final position within 2 m of the goal and no
+The run ends on the first of: the goal reached (``planning.local.xy_goal_tolerance`` met, by the goal
+checker the mission manager and the local planner share; the run then waits up to ``settle_s`` for the
+robot to stop), a collision (with the obstacle's id), a planner abort (too many failed replans or blocked
+bands, with the reason) or the timeout (3 x l* / 1 m/s + 30 s). Success is the paper's: final position within 2 m of the goal and no
 collision. Each run's seed drives the simulator's sensor noise, the mono stand-in's drift and the start
 jitter.
 """

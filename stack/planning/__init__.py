@@ -1,4 +1,5 @@
-"""Planning: cost-aware grid A* (global) and a Timed-Elastic-Band local planner with homotopy classes."""
+"""Planning: cost-aware grid A* (global), the local planner interface (:mod:`stack.planning.local`) and its
+Timed-Elastic-Band planner with homotopy classes."""
 
 from stack.planning.astar import (
     AStarConfig,
@@ -12,15 +13,19 @@ from stack.planning.astar import (
 )
 from stack.planning.costmaps import footprint_collides, footprint_samples, inflated_costmap, relax_doubtful
 from stack.planning.hysteresis import path_cost, path_valid, prune_path
+from stack.planning.local import GoalChecker, LocalPlan, LocalPlanner, LocalPlannerConfig
 from stack.planning.smoothing import segment_max_cost, smooth_path
-from stack.planning.teb import Candidate, LocalPlan, TEBConfig, TEBPlanner
+from stack.planning.teb import Candidate, TEBConfig, TEBPlanner
 
 __all__ = [
     "AStarConfig",
     "AStarPlanner",
     "Candidate",
     "GlobalPlan",
+    "GoalChecker",
     "LocalPlan",
+    "LocalPlanner",
+    "LocalPlannerConfig",
     "TEBConfig",
     "TEBPlanner",
     "astar_grid",

@@ -48,7 +48,7 @@ class AStarConfig(BaseModel):
     unknown_cost: float = Field(
         50.0, ge=0.0, le=252.0, description="costmap value used for unknown cells when allow_unknown"
     )
-    goal_tolerance: float = Field(
+    goal_snap_radius: float = Field(
         1.0,
         ge=0.0,
         le=10.0,
@@ -308,7 +308,7 @@ class AStarPlanner:
         """Plan from ``start_xy`` to ``goal_xy`` (metres, costmap frame); None when no path exists.
 
         A goal outside the map is replaced by the closest border cell (``reaches_goal`` False); an impassable
-        goal by the nearest passable cell within ``goal_tolerance``. ``current``: the path (N, 2) being
+        goal by the nearest passable cell within ``goal_snap_radius``. ``current``: the path (N, 2) being
         followed towards the same goal; with ``switch_margin`` > 0 it is returned (pruned at the robot,
         ``kept`` True) while it stays valid and the fresh plan is not cheaper by the margin
         (:mod:`stack.planning.hysteresis`). Pass None on a new goal, a blocked path or after a recovery.
@@ -366,7 +366,7 @@ class AStarPlanner:
             length=float(np.sum(np.hypot(*np.diff(rest, axis=0).T))),
             expanded=0 if fresh is None else fresh.expanded,
             goal=(float(goal_xy[0]), float(goal_xy[1])),
-            reaches_goal=end_dist <= cfg.goal_tolerance + 1e-9,
+            reaches_goal=end_dist <= cfg.goal_snap_radius + 1e-9,
             kept=True,
         )
 
@@ -380,7 +380,7 @@ class AStarPlanner:
         if cfg.min_clearance > 0.0:
             keep = (
                 (start_xy, cfg.start_escape_radius + cfg.min_clearance),
-                (goal_xy, cfg.goal_tolerance + cfg.min_clearance),
+                (goal_xy, cfg.goal_snap_radius + cfg.min_clearance),
             )
             strict = with_clearance(plain, costmap, cfg.min_clearance, keep=keep)
             out = self._plan_on(strict, costmap, start_xy, goal_xy)
@@ -410,7 +410,7 @@ class AStarPlanner:
         self._open_start(cost, costmap.data, (int(s_ij[0]), int(s_ij[1])), res)
         goal_cell = tuple(int(v) for v in g_ij)
         if not np.isfinite(cost[goal_cell]):
-            tol_cells = int(math.ceil(cfg.goal_tolerance / res)) if inside else int(math.ceil(3.0 / res))
+            tol_cells = int(math.ceil(cfg.goal_snap_radius / res)) if inside else int(math.ceil(3.0 / res))
             goal_cell = _nearest_passable(cost, goal_cell, tol_cells)
             if goal_cell is None:
                 log.info("A*: goal %s impassable and no free cell within tolerance", goal_xy)
@@ -438,7 +438,7 @@ class AStarPlanner:
             length=length,
             expanded=expanded,
             goal=(float(goal_xy[0]), float(goal_xy[1])),
-            reaches_goal=end_dist <= cfg.goal_tolerance + 1e-9,
+            reaches_goal=end_dist <= cfg.goal_snap_radius + 1e-9,
         )
 
     def _search(

@@ -13,10 +13,8 @@ import numpy as np
 
 from stack.config import SafetyConfig
 from stack.core import RobotState
+from stack.planning.local import MAKING_PROGRESS, GoalChecker
 from stack.runtime.snapshots import GlobalPlanSnapshot, GoalStatus, LocalPlanSnapshot, MissionStatus
-
-#: TEB statuses that mean the local planner is making progress (anything else counts as a recovery).
-OK_LOCAL_STATUS = frozenset({"ok", "running", "goal_reached", "reached", "success", "succeeded"})
 
 
 @dataclass(frozen=True)
@@ -71,11 +69,13 @@ def remaining_along(path: np.ndarray | None, xy: np.ndarray, goal: np.ndarray) -
 
 
 class MissionManager:
-    """Tracks one goal at a time and the missions that feed it goals."""
+    """Tracks one goal at a time and the missions that feed it goals. A goal succeeds when
+    ``goal_checker`` (the local planner stage's too) says the robot is there, with the goal's own tolerance
+    (a request's, else the checker's ``xy_tolerance``)."""
 
-    def __init__(self, safety: SafetyConfig, default_tolerance: float = 1.0):
+    def __init__(self, safety: SafetyConfig, goal_checker: GoalChecker | None = None):
         self.safety = safety
-        self.default_tolerance = default_tolerance
+        self.goal_checker = goal_checker if goal_checker is not None else GoalChecker()
         self.goal: GoalStatus | None = None
         self.missions: dict[str, MissionStatus] = {}
         self._speed = 0.0
@@ -91,7 +91,7 @@ class MissionManager:
             self.goal = self._finish(self.goal, "canceled", t, "preempted by a new goal")
         if cmd.mission_id is None:
             self._end_mission(t, "canceled", "preempted by a new goal")
-        tol = cmd.tolerance if cmd.tolerance is not None else self.default_tolerance
+        tol = cmd.tolerance if cmd.tolerance is not None else self.goal_checker.xy_tolerance
         self.goal = GoalStatus(
             cmd.goal_id,
             float(cmd.x),
@@ -152,7 +152,7 @@ class MissionManager:
                 if global_bad:
                     recoveries += 1
         if local_plan is not None and local_plan.goal_id == g.id:
-            bad = local_plan.status not in OK_LOCAL_STATUS
+            bad = local_plan.status not in MAKING_PROGRESS
             if bad and not self._local_bad:
                 recoveries += 1
             self._local_bad = bad
@@ -165,7 +165,7 @@ class MissionManager:
         elif reset_s is not None and t - self._ok_since >= reset_s:
             self._recent = 0
         dist = remaining_along(path, xy, goal_xy)
-        direct = float(np.linalg.norm(goal_xy - xy))
+        direct = self.goal_checker.distance(state, (g.x, g.y))
         eta = dist / self._speed if self._speed > 0.05 else None
         g = replace(
             g,
@@ -173,7 +173,7 @@ class MissionManager:
             eta_s=None if eta is None else round(eta, 2),
             recoveries=recoveries,
         )
-        if direct <= g.tolerance:
+        if self.goal_checker.reached(state, (g.x, g.y), xy_tolerance=g.tolerance):
             g = self._finish(g, "succeeded", t, "")
             g = replace(g, distance_remaining=round(direct, 3), eta_s=0.0)
         elif local_plan is not None and local_plan.goal_id == g.id and local_plan.status == "aborted":

@@ -160,11 +160,7 @@ class NavStack:
         """Navigate to (x, y) in ``frame`` (map -> odom is the identity here); returns the goal id."""
         gid = self._new_id("g")
         cmd = SetGoal(gid, float(x), float(y), frame, tolerance)
-        tol = (
-            tolerance
-            if tolerance is not None
-            else float(getattr(self._config.planning.teb, "xy_goal_tolerance", 1.0))
-        )
+        tol = tolerance if tolerance is not None else self._config.planning.local.xy_goal_tolerance
         with self._lock:
             self._pending_goal = GoalStatus(gid, float(x), float(y), frame, tol, "active", self.now())
         self._submit("command", cmd)

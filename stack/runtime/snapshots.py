@@ -57,8 +57,8 @@ class GlobalPlanSnapshot:
 
 @dataclass(frozen=True)
 class LocalPlanSnapshot:
-    """The TEB result for goal ``goal_id``: ``plan`` is ``stack.planning.LocalPlan`` (``cmd``, ``band``
-    (M, 3), ``candidates``, ``status``, ``reason``)."""
+    """The local planner's result for goal ``goal_id``: ``plan`` is ``stack.planning.local.LocalPlan``
+    (``cmd``, ``trajectory`` (M, 3), ``candidates``, ``status``, ``reason``)."""
 
     t: float
     goal_id: str

@@ -1,6 +1,7 @@
 """``TEBConfig``: every tunable of the Timed-Elastic-Band local planner (``planning.teb`` in the presets).
 
-Names follow teb_local_planner so the paper's released values (DESIGN.md section 3) load unchanged.
+Names follow teb_local_planner so the paper's released values load unchanged. The goal tolerance and the
+recoveries are shared by every local planner (``planning.local``, :mod:`stack.planning.local`).
 """
 
 from __future__ import annotations
@@ -35,10 +36,6 @@ class TEBConfig(BaseModel):
     )
     global_plan_viapoint_sep: float = Field(
         5.0, gt=0.0, le=50.0, description="m between via-points taken from the global plan"
-    )
-    xy_goal_tolerance: float = Field(1.0, ge=0.0, le=10.0, description="m; inside it the goal is reached")
-    yaw_goal_tolerance: float = Field(
-        1.0, ge=0.0, le=3.2, description="rad; goal yaw tolerance (used only when a goal yaw is given)"
     )
     free_goal_vel: bool = Field(False, description="leave the velocity at the local goal free (else zero)")
     force_reinit_new_goal_dist: float = Field(
@@ -176,18 +173,4 @@ class TEBConfig(BaseModel):
     )
     oscillation_sign_changes: int = Field(
         3, ge=1, le=50, description="omega sign flips that mean oscillating"
-    )
-    # Recovery (off in the paper presets: their runs were aborted instead).
-    recovery_enabled: bool = Field(False, description="shrink horizon, rotate / back up, then abort")
-    recovery_after_failures: int = Field(
-        3, ge=1, le=100, description="consecutive failed cycles before recovery"
-    )
-    recovery_horizon_factor: float = Field(
-        0.5, gt=0.0, lt=1.0, description="lookahead shrink factor (stage 1)"
-    )
-    recovery_rotate_vel: float = Field(0.5, gt=0.0, le=3.0, description="rad/s for rotate-in-place (stage 2)")
-    recovery_backup_vel: float = Field(0.3, gt=0.0, le=2.0, description="m/s for backing up (stage 2)")
-    recovery_backup_dist: float = Field(0.5, gt=0.0, le=3.0, description="m to back up (stage 2)")
-    recovery_stage_cycles: int = Field(
-        12, ge=1, le=500, description="cycles per recovery stage before the next"
     )

@@ -1,31 +1,32 @@
 """``TEBPlanner``: one local-planning cycle — local goal and via-points from the global plan, obstacle field
 from the local costmap, warm-started candidate bands in distinct homotopy classes, joint LM optimisation,
-selection with hysteresis, footprint feasibility check, command extraction and failure handling."""
+selection with hysteresis, footprint feasibility check, command extraction and failure detection (stalls
+and oscillations re-seed the bands). The goal check and the recoveries are the local planner stage's
+(:mod:`stack.planning.local`)."""
 
 from __future__ import annotations
 
 import logging
 import math
 import time
-from dataclasses import dataclass, field
-from typing import Literal
+from dataclasses import dataclass
 
 import numpy as np
 
 from stack.core.messages import Costmap, RobotState, VelocityCommand
 from stack.core.transforms import wrap_angle
 from stack.planning.costmaps import footprint_collides, footprint_samples
+from stack.planning.local.base import FailureReason, LocalPlan
+from stack.planning.local.recoveries import OscillationDetector
 from stack.planning.teb.band import Band, band_from_path, update_band
 from stack.planning.teb.config import TEBConfig
 from stack.planning.teb.homotopy import explore_paths, same_class, winding_signature
 from stack.planning.teb.obstacles import ObstacleField, build_obstacle_field
 from stack.planning.teb.optimizer import optimize
-from stack.planning.teb.recovery import OscillationDetector, RecoveryState
 
 log = logging.getLogger(__name__)
 
-PlanStatus = Literal["ok", "goal_reached", "failed", "recovering", "aborted"]
-FailureReason = Literal["", "no_feasible_trajectory", "goal_unreachable", "oscillating", "timeout"]
+__all__ = ["Candidate", "FailureReason", "LocalPlan", "TEBPlanner", "band_length", "local_goal_and_vias"]
 
 
 @dataclass(frozen=True)
@@ -37,28 +38,6 @@ class Candidate:
     cost: float
     signature: np.ndarray
     feasible: bool
-
-
-@dataclass(frozen=True)
-class LocalPlan:
-    """The local planner's output for one cycle.
-
-    ``cmd``: (v, omega) to apply (zero with a ``reason`` on failure); ``band`` (M, 3) and ``dts`` (M-1,) of
-    the selected candidate (empty when none); ``candidates``: every optimised band; ``status`` and ``reason``
-    (one of ``no_feasible_trajectory``, ``goal_unreachable``, ``oscillating``, ``timeout``, or empty).
-    """
-
-    t: float
-    cmd: VelocityCommand
-    band: np.ndarray
-    dts: np.ndarray
-    candidates: list[Candidate] = field(default_factory=list)
-    status: PlanStatus = "ok"
-    reason: str = ""
-    local_goal: np.ndarray = field(default_factory=lambda: np.zeros(3))
-    selected: int = -1
-    planning_time: float = 0.0
-    recovery: str = "none"
 
 
 def local_goal_and_vias(
@@ -112,12 +91,10 @@ class TEBPlanner:
         self.config = config if config is not None else TEBConfig()
         self.bands: list[Band] = []
         self._goal: np.ndarray | None = None
-        self._osc = OscillationDetector(self.config)
-        self.recovery = RecoveryState()
+        self._osc = _oscillation_detector(self.config)
         self._samples = footprint_samples(
             self.config.footprint_half_length, self.config.footprint_half_width, 0.1
         )
-        self._backup_start: np.ndarray | None = None
         self._stalled = 0  # consecutive ok cycles with a ~zero command
         self._ok_poses: list[np.ndarray] = []  # robot poses of the last ok cycles (stall_progress_cycles)
         self._moving = 0  # consecutive cycles with a moving command
@@ -127,7 +104,7 @@ class TEBPlanner:
     def set_config(self, config: TEBConfig) -> None:
         """Apply a new config between cycles, keeping the warm-start bands."""
         self.config = config
-        self._osc = OscillationDetector(config)
+        self._osc = _oscillation_detector(config)
         self._samples = footprint_samples(config.footprint_half_length, config.footprint_half_width, 0.1)
         self.clearance = config.min_obstacle_dist
 
@@ -136,7 +113,6 @@ class TEBPlanner:
         self.bands = []
         self._goal = None
         self._osc.clear()
-        self.recovery.reset()
         self.clearance = self.config.min_obstacle_dist
         self._stalled = self._moving = 0
         self._ok_poses = []
@@ -145,7 +121,8 @@ class TEBPlanner:
     def step(
         self, state: RobotState, global_plan: np.ndarray, local_costmap: Costmap, *, t: float
     ) -> LocalPlan:
-        """One planning cycle. ``global_plan``: (N, 2) metres in the costmap frame, start first."""
+        """One planning cycle (:meth:`stack.planning.local.LocalPlanner.step`). ``global_plan``: (N, 2)
+        metres in the costmap frame, start first."""
         cfg = self.config
         t0 = time.perf_counter()
         deadline = t0 + cfg.max_planning_time
@@ -153,27 +130,7 @@ class TEBPlanner:
         plan = np.asarray(global_plan, dtype=float).reshape(-1, 2)
         if len(plan) == 0:
             return self._fail(t, t0, robot, "goal_unreachable")
-        if math.hypot(*(plan[-1] - robot[:2])) <= cfg.xy_goal_tolerance:
-            self.bands = []
-            self._osc.clear()
-            self.recovery.reset()
-            return LocalPlan(
-                t,
-                VelocityCommand(t, 0.0, 0.0, "goal_reached"),
-                robot[None, :],
-                np.zeros(0),
-                status="goal_reached",
-                local_goal=np.append(plan[-1], robot[2]),
-                planning_time=time.perf_counter() - t0,
-            )
-        stage = self.recovery.stage
-        if stage == "aborted":
-            return self._fail(t, t0, robot, self.recovery.reason or "no_feasible_trajectory")
-        if stage in ("rotate", "back_up"):
-            return self._recovery_motion(t, t0, robot, plan, local_costmap)
         lookahead = cfg.max_global_plan_lookahead_dist
-        if stage in ("shrink_horizon", "retry"):
-            lookahead *= cfg.recovery_horizon_factor
         goal, vias, pruned, is_end = local_goal_and_vias(
             plan, robot[:2], lookahead, cfg.global_plan_viapoint_sep, local_costmap
         )
@@ -228,7 +185,6 @@ class TEBPlanner:
             if cfg.oscillation_reseed:
                 self._drop_bands()
             return self._fail(t, t0, robot, "oscillating", cands=cands, goal=goal)
-        self.recovery.reset()
         return LocalPlan(
             t,
             VelocityCommand(t, v, w),
@@ -415,70 +371,35 @@ class TEBPlanner:
         t: float,
         t0: float,
         robot: np.ndarray,
-        reason: str,
+        reason: FailureReason,
         *,
         cands: list[Candidate] | None = None,
         goal: np.ndarray | None = None,
     ) -> LocalPlan:
+        """A failed cycle: zero command with ``reason`` (the recoveries around the planner take it from
+        there)."""
         cands = cands or []
-        stage = self.recovery.on_failure(reason, self.config)
-        status: PlanStatus = (
-            "aborted" if stage == "aborted" else ("recovering" if stage != "none" else "failed")
-        )
-        log.debug("TEB: %s (recovery stage %s)", reason, stage)
+        log.debug("TEB: %s", reason)
         return LocalPlan(
             t,
             VelocityCommand(t, 0.0, 0.0, reason),
             np.zeros((0, 3)),
             np.zeros(0),
             cands,
-            status,
+            "failed",
             reason,
             goal if goal is not None else robot.copy(),
             -1,
             time.perf_counter() - t0,
-            stage,
         )
 
-    def _recovery_motion(
-        self, t: float, t0: float, robot: np.ndarray, plan: np.ndarray, costmap: Costmap
-    ) -> LocalPlan:
-        """Recovery stage 2: rotate in place towards the plan, then back up a little while the footprint
-        behind stays free; each for at most ``recovery_stage_cycles`` cycles."""
-        cfg = self.config
-        rec = self.recovery
-        rec.cycles += 1
-        v = w = 0.0
-        if rec.stage == "rotate":
-            goal, _, _, _ = local_goal_and_vias(
-                plan, robot[:2], cfg.max_global_plan_lookahead_dist, 1e9, costmap
-            )
-            err = wrap_angle(math.atan2(goal[1] - robot[1], goal[0] - robot[0]) - robot[2])
-            turned = robot + np.array([0.0, 0.0, math.copysign(0.2, err)])
-            if abs(err) > 0.1 and not footprint_collides(costmap, turned, self._samples)[0]:
-                w = math.copysign(min(cfg.recovery_rotate_vel, cfg.max_vel_theta), err)
-        else:
-            if rec.cycles == 1:
-                self._backup_start = robot.copy()
-            start = self._backup_start if self._backup_start is not None else robot
-            back = robot - np.array([0.3 * math.cos(robot[2]), 0.3 * math.sin(robot[2]), 0.0])
-            gone = math.hypot(*(robot[:2] - start[:2]))
-            if gone < cfg.recovery_backup_dist and not footprint_collides(costmap, back, self._samples)[0]:
-                v = -cfg.recovery_backup_vel
-        stage = rec.stage
-        if (v == 0.0 and w == 0.0) or rec.cycles >= cfg.recovery_stage_cycles:
-            rec.next_motion_stage()
-        self.bands = []
-        return LocalPlan(
-            t,
-            VelocityCommand(t, v, w, f"recovery_{stage}"),
-            robot[None, :],
-            np.zeros(0),
-            [],
-            "recovering",
-            rec.reason,
-            robot.copy(),
-            -1,
-            time.perf_counter() - t0,
-            stage,
-        )
+
+def _oscillation_detector(cfg: TEBConfig) -> OscillationDetector:
+    return OscillationDetector(
+        cfg.oscillation_window,
+        cfg.oscillation_v_eps,
+        cfg.oscillation_omega_eps,
+        cfg.oscillation_sign_changes,
+        max_v=cfg.max_vel_x,
+        max_omega=cfg.max_vel_theta,
+    )

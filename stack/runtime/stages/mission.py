@@ -6,6 +6,7 @@ from __future__ import annotations
 from typing import Any
 
 from stack.config import StackConfig
+from stack.planning.local import goal_checker
 from stack.runtime.mission import CancelGoal, CancelMission, MissionManager, SetGoal, StartMission
 from stack.runtime.stage import Inputs, ResetStage, Stage
 
@@ -23,15 +24,14 @@ class MissionStage(Stage):
         self._dirty = True
 
     def _new_manager(self) -> MissionManager:
-        tol = getattr(self.config.planning.teb, "xy_goal_tolerance", 1.0)
-        return MissionManager(self.config.safety, float(tol))
+        return MissionManager(self.config.safety, goal_checker(self.config.planning.local))
 
     def rate_hz(self) -> float:
         return self.config.runner.mission_hz
 
     def configure(self, old: StackConfig, new: StackConfig) -> None:
         self.manager.safety = new.safety
-        self.manager.default_tolerance = float(getattr(new.planning.teb, "xy_goal_tolerance", 1.0))
+        self.manager.goal_checker = goal_checker(new.planning.local)
 
     def on_reset(self, command: ResetStage) -> None:
         self.manager.cancel(self.now, "simulation reset")

@@ -1,4 +1,5 @@
-"""Planning stages: A* on the inflated global costmap, TEB on the local costmap."""
+"""Planning stages: A* on the inflated global costmap, the local planner (``planning.local.kind``) on the
+local costmap."""
 
 from __future__ import annotations
 
@@ -165,7 +166,10 @@ class GlobalPlannerStage(Stage):
 
 
 class LocalPlannerStage(Stage):
-    """Publishes ``local_plan`` (TEB) for the active goal at ``runner.planning_hz``."""
+    """Publishes ``local_plan`` for the active goal at ``runner.planning_hz``: the planner
+    ``planning.local.kind`` names (built through :func:`stack.planning.local.build_local_planner`, the shared
+    recoveries around it), or a zero-command ``goal_reached`` plan once the goal checker (the one the
+    mission manager uses, with the goal's own tolerance) says the robot is at the goal."""
 
     name = "local_planner"
     inputs = ("state", "map", "global_plan", "goal")
@@ -174,6 +178,7 @@ class LocalPlannerStage(Stage):
     def __init__(self, config: StackConfig):
         super().__init__(config)
         self.planner = None
+        self.goal_checker = None
         self.last_status = ""
 
     def rate_hz(self) -> float:
@@ -183,18 +188,23 @@ class LocalPlannerStage(Stage):
         return self.config.runner.planning_latency_s
 
     def setup(self) -> None:
-        from stack.planning import TEBPlanner
+        from stack.planning.local import build_local_planner, goal_checker
 
-        self.planner = TEBPlanner(self.config.planning.teb)
+        self.planner = build_local_planner(self.config)
+        self.goal_checker = goal_checker(self.config.planning.local)
 
     def configure(self, old: StackConfig, new: StackConfig) -> None:
-        if new.planning.teb != old.planning.teb and self.planner is not None:
-            if hasattr(self.planner, "set_config"):
-                self.planner.set_config(new.planning.teb)
-            else:
-                from stack.planning import TEBPlanner
+        if self.planner is None:
+            return
+        from stack.planning.local import goal_checker, planner_config, recovery_footprint
 
-                self.planner = TEBPlanner(new.planning.teb)
+        if new.planning.local.kind != old.planning.local.kind:
+            self.setup()
+            return
+        if planner_config(new) != planner_config(old):
+            self.planner.set_config(planner_config(new))
+        self.planner.set_recovery_config(new.planning.local.recovery, footprint=recovery_footprint(new))
+        self.goal_checker = goal_checker(new.planning.local)
 
     def on_reset(self, command: ResetStage) -> None:
         self.setup()
@@ -208,8 +218,14 @@ class LocalPlannerStage(Stage):
             return None
         if plan is None or plan.goal_id != goal.id or plan.path is None:
             return None
-        local = self.planner.step(state, plan.path, snap.local, t=t)
-        self.last_status = str(getattr(local, "status", ""))
+        if self.goal_checker.reached(state, (goal.x, goal.y), xy_tolerance=goal.tolerance):
+            from stack.planning.local import goal_reached_plan
+
+            self.planner.reset()
+            local = goal_reached_plan(state, (goal.x, goal.y), t=t)
+        else:
+            local = self.planner.step(state, plan.path, snap.local, t=t)
+        self.last_status = local.status
         return {"local_plan": LocalPlanSnapshot(t, goal.id, local)}
 
     def info(self) -> dict[str, Any]:

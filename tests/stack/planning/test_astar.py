@@ -111,12 +111,12 @@ def test_open_field_is_straight_and_unknown_respected() -> None:
     assert AStarPlanner(AStarConfig(allow_unknown=False)).plan(cm, (1.0, 5.0), (9.0, 5.0)) is None
 
 
-def test_goal_tolerance_and_inscribed_walls() -> None:
+def test_goal_snap_radius_and_inscribed_walls() -> None:
     data = np.zeros((80, 80), dtype=np.uint8)
     data[30:50, 30:50] = LETHAL
     data[28:52, 28:52][data[28:52, 28:52] == 0] = INSCRIBED
     cm = Costmap(t=0.0, frame="odom", data=data, resolution=0.1, origin=(0.0, 0.0))
-    planner = AStarPlanner(AStarConfig(goal_tolerance=1.0))
+    planner = AStarPlanner(AStarConfig(goal_snap_radius=1.0))
     plan = planner.plan(cm, (1.0, 4.0), (4.0, 4.0))  # goal in the middle of the block: 1.2 m from free
     assert plan is None
     plan = planner.plan(cm, (1.0, 4.0), (3.6, 2.5))  # goal in the block, 0.8 m from free cells

@@ -8,6 +8,7 @@ import numpy as np
 
 from stack.config import SafetyConfig
 from stack.core import Pose3D, RobotState
+from stack.planning.local import GoalChecker
 from stack.runtime import GlobalPlanSnapshot, LocalPlanSnapshot, MissionManager, SetGoal, StartMission
 from stack.runtime.mission import remaining_along
 
@@ -17,7 +18,7 @@ def _state(x: float, y: float = 0.0, v: float = 1.0) -> RobotState:
 
 
 def test_goal_succeeds_within_tolerance():
-    m = MissionManager(SafetyConfig(), default_tolerance=1.0)
+    m = MissionManager(SafetyConfig(), GoalChecker(xy_tolerance=1.0))
     m.set_goal(SetGoal("g", 10.0, 0.0), 0.0)
     g = m.update(1.0, _state(0.0), None, None)
     assert g.state == "active" and g.distance_remaining == 10.0

@@ -1,5 +1,6 @@
 """Timed-Elastic-Band local planner on synthetic costmaps: free space, obstacle clearance, homotopy classes,
-blocked corridor, selection hysteresis, goal handling, recovery and the analytic Jacobians."""
+blocked corridor, selection hysteresis, an unreachable goal, stalls and oscillations, and the analytic
+Jacobians (the goal check and the recoveries are tested in ``tests/stack/planning/local``)."""
 
 from __future__ import annotations
 
@@ -16,9 +17,8 @@ from stack.planning.teb import Band, explore_paths, resize_band, same_class, win
 from stack.planning.teb.costs import evaluate
 from stack.planning.teb.obstacles import build_obstacle_field
 from stack.planning.teb.optimizer import make_weights, pack
-from stack.planning.teb.recovery import OscillationDetector
 
-PRESETS = Path(__file__).resolve().parents[3] / "settings" / "presets"
+PRESETS = Path(__file__).resolve().parents[4] / "settings" / "presets"
 RES = 0.1
 ORIGIN = (-10.0, -10.0)
 
@@ -88,7 +88,7 @@ def test_presets_load_into_config() -> None:
     for name in ("sim-tuned", "real-params"):
         data = yaml.safe_load((PRESETS / f"{name}.yaml").read_text())["planning"]["teb"]
         cfg = TEBConfig(**data)
-        assert cfg.dt_ref == 0.3 and cfg.xy_goal_tolerance == 1.0
+        assert cfg.dt_ref == 0.3
     assert preset("sim-tuned").max_number_classes == 3
     assert preset("real-params").max_number_classes == 2
 
@@ -98,7 +98,7 @@ def test_free_space_reaches_local_goal_near_max_speed_with_nonholonomic_band() -
     planner = TEBPlanner(cfg)
     out = run(planner, grid(), state(v=cfg.max_vel_x), cycles=3)
     assert out.status == "ok" and out.reason == ""
-    band, dts = out.band, out.dts
+    band, dts = out.trajectory, out.dts
     assert np.allclose(band[-1, :2], [8.0, 0.0], atol=1e-6)  # ends at the local goal
     seg = np.hypot(*np.diff(band[:, :2], axis=0).T)
     v = seg / dts
@@ -119,10 +119,10 @@ def test_single_obstacle_on_the_line_is_avoided_with_clearance(name: str) -> Non
     planner = TEBPlanner(cfg)
     out = run(planner, grid(obstacle), state(v=1.0), cycles=4)
     assert out.status == "ok"
-    clearance = footprint_clearance(out.band, *obstacle)
+    clearance = footprint_clearance(out.trajectory, *obstacle)
     assert clearance >= cfg.min_obstacle_dist - 0.05
     assert out.cmd.v > 0.0
-    lateral = out.band[np.argmin(np.abs(out.band[:, 0] - obstacle[0])), 1]
+    lateral = out.trajectory[np.argmin(np.abs(out.trajectory[:, 0] - obstacle[0])), 1]
     assert abs(lateral) > obstacle[2] + cfg.footprint_half_width
 
 
@@ -188,46 +188,28 @@ def test_selection_hysteresis_keeps_the_class_over_20_noisy_cycles() -> None:
         out = planner.step(st, straight_plan(), cm, t=0.0)
         assert out.status == "ok"
         assert len(out.candidates) >= 2
-        sides.append(np.sign(out.band[np.argmin(np.abs(out.band[:, 0] - 3.0)), 1]))
+        sides.append(np.sign(out.trajectory[np.argmin(np.abs(out.trajectory[:, 0] - 3.0)), 1]))
     assert len(set(sides)) == 1
 
 
-def test_goal_reached_and_goal_unreachable() -> None:
+def test_goal_unreachable_and_no_goal_check_of_its_own() -> None:
     planner = TEBPlanner(preset("sim-tuned"))
     out = planner.step(state(x=8.5), straight_plan(9.0), grid(), t=0.0)
-    assert out.status == "goal_reached" and out.cmd.v == 0.0
+    assert out.status == "ok"  # 0.5 m from the plan's end: the stage's goal checker decides, not TEB
     out = planner.step(state(), np.zeros((0, 2)), grid(), t=0.0)
-    assert out.reason == "goal_unreachable" and out.cmd.v == 0.0
+    assert out.status == "failed" and out.reason == "goal_unreachable" and out.cmd.v == 0.0
     out = planner.step(state(x=-0.5), straight_plan(1.5), grid((1.5, 0.0, 0.5)), t=0.0)
     assert out.reason == "goal_unreachable"
 
 
-def test_recovery_sequence_then_abort() -> None:
-    cfg = preset("sim-tuned", recovery_enabled=True, recovery_after_failures=2, recovery_stage_cycles=2)
-    # The wall is close enough that even the shrunk horizon (1 m) cannot be driven.
+def test_failures_are_reported_not_recovered() -> None:
+    """A blocked corridor: TEB reports each failed cycle (the recoveries around it are not its own)."""
     cm = grid(boxes=((-10.0, 10.0, 2.0, 2.6), (-10.0, 10.0, -2.6, -2.0), (1.5, 1.9, -10.0, 10.0)))
-    planner = TEBPlanner(cfg)
-    stages, cmds = [], []
-    for _ in range(16):
-        out = planner.step(state(v=0.0), straight_plan(), cm, t=0.0)
-        stages.append(out.recovery)
-        cmds.append((out.cmd.v, out.cmd.omega))
-    assert "shrink_horizon" in stages and "back_up" in stages
-    assert stages[-1] == "aborted" and out.status == "aborted" and out.reason == "no_feasible_trajectory"
-    assert any(v < 0 for v, _ in cmds)  # it backed up at some point (the space behind is free)
-    off = TEBPlanner(preset("sim-tuned"))
+    planner = TEBPlanner(preset("sim-tuned"))
     for _ in range(6):
-        out = off.step(state(), straight_plan(), cm, t=0.0)
-    assert out.status == "failed" and out.recovery == "none"
-
-
-def test_oscillation_detector() -> None:
-    cfg = preset("sim-tuned")
-    det = OscillationDetector(cfg)
-    flags = [det.update(0.01, 0.5 * (-1) ** k) for k in range(cfg.oscillation_window)]
-    assert flags[-1]
-    det.clear()
-    assert not any(det.update(1.0, 0.1) for _ in range(cfg.oscillation_window))
+        out = planner.step(state(), straight_plan(), cm, t=0.0)
+        assert out.status == "failed" and out.recovery == "none" and out.cmd.v == out.cmd.omega == 0.0
+    assert out.reason == "no_feasible_trajectory" and out.cmd.reason == "no_feasible_trajectory"
 
 
 def test_resize_keeps_gaps_near_dt_ref() -> None:
@@ -287,7 +269,7 @@ def test_warm_band_looping_past_the_local_goal_is_reseeded():
         planner.bands = [Band(looping.copy(), np.full(len(looping) - 1, 0.3))]
         planner._goal = np.array([4.0, 0.0, 0.0])  # noqa: SLF001 - the previous cycle's local goal
         p = planner.step(state(), plan, grid(), t=0.0)
-        length = float(np.sum(np.hypot(*np.diff(p.band[:, :2], axis=0).T)))
+        length = float(np.sum(np.hypot(*np.diff(p.trajectory[:, :2], axis=0).T)))
         assert p.status == "ok"
         if expect_short:
             assert length < 5.0 and p.cmd.v > 0.3

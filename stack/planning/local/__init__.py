@@ -1,0 +1,56 @@
+"""The local planner interface: one :class:`LocalPlan` every planner returns, the :class:`LocalPlanner`
+protocol, the registry ``planning.local.kind`` selects from, the one :class:`GoalChecker` the planner stage
+and the mission manager share, and the recoveries applied around any planner."""
+
+from stack.planning.local.base import (
+    MAKING_PROGRESS,
+    FailureReason,
+    LocalPlan,
+    LocalPlanner,
+    LocalPlanStatus,
+    RecoveryStage,
+)
+from stack.planning.local.config import LocalPlannerConfig, RecoveryConfig
+from stack.planning.local.goal_checker import GoalChecker, goal_checker, goal_reached_plan
+from stack.planning.local.recoveries import (
+    OscillationDetector,
+    RecoveringPlanner,
+    RecoverySequence,
+    backup_command,
+    path_ahead,
+    rotate_command,
+)
+from stack.planning.local.registry import (
+    build_local_planner,
+    local_planner_kinds,
+    planner_config,
+    recovery_footprint,
+    register_local_planner,
+    unregister_local_planner,
+)
+
+__all__ = [
+    "MAKING_PROGRESS",
+    "FailureReason",
+    "GoalChecker",
+    "LocalPlan",
+    "LocalPlanStatus",
+    "LocalPlanner",
+    "LocalPlannerConfig",
+    "OscillationDetector",
+    "RecoveringPlanner",
+    "RecoveryConfig",
+    "RecoveryStage",
+    "RecoverySequence",
+    "backup_command",
+    "build_local_planner",
+    "goal_checker",
+    "goal_reached_plan",
+    "local_planner_kinds",
+    "path_ahead",
+    "planner_config",
+    "recovery_footprint",
+    "register_local_planner",
+    "rotate_command",
+    "unregister_local_planner",
+]

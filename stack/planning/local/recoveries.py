@@ -1,0 +1,245 @@
+"""Recovery behaviours shared by every local planner, and an oscillation detector planners may use.
+
+:class:`RecoveringPlanner` wraps any :class:`~stack.planning.local.base.LocalPlanner`: after
+``after_failures`` failed cycles it shortens the horizon (the global path handed on is cut at
+``lookahead``), then rotates in place towards the path, backs up, re-seeds the planner (``reset``) and
+retries with the short horizon; a failure there aborts. Each motion is checked against the local costmap
+with the robot's footprint first, so a recovery never drives into a lethal cell.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import time
+from collections import deque
+from dataclasses import dataclass, replace
+from typing import Any
+
+import numpy as np
+
+from stack.core.messages import Costmap, RobotState, VelocityCommand
+from stack.core.transforms import wrap_angle
+from stack.planning.costmaps import footprint_collides, footprint_samples
+from stack.planning.local.base import LocalPlan, LocalPlanner, LocalPlanStatus, RecoveryStage
+from stack.planning.local.config import RecoveryConfig
+
+log = logging.getLogger(__name__)
+
+#: Footprint check of a rotation: the pose this far (rad) towards the turn must be free.
+ROTATE_CHECK_RAD = 0.2
+#: Footprint check of backing up: the pose this far (m) behind the robot must be free.
+BACKUP_CHECK_M = 0.3
+#: Heading error (rad) under which rotate-in-place is done.
+ROTATE_DONE_RAD = 0.1
+
+
+class OscillationDetector:
+    """Oscillating when, over the last ``window`` commands, the mean speed and yaw rate are small (below
+    ``v_eps`` / ``omega_eps`` of the limits ``max_v`` / ``max_omega``) while the yaw rate changed sign at
+    least ``sign_changes`` times (teb_local_planner's failure detector; it only watches commands)."""
+
+    def __init__(
+        self,
+        window: int,
+        v_eps: float,
+        omega_eps: float,
+        sign_changes: int,
+        *,
+        max_v: float,
+        max_omega: float,
+    ) -> None:
+        self.v_eps, self.omega_eps, self.sign_changes = v_eps, omega_eps, sign_changes
+        self.max_v, self.max_omega = max_v, max_omega
+        self._v: deque[float] = deque(maxlen=window)
+        self._w: deque[float] = deque(maxlen=window)
+
+    def clear(self) -> None:
+        self._v.clear()
+        self._w.clear()
+
+    def update(self, v: float, omega: float) -> bool:
+        """Record a command; returns whether the recent commands oscillate."""
+        self._v.append(v / self.max_v)
+        self._w.append(omega / self.max_omega)
+        if len(self._v) < self._v.maxlen:
+            return False
+        w = np.asarray(self._w)
+        signs = np.sign(w[np.abs(w) > 1e-3])
+        flips = int(np.count_nonzero(np.diff(signs))) if len(signs) > 1 else 0
+        return (
+            abs(float(np.mean(self._v))) < self.v_eps
+            and abs(float(np.mean(w))) < self.omega_eps
+            and flips >= self.sign_changes
+        )
+
+
+@dataclass
+class RecoverySequence:
+    """Where the recovery sequence is: the stage, cycles spent in it, failures counted, the last reason."""
+
+    stage: RecoveryStage = "none"
+    cycles: int = 0
+    failures: int = 0
+    reason: str = ""
+
+    def reset(self) -> None:
+        self.stage, self.cycles, self.failures, self.reason = "none", 0, 0, ""
+
+    def on_failure(self, reason: str, cfg: RecoveryConfig) -> RecoveryStage:
+        """Count a failed planning cycle and advance the sequence; returns the stage to apply now.
+
+        none -> (``after_failures`` failures) shrink_horizon -> (``stage_cycles`` more failures) rotate ->
+        back_up -> retry (planning, short horizon) -> a failure there: aborted. The motion stages advance
+        with :meth:`next_motion_stage`; any successful cycle resets.
+        """
+        self.failures += 1
+        self.reason = reason
+        if not cfg.enabled or self.stage == "aborted":
+            return self.stage
+        if self.stage == "none":
+            if self.failures >= cfg.after_failures:
+                self.stage, self.cycles = "shrink_horizon", 0
+        elif self.stage == "shrink_horizon":
+            self.cycles += 1
+            if self.cycles >= cfg.stage_cycles:
+                self.stage, self.cycles = "rotate", 0
+        elif self.stage == "retry":
+            self.stage = "aborted"
+        return self.stage
+
+    def next_motion_stage(self) -> None:
+        """The current motion stage is over: rotate -> back_up -> retry."""
+        self.stage = "back_up" if self.stage == "rotate" else "retry"
+        self.cycles = 0
+
+
+def path_ahead(path: np.ndarray, robot_xy: np.ndarray, distance: float) -> np.ndarray:
+    """The part of ``path`` (N, 2) from its vertex nearest ``robot_xy`` to ``distance`` m further along
+    (its end interpolated); at least that vertex."""
+    k0 = int(np.argmin(np.hypot(path[:, 0] - robot_xy[0], path[:, 1] - robot_xy[1])))
+    seg = path[k0:]
+    s = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(seg, axis=0).T))])
+    if s[-1] <= distance:
+        return seg.copy()
+    end = np.array([np.interp(distance, s, seg[:, 0]), np.interp(distance, s, seg[:, 1])])
+    return np.vstack([seg[s < distance], end])
+
+
+def rotate_command(
+    robot: np.ndarray, target_xy: np.ndarray, costmap: Costmap, samples: np.ndarray, rate: float
+) -> float:
+    """Yaw rate (rad/s) turning ``robot`` (x, y, yaw) towards ``target_xy`` at ``rate``; 0 when it already
+    faces it or when the footprint ``samples`` (K, 2) turned :data:`ROTATE_CHECK_RAD` would touch a lethal
+    cell."""
+    err = wrap_angle(math.atan2(target_xy[1] - robot[1], target_xy[0] - robot[0]) - robot[2])
+    turned = robot + np.array([0.0, 0.0, math.copysign(ROTATE_CHECK_RAD, err)])
+    if abs(err) <= ROTATE_DONE_RAD or footprint_collides(costmap, turned, samples)[0]:
+        return 0.0
+    return math.copysign(rate, err)
+
+
+def backup_command(
+    robot: np.ndarray, start: np.ndarray, costmap: Costmap, samples: np.ndarray, cfg: RecoveryConfig
+) -> float:
+    """Speed (m/s, negative) backing ``robot`` up; 0 once it is ``backup_dist`` from ``start`` or when the
+    footprint :data:`BACKUP_CHECK_M` behind it would touch a lethal cell."""
+    back = robot - np.array([BACKUP_CHECK_M * math.cos(robot[2]), BACKUP_CHECK_M * math.sin(robot[2]), 0.0])
+    gone = math.hypot(*(robot[:2] - start[:2]))
+    if gone >= cfg.backup_dist or footprint_collides(costmap, back, samples)[0]:
+        return 0.0
+    return -cfg.backup_vel
+
+
+class RecoveringPlanner:
+    """Any local planner with the shared recovery sequence around it (a :class:`LocalPlanner` itself).
+
+    ``footprint``: the robot's half-length and half-width (m) for the motions' clearance check.
+    """
+
+    def __init__(
+        self, planner: LocalPlanner, config: RecoveryConfig, *, footprint: tuple[float, float]
+    ) -> None:
+        self.planner = planner
+        self.config = config
+        self.sequence = RecoverySequence()
+        self._samples = footprint_samples(footprint[0], footprint[1], 0.1)
+        self._backup_start: np.ndarray | None = None
+
+    def set_config(self, config: Any) -> None:
+        """A new config of the wrapped planner's section."""
+        self.planner.set_config(config)
+
+    def set_recovery_config(self, config: RecoveryConfig, *, footprint: tuple[float, float]) -> None:
+        self.config = config
+        self._samples = footprint_samples(footprint[0], footprint[1], 0.1)
+
+    def reset(self) -> None:
+        self.planner.reset()
+        self.sequence.reset()
+
+    def step(
+        self, state: RobotState, global_path: np.ndarray, local_costmap: Costmap, *, t: float
+    ) -> LocalPlan:
+        seq = self.sequence
+        if seq.stage == "aborted":
+            robot = np.array([state.pose.x, state.pose.y, state.pose.yaw])
+            return self._failed(
+                LocalPlan(t, VelocityCommand(t, 0.0, 0.0), np.zeros((0, 3)), np.zeros(0), local_goal=robot),
+                seq.reason or "no_feasible_trajectory",
+            )
+        if seq.stage in ("rotate", "back_up"):
+            return self._motion(state, global_path, local_costmap, t)
+        path = np.asarray(global_path, dtype=float).reshape(-1, 2)
+        if seq.stage in ("shrink_horizon", "retry") and len(path):
+            path = path_ahead(path, np.array([state.pose.x, state.pose.y]), self.config.lookahead)
+        plan = self.planner.step(state, path, local_costmap, t=t)
+        if plan.status == "failed":
+            return self._failed(plan, plan.reason)
+        if plan.status == "ok":
+            seq.reset()
+        return plan
+
+    def _failed(self, plan: LocalPlan, reason: str) -> LocalPlan:
+        """Count the failure; the plan's status and stage become the sequence's."""
+        stage = self.sequence.on_failure(reason, self.config)
+        status: LocalPlanStatus = (
+            "aborted" if stage == "aborted" else ("recovering" if stage != "none" else "failed")
+        )
+        log.debug("local planner: %s (recovery stage %s)", reason, stage)
+        cmd = plan.cmd if plan.cmd.reason else VelocityCommand(plan.t, 0.0, 0.0, reason)
+        return replace(plan, cmd=cmd, status=status, reason=reason, recovery=stage)
+
+    def _motion(self, state: RobotState, path: np.ndarray, costmap: Costmap, t: float) -> LocalPlan:
+        """Rotate in place towards the path, then back up while the footprint behind stays free; each for
+        at most ``stage_cycles`` cycles. After the motion the planner is re-seeded."""
+        t0 = time.perf_counter()
+        cfg, seq = self.config, self.sequence
+        robot = np.array([state.pose.x, state.pose.y, state.pose.yaw])
+        seq.cycles += 1
+        v = w = 0.0
+        stage = seq.stage
+        if stage == "rotate":
+            path = np.asarray(path, dtype=float).reshape(-1, 2)
+            if len(path):
+                target = path_ahead(path, robot[:2], cfg.lookahead)[-1]
+                w = rotate_command(robot, target, costmap, self._samples, cfg.rotate_vel)
+        else:
+            if seq.cycles == 1 or self._backup_start is None:
+                self._backup_start = robot.copy()
+            v = backup_command(robot, self._backup_start, costmap, self._samples, cfg)
+        if (v == 0.0 and w == 0.0) or seq.cycles >= cfg.stage_cycles:
+            seq.next_motion_stage()
+            if seq.stage == "retry":
+                self.planner.reset()
+        return LocalPlan(
+            t,
+            VelocityCommand(t, v, w, f"recovery_{stage}"),
+            robot[None, :],
+            np.zeros(0),
+            status="recovering",
+            reason=seq.reason,
+            local_goal=robot.copy(),
+            planning_time=time.perf_counter() - t0,
+            recovery=stage,
+        )
