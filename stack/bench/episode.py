@@ -3,9 +3,9 @@
 The run ends on the first of: the goal reached (``planning.local.xy_goal_tolerance`` met, by the goal
 checker the mission manager and the local planner share; the run then waits up to ``settle_s`` for the
 robot to stop), a collision (with the obstacle's id), a planner abort (too many failed replans or blocked
-bands, with the reason) or the timeout (3 x l* / 1 m/s + 30 s). Success is the paper's: final position within 2 m of the goal and no
-collision. Each run's seed drives the simulator's sensor noise, the mono stand-in's drift and the start
-jitter.
+bands, with the reason) or the timeout (3 x l* / 1 m/s + 30 s). Success is the paper's: final position
+within 2 m of the goal and no collision. Each run's seed drives the simulator's sensor noise, the mono
+stand-in's drift and the start jitter.
 """
 
 from __future__ import annotations

@@ -1,4 +1,5 @@
-"""Closed loop in the simulator on ground-truth costmaps: A* + TEB reach the 10 m goal without collision."""
+"""Closed loop in the simulator on ground-truth costmaps: A* + TEB reach the 10 m goal without collision (the
+goal checked as the local planner stage checks it)."""
 
 from __future__ import annotations
 
@@ -9,7 +10,7 @@ import numpy as np
 import pytest
 import yaml
 
-from stack.planning import AStarConfig, AStarPlanner, TEBConfig, TEBPlanner, inflated_costmap
+from stack.planning import AStarConfig, AStarPlanner, GoalChecker, TEBConfig, TEBPlanner, inflated_costmap
 
 PRESETS = Path(__file__).resolve().parents[3] / "settings" / "presets"
 
@@ -28,6 +29,7 @@ def test_reaches_10m_goal_without_collision(world_name: str, preset: str) -> Non
     section = yaml.safe_load((PRESETS / f"{preset}.yaml").read_text())["planning"]
     astar = AStarPlanner(AStarConfig(**section.get("astar", {})))
     teb = TEBPlanner(TEBConfig(**section["teb"]))
+    checker = GoalChecker(section["local"]["xy_goal_tolerance"])
     g = world.spec.goals["10m"]
     goal = (g.x, g.y)
     st, plan, dt = sim.state, None, 1.0 / 12.0
@@ -37,10 +39,11 @@ def test_reaches_10m_goal_without_collision(world_name: str, preset: str) -> Non
         if astar.needs_replan(plan, costmap, sim.t, goal, xy):
             plan = astar.plan(costmap, xy, goal) or plan
         assert plan is not None
+        if checker.reached(st, goal):
+            statuses.append("goal_reached")
+            break
         out = teb.step(st, plan.path, costmap, t=sim.t)
         statuses.append(out.status)
-        if out.status == "goal_reached":
-            break
         st = sim.step(out.cmd.v, out.cmd.omega, dt)
         assert sim.collision is None, f"collision {sim.collision}"
     assert statuses[-1] == "goal_reached"

@@ -8,8 +8,8 @@ import math
 
 import numpy as np
 
-from stack.core import LETHAL, Costmap, Pose3D, RobotState, VelocityCommand
 from stack.config import load_preset
+from stack.core import LETHAL, Costmap, Pose3D, RobotState, VelocityCommand
 from stack.planning import TEBPlanner, footprint_samples
 from stack.planning.local import (
     LocalPlan,
@@ -39,7 +39,7 @@ def grid(*boxes: tuple[float, float, float, float]) -> Costmap:
 
 
 def dead_end(side: float) -> Costmap:
-    """A corridor along +x closed at x = 1.6 m, its walls ``side`` m either side of the robot at the origin."""
+    """A corridor along +x closed at x = 1.6 m, walls ``side`` m either side of the robot at the origin."""
     return grid((-10.0, 10.0, side, side + 0.5), (-10.0, 10.0, -side - 0.5, -side), (1.6, 2.1, -10.0, 10.0))
 
 
