@@ -171,16 +171,20 @@ class RecoveringPlanner:
         self.planner.set_config(config)
 
     def set_recovery_config(self, config: RecoveryConfig, *, footprint: tuple[float, float]) -> None:
+        """New recovery settings and footprint (m); the sequence keeps its place."""
         self.config = config
         self._samples = footprint_samples(footprint[0], footprint[1], 0.1)
 
     def reset(self) -> None:
+        """Reset the wrapped planner and the recovery sequence (a new goal, the goal reached)."""
         self.planner.reset()
         self.sequence.reset()
 
     def step(
         self, state: RobotState, global_path: np.ndarray, local_costmap: Costmap, *, t: float
     ) -> LocalPlan:
+        """One cycle: the current recovery motion, or the wrapped planner (on a path cut at ``lookahead``
+        while the horizon is shortened) with its failures counted into the sequence."""
         seq = self.sequence
         if seq.stage == "aborted":
             robot = np.array([state.pose.x, state.pose.y, state.pose.yaw])

@@ -7,9 +7,12 @@ from __future__ import annotations
 import importlib
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from stack.planning.local.base import LocalPlanner
+
+if TYPE_CHECKING:
+    from stack.planning.local.recoveries import RecoveringPlanner
 
 #: Builds a planner from its config section; or "package.module:Name" of such a callable, imported when
 #: first built (so registering a planner imports nothing).
@@ -72,7 +75,7 @@ def planner_config(stack_config: Any) -> Any:
     return node
 
 
-def build_local_planner(stack_config: Any) -> LocalPlanner:
+def build_local_planner(stack_config: Any) -> RecoveringPlanner:
     """The planner ``planning.local.kind`` names, built from its section and wrapped in the recoveries
     (``planning.local.recovery``), whose motions are checked with the robot's footprint."""
     from stack.planning.local.recoveries import RecoveringPlanner
