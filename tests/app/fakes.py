@@ -81,7 +81,7 @@ class FakeMapper(Stage):
 @dataclass(frozen=True)
 class _Plan:
     cmd: VelocityCommand
-    band: np.ndarray
+    trajectory: np.ndarray
     status: str = "ok"
     candidates: tuple = ()
 
