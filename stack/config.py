@@ -28,6 +28,7 @@ from stack.ground import CSFConfig
 from stack.mapping import CostmapConfig, ElevationMapConfig
 from stack.perception import LidarPerceptionConfig, MonoPerceptionConfig
 from stack.planning import AStarConfig, TEBConfig
+from stack.planning.local import LocalPlannerConfig
 
 log = logging.getLogger(__name__)
 
@@ -60,9 +61,13 @@ class MappingSection(_Section):
 
 
 class PlanningSection(_Section):
-    """Global (A*) and local (TEB) planners."""
+    """The global planner (A*), the local planner stage (``local.kind`` picks the planner, e.g. ``teb``) and
+    each local planner's own section."""
 
     astar: AStarConfig = Field(default_factory=AStarConfig, description="global grid A*")
+    local: LocalPlannerConfig = Field(
+        default_factory=LocalPlannerConfig, description="local planner choice, goal check, recoveries"
+    )
     teb: TEBConfig = Field(default_factory=TEBConfig, description="timed elastic band")
 
 

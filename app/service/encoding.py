@@ -85,7 +85,7 @@ def band_and_candidates(local_plan: Any) -> tuple[list | None, list[list]]:
     if local_plan is None:
         return None, []
     plan = local_plan.plan
-    band = xy_list(plan.band)
+    band = xy_list(plan.trajectory)
     cands = []
     for c in plan.candidates:
         pts = xy_list(c.band)

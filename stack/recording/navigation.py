@@ -80,10 +80,10 @@ def path_msg(t: float, frame: str, poses: np.ndarray | None) -> object:
 
 def encode_path(value: object, frame: str = "odom") -> list[Encoded]:
     """A global plan (``GlobalPlan`` / ``GlobalPlanSnapshot``: ``path`` (N, 2)) or a local plan
-    (``LocalPlanSnapshot``: ``plan.band`` (M, 3)) -> nav_msgs/Path. ``frame``: used when the value does
+    (``LocalPlanSnapshot``: ``plan.trajectory`` (M, 3)) -> nav_msgs/Path. ``frame``: used when the value does
     not name one (the runtime's plan snapshots are in odom)."""
     if hasattr(value, "plan"):  # LocalPlanSnapshot
-        poses = getattr(value.plan, "band", None)
+        poses = value.plan.trajectory
     else:
         poses = value.path
     frame = str(getattr(value, "frame", frame))

@@ -194,11 +194,7 @@ class NavStack:
             raise GoalRejected("tolerance", f"must be a positive finite number, got {tolerance}")
         gid = self._new_id("g")
         cmd = SetGoal(gid, x, y, frame, tolerance)
-        tol = (
-            tolerance
-            if tolerance is not None
-            else float(getattr(self._config.planning.teb, "xy_goal_tolerance", 1.0))
-        )
+        tol = tolerance if tolerance is not None else self._config.planning.local.xy_goal_tolerance
         with self._lock:
             self._pending_goal = GoalStatus(gid, float(x), float(y), frame, tol, "active", self.now())
         self._submit("command", cmd)
