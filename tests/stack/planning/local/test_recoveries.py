@@ -23,8 +23,8 @@ from stack.planning.local import (
 
 RES = 0.1
 SIM_TUNED = load_preset("sim-tuned").planning.teb
-ROBOT = RobotModel()
-SAMPLES = ROBOT.footprint_samples(0.1)
+MODEL = RobotModel()
+SAMPLES = MODEL.footprint_samples(0.1)
 
 
 def grid(*boxes: tuple[float, float, float, float]) -> Costmap:
@@ -86,7 +86,7 @@ STRAIGHT = np.stack([np.linspace(0.0, 9.0, 91), np.zeros(91)], axis=1)
 def test_sequence_around_teb_backs_up_reseeds_then_aborts() -> None:
     cfg = RecoveryConfig(enabled=True, after_failures=2, stage_cycles=2)
     cm = grid((-10.0, 10.0, 2.0, 2.6), (-10.0, 10.0, -2.6, -2.0), (1.5, 1.9, -10.0, 10.0))  # blocked corridor
-    planner = RecoveringPlanner(TEBPlanner(SIM_TUNED), cfg, robot=ROBOT)
+    planner = RecoveringPlanner(TEBPlanner(SIM_TUNED), cfg, robot=MODEL)
     stages, statuses, cmds = [], [], []
     for _ in range(16):
         out = planner.step(_state(), STRAIGHT, cm, t=0.0)
@@ -99,7 +99,7 @@ def test_sequence_around_teb_backs_up_reseeds_then_aborts() -> None:
     assert any(v < 0 for v, _ in cmds)  # it backed up (the space behind is free)
     assert stages[-1] == "aborted" and out.status == "aborted" and out.reason == "no_feasible_trajectory"
     assert out.cmd.v == out.cmd.omega == 0.0
-    off = RecoveringPlanner(TEBPlanner(SIM_TUNED), RecoveryConfig(), robot=ROBOT)
+    off = RecoveringPlanner(TEBPlanner(SIM_TUNED), RecoveryConfig(), robot=MODEL)
     for _ in range(6):
         out = off.step(_state(), STRAIGHT, cm, t=0.0)
     assert out.status == "failed" and out.recovery == "none"
@@ -128,7 +128,7 @@ class _Scripted:
 
 def test_shrunk_horizon_hands_a_short_path_and_success_resets_the_sequence() -> None:
     inner = _Scripted()
-    planner = RecoveringPlanner(inner, RecoveryConfig(enabled=True, after_failures=1), robot=ROBOT)
+    planner = RecoveringPlanner(inner, RecoveryConfig(enabled=True, after_failures=1), robot=MODEL)
     planner.step(_state(), STRAIGHT, grid(), t=0.0)  # fails: shrink_horizon from now on
     assert planner.sequence.stage == "shrink_horizon" and len(inner.paths[0]) == len(STRAIGHT)
     inner.fail = False
@@ -142,7 +142,7 @@ def test_shrunk_horizon_hands_a_short_path_and_success_resets_the_sequence() -> 
 def test_the_planner_is_reseeded_after_the_motions_and_a_failed_retry_aborts() -> None:
     inner = _Scripted()
     cfg = RecoveryConfig(enabled=True, after_failures=1, stage_cycles=1)
-    planner = RecoveringPlanner(inner, cfg, robot=ROBOT)
+    planner = RecoveringPlanner(inner, cfg, robot=MODEL)
     outs = [planner.step(_state(), STRAIGHT, grid(), t=0.0) for _ in range(6)]
     assert [o.recovery for o in outs] == [
         "shrink_horizon",
