@@ -141,6 +141,20 @@ class ReferencePath(_Strict):
     note: str = ""
 
 
+class GeneratorInfo(_Strict):
+    """How a procedural world was made (``offroad-nav world generate``): regenerating ``family`` from
+    ``seed`` with ``params`` gives the same world."""
+
+    family: str = Field(description="procedural family (stack.worlds.generate.FAMILIES)")
+    seed: int = Field(
+        description="seed the world was generated from: requested_seed, or the seed derived from it when the "
+        "world of requested_seed was not feasible for the robot"
+    )
+    requested_seed: int = Field(description="seed the user asked for")
+    attempt: int = Field(0, ge=0, description="how many derived seeds were discarded before this one")
+    params: dict[str, float] = Field(default_factory=dict, description="the family's parameters, as used")
+
+
 class WorldSpec(_Strict):
     """A whole simulated world."""
 
@@ -152,6 +166,7 @@ class WorldSpec(_Strict):
     start: StartPose = Field(default_factory=StartPose)
     goals: dict[str, Goal] = Field(default_factory=dict)
     reference_paths: dict[str, ReferencePath] = Field(default_factory=dict)
+    generator: GeneratorInfo | None = None
 
     @model_validator(mode="after")
     def _consistent(self) -> WorldSpec:
