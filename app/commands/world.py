@@ -1,4 +1,5 @@
-"""`offroad-nav world list | show`: the built-in worlds and a top view of any world file."""
+"""`offroad-nav world list | show | generate`: the built-in worlds, a top view of any world file, procedural
+worlds."""
 
 from __future__ import annotations
 
@@ -68,6 +69,31 @@ def _show(args: argparse.Namespace) -> int:
     return 0
 
 
+def _generate(args: argparse.Namespace) -> int:
+    from stack.worlds.generate import InfeasibleWorldError, generate, write_world
+
+    params: dict[str, float] = {}
+    for item in args.param:
+        key, sep, value = item.partition("=")
+        try:
+            params[key.strip()] = float(value)
+        except ValueError:
+            sep = ""
+        if not sep or not key.strip():
+            print(f"error: --param {item!r}: expected NAME=NUMBER", file=sys.stderr)
+            return 2
+    try:
+        g = generate(args.family, args.seed, params)
+    except (ValueError, InfeasibleWorldError) as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 2
+    out = write_world(g.spec, g.heights, args.out)
+    info = g.spec.generator
+    replaced = f" (seed {args.seed} was infeasible; {g.attempts} tried)" if info.attempt else ""
+    print(f"wrote {out}: {args.family} world from seed {info.seed}{replaced}; {_summary(g.world().counts())}")
+    return 0
+
+
 def register(sub: argparse._SubParsersAction) -> None:
     parser = sub.add_parser("world", help="list the built-in worlds, draw a world's top view")
     world_sub = parser.add_subparsers(dest="world_command", required=True)
@@ -93,3 +119,16 @@ def register(sub: argparse._SubParsersAction) -> None:
     p_show.add_argument("--title", help="figure title (default: the world's name)")
     p_show.add_argument("--dpi", type=int, default=150, help="resolution of the PNG (default 150)")
     p_show.set_defaults(func=_show)
+
+    from stack.worlds.generate import FAMILIES
+
+    p_gen = world_sub.add_parser(
+        "generate", help="a procedural world, checked feasible for the robot (see settings/worlds)"
+    )
+    p_gen.add_argument("--family", required=True, choices=FAMILIES, help="layout family")
+    p_gen.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    p_gen.add_argument("--out", required=True, metavar="FILE.yaml", help="world file (heights: .npy beside)")
+    p_gen.add_argument(
+        "--param", action="append", default=[], metavar="NAME=VALUE", help="fix a family parameter (repeats)"
+    )
+    p_gen.set_defaults(func=_generate)

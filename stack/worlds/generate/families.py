@@ -37,7 +37,9 @@ def _r(v: float) -> float:
     return round(float(v), 4)
 
 
-def add_tree(lay: Layout, x: float, y: float, crown: float, branch: float, rng: np.random.Generator) -> None:
+def add_tree(
+    lay: Layout, x: float, y: float, *, crown: float, branch: float, rng: np.random.Generator
+) -> None:
     """A fir at (x, y): trunk 0.1-0.25 m, crown radius ``crown``, lowest branch ``branch`` m above ground."""
     g = lay.ground(x, y)
     lay.obstacles.append(
@@ -56,7 +58,9 @@ def add_tree(lay: Layout, x: float, y: float, crown: float, branch: float, rng: 
     )
 
 
-def add_rock(lay: Layout, x: float, y: float, radius: float, height: float, rng: np.random.Generator) -> None:
+def add_rock(
+    lay: Layout, x: float, y: float, *, radius: float, height: float, rng: np.random.Generator
+) -> None:
     """A rock: a convex polygon of 7 vertices on a jittered ellipse of mean ``radius`` around (x, y)."""
     angles = np.sort(rng.uniform(0.0, 2 * math.pi, 7))
     aspect = rng.uniform(0.7, 1.0)
@@ -94,11 +98,20 @@ def add_walls(lay: Layout, zmin: float, zmax: float) -> None:
         ("east", a.xmax + 0.5, 0.0, 1.0, 2 * w),
     ):
         lay.obstacles.append(
-            {"kind": "wall", "id": f"wall_{name}", "x": _r(x), "y": _r(y), "z": zc, "size": [_r(sx), _r(sy), sz]}
+            {
+                "kind": "wall",
+                "id": f"wall_{name}",
+                "x": _r(x),
+                "y": _r(y),
+                "z": zc,
+                "size": [_r(sx), _r(sy), sz],
+            }
         )
 
 
-def _scatter(lay: Layout, rng: np.random.Generator, density: float, spacing: float) -> list[tuple[float, float]]:
+def _scatter(
+    lay: Layout, rng: np.random.Generator, density: float, spacing: float
+) -> list[tuple[float, float]]:
     """Points at ``density`` per 100 m2 over the arena (1 m from the walls), at least ``spacing`` m apart
     and outside the start's clear disc (dart throwing; fewer when the arena is full)."""
     a = lay.arena
@@ -125,13 +138,13 @@ def scatter_trees(lay: Layout, rng: np.random.Generator, density: float, low_fra
         crown = crown_radius * rng.uniform(0.7, 1.3)
         low = rng.uniform() < low_fraction
         branch = rng.uniform(0.2, 0.9) if low else rng.uniform(1.6, 3.0)
-        add_tree(lay, x, y, crown, branch, rng)
+        add_tree(lay, x, y, crown=crown, branch=branch, rng=rng)
 
 
 def scatter_rocks(lay: Layout, rng: np.random.Generator, density: float) -> None:
     """Rocks of radius 0.4-1.2 m and height 0.3-1.5 m at ``density`` per 100 m2."""
     for x, y in _scatter(lay, rng, density, spacing=3.0):
-        add_rock(lay, x, y, rng.uniform(0.4, 1.2), rng.uniform(0.3, 1.5), rng)
+        add_rock(lay, x, y, radius=rng.uniform(0.4, 1.2), height=rng.uniform(0.3, 1.5), rng=rng)
 
 
 def _row_spans(lay: Layout, centre: float, gap: float, pitch: float) -> list[float]:
@@ -162,7 +175,7 @@ def gate_rows(lay: Layout, rng: np.random.Generator, p: dict) -> None:
     for x in _row_xs(lay, p["row_spacing"]):
         centre = side * p["gap_offset"] + rng.uniform(-0.3, 0.3)
         for y in _row_spans(lay, centre, p["gap_width"], 2 * r):
-            add_tree(lay, x + rng.uniform(-0.2, 0.2), y, r, rng.uniform(0.2, 0.9), rng)
+            add_tree(lay, x + rng.uniform(-0.2, 0.2), y, crown=r, branch=rng.uniform(0.2, 0.9), rng=rng)
         side = -side
 
 
@@ -173,11 +186,12 @@ def rock_rows(lay: Layout, rng: np.random.Generator, p: dict) -> None:
     pitch = 1.6
     for x in _row_xs(lay, p["row_spacing"]):
         centre = side * p["gap_offset"] + rng.uniform(-0.5, 0.5)
-        # rocks of radius <= pitch / 2 + 0.25 overlap their neighbours; the gap is measured at the centres
-        # of the edge rocks minus their full radius
+        # rocks of radius up to pitch / 2 + 0.25 overlap their neighbours; the opening is at least
+        # gap_width between the edge rocks (their shapes are random, never wider than the radius)
         radius = 0.5 * pitch + 0.25
         for y in _row_spans(lay, centre, p["gap_width"] + 2 * radius - pitch, pitch):
-            add_rock(lay, x + rng.uniform(-0.2, 0.2), y, radius, p["rock_height"] * rng.uniform(0.8, 1.2), rng)
+            xr = x + rng.uniform(-0.2, 0.2)
+            add_rock(lay, xr, y, radius=radius, height=p["rock_height"] * rng.uniform(0.8, 1.2), rng=rng)
         side = -side
     rows = _row_xs(lay, p["row_spacing"])
     for x, y in _scatter(lay, rng, p["cube_density"], spacing=2.5):

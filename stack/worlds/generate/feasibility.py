@@ -22,7 +22,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
-from scipy import ndimage
+from scipy.signal import fftconvolve
 from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import breadth_first_order
 
@@ -130,12 +130,12 @@ def _disc_kernel(radius: float, res: float) -> np.ndarray:
 
 
 def _dilate(obstacles: np.ndarray, kernel: np.ndarray) -> np.ndarray:
-    """Cells c with an obstacle at c + d for some kernel offset d; outside the grid counts as obstacle."""
+    """Cells c with an obstacle at c + d for some kernel offset d; outside the grid counts as obstacle.
+    (A correlation by FFT: counts, so the threshold at one half is exact.)"""
     r = kernel.shape[0] // 2
-    padded = np.pad(obstacles, r, constant_values=True)
-    # binary_dilation reflects its structure; the footprint need not be symmetric, so reflect it first.
-    grown = ndimage.binary_dilation(padded, structure=kernel[::-1, ::-1])
-    return grown[r:-r, r:-r]
+    padded = np.pad(obstacles, r, constant_values=True).astype(np.float32)
+    hits = fftconvolve(padded, kernel[::-1, ::-1].astype(np.float32), mode="same")
+    return hits[r:-r, r:-r] > 0.5
 
 
 def _tilt_deg(world: World, xs: np.ndarray, ys: np.ndarray, yaw: float, cfg: FeasibilityConfig) -> np.ndarray:
@@ -253,21 +253,26 @@ def _valid_starts(maps: CollisionMaps, p: Primitive) -> np.ndarray:
     return ok
 
 
-def lattice_reachable(maps: CollisionMaps, primitives: tuple[tuple[Primitive, ...], ...], start: tuple[int, int, int]):
+def lattice_reachable(
+    maps: CollisionMaps, primitives: tuple[tuple[Primitive, ...], ...], start: tuple[int, int, int]
+):
     """Boolean (headings, ny, nx): the lattice states reachable from ``start`` (heading, i, j), the number
     of states and edges."""
     _, ny, nx = maps.free.shape
     n_cells = ny * nx
     rows, cols = [], []
-    ii, jj = np.mgrid[0:ny, 0:nx]
     for h in range(N_HEADINGS):
         for p in primitives[h]:
             ok = _valid_starts(maps, p)
             di, dj = p.delta
-            ok &= (ii + di >= 0) & (ii + di < ny) & (jj + dj >= 0) & (jj + dj < nx)
+            # starts whose end cell leaves the grid
+            ok[max(0, ny - di) :] = False
+            ok[: max(0, -di)] = False
+            ok[:, max(0, nx - dj) :] = False
+            ok[:, : max(0, -dj)] = False
             src = np.flatnonzero(ok)
-            rows.append(h * n_cells + src)
-            cols.append(p.end * n_cells + src + di * nx + dj)
+            rows.append(src + h * n_cells)
+            cols.append(src + (p.end * n_cells + di * nx + dj))
     src = np.concatenate(rows)
     dst = np.concatenate(cols)
     n = N_HEADINGS * n_cells
@@ -333,14 +338,19 @@ def reachability(world: World, config: FeasibilityConfig | None = None) -> Reach
 
 
 def check_feasible(
-    world: World, config: FeasibilityConfig | None = None, *, goals: dict[str, tuple[float, float]] | None = None
+    world: World,
+    config: FeasibilityConfig | None = None,
+    *,
+    goals: dict[str, tuple[float, float]] | None = None,
 ) -> FeasibilityResult:
     """Whether the robot can drive from the world's start to each goal (default: the world's goals)."""
     t0 = time.perf_counter()
     cfg = config or FeasibilityConfig()
     goals = goals if goals is not None else {k: (g.x, g.y) for k, g in world.spec.goals.items()}
     reach = reachability(world, cfg)
-    out = {name: reach.start_free and reach.reaches(x, y, cfg.goal_tolerance) for name, (x, y) in goals.items()}
+    out = {
+        name: reach.start_free and reach.reaches(x, y, cfg.goal_tolerance) for name, (x, y) in goals.items()
+    }
     dt = time.perf_counter() - t0
     log.debug("feasibility of %s: %s in %.2f s (%d states, %d edges)", world.name, out, dt, reach.states,
               reach.edges)  # fmt: skip

@@ -66,7 +66,9 @@ def _terrain(family: Family, arena: Arena, rng: np.random.Generator, p: dict) ->
     if family in ("rolling", "mixed"):
         return rolling(arena, rng, amplitude=p["amplitude"], wavelength=p["wavelength"])
     if family == "slope":
-        return ramp(arena, rng, slope_deg=p["slope_deg"], height=p["ramp_height"], heading_deg=p["ramp_heading_deg"])
+        return ramp(
+            arena, rng, slope_deg=p["slope_deg"], height=p["ramp_height"], heading_deg=p["ramp_heading_deg"]
+        )
     return None
 
 
@@ -122,7 +124,9 @@ def _attempt(family: Family, seed: int, given: dict, cfg: FeasibilityConfig, are
     p = draw_params(family, rng, given)
     heights = _terrain(family, arena, rng, p)
     terrain = _terrain_spec(arena, heights, "terrain")
-    probe = World(spec=WorldSpec.model_validate({"name": "probe", "terrain": terrain}), path=None, heights=heights)
+    probe = World(
+        spec=WorldSpec.model_validate({"name": "probe", "terrain": terrain}), path=None, heights=heights
+    )
     lay = fam.Layout(arena, lambda x, y: float(probe.ground_height(x, y)))
     _layout(family, lay, rng, p)
     zmin, zmax = (0.0, 0.0) if heights is None else (float(heights.min()), float(heights.max()))
@@ -177,7 +181,8 @@ def generate(
                 "start": {"x": 0.0, "y": 0.0, "yaw": 0.0},
                 "goals": goals,
                 "generator": {
-                    "family": family, "seed": used, "requested_seed": int(seed), "attempt": attempt, "params": p,
+                    "family": family, "seed": used, "requested_seed": int(seed), "attempt": attempt,
+                    "params": p,
                 },
             }
         )  # fmt: skip

@@ -53,7 +53,9 @@ def _wrap(a: float) -> float:
     return (a + math.pi) % (2.0 * math.pi) - math.pi
 
 
-def _sample_line_arc_line(u0: np.ndarray, t0: float, radius: float, dtheta: float, t1: float, yaw0: float):
+def _sample_line_arc_line(
+    u0: np.ndarray, t0: float, *, radius: float, dtheta: float, t1: float, yaw0: float
+) -> np.ndarray:
     """Poses (M, 3) along: a line of length ``t0`` along ``u0``, an arc of ``radius`` turning ``dtheta``,
     a line of length ``t1``, spaced at most half a cell."""
     length = t0 + radius * abs(dtheta) + t1
@@ -101,7 +103,7 @@ def _turn(start: int, end: int, min_radius_cells: float, reach: int) -> Primitiv
     best = (dy[k], dx[k]), t[k] - tangent[k], radius[k], s[k] - tangent[k]
     (di, dj), lead, radius, tail = best
     di, dj = int(di), int(dj)
-    samples = _sample_line_arc_line(u0, lead, radius, dtheta, tail, a0)
+    samples = _sample_line_arc_line(u0, lead, radius=radius, dtheta=dtheta, t1=tail, yaw0=a0)
     samples[-1, :2] = (dj, di)  # exact lattice end (the sampled one is within rounding)
     return Primitive("forward", start, end, (di, dj), samples)
 

@@ -91,7 +91,8 @@ FAMILY_RANGES: dict[Family, dict[str, ParamRange]] = {
 
 def draw_params(family: Family, rng: np.random.Generator, given: dict[str, float] | None = None) -> dict:
     """Every parameter of ``family``: ``given`` values (checked against the ranges) and the rest drawn
-    uniformly. Raises ``ValueError`` naming an unknown family, an unknown parameter or a value out of range."""
+    uniformly. Raises ``ValueError`` naming an unknown family, an unknown parameter or a value out of
+    range."""
     if family not in FAMILY_RANGES:
         raise ValueError(f"unknown family {family!r}; families: {', '.join(FAMILIES)}")
     ranges = FAMILY_RANGES[family]

@@ -57,3 +57,21 @@ def test_world_show_errors(tmp_path, capsys):
     assert "obstacles.0.x (id 'c'): Field required" in capsys.readouterr().err
     assert main(["world", "show", "easy", "--only", "99m", "--out", str(tmp_path / "x.png")]) == 2
     assert not (tmp_path / "x.png").exists()
+
+
+def test_world_generate_writes_a_world_that_show_draws(tmp_path, capsys):
+    out = tmp_path / "w" / "hills.yaml"
+    args = ["world", "generate", "--family", "rolling", "--seed", "2", "--out", str(out)]
+    assert main([*args, "--param", "amplitude=1.2", "--param", "wavelength=12"]) == 0
+    assert f"wrote {out}: rolling world from seed 2" in capsys.readouterr().out
+    assert (tmp_path / "w" / "hills_heightfield.npy").exists()
+    assert main(["world", "show", str(out), "--out", str(tmp_path / "hills.png"), "--dpi", "40"]) == 0
+
+
+def test_world_generate_errors(tmp_path, capsys):
+    out = str(tmp_path / "x.yaml")
+    assert main(["world", "generate", "--family", "gates", "--out", out, "--param", "gap_width=9"]) == 2
+    assert "gap_width=9 out of range [2.6, 3.8]" in capsys.readouterr().err
+    assert main(["world", "generate", "--family", "gates", "--out", out, "--param", "gap_width"]) == 2
+    assert "expected NAME=NUMBER" in capsys.readouterr().err
+    assert not (tmp_path / "x.yaml").exists()
