@@ -11,6 +11,7 @@ from typing import Any
 import numpy as np
 
 from app.bench.paper import REFERENCE_LENGTHS, TABLE_I_AVERAGE, TABLE_IV_SPL
+from app.bench.suite import family_sections
 from stack.bench import EpisodeResult, OraclePath, polyline_length
 from stack.worlds import World
 
@@ -207,6 +208,9 @@ def write_report(
     out += table_i(summary)
     out += ["", "Standard SPL (ℓ*/max(ℓ̂, ℓ*)), average over worlds:", ""]
     out += spl_standard_table(summary)
+    families = family_sections(results, worlds)
+    if families:
+        out += ["", "## Table I per family of generated worlds (SR / SPL / DR)"] + families
     t4 = table_iv(results, summary)
     if t4:
         out += ["", "## Table IV: mono ablation (average SPL over every world and goal)", ""] + t4

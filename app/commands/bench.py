@@ -35,6 +35,14 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument("--worlds", type=_csv, default=["easy", "medium", "hard"], help="world names or paths")
     p.add_argument("--goals", type=_csv, default=["10m", "20m", "30m"], help="goal names of the worlds")
+    p.add_argument(
+        "--suite",
+        choices=["generated"],
+        default=None,
+        help="generated: instead of --worlds, procedural worlds over every family written to OUT/worlds",
+    )
+    p.add_argument("--suite-worlds", type=int, default=20, help="worlds of the generated suite (default 20)")
+    p.add_argument("--suite-seed", type=int, default=0, help="seed of the generated suite (default 0)")
     p.add_argument("--runs", type=int, default=10, help="runs per (configuration, world, goal)")
     p.add_argument("--seed", type=int, default=0, help="base seed (each run's seed derives from it)")
     p.add_argument("--jobs", type=int, default=1, help="worker processes (single-threaded each)")
@@ -96,6 +104,10 @@ def _run(args: argparse.Namespace) -> int:
     if args.quick:
         opts.worlds, opts.goals, opts.runs = ["easy"], ["10m"], 1
     try:
+        if args.suite == "generated":
+            from app.bench.suite import generated_suite
+
+            opts.worlds = generated_suite(opts.out, args.suite_worlds, args.suite_seed)
         summary = run_benchmark(opts, command="offroad-nav " + shlex.join(sys.argv[1:]))
     except ValueError as err:
         print(f"error: {err}", file=sys.stderr)

@@ -70,7 +70,7 @@ def _show(args: argparse.Namespace) -> int:
 
 
 def _generate(args: argparse.Namespace) -> int:
-    from stack.worlds.generate import InfeasibleWorldError, generate, write_world
+    from stack.worlds.generate import generate, write_world
 
     params: dict[str, float] = {}
     for item in args.param:
@@ -84,7 +84,7 @@ def _generate(args: argparse.Namespace) -> int:
             return 2
     try:
         g = generate(args.family, args.seed, params)
-    except (ValueError, InfeasibleWorldError) as err:
+    except ValueError as err:  # a parameter out of range, or no feasible world with these parameters
         print(f"error: {err}", file=sys.stderr)
         return 2
     out = write_world(g.spec, g.heights, args.out)

@@ -52,6 +52,7 @@ class FeasibilityConfig(BaseModel):
     max_slope_deg: float = Field(
         30.0, gt=0.0, le=90.0, description="steepest wheel-contact plane the robot stands on (deg)"
     )
+    base_height: float = Field(0.46, gt=0.0, le=3.0, description="base_link height above the ground (m)")
     wheel_x: float = Field(0.525, gt=0.0, le=5.0, description="wheel contact |x| in base_link (m)")
     wheel_y: float = Field(0.3625, gt=0.0, le=5.0, description="wheel contact |y| in base_link (m)")
     resolution: float = Field(0.2, ge=0.05, le=1.0, description="lattice cell size (m)")
@@ -140,15 +141,21 @@ def _dilate(obstacles: np.ndarray, kernel: np.ndarray) -> np.ndarray:
 
 def _tilt_deg(world: World, xs: np.ndarray, ys: np.ndarray, yaw: float, cfg: FeasibilityConfig) -> np.ndarray:
     """Tilt (deg) of the least-squares plane through the four wheel contacts at every (x, y) with ``yaw``,
-    as the simulator places the robot (``stack.sim.robot.terrain_pose``, without its sub-centimetre
-    fixed-point shift)."""
+    placed as the simulator places the robot (``stack.sim.robot.terrain_pose``: two fixed-point passes
+    moving the contact centre to the foot of base_link along the plane's normal)."""
     c, s = math.cos(yaw), math.sin(yaw)
-    h = []
-    for u, v in ((cfg.wheel_x, cfg.wheel_y), (cfg.wheel_x, -cfg.wheel_y), (-cfg.wheel_x, cfg.wheel_y),
-                 (-cfg.wheel_x, -cfg.wheel_y)):  # fmt: skip
-        h.append(world.ground_height(xs + c * u - s * v, ys + s * u + c * v))
-    b = (h[0] + h[1] - h[2] - h[3]) / (4.0 * cfg.wheel_x)
-    cc = (h[0] - h[1] + h[2] - h[3]) / (4.0 * cfg.wheel_y)
+    wheels = ((cfg.wheel_x, cfg.wheel_y), (cfg.wheel_x, -cfg.wheel_y), (-cfg.wheel_x, cfg.wheel_y),
+              (-cfg.wheel_x, -cfg.wheel_y))  # fmt: skip
+    cx, cy = xs, ys
+    for _ in range(2):
+        h = [world.ground_height(cx + c * u - s * v, cy + s * u + c * v) for u, v in wheels]
+        b = (h[0] + h[1] - h[2] - h[3]) / (4.0 * cfg.wheel_x)
+        cc = (h[0] - h[1] + h[2] - h[3]) / (4.0 * cfg.wheel_y)
+        pitch = np.arctan(-b)
+        roll = np.arcsin(cc / np.sqrt(1.0 + b * b + cc * cc))
+        nbx, nby = np.sin(pitch) * np.cos(roll), -np.sin(roll)
+        cx = xs - cfg.base_height * (c * nbx - s * nby)
+        cy = ys - cfg.base_height * (s * nbx + c * nby)
     return np.degrees(np.arctan(np.hypot(b, cc)))
 
 

@@ -34,8 +34,8 @@ GOAL_BEARINGS_DEG = tuple(range(-40, 41, 5))
 GOAL_WALL_CLEARANCE = 2.5
 
 
-class InfeasibleWorldError(RuntimeError):
-    """No feasible world within the allowed number of derived seeds."""
+class InfeasibleWorldError(ValueError):
+    """No feasible world within the allowed number of derived seeds (the parameters asked too much)."""
 
 
 @dataclass(frozen=True)

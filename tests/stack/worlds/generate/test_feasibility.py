@@ -155,3 +155,30 @@ def test_reversing_only_where_allowed_and_rotation_only_where_the_disc_is_free()
 def test_a_start_in_collision_is_reported():
     r = check_feasible(_world([_wall(0, -1, 1, -1, 1)], goal=(10.0, 0.0)))
     assert not r.start_free and not r.feasible
+
+
+def test_the_tilt_is_the_simulators():
+    from stack.sim.config import RobotConfig
+    from stack.sim.robot import terrain_pose
+    from stack.worlds.generate.feasibility import _tilt_deg
+    from stack.worlds.generate.terrain import Arena, rolling
+
+    heights = rolling(Arena(), np.random.default_rng(3), amplitude=1.5, wavelength=8.0)
+    spec = WorldSpec.model_validate(
+        {
+            "name": "h",
+            "terrain": {"kind": "heightfield", "file": "-", "origin": [-6.0, -15.0], "resolution": 0.25},
+        }
+    )
+    world = World(spec=spec, path=None, heights=heights)
+    rng = np.random.default_rng(0)
+    xs, ys, yaws = rng.uniform(-4, 50, 200), rng.uniform(-13, 13, 200), rng.uniform(-np.pi, np.pi, 200)
+    cfg = FeasibilityConfig()
+    ours = np.array(
+        [_tilt_deg(world, np.array(x), np.array(y), w, cfg) for x, y, w in zip(xs, ys, yaws, strict=True)]
+    )
+    sim = np.degrees(
+        [terrain_pose(world, x, y, w, RobotConfig()).tilt for x, y, w in zip(xs, ys, yaws, strict=True)]
+    )
+    assert ours.max() > 30.0  # the sample includes poses the simulator refuses
+    np.testing.assert_allclose(ours, sim, atol=0.05)
