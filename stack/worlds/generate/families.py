@@ -148,8 +148,8 @@ def scatter_rocks(lay: Layout, rng: np.random.Generator, density: float) -> None
 
 
 def _row_spans(lay: Layout, centre: float, gap: float, pitch: float) -> list[float]:
-    """Centres along y of the row elements either side of a gap of ``gap`` m at ``centre`` (elements of
-    half-size pitch / 2 ... placed from the gap edges out to the walls)."""
+    """Centres along y of a row's elements, ``pitch`` m apart, from the edges of a ``gap`` m opening
+    centred at ``centre`` out to the walls (the first element's centre is pitch / 2 beyond the edge)."""
     w = lay.arena.half_width
     ys: list[float] = []
     y = centre + 0.5 * gap + 0.5 * pitch

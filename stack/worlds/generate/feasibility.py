@@ -262,7 +262,7 @@ def _valid_starts(maps: CollisionMaps, p: Primitive) -> np.ndarray:
 
 def lattice_reachable(
     maps: CollisionMaps, primitives: tuple[tuple[Primitive, ...], ...], start: tuple[int, int, int]
-):
+) -> tuple[np.ndarray, int, int]:
     """Boolean (headings, ny, nx): the lattice states reachable from ``start`` (heading, i, j), the number
     of states and edges."""
     _, ny, nx = maps.free.shape

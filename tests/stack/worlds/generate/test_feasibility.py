@@ -182,3 +182,13 @@ def test_the_tilt_is_the_simulators():
     )
     assert ours.max() > 30.0  # the sample includes poses the simulator refuses
     np.testing.assert_allclose(ours, sim, atol=0.05)
+
+
+def test_an_off_centre_footprint_is_placed_the_right_way_round():
+    wall = [_wall(0, 1.5, 2.5, -6, 13)]
+    world = _world(wall, goal=(-2.0, 0.0))
+    assert check_feasible(world).start_free  # the centred 1.9 m rectangle ends 0.95 m ahead
+    ahead = FeasibilityConfig(footprint=[(0.0, -0.6), (1.9, -0.6), (1.9, 0.6), (0.0, 0.6)])
+    behind = FeasibilityConfig(footprint=[(-1.9, -0.6), (0.0, -0.6), (0.0, 0.6), (-1.9, 0.6)])
+    assert not check_feasible(world, ahead).start_free  # reaches 1.9 m ahead, into the wall
+    assert check_feasible(world, behind).start_free
