@@ -204,10 +204,12 @@ def grass_across(
     depth: float, width: float,
 ) -> None:  # fmt: skip
     """``count`` high-grass patches, each across the straight line from the start to one of ``goals``
-    (cycled), centred 25-85 % of the way and its long side across the line."""
+    (cycled), its long side across the line, centred up to 85 % of the way and its near edge at least
+    ``START_CLEAR`` m from the start."""
     for k in range(count):
         gx, gy = goals[k % len(goals)]
-        f = rng.uniform(0.25, 0.85)
+        lo = (START_CLEAR + 0.5 * depth) / math.hypot(gx, gy)
+        f = rng.uniform(lo, max(lo, 0.85))
         x, y = f * gx, f * gy
         lay.grass.append(
             {"id": f"grass_{k + 1}", "x": _r(x), "y": _r(y), "yaw": _r(math.atan2(gy, gx)),
