@@ -25,6 +25,7 @@ from pydantic_core import InitErrorDetails, PydanticCustomError
 
 from stack.core.robot import RobotModel
 from stack.ground import CSFConfig
+from stack.localization.loop import LocalizationConfig
 from stack.mapping import CostmapConfig, ElevationMapConfig
 from stack.perception import LidarPerceptionConfig, MonoPerceptionConfig
 from stack.planning import AStarConfig, TEBConfig
@@ -167,6 +168,9 @@ class StackConfig(_Section):
     planning: PlanningSection = Field(default_factory=PlanningSection, description="planning")
     runner: RunnerConfig = Field(default_factory=RunnerConfig, description="rates and latencies")
     safety: SafetyConfig = Field(default_factory=SafetyConfig, description="stop conditions")
+    localization: LocalizationConfig = Field(
+        default_factory=LocalizationConfig, description="the pose the stages use: truth or the EKF in the loop"
+    )
 
     @model_validator(mode="after")
     def _planner_within_robot_limits(self) -> StackConfig:

@@ -89,7 +89,7 @@ class FaultInjector:
         elif fault == "stale_scans":
             out.pop("scan", None)
         elif fault == "lost_pose":
-            out.pop("state", None)
+            out.pop("truth_state", None)
         return out
 
 

@@ -4,7 +4,10 @@ The run ends on the first of: the goal reached (``planning.local.xy_goal_toleran
 checker the mission manager and the local planner share; the run then waits up to ``settle_s`` for the
 robot to stop), a collision (with the obstacle's id), a planner abort (too many failed replans or blocked
 bands, with the reason) or the timeout (3 x l* / 1 m/s + 30 s). Success is the paper's: final position
-within 2 m of the goal and no collision. Each run's seed drives the simulator's sensor noise, the mono
+within 2 m of the goal and no collision. The run is scored on the simulator's true pose (``truth_state``);
+with ``localization.kind: ekf`` the mission manager judges the goal on the map-frame estimate, so a run can
+end ``goal_reached`` with the true pose farther than the goal tolerance, and the record carries the
+estimate's RMS error (``ekf_rms_m``). Each run's seed drives the simulator's sensor noise, the mono
 stand-in's drift and the start jitter.
 """
 
@@ -50,6 +53,22 @@ def jittered_world(world: World, seed: int, protocol: Protocol) -> tuple[World, 
     start = StartPose(x=s.x + dx, y=s.y + dy, yaw=s.yaw + dyaw)
     spec = world.spec.model_copy(update={"start": start})
     return World(spec=spec, path=world.path, heights=world.heights), (start.x, start.y, start.yaw)
+
+
+class _EstimateError(RunnerObserver):
+    """Horizontal error of each published map-frame estimate against the true pose at that time."""
+
+    def __init__(self, bus: Any) -> None:
+        self.bus = bus
+        self.sq: list[float] = []
+
+    def on_publish(self, topic: str, value: Any, t: float) -> None:
+        truth = self.bus.latest("truth_state") if topic == "map_state" else None
+        if truth is not None:
+            self.sq.append((value.pose.x - truth.pose.x) ** 2 + (value.pose.y - truth.pose.y) ** 2)
+
+    def rms(self) -> float | None:
+        return round(float(np.sqrt(np.mean(self.sq))), 4) if self.sq else None
 
 
 class _StepCPU(RunnerObserver):
@@ -113,9 +132,12 @@ def run_episode(
     cpu = _StepCPU(stages)
     runner = SteppedRunner(stages, cfg, record_dt=protocol.record_dt)
     runner.add_observer(cpu)
+    est_error = _EstimateError(runner.bus)
+    runner.add_observer(est_error)
     if hooks.on_runner is not None:
         hooks.on_runner(runner)
-    runner.submit("mission", SetGoal(GOAL_ID, goal_xy[0], goal_xy[1]))
+    # the world file's frame is the map frame: with the EKF the goal follows the GNSS-corrected estimate
+    runner.submit("mission", SetGoal(GOAL_ID, goal_xy[0], goal_xy[1], frame="map"))
     w_setup = time.perf_counter() - w0
 
     def ended(r: Any) -> bool:
@@ -136,7 +158,7 @@ def run_episode(
         # the command gate now holds zero velocity: let the robot come to rest (or collide while braking)
 
         def stopped(r: Any) -> bool:
-            state = r.bus.latest("state")
+            state = r.bus.latest("truth_state")
             return r.bus.latest("collision") is not None or (
                 state is not None and abs(state.v) < protocol.stop_speed
             )
@@ -151,7 +173,7 @@ def run_episode(
     else:
         outcome, reason = "timeout", f"no goal after {timeout:.0f} s"
     traj = runner.trajectory()  # the whole run, settling included
-    state = runner.bus.latest("state")
+    state = runner.bus.latest("truth_state")  # scored on the true pose, whatever the robot believes
     final = (float(state.pose.x), float(state.pose.y)) if state is not None else start[:2]
     xy = traj[:, 1:3] if len(traj) else np.array([start[:2]])
     if len(traj) == 0 or np.hypot(*(xy[-1] - np.asarray(final))) > 1e-9:
@@ -185,6 +207,7 @@ def run_episode(
         dr=round(distance_ratio(success, ref.points, xy, delta=protocol.dr_delta), 6),
         edge_mask=spec.edge_mask,
         smoothing=spec.smoothing,
+        ekf_rms_m=est_error.rms(),
         stage_errors=errors[:20],
         trajectory=[[round(r[0], 3), round(r[1], 3), round(r[2], 3)] for r in traj],
         wall={

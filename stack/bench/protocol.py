@@ -2,7 +2,8 @@
 
 Configurations (DESIGN.md section 4): ``lidar-sim-tuned`` (the sim-tuned preset with its per-world
 overrides), ``lidar-real-params`` and ``mono-stcd`` (the real-params preset, monocular perception with STCD
-sparse points). Mono variants toggle the edge mask and the scale/shift smoothing (the paper's Table IV).
+sparse points); ``lidar-real-params-ekf`` is real-params with the EKF in the loop (``localization.kind:
+ekf``: the stages drive on the estimate, the run is scored on the true pose). Mono variants toggle the edge mask and the scale/shift smoothing (the paper's Table IV).
 """
 
 from __future__ import annotations
@@ -16,13 +17,19 @@ import numpy as np
 
 from stack.config import StackConfig, apply_params, load_preset
 
-ConfigName = Literal["lidar-sim-tuned", "lidar-real-params", "mono-stcd"]
-CONFIG_NAMES: tuple[ConfigName, ...] = ("lidar-sim-tuned", "lidar-real-params", "mono-stcd")
+ConfigName = Literal["lidar-sim-tuned", "lidar-real-params", "lidar-real-params-ekf", "mono-stcd"]
+CONFIG_NAMES: tuple[ConfigName, ...] = (
+    "lidar-sim-tuned",
+    "lidar-real-params",
+    "lidar-real-params-ekf",
+    "mono-stcd",
+)
 
 #: configuration -> (preset, perception mode)
 _PRESETS: dict[str, tuple[str, Literal["lidar", "mono"]]] = {
     "lidar-sim-tuned": ("sim-tuned", "lidar"),
     "lidar-real-params": ("real-params", "lidar"),
+    "lidar-real-params-ekf": ("real-params", "lidar"),
     "mono-stcd": ("real-params", "mono"),
 }
 
@@ -112,6 +119,8 @@ def stack_config(
     preset, mode = _PRESETS[config]
     cfg = load_preset(preset, world=world_name, mode=mode)
     params: dict[str, object] = {}
+    if config.endswith("-ekf"):
+        params["localization.kind"] = "ekf"
     if mode == "mono":
         params["perception.mono.sparse_source"] = "stcd"
         if edge_mask is not None:

@@ -29,7 +29,9 @@ class EpisodeResult:
     ``outcome``: how the run ended (``goal_reached``: the planner's goal tolerance was met and the robot
     stopped); ``success``: the paper's criterion (final position within 2 m of the goal, no collision);
     ``trajectory``: [[t, x, y], ...] every ``record_dt`` s (odom metres); ``path_length``: its length;
-    ``reference_length``: l* of the oracle path; ``spl`` / ``spl_standard`` / ``dr``: this run's terms.
+    ``reference_length``: l* of the oracle path; ``spl`` / ``spl_standard`` / ``dr``: this run's terms (all
+    from the simulator's true pose); ``ekf_rms_m``: with the EKF in the loop, the RMS (m) of the map-frame
+    estimate's horizontal position against the true pose over the run (None without it).
     """
 
     config: str
@@ -55,6 +57,7 @@ class EpisodeResult:
     dr: float
     edge_mask: bool | None = None
     smoothing: bool | None = None
+    ekf_rms_m: float | None = None
     stage_errors: list[str] = field(default_factory=list)
     trajectory: list[list[float]] = field(default_factory=list)
     wall: dict[str, float] = field(default_factory=dict)

@@ -128,6 +128,14 @@ class EKF:
         self.status[sensor].received += 1
         heapq.heappush(self._queue, (float(measurement.t), next(self._seq), sensor, measurement))
 
+    def set_initial_pose(self, pose: Pose3D) -> None:
+        """Start from a known pose (robot_localization's ``initial_state``): before the first measurement,
+        which then sets only the parts it measures."""
+        if self.t is not None:
+            raise RuntimeError("set_initial_pose before the first measurement is fused")
+        self.kf.x[:6, 0] = [pose.x, pose.y, pose.z, pose.roll, pose.pitch, pose.yaw]
+        self._enforce_2d()
+
     def step(self, t: float) -> FilterState:
         """Fuse every queued measurement stamped <= ``t`` in time order, check timeouts, return the state
         predicted to ``t`` (the filter itself stays at its last measurement's time)."""

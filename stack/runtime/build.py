@@ -8,6 +8,7 @@ from typing import Any, Literal
 from stack.config import StackConfig
 from stack.runtime.stage import Stage
 from stack.runtime.stages.command import CommandGate
+from stack.runtime.stages.localization import LocalizationStage
 from stack.runtime.stages.mapping import MappingStage
 from stack.runtime.stages.mission import MissionStage
 from stack.runtime.stages.perception import PerceptionStage
@@ -31,6 +32,7 @@ def build_stages(
     return [
         source,
         SimSensors(config, source, sensors=sensors),
+        LocalizationStage(config),
         PerceptionStage(config, depth_model=depth_model, seed=seed),
         MappingStage(config),
         MissionStage(config),

@@ -45,7 +45,8 @@ _PUBLISH, _TICK = 0, 1  # at equal times, outputs land before ticks read them
 class RunResult:
     """What one :meth:`SteppedRunner.run_until` call did.
 
-    ``trajectory``: (N, 5) float rows (t, x, y, yaw, v) of the robot state sampled every ``record_dt``;
+    ``trajectory``: (N, 5) float rows (t, x, y, yaw, v) of the robot state sampled every ``record_dt`` (the
+    source's ``truth_state`` when one is published, else ``state``);
     ``errors``: (t, stage, message) of every stage failure; ``stages``: per-stage measurements (simulated
     time); ``goal``: the last goal status (None without a mission stage).
     """
@@ -85,6 +86,7 @@ class SteppedRunner(RunnerCommands, Observable):
         self._traj: list[tuple[float, float, float, float, float]] = []
         self._next_record = 0.0
         self._errors: list[tuple[float, str, str]] = []
+        self._has_truth = False  # a source publishes truth_state: the trajectory records it, not state
 
     # -- public API -------------------------------------------------------------------------------
     def goal_state(self) -> str | None:
@@ -195,7 +197,10 @@ class SteppedRunner(RunnerCommands, Observable):
                     self._notify_publish(name, value, t)
                 else:
                     self._push(t + delay, _PUBLISH, slot.index, (name, value, t))
-            state = out.get("state")
+            state = out.get("truth_state")
+            if state is None and not self._has_truth:
+                state = out.get("state")
+            self._has_truth = self._has_truth or "truth_state" in out
             if state is not None and t >= self._next_record - 1e-9:
                 p = state.pose
                 self._traj.append((t, p.x, p.y, p.yaw, state.v))

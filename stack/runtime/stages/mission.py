@@ -15,7 +15,7 @@ class MissionStage(Stage):
     """Schedules the :class:`MissionManager` and publishes ``goal`` and ``missions``."""
 
     name = "mission"
-    inputs = ("state", "global_plan", "local_plan", "collision")
+    inputs = ("state", "map_state", "global_plan", "local_plan", "collision")
     outputs = ("goal", "missions")
 
     def __init__(self, config: StackConfig):
@@ -57,9 +57,10 @@ class MissionStage(Stage):
 
     def step(self, inputs: Inputs, t: float) -> dict[str, Any] | None:
         before = self.manager.goal
-        goal = self.manager.update(
-            t, inputs["state"], inputs["global_plan"], inputs["local_plan"], inputs["collision"]
-        )
+        state = inputs["state"]
+        if before is not None and before.frame == "map" and inputs["map_state"] is not None:
+            state = inputs["map_state"]  # a map goal is judged on the map-frame estimate
+        goal = self.manager.update(t, state, inputs["global_plan"], inputs["local_plan"], inputs["collision"])
         out: dict[str, Any] = {}
         if goal is not None and (goal is not before or self._dirty or goal.state == "active"):
             out["goal"] = goal

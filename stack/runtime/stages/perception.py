@@ -12,6 +12,7 @@ from typing import Any, Literal
 
 from stack.config import StackConfig
 from stack.core.messages import DepthView
+from stack.runtime.stages.localization import sensor_on_estimate
 from stack.runtime.stage import Inputs, Stage
 
 log = logging.getLogger(__name__)
@@ -31,7 +32,7 @@ class PerceptionStage(Stage):
     """Publishes ``cloud`` (``PointCloud``, odom) from ``scan`` (LiDAR mode) or ``frame`` (mono mode)."""
 
     name = "perception"
-    inputs = ("scan", "frame", "state")
+    inputs = ("scan", "frame", "state", "truth_state")
     outputs = ("cloud",)
 
     def __init__(self, config: StackConfig, *, depth_model: Any = None, seed: int = 0):
@@ -133,7 +134,8 @@ class PerceptionStage(Stage):
             scan = inputs["scan"]
             if scan is None or scan.sensor_pose is None:
                 return None
-            cloud = self.lidar.process(scan, scan.sensor_pose.matrix(), robot_pose=state.pose)
+            sensor = sensor_on_estimate(scan.sensor_pose, inputs["truth_state"], state)
+            cloud = self.lidar.process(scan, sensor.matrix(), robot_pose=state.pose)
             info = cloud.info if isinstance(cloud.info, dict) else {}
             if info.get("n_in", 0) > 0 and info.get("dropped_invalid") == info["n_in"]:
                 # not one finite point: a blind sensor, not an empty scene; publishing the empty cloud would
@@ -151,7 +153,7 @@ class PerceptionStage(Stage):
             if frame is None or frame.sensor_pose is None:
                 return None
             mono = self._mono()
-            T = frame.sensor_pose.matrix()
+            T = sensor_on_estimate(frame.sensor_pose, inputs["truth_state"], state).matrix()
             cloud = self._mono_cloud(mono, frame, T)
             depth = mono.last_depth
             if depth is not None:

@@ -12,6 +12,7 @@ from stack.config import StackConfig
 from stack.runtime.mission import path_length
 from stack.runtime.snapshots import GlobalPlanSnapshot, GoalStatus, LocalPlanSnapshot, MapSnapshot
 from stack.runtime.stage import Inputs, ResetStage, Stage
+from stack.runtime.stages.localization import goal_in_odom
 
 log = logging.getLogger(__name__)
 
@@ -45,7 +46,7 @@ class GlobalPlannerStage(Stage):
     :data:`NO_PROGRESS_M` in :data:`NO_PROGRESS_S` (a kept path it cannot follow is dropped)."""
 
     name = "global_planner"
-    inputs = ("map", "state", "goal")
+    inputs = ("map", "state", "goal", "map_odom")
     outputs = ("global_plan",)
 
     def __init__(self, config: StackConfig):
@@ -119,7 +120,7 @@ class GlobalPlannerStage(Stage):
         self.replans += 1
         self.blocked_replans += int(blocked)
         current = None if fresh else self._path
-        goal_xy = np.array([goal.x, goal.y])
+        goal_xy = np.array(goal_in_odom(goal.x, goal.y, goal.frame, inputs["map_odom"]))
         plan = self.planner.plan(snap.global_, start, goal_xy, current=current)
         reason = ""
         if plan is None:
@@ -172,7 +173,7 @@ class LocalPlannerStage(Stage):
     mission manager uses, with the goal's own tolerance) says the robot is at the goal."""
 
     name = "local_planner"
-    inputs = ("state", "map", "global_plan", "goal")
+    inputs = ("state", "map", "global_plan", "goal", "map_odom")
     outputs = ("local_plan",)
 
     def __init__(self, config: StackConfig):
@@ -218,11 +219,12 @@ class LocalPlannerStage(Stage):
             return None
         if plan is None or plan.goal_id != goal.id or plan.path is None:
             return None
-        if self.goal_checker.reached(state, (goal.x, goal.y), xy_tolerance=goal.tolerance):
+        goal_xy = goal_in_odom(goal.x, goal.y, goal.frame, inputs["map_odom"])
+        if self.goal_checker.reached(state, goal_xy, xy_tolerance=goal.tolerance):
             from stack.planning.local import goal_reached_plan
 
             self.planner.reset()
-            local = goal_reached_plan(state, (goal.x, goal.y), t=t)
+            local = goal_reached_plan(state, goal_xy, t=t)
         else:
             local = self.planner.step(state, plan.path, snap.local, t=t)
         self.last_status = local.status

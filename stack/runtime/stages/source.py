@@ -35,13 +35,23 @@ def _next_due(due: float, period: float, t: float) -> float:
     return due if due > t + 1e-9 else t + period
 
 
+def _sim_sensors(config: StackConfig, seed: int) -> Any:
+    from stack.sim.sensors import SimSensorsConfig, SimulatedSensors
+
+    noise = config.localization.sim_sensors.model_dump()
+    return SimulatedSensors(SimSensorsConfig(**noise), seed=seed)
+
+
 class SimSource(Stage):
-    """Publishes ``state`` (every tick), ``scan`` and ``frame`` (at the sensor rates), ``collision`` and
+    """Publishes ``truth_state`` (the simulator's ground truth, every tick; the localization stage turns it
+    or the measurements into ``state``), the noisy ``imu`` / ``odom`` / ``gnss`` measurements
+    (``stack.localization.measurements``, at their rates, from ``stack.sim.sensors`` with
+    ``localization.sim_sensors``' noise), ``scan`` and ``frame`` (at the sensor rates), ``collision`` and
     ``world`` (once per reset). ``sensors="auto"`` renders only what the active perception mode reads."""
 
     name = "source"
     inputs = ("cmd",)
-    outputs = ("state", "scan", "frame", "collision", "world")
+    outputs = ("truth_state", "imu", "odom", "gnss", "scan", "frame", "collision", "world")
 
     def __init__(
         self,
@@ -59,6 +69,7 @@ class SimSource(Stage):
         self.sim_config = sim_config
         self.sensors = sensors
         self.sim = None
+        self.measurements = None
         self.world = None
         self._offset = 0.0
         self._next_scan = 0.0
@@ -74,6 +85,7 @@ class SimSource(Stage):
 
         self.world = _load_world(self.world_ref)
         self.sim = Simulator(self.world, self.sim_config, seed=self.seed, robot=self.config.robot)
+        self.measurements = _sim_sensors(self.config, self.seed)
         self._offset = self.now
         self._next_scan = self._next_frame = self.now
         self._announce = True
@@ -119,7 +131,8 @@ class SimSource(Stage):
             period = 1.0 / self.config.runner.physics_hz
             while target - sim.t > 1e-9:
                 sim.step(v, omega, min(period, target - sim.t))
-        out["state"] = replace(sim.state, t=t)
+        out["truth_state"] = truth = replace(sim.state, t=t)
+        out.update(self.measurements.observe(truth))
         if sim.collision is not None and not self._reported_collision:
             out["collision"] = sim.collision
             self._reported_collision = True
@@ -162,7 +175,7 @@ class SimSensors(Stage):
     """
 
     name = "sensors"
-    inputs = ("state",)
+    inputs = ("truth_state",)
     outputs = ("scan", "frame")
 
     def __init__(

@@ -1,0 +1,125 @@
+"""The localization stage: truth pass-through, the EKF in the loop, gating, staleness and the stop."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from stack.config import apply_params, load_preset
+from stack.core import Pose3D, RobotState
+from stack.localization import GnssFix, load_ekf_config
+from stack.runtime import SetGoal, SteppedRunner, build_stages
+from stack.runtime.mailbox import Sample
+from stack.runtime.stage import Inputs
+from stack.runtime.stages.command import CommandGate
+from stack.runtime.stages.localization import LocalizationStage, goal_in_odom
+from stack.sim.sensors import SimSensorsConfig, SimulatedSensors
+
+ROOT = Path(__file__).resolve().parents[4]
+
+
+def _config(kind: str = "ekf", **params):
+    return apply_params(load_preset("real-params", world="easy"), {"localization.kind": kind, **params})
+
+
+def _inputs(t: float, values: dict, fresh: tuple[str, ...] | None = None) -> Inputs:
+    samples = {k: Sample(v, t, 0) for k, v in values.items() if v is not None}
+    return Inputs(samples, t, frozenset(values if fresh is None else fresh))
+
+
+def _drive(stage: LocalizationStage, seconds: float, *, gnss=True, outlier_every: int = 0, v=1.0, w=0.1):
+    """A circle-ish drive at 50 Hz through the simulated sensors; returns (truth, odom, map) xy tracks."""
+    sensors = SimulatedSensors(SimSensorsConfig(gnss_sigma=0.9, gnss_rate=2.5), seed=3)
+    stage.setup()
+    x = y = yaw = 0.0
+    truth, odom, mapped, n_fix = [], [], [], 0
+    for k in range(int(seconds * 50)):
+        t = k / 50
+        state = RobotState(t, Pose3D(x, y, 0.0, 0.0, 0.0, yaw), v, w)
+        values = {"truth_state": state}
+        for name, m in sensors.observe(state):
+            if name == "gnss":
+                if not gnss:
+                    continue
+                n_fix += 1
+                if outlier_every and n_fix % outlier_every == 0:
+                    m = GnssFix(m.t, m.latitude + 2e-4, m.longitude, m.altitude, cov=m.cov)  # ~22 m north
+            values[name] = m
+        out = stage.step(_inputs(t, values), t)
+        truth.append((x, y))
+        odom.append((out["state"].pose.x, out["state"].pose.y))
+        mapped.append((out["map_state"].pose.x, out["map_state"].pose.y))
+        x, y, yaw = x + v * np.cos(yaw) / 50, y + v * np.sin(yaw) / 50, yaw + w / 50
+    return np.array(truth), np.array(odom), np.array(mapped), out
+
+
+def test_truth_mode_publishes_the_source_state_itself():
+    stage = LocalizationStage(_config("truth"))
+    stage.setup()
+    s = RobotState(1.0, Pose3D(1, 2, 0, 0, 0, 0.3), 0.5, 0.1)
+    assert stage.step(_inputs(1.0, {"truth_state": s}), 1.0)["state"] is s
+    assert stage.step(_inputs(1.1, {"truth_state": s}, fresh=()), 1.1) is None  # not new: nothing
+
+
+def test_ekf_tracks_a_drive_and_gnss_outage_keeps_odom_continuous():
+    stage = LocalizationStage(_config())
+    truth, odom, mapped, out = _drive(stage, 20.0)
+    rms = float(np.sqrt(np.mean(np.sum((mapped - truth) ** 2, axis=1))))
+    assert rms < 0.5 and not out["localization"].diverged
+    # GNSS lost: the odom estimate never jumps (steps bounded by the speed), the map one holds on
+    _, odom2, mapped2, out2 = _drive(stage, 20.0, gnss=False)
+    assert np.max(np.linalg.norm(np.diff(odom2, axis=0), axis=1)) < 1.5 / 50
+    assert np.max(np.linalg.norm(np.diff(odom, axis=0), axis=1)) < 1.5 / 50
+    assert not out2["localization"].diverged  # wheel odometry + IMU still arrive
+
+
+def test_outlier_fixes_are_gated():
+    stage = LocalizationStage(_config())
+    truth, _, mapped, out = _drive(stage, 20.0, outlier_every=4)
+    err = np.linalg.norm(mapped - truth, axis=1)
+    assert err.max() < 1.5  # a 22 m jump in every fourth fix never pulls the estimate
+    rejected = stage.filters[1].ekf.status["gnss"].rejected
+    assert rejected >= 10 and not out["localization"].diverged
+
+
+def test_persistent_gating_failures_diverge_and_stop_the_robot():
+    stage = LocalizationStage(_config(**{"localization.max_rejections": 3}))
+    _, _, _, out = _drive(stage, 10.0, outlier_every=1)  # every fix 22 m off: the filter is lost
+    health = out["localization"]
+    assert health.diverged and "gnss rejected by gating" in health.reason
+    gate = CommandGate(_config())
+    gate.setup()
+    cmd = gate.step(_inputs(10.0, {"localization": health}), 10.0)["cmd"]
+    assert (cmd.v, cmd.omega, cmd.reason) == (0.0, 0.0, "localization_diverged")
+
+
+def test_no_measurements_is_stale():
+    stage = LocalizationStage(_config())
+    stage.setup()
+    s = RobotState(0.0, Pose3D(), 0.0, 0.0)
+    out = stage.step(_inputs(0.0, {"truth_state": s}), 0.0)
+    assert not out["localization"].diverged
+    out = stage.step(_inputs(2.0, {"truth_state": s}, fresh=()), 2.0)
+    assert out["localization"].diverged and "stale" in out["localization"].reason
+
+
+def test_map_goal_is_brought_into_odom():
+    m2o = Pose3D(1.0, -2.0, 0.0, 0.0, 0.0, np.pi / 2)
+    assert goal_in_odom(3.0, 4.0, "odom", m2o) == (3.0, 4.0)
+    assert goal_in_odom(3.0, 4.0, "map", None) == (3.0, 4.0)
+    x, y = goal_in_odom(1.0, 0.0, "map", m2o)  # map (1, 0) is 2 m along odom +x (odom is map turned +90 deg at (1, -2))
+    assert (x, y) == pytest.approx((2.0, 0.0), abs=1e-9)
+
+
+def test_ekf_in_the_loop_drives_the_easy_world_and_status_names_divergence():
+    cfg = _config()
+    stages = build_stages(cfg, world="easy", seed=1)
+    runner = SteppedRunner(stages, cfg)
+    runner.submit("mission", SetGoal("g", 6.0, 0.0, frame="map"))
+    runner.run_for(6.0)
+    truth, est = runner.bus.latest("truth_state"), runner.bus.latest("map_state")
+    assert truth.pose.x > 1.0  # driving on the estimate
+    assert np.hypot(truth.pose.x - est.pose.x, truth.pose.y - est.pose.y) < 1.0
+    assert runner.bus.latest("state").frame == "odom" and runner.bus.latest("map_odom") is not None
