@@ -169,7 +169,7 @@ class StackConfig(_Section):
     runner: RunnerConfig = Field(default_factory=RunnerConfig, description="rates and latencies")
     safety: SafetyConfig = Field(default_factory=SafetyConfig, description="stop conditions")
     localization: LocalizationConfig = Field(
-        default_factory=LocalizationConfig, description="the pose the stages use: truth or the EKF in the loop"
+        default_factory=LocalizationConfig, description="the pose the stages use: truth or EKF"
     )
 
     @model_validator(mode="after")

@@ -3,7 +3,8 @@
 Configurations (DESIGN.md section 4): ``lidar-sim-tuned`` (the sim-tuned preset with its per-world
 overrides), ``lidar-real-params`` and ``mono-stcd`` (the real-params preset, monocular perception with STCD
 sparse points); ``lidar-real-params-ekf`` is real-params with the EKF in the loop (``localization.kind:
-ekf``: the stages drive on the estimate, the run is scored on the true pose). Mono variants toggle the edge mask and the scale/shift smoothing (the paper's Table IV).
+ekf``: the stages drive on the estimate, the run is scored on the true pose).
+Mono variants toggle the edge mask and the scale/shift smoothing (the paper's Table IV).
 """
 
 from __future__ import annotations

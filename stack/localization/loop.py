@@ -46,7 +46,7 @@ class LocalizationConfig(BaseModel):
     )
     odom_filter: str = Field(
         "sim_loop_odom",
-        description="EKF file of the continuous odom-frame filter (a name in settings/localization or a path)",
+        description="EKF file of the continuous odom-frame filter (settings/localization name or a path)",
     )
     map_filter: str = Field(
         "sim_loop_map",
@@ -60,7 +60,7 @@ class LocalizationConfig(BaseModel):
         10,
         ge=1,
         le=10000,
-        description="updates of one sensor rejected in a row by Mahalanobis gating -> diverged, the robot stops",
+        description="one sensor's updates rejected in a row by Mahalanobis gating -> diverged, robot stops",
     )
     max_position_sigma_m: float = Field(
         3.0, gt=0.0, le=1000.0, description="map filter's position sigma above this -> diverged, robot stops"

@@ -170,7 +170,10 @@ class LocalizationStage(Stage):
                 return f"{f.role} filter: non-finite estimate"
             ref = f.last_measurement_t if f.last_measurement_t is not None else self._t_start
             if t - ref > loc.stale_timeout_s:
-                return f"{f.role} filter stale: no measurement for {t - ref:.2f} s (timeout {loc.stale_timeout_s:g} s)"
+                return (
+                    f"{f.role} filter stale: no measurement for {t - ref:.2f} s "
+                    f"(timeout {loc.stale_timeout_s:g} s)"
+                )
             worst = f.gating()
             if worst is not None and f.streak[worst] >= loc.max_rejections:
                 return f"{f.role} filter: {worst} rejected by gating {f.streak[worst]} times in a row"

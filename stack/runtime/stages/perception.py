@@ -12,8 +12,8 @@ from typing import Any, Literal
 
 from stack.config import StackConfig
 from stack.core.messages import DepthView
-from stack.runtime.stages.localization import sensor_on_estimate
 from stack.runtime.stage import Inputs, Stage
+from stack.runtime.stages.localization import sensor_on_estimate
 
 log = logging.getLogger(__name__)
 

@@ -9,7 +9,7 @@ import pytest
 
 from stack.config import apply_params, load_preset
 from stack.core import Pose3D, RobotState
-from stack.localization import GnssFix, load_ekf_config
+from stack.localization import GnssFix
 from stack.runtime import SetGoal, SteppedRunner, build_stages
 from stack.runtime.mailbox import Sample
 from stack.runtime.stage import Inputs
@@ -29,24 +29,25 @@ def _inputs(t: float, values: dict, fresh: tuple[str, ...] | None = None) -> Inp
     return Inputs(samples, t, frozenset(values if fresh is None else fresh))
 
 
-def _drive(stage: LocalizationStage, seconds: float, *, gnss=True, outlier_every: int = 0, v=1.0, w=0.1):
-    """A circle-ish drive at 50 Hz through the simulated sensors; returns (truth, odom, map) xy tracks."""
+def _drive(stage: LocalizationStage, seconds: float, *, gnss_until=np.inf, outlier_every=0, v_max=1.0, w_max=0.1):
+    """A curving drive at 50 Hz through the simulated sensors; returns (truth, odom, map) xy tracks."""
     sensors = SimulatedSensors(SimSensorsConfig(gnss_sigma=0.9, gnss_rate=2.5), seed=3)
     stage.setup()
-    x = y = yaw = 0.0
+    x = y = yaw = v = w = 0.0
     truth, odom, mapped, n_fix = [], [], [], 0
     for k in range(int(seconds * 50)):
         t = k / 50
+        v, w = min(v_max, t / 2), w_max * min(1.0, t / 2)  # from rest, as the robot starts
         state = RobotState(t, Pose3D(x, y, 0.0, 0.0, 0.0, yaw), v, w)
         values = {"truth_state": state}
         for name, m in sensors.observe(state):
             if name == "gnss":
-                if not gnss:
+                if t >= gnss_until:
                     continue
                 n_fix += 1
                 if outlier_every and n_fix % outlier_every == 0:
-                    m = GnssFix(m.t, m.latitude + 2e-4, m.longitude, m.altitude, cov=m.cov)  # ~22 m north
-            values[name] = m
+                    m = GnssFix(m.t, m.latitude + 2e-4, m.longitude, m.altitude, cov=m.cov)  # 22 m north
+            values[name] = m  # noqa: PLW2901 - the outlier replaces the fix
         out = stage.step(_inputs(t, values), t)
         truth.append((x, y))
         odom.append((out["state"].pose.x, out["state"].pose.y))
@@ -65,14 +66,13 @@ def test_truth_mode_publishes_the_source_state_itself():
 
 def test_ekf_tracks_a_drive_and_gnss_outage_keeps_odom_continuous():
     stage = LocalizationStage(_config())
-    truth, odom, mapped, out = _drive(stage, 20.0)
-    rms = float(np.sqrt(np.mean(np.sum((mapped - truth) ** 2, axis=1))))
-    assert rms < 0.5 and not out["localization"].diverged
-    # GNSS lost: the odom estimate never jumps (steps bounded by the speed), the map one holds on
-    _, odom2, mapped2, out2 = _drive(stage, 20.0, gnss=False)
-    assert np.max(np.linalg.norm(np.diff(odom2, axis=0), axis=1)) < 1.5 / 50
+    truth, odom, mapped, out = _drive(stage, 20.0, gnss_until=14.0)
+    err = np.linalg.norm(mapped - truth, axis=1)
+    assert float(np.sqrt(np.mean(err[: 14 * 50] ** 2))) < 0.5
+    # GNSS lost for the last 6 s: the odom estimate never jumps (steps bounded by the 1 m/s speed), the map
+    # estimate coasts on odometry + IMU and the filter stays healthy (those still arrive)
     assert np.max(np.linalg.norm(np.diff(odom, axis=0), axis=1)) < 1.5 / 50
-    assert not out2["localization"].diverged  # wheel odometry + IMU still arrive
+    assert err[-1] < 1.0 and not out["localization"].diverged
 
 
 def test_outlier_fixes_are_gated():
@@ -109,7 +109,7 @@ def test_map_goal_is_brought_into_odom():
     m2o = Pose3D(1.0, -2.0, 0.0, 0.0, 0.0, np.pi / 2)
     assert goal_in_odom(3.0, 4.0, "odom", m2o) == (3.0, 4.0)
     assert goal_in_odom(3.0, 4.0, "map", None) == (3.0, 4.0)
-    x, y = goal_in_odom(1.0, 0.0, "map", m2o)  # map (1, 0) is 2 m along odom +x (odom is map turned +90 deg at (1, -2))
+    x, y = goal_in_odom(1.0, 0.0, "map", m2o)  # odom: map turned +90 deg at (1, -2)
     assert (x, y) == pytest.approx((2.0, 0.0), abs=1e-9)
 
 
