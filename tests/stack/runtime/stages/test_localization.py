@@ -29,7 +29,7 @@ def _inputs(t: float, values: dict, fresh: tuple[str, ...] | None = None) -> Inp
     return Inputs(samples, t, frozenset(values if fresh is None else fresh))
 
 
-def _drive(stage: LocalizationStage, seconds: float, *, gnss_until=np.inf, outlier_every=0, v_max=1.0, w_max=0.1):
+def _drive(stage: LocalizationStage, seconds: float, *, gnss_until=np.inf, outlier_every=0, v_max=1.0):
     """A curving drive at 50 Hz through the simulated sensors; returns (truth, odom, map) xy tracks."""
     sensors = SimulatedSensors(SimSensorsConfig(gnss_sigma=0.9, gnss_rate=2.5), seed=3)
     stage.setup()
@@ -37,17 +37,18 @@ def _drive(stage: LocalizationStage, seconds: float, *, gnss_until=np.inf, outli
     truth, odom, mapped, n_fix = [], [], [], 0
     for k in range(int(seconds * 50)):
         t = k / 50
-        v, w = min(v_max, t / 2), w_max * min(1.0, t / 2)  # from rest, as the robot starts
+        v, w = min(v_max, t / 2), 0.1 * min(1.0, t / 2)  # from rest, as the robot starts
         state = RobotState(t, Pose3D(x, y, 0.0, 0.0, 0.0, yaw), v, w)
         values = {"truth_state": state}
-        for name, m in sensors.observe(state):
+        for name, meas in sensors.observe(state):
+            m = meas
             if name == "gnss":
                 if t >= gnss_until:
                     continue
                 n_fix += 1
                 if outlier_every and n_fix % outlier_every == 0:
                     m = GnssFix(m.t, m.latitude + 2e-4, m.longitude, m.altitude, cov=m.cov)  # 22 m north
-            values[name] = m  # noqa: PLW2901 - the outlier replaces the fix
+            values[name] = m
         out = stage.step(_inputs(t, values), t)
         truth.append((x, y))
         odom.append((out["state"].pose.x, out["state"].pose.y))
