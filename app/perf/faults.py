@@ -88,8 +88,9 @@ class FaultInjector:
             out["scan"] = replace(scan, points=np.full_like(np.asarray(scan.points), np.nan))
         elif fault == "stale_scans":
             out.pop("scan", None)
-        elif fault == "lost_pose":
+        elif fault == "lost_pose":  # the simulator source's pose is truth_state; a plain source's, state
             out.pop("truth_state", None)
+            out.pop("state", None)
         return out
 
 

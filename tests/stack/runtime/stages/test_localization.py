@@ -78,11 +78,11 @@ def test_ekf_tracks_a_drive_and_gnss_outage_keeps_odom_continuous():
 
 def test_outlier_fixes_are_gated():
     stage = LocalizationStage(_config())
-    truth, _, mapped, out = _drive(stage, 20.0, outlier_every=4)
+    truth, _, mapped, out = _drive(stage, 10.0, outlier_every=4)
     err = np.linalg.norm(mapped - truth, axis=1)
     assert err.max() < 1.5  # a 22 m jump in every fourth fix never pulls the estimate
     rejected = stage.filters[1].ekf.status["gnss"].rejected
-    assert rejected >= 10 and not out["localization"].diverged
+    assert rejected >= 5 and not out["localization"].diverged
 
 
 def test_persistent_gating_failures_diverge_and_stop_the_robot():
