@@ -24,6 +24,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_valida
 from pydantic_core import InitErrorDetails, PydanticCustomError
 
 from stack.core.robot import RobotModel
+from stack.core.source_config import SourceConfig
 from stack.ground import CSFConfig
 from stack.mapping import CostmapConfig, ElevationMapConfig
 from stack.perception import LidarPerceptionConfig, MonoPerceptionConfig
@@ -161,6 +162,7 @@ class StackConfig(_Section):
 
     name: str = Field("default", description="preset this config came from")
     robot: RobotModel = Field(default_factory=RobotModel, description="the robot (fixed for a run)")
+    source: SourceConfig = Field(default_factory=SourceConfig, description="sim | replay (fixed for a run)")
     perception: PerceptionSection = Field(default_factory=PerceptionSection, description="perception")
     ground: GroundSection = Field(default_factory=GroundSection, description="ground segmentation")
     mapping: MappingSection = Field(default_factory=MappingSection, description="mapping")
@@ -334,8 +336,8 @@ def apply_params(config: StackConfig, params: dict[str, Any], *, strict: bool = 
     unknown = []
     for key, value in params.items():
         parts = key.split(".")
-        if parts[0] == "robot":
-            unknown.append((key, "the robot is fixed for a run (set it in the preset)"))
+        if parts[0] in ("robot", "source"):
+            unknown.append((key, f"the {parts[0]} is fixed for a run (set it at start)"))
             continue
         node = data
         for p in parts[:-1]:
@@ -454,7 +456,7 @@ def tunables(config: StackConfig, *, prefix: str = "") -> list[Tunable]:
     def walk(model: BaseModel, base: str) -> None:
         for name, info in type(model).model_fields.items():
             key = f"{base}{name}"
-            if key in ("name", "robot"):  # the robot is not a live tunable
+            if key in ("name", "robot", "source"):  # fixed for a run, not live tunables
                 continue
             value = getattr(model, name)
             if isinstance(value, BaseModel):

@@ -13,6 +13,8 @@ from stack.replay.types import DecodedCloud
 POINTFIELD_DTYPES = {1: "i1", 2: "u1", 3: "i2", 4: "u2", 5: "i4", 6: "u4", 7: "f4", 8: "f8"}
 #: Field names read as intensity, first match wins.
 INTENSITY_FIELDS = ("intensity", "i")
+#: A uint8 field of this name is read as the points' SemanticClass labels (what the recorder writes).
+LABEL_FIELD = "label"
 
 
 def header_stamp(msg: object) -> float:
@@ -42,6 +44,9 @@ def decode_pointcloud2(msg: object, topic: str = "") -> DecodedCloud:
     if not all(n in fields for n in ("x", "y", "z")):
         raise RecordingError(topic, t, f"PointCloud2 without x/y/z fields (has {sorted(fields)})", "no_xyz")
     wanted = ["x", "y", "z"] + [n for n in INTENSITY_FIELDS if n in fields][:1]
+    label_field = LABEL_FIELD if LABEL_FIELD in fields and int(fields[LABEL_FIELD].datatype) == 2 else None
+    if label_field:
+        wanted.append(label_field)
     endian = ">" if msg.is_bigendian else "<"
     step, width, height = int(msg.point_step), int(msg.width), int(msg.height)
     formats, offsets = [], []
@@ -74,8 +79,10 @@ def decode_pointcloud2(msg: object, topic: str = "") -> DecodedCloud:
     finite = np.all(np.isfinite(xyz), axis=1)
     zero = finite & np.all(xyz == 0.0, axis=1)
     keep = finite & ~zero
-    intensity = pts_struct[wanted[3]][keep].astype(np.float32) if len(wanted) == 4 else None
-    scan = LidarScan(t=t, frame=_frame(msg), points=xyz[keep].astype(np.float32))
+    has_intensity = len(wanted) > 3 and wanted[3] != label_field
+    intensity = pts_struct[wanted[3]][keep].astype(np.float32) if has_intensity else None
+    labels = pts_struct[label_field][keep].astype(np.uint8) if label_field else None
+    scan = LidarScan(t=t, frame=_frame(msg), points=xyz[keep].astype(np.float32), labels=labels)
     return DecodedCloud(
         scan=scan,
         intensity=intensity,

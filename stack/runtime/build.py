@@ -26,11 +26,19 @@ def build_stages(
 ) -> list[Stage]:
     """Fresh stage objects for one run (``world``: a name, a path or a ``World``). Order matters only for
     ties in the stepped runner: upstream stages first. ``sensors="auto"`` renders only what the active
-    perception mode reads (``runner.render_inactive_sensor`` renders both)."""
-    source = SimSource(config, world, seed=seed, sim_config=sim_config, sensors="none")
+    perception mode reads (``runner.render_inactive_sensor`` renders both). ``config.source.kind`` picks the
+    source: the simulator (``world``, ``seed``, ``sim_config``, ``sensors``) or a recording (``replay``, read
+    with the robot file ``config.source.robot``, the simulator's robot by default)."""
+    if config.source.kind == "replay":
+        from stack.core.robot_file import SIM_ROBOT_FILE, load_robot_file
+        from stack.runtime.stages.replay_source import ReplaySource
+
+        sources: list[Stage] = [ReplaySource(config, load_robot_file(config.source.robot or SIM_ROBOT_FILE))]
+    else:
+        source = SimSource(config, world, seed=seed, sim_config=sim_config, sensors="none")
+        sources = [source, SimSensors(config, source, sensors=sensors)]
     return [
-        source,
-        SimSensors(config, source, sensors=sensors),
+        *sources,
         PerceptionStage(config, depth_model=depth_model, seed=seed),
         MappingStage(config),
         MissionStage(config),

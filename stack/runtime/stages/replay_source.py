@@ -1,0 +1,308 @@
+"""A recorded drive as the pipeline's source: the same ``state``, ``scan`` and ``frame`` topics as the
+simulator, plus the ``imu``, ``odom`` and ``gnss`` measurements, read through :class:`stack.replay.Playback`.
+
+The loop is open: nothing reads ``cmd``; commands are computed, shown and recorded, never applied.
+
+Time: runner time ``t`` plays recording time ``s0 + (t - t0) * rate`` (``s0`` the first stamp, ``t0`` the
+runner time playback started; ``rate`` 0 plays 1:1). Every message whose stamp is due is published on the
+tick that reaches it, stamped with its own runner time (snapped to the tick when within a nanosecond, the
+precision of a ROS stamp, so a simulator recording replays onto the very ticks it was recorded at). A topic
+keeps its newest value per tick. In the stepped runner the clock follows the stamps, so a replay is
+deterministic and runs as fast as the stages allow.
+
+Scans and frames get ``sensor_pose`` (the sensor in ``odom`` at their stamp) from the recording's tf tree
+when it connects ``odom`` to the sensor frame, else from the robot state and the robot file's extrinsic
+(or the recording's ``tf_static`` base -> sensor edge when present). A scan or frame without a pose is
+reported as ``missing_transform`` and skipped; every issue Playback reports is counted in :meth:`info`.
+"""
+
+from __future__ import annotations
+
+import logging
+from dataclasses import replace
+from typing import Any
+
+import numpy as np
+
+from stack.config import StackConfig
+from stack.core import CameraFrame, CameraIntrinsics, Pose3D, RobotState
+from stack.core.robot_file import RobotFile
+from stack.localization.measurements import GnssFix, ImuMeasurement, OdometryMeasurement
+from stack.replay import DecodedCloud, Playback, PlaybackConfig, TransformBatch, TransformError
+from stack.runtime.stage import Inputs, ResetStage, Stage
+
+log = logging.getLogger(__name__)
+
+#: How close (s) a message's runner time must be to the tick to be stamped with the tick's time.
+SNAP_S = 1e-6
+TF_TOPICS = ("/tf", "/tf_static")
+
+
+class ReplaySource(Stage):
+    """Publishes ``state``, ``scan``, ``frame``, ``imu``, ``odom`` and ``gnss`` from a recording (see the
+    module docstring); ``info()`` carries playback progress and the report's issue counts."""
+
+    name = "source"
+    inputs = ()
+    outputs = ("state", "scan", "frame", "imu", "odom", "gnss")
+
+    def __init__(
+        self,
+        config: StackConfig,
+        robot: RobotFile,
+        *,
+        path: str | None = None,
+        playback: PlaybackConfig | None = None,
+    ):
+        super().__init__(config)
+        self.robot = robot
+        self.path = path or config.source.path
+        if not self.path:
+            raise ValueError("ReplaySource needs a recording (source.path)")
+        self.playback_config = playback or PlaybackConfig()
+        self.playback: Playback | None = None
+        self._iter = None
+        self._next = None
+        self._s0: float | None = None
+        self._t0 = 0.0
+        self._state: RobotState | None = None
+        self._state_stamp: float | None = None
+        self.laps = 0
+        self.ended = False
+        self.published: dict[str, int] = {}
+        self.skipped: dict[str, int] = {}
+        self._totals: dict[str, Any] = {"read": 0, "yielded": 0, "issues": {}}
+        self.last_stamp: float | None = None
+
+    # -- lifecycle --------------------------------------------------------------------------------
+    def rate_hz(self) -> float:
+        return self.config.runner.physics_hz
+
+    def _rate(self) -> float:
+        return self.config.source.rate or 1.0
+
+    def _topics(self) -> list[str]:
+        return [*self.robot.topics(), *TF_TOPICS]
+
+    def _open(self) -> None:
+        if self.playback is not None:
+            self._fold_report()
+        self.playback = Playback(self.path, topics=self._topics(), config=self.playback_config)
+        self._iter = iter(self.playback)
+        self._next = next(self._iter, None)
+        if self._next is not None and self._s0 is None:
+            self._s0 = self._next.stamp
+        self._t0 = self.now if self.laps == 0 else self._t0 + self._lap_s
+        self.ended = self._next is None
+
+    def setup(self) -> None:
+        self.laps = 0
+        self._s0 = None
+        self.playback = None
+        self._state = self._state_stamp = None
+        self.ended = False
+        self._open()
+
+    def reset(self) -> None:
+        """A restart after a failure goes on where playback was (only a ResetStage rewinds)."""
+        if self.playback is None:
+            self.setup()
+
+    def on_reset(self, command: ResetStage) -> None:
+        self.setup()
+
+    # -- time -------------------------------------------------------------------------------------
+    @property
+    def _lap_s(self) -> float:
+        """Runner seconds one pass of the recording takes (to its last stamp, plus one tick)."""
+        end = self.last_stamp if self.last_stamp is not None else self._s0 or 0.0
+        return (end - (self._s0 or 0.0)) / self._rate() + 1.0 / self.rate_hz()
+
+    def runner_time(self, stamp: float) -> float:
+        """The runner time at which recording time ``stamp`` plays (this lap)."""
+        return self._t0 + (stamp - (self._s0 or 0.0)) / self._rate()
+
+    # -- work -------------------------------------------------------------------------------------
+    def step(self, inputs: Inputs, t: float) -> dict[str, Any] | None:
+        out: dict[str, Any] = {}
+        while True:
+            if self._next is None:
+                if not self.ended:
+                    self.ended = True
+                    log.info(
+                        "replay: end of %s at recording t=%s (lap %d)", self.path, self.last_stamp, self.laps
+                    )
+                if not self.config.source.loop or self.last_stamp is None:
+                    break
+                self.laps += 1
+                self._open()
+                continue
+            msg = self._next
+            rt = self.runner_time(msg.stamp)
+            if rt > t + SNAP_S:
+                break
+            self._next = next(self._iter, None)
+            self.last_stamp = max(msg.stamp, self.last_stamp if self.last_stamp is not None else msg.stamp)
+            rt = t if abs(rt - t) <= SNAP_S else rt
+            self._handle(msg, rt, out)
+        for k in out:
+            self.published[k] = self.published.get(k, 0) + 1
+        return out or None
+
+    def _skip(self, why: str) -> None:
+        self.skipped[why] = self.skipped.get(why, 0) + 1
+
+    def _handle(self, msg: Any, rt: float, out: dict[str, Any]) -> None:
+        item, topic, r = msg.item, msg.topic, self.robot
+        if isinstance(item, OdometryMeasurement):
+            if topic == r.state_topic and item.pose is not None:
+                tw = np.zeros(6) if item.twist is None else np.asarray(item.twist, dtype=float)
+                self._state = RobotState(rt, item.pose, float(tw[0]), float(tw[5]), r.odom_frame)
+                self._state_stamp = msg.stamp
+                out["state"] = self._state
+            if r.odometry is not None and topic == r.odometry.topic:
+                out["odom"] = replace(item, t=rt)
+        elif isinstance(item, ImuMeasurement):
+            out["imu"] = replace(item, t=rt)
+        elif isinstance(item, GnssFix):
+            out["gnss"] = replace(item, t=rt)
+        elif isinstance(item, TransformBatch):
+            if r.state_topic is None and not item.static:
+                self._state_from_tf(item, rt, out)
+        elif isinstance(item, DecodedCloud):
+            if r.lidar is not None and topic == r.lidar.topic:
+                pose = self._sensor_pose(item.scan.frame, msg.stamp, topic)
+                if pose is not None:
+                    out["scan"] = replace(item.scan, t=rt, sensor_pose=pose)
+        elif isinstance(item, CameraFrame):
+            if r.camera is not None and topic == r.camera.topic:
+                pose = self._sensor_pose(item.frame, msg.stamp, topic)
+                if pose is not None:
+                    out["frame"] = replace(item, t=rt, sensor_pose=pose, intrinsics=self._intrinsics(item))
+
+    def _state_from_tf(self, batch: TransformBatch, rt: float, out: dict[str, Any]) -> None:
+        r = self.robot
+        if not any(tf.child == r.base_frame for tf in batch.transforms):
+            return
+        try:
+            T = self.playback.tf.lookup(r.odom_frame, r.base_frame, batch.t)
+        except TransformError as e:
+            self.playback.issue("missing_transform", "/tf", batch.t, e.reason)
+            return
+        prev, prev_stamp = self._state, self._state_stamp
+        pose = Pose3D.from_matrix(T)
+        v = omega = 0.0
+        if prev is not None and prev_stamp is not None and batch.t > prev_stamp:
+            dt = batch.t - prev_stamp
+            c, s = np.cos(prev.pose.yaw), np.sin(prev.pose.yaw)
+            v = ((pose.x - prev.pose.x) * c + (pose.y - prev.pose.y) * s) / dt
+            omega = float(np.angle(np.exp(1j * (pose.yaw - prev.pose.yaw)))) / dt
+        self._state = RobotState(rt, pose, float(v), float(omega), r.odom_frame)
+        self._state_stamp = batch.t
+        out["state"] = self._state
+
+    def _intrinsics(self, frame: CameraFrame) -> CameraIntrinsics:
+        """The CameraInfo's intrinsics, else the robot file's fallback, else Playback's default."""
+        cam = self.robot.camera
+        if cam is None or cam.intrinsics is None or frame.frame in self.playback.cameras:
+            return frame.intrinsics
+        k = cam.intrinsics
+        sx, sy = frame.rgb.shape[1] / k.width, frame.rgb.shape[0] / k.height
+        return CameraIntrinsics(
+            fx=k.fx * sx,
+            fy=k.fy * sy,
+            cx=k.cx * sx,
+            cy=k.cy * sy,
+            width=frame.rgb.shape[1],
+            height=frame.rgb.shape[0],
+        )
+
+    def _sensor_pose(self, frame: str, stamp: float, topic: str) -> Pose3D | None:
+        """The sensor in odom at ``stamp``: the recorded tree, else state x extrinsic; None (reported)."""
+        r, tf = self.robot, self.playback.tf
+        try:
+            return Pose3D.from_matrix(tf.lookup(r.odom_frame, frame, stamp))
+        except TransformError as e:
+            reason = e.reason
+        if self._state is None:
+            self.playback.issue("missing_transform", topic, stamp, f"no robot state yet ({reason})")
+            self._skip("no_pose")
+            return None
+        try:
+            T_base = tf.lookup(r.base_frame, frame, stamp)
+        except TransformError:
+            T_base = r.extrinsics().get(frame)
+        if T_base is None:
+            self.playback.issue(
+                "missing_transform",
+                topic,
+                stamp,
+                f"frame {frame!r} is neither in the recording's tf nor in robot file {r.name!r} ({reason})",
+            )
+            self._skip("no_pose")
+            return None
+        return Pose3D.from_matrix(self._state.pose.matrix() @ T_base)
+
+    # -- status -----------------------------------------------------------------------------------
+    def _fold_report(self) -> None:
+        rep = self.playback.report
+        self._totals["read"] += rep.read
+        self._totals["yielded"] += rep.yielded
+        issues = self._totals["issues"]
+        for (kind, topic), n in rep.counts.items():
+            key = f"{kind}:{topic or '<file>'}"
+            issues[key] = issues.get(key, 0) + n
+
+    def report(self) -> dict[str, Any]:
+        """Playback totals over every lap so far: read, yielded, issues ``kind:topic`` -> count, the last
+        issue's text and whether the file was truncated."""
+        rep = self.playback.report if self.playback is not None else None
+        issues = dict(self._totals["issues"])
+        if rep is not None:
+            for (kind, topic), n in rep.counts.items():
+                key = f"{kind}:{topic or '<file>'}"
+                issues[key] = issues.get(key, 0) + n
+        return {
+            "read": self._totals["read"] + (rep.read if rep else 0),
+            "yielded": self._totals["yielded"] + (rep.yielded if rep else 0),
+            "issues": issues,
+            "last_issue": str(rep.issues[-1]) if rep and rep.issues else None,
+            "truncated": rep.truncated if rep else None,
+        }
+
+    def info(self) -> dict[str, Any]:
+        s0 = self._s0 or 0.0
+        return {
+            "kind": "replay",
+            "recording": str(self.path),
+            "robot": self.robot.name,
+            "rate": self.config.source.rate,
+            "loop": self.config.source.loop,
+            "laps": self.laps,
+            "ended": self.ended,
+            "played_s": None if self.last_stamp is None else round(self.last_stamp - s0, 6),
+            "published": dict(self.published),
+            "skipped": dict(self.skipped),
+            "report": self.report(),
+        }
+
+
+def replay_config(
+    config: StackConfig,
+    path: str,
+    *,
+    rate: float = 1.0,
+    loop: bool = False,
+    robot: str | None = None,
+) -> StackConfig:
+    """``config`` with ``source.kind = replay`` on ``path`` and the robot file's body as ``config.robot``
+    (validated again: a planner limit above the replayed robot's is refused). Raises
+    :class:`stack.core.robot_file.RobotFileError` or pydantic's ``ValidationError``."""
+    from stack.core.robot_file import SIM_ROBOT_FILE, load_robot_file
+    from stack.core.source_config import SourceConfig
+
+    robot_file = load_robot_file(robot or SIM_ROBOT_FILE)
+    source = SourceConfig(kind="replay", path=str(path), rate=rate, loop=loop, robot=robot)
+    data = config.model_dump()
+    data["robot"], data["source"] = robot_file.robot.model_dump(), source.model_dump()
+    return StackConfig.model_validate(data)
