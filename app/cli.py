@@ -34,10 +34,11 @@ class _Parser(argparse.ArgumentParser):
 def _user_errors() -> tuple[type[BaseException], ...]:
     """What a handler raises for bad input rather than a bug: reported in one line with exit code 2."""
     from stack.config import ParamError
+    from stack.core.robot_file import RobotFileError
     from stack.runtime import GoalRejected
     from stack.worlds import WorldFileError
 
-    return (UsageError, OSError, WorldFileError, ParamError, GoalRejected, yaml.YAMLError)
+    return (UsageError, OSError, WorldFileError, ParamError, GoalRejected, yaml.YAMLError, RobotFileError)
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -16,6 +16,7 @@ from app.bench.reuse import load_reusable, read_meta, split_reused, write_meta
 from stack.bench import (
     ABLATION_VARIANTS,
     CONFIG_NAMES,
+    EpisodeHooks,
     EpisodeResult,
     EpisodeSpec,
     Protocol,
@@ -46,6 +47,7 @@ class BenchOptions:
     figures: bool = True
     progress: bool = True
     reuse: list[Path] = field(default_factory=list)  # folders whose finished runs are taken as they are
+    record: Path | None = None  # one MCAP recording per episode in this folder
 
 
 def config_list(opts: BenchOptions) -> list[tuple[str, bool | None, bool | None]]:
@@ -189,6 +191,7 @@ def run_benchmark(opts: BenchOptions, *, command: str = "") -> dict:
         jobs=opts.jobs,
         on_result=lambda done, r: on_result(done + len(reused), r),
         partial_path=out / "runs.partial.jsonl",
+        hooks=None if opts.record is None else EpisodeHooks(record_dir=opts.record),
     )
     wall_s = time.perf_counter() - t0
     by_index = dict(reused) | dict(zip(todo, fresh, strict=True))

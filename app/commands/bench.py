@@ -73,6 +73,9 @@ def register(sub: argparse._SubParsersAction) -> None:
         "driving them again: resumes an interrupted benchmark (--reuse OUT), or shares the full benchmark's "
         "mono-stcd runs with the ablation's edge=on,smooth=on variant",
     )
+    p.add_argument(
+        "--record", type=Path, default=None, metavar="DIR", help="write one MCAP recording per episode here"
+    )
     p.set_defaults(func=_run)
 
 
@@ -104,6 +107,7 @@ def _run(args: argparse.Namespace) -> int:
         figures=not args.no_figures,
         progress=not args.no_progress,
         reuse=args.reuse,
+        record=args.record,
     )
     if args.quick:
         opts.worlds, opts.goals, opts.runs = ["easy"], ["10m"], 1

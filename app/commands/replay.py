@@ -1,4 +1,5 @@
-"""`offroad-nav replay BAG --ekf CONFIG.yaml --out track.csv [--plot track.png]`: fuse a recording."""
+"""`offroad-nav replay BAG --ekf CONFIG.yaml --out track.csv [--plot track.png]`: fuse a recording;
+`offroad-nav replay BAG --stack --out DIR [--robot FILE]`: the whole pipeline over it, offline."""
 
 from __future__ import annotations
 
@@ -122,7 +123,45 @@ def _check_recording(bag: str, topics: set[str]) -> None:
         )
 
 
+def _stack_handler(args: argparse.Namespace) -> int:
+    from app.stack_replay import run_stack_replay
+    from stack.config import load_preset
+    from stack.core.robot_file import RobotFileError
+    from stack.runtime.stages.replay_source import replay_config
+
+    if args.ekf is not None:
+        raise UsageError(
+            "--ekf with --stack: the robot file's state_topic gives the pose (no EKF stage here)"
+        )
+    _check_recording(args.bag, set())
+    try:
+        config = replay_config(load_preset(args.preset, mode=args.mode), args.bag, rate=0.0, robot=args.robot)
+    except RobotFileError as err:
+        raise UsageError(str(err)) from None
+    goal = None
+    if args.goal is not None:
+        try:
+            gx, gy = (float(v) for v in args.goal.split(","))
+        except ValueError:
+            raise UsageError(f"--goal {args.goal!r}: expected X,Y in metres (odom)") from None
+        goal = (gx, gy)
+    summary = run_stack_replay(config, Path(args.out), goal=goal, t_max=args.t_max)
+    report = summary["source"]["report"]
+    print(
+        f"replayed {report['yielded']} of {report['read']} messages to t={summary['t_end']:.3f} s: "
+        f"{summary['maps']} costmaps, published {summary['published']}"
+    )
+    for key, n in sorted(report["issues"].items()):
+        print(f"  {key}: {n}")
+    print(f"wrote {args.out} (costmaps/, plans.jsonl, commands.jsonl, summary.json, topview.png)")
+    return 0
+
+
 def _handler(args: argparse.Namespace) -> int:
+    if args.stack:
+        return _stack_handler(args)
+    if args.ekf is None:
+        raise UsageError("--ekf CONFIG.yaml is required (or --stack for the whole pipeline)")
     cfg = _load_ekf(args.ekf)
     _check_recording(args.bag, {s.topic for s in cfg.sensors.values() if s.topic})
     run = replay_through_ekf(args.bag, cfg)
@@ -155,7 +194,13 @@ def register(sub: argparse._SubParsersAction) -> None:
         "replay", help="replay a ROS 1/2 bag or MCAP through the EKF and write the fused track"
     )
     p.add_argument("bag", help="ROS 1 .bag, ROS 2 bag folder or .mcap")
-    p.add_argument("--ekf", required=True, help="EKF config YAML (settings/localization/*.yaml)")
-    p.add_argument("--out", required=True, help="CSV of the fused track")
+    p.add_argument("--ekf", default=None, help="EKF config YAML (settings/localization/*.yaml)")
+    p.add_argument("--out", required=True, help="CSV of the fused track (--stack: output folder)")
+    p.add_argument("--stack", action="store_true", help="the whole pipeline (perception .. command gate)")
+    p.add_argument("--robot", default=None, help="--stack: robot file (default settings/robots/sim.yaml)")
+    p.add_argument("--preset", default="real-params", help="--stack: parameter preset (default real-params)")
+    p.add_argument("--mode", choices=["lidar", "mono"], default="lidar", help="--stack: perception path")
+    p.add_argument("--goal", default=None, metavar="X,Y", help="--stack: a goal (odom, m) to plan towards")
+    p.add_argument("--t-max", type=float, default=3600.0, help="--stack: stop after this many seconds")
     p.add_argument("--plot", default=None, help="PNG top view of the track over the GPS fixes")
     p.set_defaults(func=_handler)

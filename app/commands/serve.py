@@ -76,8 +76,51 @@ def register(sub: argparse._SubParsersAction) -> None:
         default=[],
         help="folder whose world files POST /sim/reset may load (repeatable; default: built-in worlds only)",
     )
+    p.add_argument(
+        "--source",
+        default="sim",
+        metavar="sim|replay:PATH",
+        help="sim (default) or replay:PATH, a ROS 1 / ROS 2 bag or MCAP played open loop",
+    )
+    p.add_argument("--rate", type=float, default=1.0, help="replay speed (1 = the recording's rate)")
+    p.add_argument("--loop", action="store_true", help="replay: start over at the end of the recording")
+    p.add_argument("--robot", default=None, help="robot file (default settings/robots/sim.yaml)")
+    p.add_argument("--record", type=Path, default=None, metavar="FILE.mcap", help="record the run as MCAP")
     p.add_argument("--switch-interval", type=float, default=0.001, help="Python GIL switch interval (s)")
     p.set_defaults(func=run)
+
+
+def _source(args: argparse.Namespace, config, world):
+    """The config and world NavStack gets for ``--source`` (``UsageError`` on a bad one)."""
+    from app.commands import UsageError
+    from stack.core.robot_file import RobotFileError
+    from stack.runtime.stages.replay_source import replay_config
+
+    if args.source == "sim":
+        return config, world
+    kind, _, path = args.source.partition(":")
+    if kind != "replay" or not path:
+        raise UsageError(f"--source {args.source!r}: expected sim or replay:PATH")
+    if not Path(path).exists():
+        raise UsageError(f"--source {args.source}: no such recording")
+    try:
+        config = replay_config(config, path, rate=args.rate, loop=args.loop, robot=args.robot)
+    except (RobotFileError, ValueError) as err:
+        raise UsageError(f"--source {args.source}: {err}") from None
+    return config, f"replay:{Path(path).name}"
+
+
+def _recording(args: argparse.Namespace, nav):
+    """A RecordingObserver on ``nav``'s runner for ``--record`` (None without it)."""
+    if args.record is None:
+        return None
+    from stack.core.robot_file import SIM_ROBOT_FILE, load_robot_file
+    from stack.recording.observer import RecordingObserver, mount_transforms
+
+    robot = load_robot_file(args.robot or SIM_ROBOT_FILE)
+    obs = RecordingObserver(args.record, static=mount_transforms(robot.extrinsics(), robot.base_frame))
+    nav.runner.add_observer(obs)
+    return obs
 
 
 def run(args: argparse.Namespace) -> int:
@@ -113,7 +156,9 @@ def run(args: argparse.Namespace) -> int:
         if args.cors_origin is None
         else [*ServiceSettings(host=args.host, port=args.port).origins(), *args.cors_origin],
     )
-    nav = NavStack(config, world=world, seed=args.seed)
+    config, world_ref = _source(args, config, world)
+    nav = NavStack(config, world=world_ref, seed=args.seed)
+    recording = _recording(args, nav)
     service = Service(nav, settings)
     stop = threading.Event()
 
@@ -147,6 +192,9 @@ def run(args: argparse.Namespace) -> int:
             pass
     finally:
         service.stop()
+        if recording is not None:
+            recording.close()
+            print(f"recorded {args.record}", flush=True)
         for s, h in previous.items():
             signal.signal(s, h)
     alive = [t.name for t in threading.enumerate() if t.name.startswith("stage-")]

@@ -35,12 +35,14 @@ GOAL_ID = "bench"
 class EpisodeHooks:
     """Test and profiling hooks: ``sim_config`` for the simulator (default: one ray-casting thread),
     ``ground_filter`` replacing CSF, ``params`` (dotted keys) applied on top of the configuration,
-    ``on_runner`` called with the runner before it starts."""
+    ``on_runner`` called with the runner before it starts, ``record_dir`` a folder receiving one MCAP
+    recording per episode (:func:`stack.recording.observer.episode_recording`)."""
 
     sim_config: Any = None
     ground_filter: Any = None
     params: dict[str, Any] | None = None
     on_runner: Callable[[Any], None] | None = None
+    record_dir: Any = None
 
 
 def jittered_world(world: World, seed: int, protocol: Protocol) -> tuple[World, tuple[float, float, float]]:
@@ -115,6 +117,11 @@ def run_episode(
     runner.add_observer(cpu)
     if hooks.on_runner is not None:
         hooks.on_runner(runner)
+    recording = None
+    if hooks.record_dir is not None:
+        from stack.recording.observer import episode_recording
+
+        recording = episode_recording(hooks.record_dir, spec, runner)
     runner.submit("mission", SetGoal(GOAL_ID, goal_xy[0], goal_xy[1]))
     w_setup = time.perf_counter() - w0
 
@@ -150,6 +157,8 @@ def run_episode(
         outcome, reason = "abort", goal.reason or goal.state
     else:
         outcome, reason = "timeout", f"no goal after {timeout:.0f} s"
+    if recording is not None:
+        recording.close()
     traj = runner.trajectory()  # the whole run, settling included
     state = runner.bus.latest("state")
     final = (float(state.pose.x), float(state.pose.y)) if state is not None else start[:2]

@@ -101,3 +101,19 @@ class RecordingObserver(RunnerObserver):
     def close(self) -> None:
         """Write the index and footer (idempotent)."""
         self.recorder.close()
+
+
+def episode_recording(folder: str | Path, spec: Any, runner: Any) -> RecordingObserver:
+    """A recorder of one benchmark episode in ``folder`` (``<label>_<world>_<goal>_run<k>.mcap``), with the
+    simulator's sensor mounts on ``/tf_static``, observing ``runner``."""
+    from stack.core.robot_file import SIM_ROBOT_FILE, load_robot_file
+
+    robot = load_robot_file(SIM_ROBOT_FILE)
+    world = Path(str(spec.world)).stem
+    name = f"{spec.label}_{world}_{spec.goal}_run{spec.run}.mcap"
+    safe = "".join(c if c.isalnum() or c in "-_.=" else "_" for c in name)
+    obs = RecordingObserver(
+        Path(folder) / safe, static=mount_transforms(robot.extrinsics(), robot.base_frame)
+    )
+    runner.add_observer(obs)
+    return obs
