@@ -7,7 +7,21 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
-SHARED_DATA = ROOT.parent / "shared" / "data"
+
+
+def _shared_data() -> Path:
+    """``shared/data`` beside the clone (CI's layout); from a git worktree, beside its main checkout."""
+    beside = ROOT.parent / "shared" / "data"
+    git = ROOT / ".git"
+    if beside.is_dir() or not git.is_file():
+        return beside
+    # a worktree's .git file reads "gitdir: <main>/.git/worktrees/<name>"
+    gitdir = Path(git.read_text().partition("gitdir:")[2].strip())
+    main = gitdir.parents[2] if gitdir.parent.name == "worktrees" else ROOT
+    return main.parent / "shared" / "data"
+
+
+SHARED_DATA = _shared_data()
 
 
 @pytest.fixture

@@ -295,9 +295,11 @@ def replay_config(
     loop: bool = False,
     robot: str | None = None,
 ) -> StackConfig:
-    """``config`` with ``source.kind = replay`` on ``path`` and the robot file's body as ``config.robot``
-    (validated again: a planner limit above the replayed robot's is refused). Raises
-    :class:`stack.core.robot_file.RobotFileError` or pydantic's ``ValidationError``."""
+    """``config`` with ``source.kind = replay`` on ``path`` and the robot file's body as ``config.robot``;
+    planner limits above the replayed robot's are lowered to its limits (logged), as the robot's platform
+    would clamp them. Raises :class:`stack.core.robot_file.RobotFileError` or pydantic's
+    ``ValidationError``."""
+    from stack.config import planner_limits
     from stack.core.robot_file import SIM_ROBOT_FILE, load_robot_file
     from stack.core.source_config import SourceConfig
 
@@ -305,4 +307,9 @@ def replay_config(
     source = SourceConfig(kind="replay", path=str(path), rate=rate, loop=loop, robot=robot)
     data = config.model_dump()
     data["robot"], data["source"] = robot_file.robot.model_dump(), source.model_dump()
+    teb = data["planning"]["teb"]
+    for key, limit, value in planner_limits(config.model_copy(update={"robot": robot_file.robot})):
+        if teb[key] > value:
+            log.info("replay: planning.teb.%s %s -> %s (the robot's %s)", key, teb[key], value, limit)
+            teb[key] = value
     return StackConfig.model_validate(data)

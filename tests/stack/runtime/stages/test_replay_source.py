@@ -1,0 +1,199 @@
+"""The replay source: a simulator drive recorded through the observer hook replays to the same costmaps;
+bad recordings are reported and the stages keep running; the end is reported and loops."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from stack.bench.protocol import stack_config
+from stack.config import apply_params
+from stack.core.robot_file import SIM_ROBOT_FILE, load_robot_file
+from stack.recording.observer import RecordingObserver, mount_transforms
+from stack.runtime import SetGoal, SteppedRunner, build_stages
+from stack.runtime.observer import RunnerObserver
+from stack.runtime.stages.replay_source import ReplaySource, replay_config
+from tests.stack.replay.bags import TS2, cloud, header, write_ros2
+
+DRIVE_S = 1.6
+GOAL = (10.0, 0.0)
+
+
+class _Outputs(RunnerObserver):
+    """The maps (local inflated and global costs) and commands a run publishes, by runner time."""
+
+    def __init__(self) -> None:
+        self.maps: list[tuple[float, np.ndarray, np.ndarray]] = []
+        self.cmds: list[tuple[float, float, float]] = []
+
+    def on_publish(self, topic, value, t):
+        if topic == "map":
+            self.maps.append((t, value.local_inflated.data.copy(), value.global_.data.copy()))
+        elif topic == "cmd":
+            self.cmds.append((t, value.v, value.omega))
+
+
+def _config():
+    return apply_params(stack_config("lidar-real-params", "easy"), {"planning.teb.max_planning_time": 5.0})
+
+
+def _replay(config, path, t_max, **kw):
+    stages = build_stages(replay_config(config, str(path), rate=0.0, **kw))
+    runner = SteppedRunner(stages, stages[0].config)
+    out = _Outputs()
+    runner.add_observer(out)
+    runner.submit("mission", SetGoal("g", *GOAL))
+    result = runner.run_until(None, t_max)
+    return stages[0], out, result
+
+
+@pytest.fixture(scope="module")
+def drive(tmp_path_factory):
+    """A short stepped-runner simulator drive on the easy world (a coarse LiDAR keeps it fast), recorded
+    with the observer hook, and what its stages published."""
+    from stack.sim import SimConfig
+    from stack.sim.config import LidarConfig
+
+    path = tmp_path_factory.mktemp("drive") / "drive.mcap"
+    config = _config()
+    sim = SimConfig(threads=1, lidar=LidarConfig(channels=32, columns=256))
+    stages = build_stages(config, world="easy", seed=3, sim_config=sim)
+    runner = SteppedRunner(stages, config)
+    robot = load_robot_file(SIM_ROBOT_FILE)
+    rec = RecordingObserver(path, static=mount_transforms(robot.extrinsics()))
+    out = _Outputs()
+    runner.add_observer(rec)
+    runner.add_observer(out)
+    runner.submit("mission", SetGoal("g", *GOAL))
+    runner.run_until(None, DRIVE_S)
+    rec.close()
+    return path, out
+
+
+def _recorded_raw_costs(path, topic):
+    """(log time s, uint8 costs) of a costmap topic's lossless twin, read with rosbags (an independent
+    reader of what the recorder wrote)."""
+    from rosbags.highlevel import AnyReader
+
+    out = []
+    with AnyReader([path]) as reader:
+        conns = [c for c in reader.connections if c.topic == topic + "/raw_costs"]
+        for conn, t_ns, raw in reader.messages(connections=conns):
+            msg = reader.deserialize(raw, conn.msgtype)
+            out.append((t_ns * 1e-9, np.asarray(msg.data, np.uint8).reshape(msg.height, msg.width)))
+    return out
+
+
+def test_a_recorded_drive_replays_to_the_same_costmaps_cell_for_cell(drive):
+    path, live = drive
+    source, replayed, result = _replay(_config(), path, DRIVE_S)
+    assert not result.errors
+    assert len(live.maps) >= 8 and len(replayed.maps) == len(live.maps)
+    recorded_local = _recorded_raw_costs(path, "/costmap/local")
+    recorded_global = _recorded_raw_costs(path, "/costmap/global")
+    assert len(recorded_local) == len(live.maps)
+    for (t0, loc0, glob0), (t1, loc1, glob1), (tr, loc_r), (_, glob_r) in zip(
+        live.maps, replayed.maps, recorded_local, recorded_global, strict=True
+    ):
+        assert t0 == t1 and tr == pytest.approx(t0, abs=1e-9)
+        np.testing.assert_array_equal(loc1, loc0)
+        np.testing.assert_array_equal(glob1, glob0)
+        np.testing.assert_array_equal(loc1, loc_r)  # the file's raw costs are the live ones, losslessly
+        np.testing.assert_array_equal(glob1, glob_r)
+    assert any((m[1] == 254).any() for m in live.maps)  # obstacles were mapped: the comparison has teeth
+    # open loop on the recorded states: the same commands, up to the quaternion round trip of the pose
+    assert [c[0] for c in replayed.cmds] == [c[0] for c in live.cmds]
+    np.testing.assert_allclose(np.array(replayed.cmds), np.array(live.cmds), rtol=0, atol=1e-9)
+    assert any(c[1] > 0.1 for c in live.cmds)
+    info = source.info()
+    assert info["ended"] and info["report"]["issues"] == {} and info["published"]["scan"] > 10
+
+
+def test_a_truncated_recording_is_reported_and_the_stages_run_on_what_is_valid(drive, tmp_path):
+    path, live = drive
+    cut = tmp_path / "cut.mcap"
+    data = path.read_bytes()
+    cut.write_bytes(data[: len(data) * 2 // 3])
+    source, replayed, result = _replay(_config(), cut, DRIVE_S)
+    assert not result.errors
+    info = source.info()
+    assert info["report"]["truncated"] and info["ended"]
+    assert any(k.startswith("truncated") for k in info["report"]["issues"])
+    assert 0 < len(replayed.maps) < len(live.maps)
+    for (t0, loc0, _), (t1, loc1, _) in zip(live.maps, replayed.maps, strict=False):
+        assert t0 == t1
+        np.testing.assert_array_equal(loc1, loc0)
+
+
+def _odom(t, x):
+    T = TS2.types
+    pose = T["geometry_msgs/msg/Pose"](
+        position=T["geometry_msgs/msg/Point"](x=x, y=0.0, z=0.46),
+        orientation=T["geometry_msgs/msg/Quaternion"](x=0.0, y=0.0, z=0.0, w=1.0),
+    )
+    twist = T["geometry_msgs/msg/Twist"](
+        linear=T["geometry_msgs/msg/Vector3"](x=1.0, y=0.0, z=0.0),
+        angular=T["geometry_msgs/msg/Vector3"](x=0.0, y=0.0, z=0.0),
+    )
+    return T["nav_msgs/msg/Odometry"](
+        header=header(t, "odom"),
+        child_frame_id="base_link",
+        pose=T["geometry_msgs/msg/PoseWithCovariance"](pose=pose, covariance=np.zeros(36)),
+        twist=T["geometry_msgs/msg/TwistWithCovariance"](twist=twist, covariance=np.zeros(36)),
+    )
+
+
+def _wall(n=2000, seed=0):
+    """A wall 4 m ahead of the LiDAR and some ground."""
+    rng = np.random.default_rng(seed)
+    wall = np.column_stack([np.full(n, 4.0), rng.uniform(-2, 2, n), rng.uniform(-0.5, 1.0, n)])
+    ground = np.column_stack([rng.uniform(0.5, 8, n), rng.uniform(-4, 4, n), np.full(n, -1.0)])
+    return np.vstack([wall, ground]).astype(np.float32)
+
+
+def test_bad_messages_are_counted_by_topic_and_the_valid_scans_still_map(tmp_path):
+    """A PointCloud2 without x/y/z, a scan in a frame nobody knows and stamps out of order: each reported
+    with its topic, the valid scans mapped."""
+    PC2, ODOM = "sensor_msgs/msg/PointCloud2", "nav_msgs/msg/Odometry"
+    msgs = []
+    for k in range(21):
+        msgs.append(("/ground_truth/odom", ODOM, 0.05 * k, _odom(0.05 * k, 0.0)))
+    for k in range(1, 10):
+        t = 0.1 * k
+        if k == 3:
+            msgs.append(("/lidar/points", PC2, t, cloud(t, _wall(), names=("a", "b", "c"))))
+        elif k == 5:
+            stray = cloud(t, _wall())
+            stray.header.frame_id = "mystery"
+            msgs.append(("/lidar/points", PC2, t, stray))
+        else:
+            c = cloud(t, _wall(seed=k))
+            c.header.frame_id = "lidar"
+            msgs.append(("/lidar/points", PC2, t, c))
+    bag = write_ros2(tmp_path / "bad", msgs)
+    source, out, result = _replay(_config(), bag, 1.5)
+    assert not result.errors
+    issues = source.info()["report"]["issues"]
+    assert issues.get("no_xyz:/lidar/points") == 1
+    assert issues.get("missing_transform:/lidar/points") == 1
+    assert source.info()["published"]["scan"] == 7
+    assert len(out.maps) >= 5 and (out.maps[-1][1] == 254).any()  # the wall is in the map
+
+
+def test_the_end_is_reported_and_loop_starts_over(tmp_path):
+    ODOM = "nav_msgs/msg/Odometry"
+    msgs = [("/ground_truth/odom", ODOM, 0.1 * k, _odom(0.1 * k, 0.1 * k)) for k in range(6)]
+    bag = write_ros2(tmp_path / "short", msgs)
+    config = replay_config(_config(), str(bag), rate=0.0, loop=True)
+    source = ReplaySource(config, load_robot_file(SIM_ROBOT_FILE))
+    runner = SteppedRunner([source], config)
+    runner.run_until(None, 2.0)
+    info = source.info()
+    assert info["laps"] >= 2 and info["published"]["state"] >= 6 * info["laps"]
+    state = runner.bus.latest("state")
+    assert runner.t - runner.bus["state"].latest().stamp < 0.1  # still fresh: looping
+    assert 0.0 <= state.pose.x <= 0.5
+    once = ReplaySource(replay_config(_config(), str(bag), rate=0.0), load_robot_file(SIM_ROBOT_FILE))
+    r2 = SteppedRunner([once], once.config)
+    r2.run_until(None, 2.0)
+    assert once.info()["ended"] and once.info()["laps"] == 0 and once.info()["published"]["state"] == 6
