@@ -31,8 +31,7 @@ def save_costmap_png(
     ny, nx = data.shape
     x0, y0 = costmap.origin[0], costmap.origin[1]
     extent = (x0, x0 + nx * costmap.resolution, y0, y0 + ny * costmap.resolution)
-    cmap = matplotlib.colormaps["magma_r"].copy()
-    cmap.set_bad("0.8")
+    cmap = matplotlib.colormaps["magma_r"].with_extremes(bad="0.8")
     fig, ax = plt.subplots(figsize=(7, 7))
     im = ax.imshow(shown, origin="lower", extent=extent, cmap=cmap, vmin=0, vmax=254, interpolation="nearest")
     fig.colorbar(im, ax=ax, shrink=0.8, label="cost (254 lethal; grey unknown)")
