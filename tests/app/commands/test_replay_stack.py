@@ -237,3 +237,22 @@ def test_replay_stack_user_errors_are_one_line_exit_2(tmp_path, capsys):
     assert "not a readable" in capsys.readouterr().err
     assert main(["replay", str(junk), "--out", str(tmp_path / "o.csv")]) == 2
     assert "--ekf" in capsys.readouterr().err
+
+
+def test_serve_source_errors_are_one_line_exit_2(tmp_path, capsys):
+    import sys
+
+    interval = sys.getswitchinterval()
+    try:
+        assert main(["serve", "--source", "bogus", "--no-viewer"]) == 2
+        assert "expected sim or replay:PATH" in capsys.readouterr().err
+        assert main(["serve", "--source", f"replay:{tmp_path / 'none.mcap'}", "--no-viewer"]) == 2
+        assert "no such recording" in capsys.readouterr().err
+        rec = tmp_path / "r.mcap"
+        rec.write_bytes(b"")
+        bad = tmp_path / "robot.yaml"
+        bad.write_text("name: x\nlidar: {topic: /p}\n")
+        assert main(["serve", "--source", f"replay:{rec}", "--robot", str(bad), "--no-viewer"]) == 2
+        assert "lidar.frame" in capsys.readouterr().err
+    finally:
+        sys.setswitchinterval(interval)
