@@ -52,7 +52,7 @@ def save_preset(name: str, config: StackConfig, folder: Path) -> Path:
         raise ValueError(f"preset name {name!r}: letters, digits, '-' and '_' only (at most 64)")
     if name in list_presets():
         raise ValueError(f"preset name {name!r} is a built-in preset")
-    data = config.model_dump(mode="json", exclude={"name"})
+    data = config.model_dump(mode="json", exclude={"name", "source"})  # the source is chosen at start
     path = folder / f"{name}.yaml"
     write_atomic(
         path, f"# offroad-nav user preset {name!r} (saved from live params)\n" + yaml.safe_dump(data)
