@@ -81,15 +81,17 @@ def run_stack_replay(
     goal: tuple[float, float] | None = None,
     t_max: float = 3600.0,
     settle_s: float = 1.0,
+    seed: int = 0,
 ) -> dict[str, Any]:
     """Replay ``config.source`` (kind replay) through the pipeline until the recording ends (plus
     ``settle_s`` for the last scan to reach the map) or ``t_max``; writes into ``out`` and returns the
-    summary."""
+    summary. ``seed``: the simulated depth stand-in's (a mono simulator recording replays exactly with the
+    seed it was recorded with)."""
     from app.plots.costmap_view import save_costmap_png
     from stack.runtime import SetGoal, SteppedRunner, build_stages
 
     out.mkdir(parents=True, exist_ok=True)
-    stages = build_stages(config)
+    stages = build_stages(config, seed=seed)
     source = stages[0]
     runner = SteppedRunner(stages, config)
     writer = StepWriter(out)

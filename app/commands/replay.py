@@ -145,7 +145,7 @@ def _stack_handler(args: argparse.Namespace) -> int:
         except ValueError:
             raise UsageError(f"--goal {args.goal!r}: expected X,Y in metres (odom)") from None
         goal = (gx, gy)
-    summary = run_stack_replay(config, Path(args.out), goal=goal, t_max=args.t_max)
+    summary = run_stack_replay(config, Path(args.out), goal=goal, t_max=args.t_max, seed=args.seed)
     report = summary["source"]["report"]
     print(
         f"replayed {report['yielded']} of {report['read']} messages to t={summary['t_end']:.3f} s: "
@@ -202,5 +202,6 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--mode", choices=["lidar", "mono"], default="lidar", help="--stack: perception path")
     p.add_argument("--goal", default=None, metavar="X,Y", help="--stack: a goal (odom, m) to plan towards")
     p.add_argument("--t-max", type=float, default=3600.0, help="--stack: stop after this many seconds")
+    p.add_argument("--seed", type=int, default=0, help="--stack: the simulated depth stand-in's seed")
     p.add_argument("--plot", default=None, help="PNG top view of the track over the GPS fixes")
     p.set_defaults(func=_handler)

@@ -11,6 +11,8 @@ lidar:
 camera:
   topic: /camera/image
   info_topic: /camera/image/camera_info
+  depth_topic: /camera/image/depth     # the simulator's true depth (what the mono stand-in reads)
+  labels_topic: /camera/image/labels
   frame: camera_optical
   # body mount (0.85, 0, 0.30) times the optical rotation (z forward, x right, y down)
   extrinsic:

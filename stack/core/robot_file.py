@@ -86,6 +86,12 @@ class CameraSensor(_Part):
     frame: str = Field(..., min_length=1, description="optical frame id (z forward, x right, y down)")
     extrinsic: Extrinsic = Field(default_factory=Extrinsic, description="base_link -> optical frame")
     intrinsics: Intrinsics | None = Field(None, description="fallback when no CameraInfo is recorded")
+    depth_topic: str | None = Field(
+        None, description="metric depth image (32FC1 m / 16UC1 mm) of the same stamps, attached to the frames"
+    )
+    labels_topic: str | None = Field(
+        None, description="mono8 SemanticClass image of the same stamps (simulation), attached to the frames"
+    )
     map_points_topic: str | None = Field(
         None,
         description="PointCloud2 of a visual(-inertial) SLAM's metric map points (mono's external sparse "
@@ -142,7 +148,8 @@ class RobotFile(_Part):
             if p is not None:
                 out.append(p.topic)
         if self.camera is not None:
-            out += [t for t in (self.camera.topic, self.camera.info_topic) if t]
+            cam = self.camera
+            out += [t for t in (cam.topic, cam.info_topic, cam.depth_topic, cam.labels_topic) if t]
         return [*dict.fromkeys(out)]
 
 

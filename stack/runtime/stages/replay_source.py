@@ -28,7 +28,15 @@ from stack.config import StackConfig
 from stack.core import CameraFrame, CameraIntrinsics, Pose3D, RobotState
 from stack.core.robot_file import RobotFile
 from stack.localization.measurements import GnssFix, ImuMeasurement, OdometryMeasurement
-from stack.replay import DecodedCloud, Playback, PlaybackConfig, TransformBatch, TransformError
+from stack.replay import (
+    DecodedCloud,
+    DepthImage,
+    Playback,
+    PlaybackConfig,
+    RecordingError,
+    TransformBatch,
+    TransformError,
+)
 from stack.runtime.stage import Inputs, ResetStage, Stage
 
 log = logging.getLogger(__name__)
@@ -73,6 +81,8 @@ class ReplaySource(Stage):
         self.skipped: dict[str, int] = {}
         self._totals: dict[str, Any] = {"read": 0, "yielded": 0, "issues": {}}
         self.last_stamp: float | None = None
+        self._frames: list[tuple[float, CameraFrame]] = []  # this step's frames, before their companions
+        self._companions: dict[tuple[str, float], np.ndarray] = {}  # (depth | labels, stamp) -> image
 
     # -- lifecycle --------------------------------------------------------------------------------
     def rate_hz(self) -> float:
@@ -145,6 +155,7 @@ class ReplaySource(Stage):
             self.last_stamp = max(msg.stamp, self.last_stamp if self.last_stamp is not None else msg.stamp)
             rt = t if abs(rt - t) <= SNAP_S else rt
             self._handle(msg, rt, out)
+        self._attach_companions(out)
         for k in out:
             self.published[k] = self.published.get(k, 0) + 1
         return out or None
@@ -174,11 +185,32 @@ class ReplaySource(Stage):
                 pose = self._sensor_pose(item.scan.frame, msg.stamp, topic)
                 if pose is not None:
                     out["scan"] = replace(item.scan, t=rt, sensor_pose=pose)
-        elif isinstance(item, CameraFrame):
-            if r.camera is not None and topic == r.camera.topic:
+        elif isinstance(item, CameraFrame) and r.camera is not None:
+            if topic == r.camera.topic:
                 pose = self._sensor_pose(item.frame, msg.stamp, topic)
                 if pose is not None:
-                    out["frame"] = replace(item, t=rt, sensor_pose=pose, intrinsics=self._intrinsics(item))
+                    frame = replace(self._calibrated(item, topic), t=rt, sensor_pose=pose)
+                    self._frames.append((msg.stamp, frame))
+            elif topic == r.camera.labels_topic:
+                self._companions[("labels", msg.stamp)] = np.ascontiguousarray(item.rgb[:, :, 0])
+        elif isinstance(item, DepthImage) and r.camera is not None and topic == r.camera.depth_topic:
+            # no depth on the wire (NaN here) is the frame's sky / no return: inf, as the simulator holds it
+            self._companions[("depth", msg.stamp)] = np.where(np.isnan(item.depth), np.inf, item.depth)
+
+    def _attach_companions(self, out: dict[str, Any]) -> None:
+        """Publish the newest frame of this step with the depth and labels images of its stamp (a recorder
+        writes them together, so they are due on the same tick)."""
+        if self._frames:
+            stamp, frame = self._frames[-1]
+            depth = self._companions.get(("depth", stamp))
+            labels = self._companions.get(("labels", stamp))
+            out["frame"] = replace(
+                frame,
+                depth=depth if depth is not None else frame.depth,
+                labels=labels if labels is not None else frame.labels,
+            )
+        self._frames.clear()
+        self._companions.clear()
 
     def _state_from_tf(self, batch: TransformBatch, rt: float, out: dict[str, Any]) -> None:
         r = self.robot
@@ -201,20 +233,31 @@ class ReplaySource(Stage):
         self._state_stamp = batch.t
         out["state"] = self._state
 
-    def _intrinsics(self, frame: CameraFrame) -> CameraIntrinsics:
-        """The CameraInfo's intrinsics, else the robot file's fallback, else Playback's default."""
+    def _calibrated(self, frame: CameraFrame, topic: str) -> CameraFrame:
+        """The frame with its camera's calibration: the CameraInfo's (an image read just before its first
+        CameraInfo is rectified with it now), else the robot file's fallback intrinsics, else as decoded."""
+        model = self.playback.cameras.get(frame.frame)
+        if model is not None:
+            if frame.intrinsics == model.rectified_intrinsics():
+                return frame
+            if not self.playback_config.undistort:
+                return replace(frame, intrinsics=model.intrinsics())
+            try:
+                return self.playback.undistorter.undistort(frame, model, topic)
+            except RecordingError as e:
+                self.playback.issue(e.kind, topic, e.stamp, e.reason)
+                return frame
         cam = self.robot.camera
-        if cam is None or cam.intrinsics is None or frame.frame in self.playback.cameras:
-            return frame.intrinsics
+        if cam is None or cam.intrinsics is None:
+            return frame
         k = cam.intrinsics
-        sx, sy = frame.rgb.shape[1] / k.width, frame.rgb.shape[0] / k.height
-        return CameraIntrinsics(
-            fx=k.fx * sx,
-            fy=k.fy * sy,
-            cx=k.cx * sx,
-            cy=k.cy * sy,
-            width=frame.rgb.shape[1],
-            height=frame.rgb.shape[0],
+        h, w = frame.rgb.shape[:2]
+        sx, sy = w / k.width, h / k.height
+        return replace(
+            frame,
+            intrinsics=CameraIntrinsics(
+                fx=k.fx * sx, fy=k.fy * sy, cx=k.cx * sx, cy=k.cy * sy, width=w, height=h
+            ),
         )
 
     def _sensor_pose(self, frame: str, stamp: float, topic: str) -> Pose3D | None:

@@ -33,12 +33,12 @@ class _Outputs(RunnerObserver):
             self.cmds.append((t, value.v, value.omega))
 
 
-def _config():
-    return apply_params(stack_config("lidar-real-params", "easy"), {"planning.teb.max_planning_time": 5.0})
+def _config(name="lidar-real-params"):
+    return apply_params(stack_config(name, "easy"), {"planning.teb.max_planning_time": 5.0})
 
 
-def _replay(config, path, t_max, **kw):
-    stages = build_stages(replay_config(config, str(path), rate=0.0, **kw))
+def _replay(config, path, t_max, seed=0, **kw):
+    stages = build_stages(replay_config(config, str(path), rate=0.0, **kw), seed=seed)
     runner = SteppedRunner(stages, stages[0].config)
     out = _Outputs()
     runner.add_observer(out)
@@ -68,6 +68,34 @@ def drive(tmp_path_factory):
     runner.run_until(None, DRIVE_S)
     rec.close()
     return path, out
+
+
+def test_a_mono_drive_replays_exactly_with_the_depth_its_stand_in_read(tmp_path):
+    """Mono: the recorded depth and labels images go back onto the frames, so the simulated depth stand-in
+    (seeded as in the recording) gives the same costmaps and the very same commands."""
+    from stack.sim import SimConfig
+
+    path = tmp_path / "mono.mcap"
+    config = _config("mono-stcd")
+    stages = build_stages(config, world="easy", seed=5, sim_config=SimConfig(threads=1))
+    runner = SteppedRunner(stages, config)
+    rec = RecordingObserver(path, static=mount_transforms(load_robot_file(SIM_ROBOT_FILE).extrinsics()))
+    live = _Outputs()
+    runner.add_observer(rec)
+    runner.add_observer(live)
+    runner.submit("mission", SetGoal("g", *GOAL))
+    runner.run_until(None, 0.8)
+    rec.close()
+    source, replayed, result = _replay(config, path, 0.8, seed=5)
+    assert not result.errors and source.info()["published"]["frame"] >= 8
+    assert len(live.maps) >= 3 and len(replayed.maps) == len(live.maps)
+    for (t0, loc0, glob0), (t1, loc1, glob1) in zip(live.maps, replayed.maps, strict=True):
+        assert t0 == t1
+        np.testing.assert_array_equal(loc1, loc0)
+        np.testing.assert_array_equal(glob1, glob0)
+    assert replayed.cmds == live.cmds and any(c[1] > 0.1 for c in live.cmds)
+    assert any((m[1] == 254).any() for m in live.maps)  # obstacles were mapped: the comparison has teeth
+    # (without the depth images the stand-in raises on every frame and no map at all is made)
 
 
 def _recorded_raw_costs(path, topic):
