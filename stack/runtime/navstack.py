@@ -120,6 +120,10 @@ class NavStack:
         return self._version
 
     def _set_config(self, new: StackConfig) -> StackConfig:
+        if new.source != self._config.source:  # a preset or restored state never switches the source
+            from stack.runtime.stages.replay_source import keep_source
+
+            new = keep_source(new, self._config.source)
         with self._lock:
             self._version += 1
             self._config = new

@@ -356,3 +356,11 @@ def replay_config(
             log.info("replay: planning.teb.%s %s -> %s (the robot's %s)", key, teb[key], value, limit)
             teb[key] = value
     return StackConfig.model_validate(data)
+
+
+def keep_source(config: StackConfig, source: Any) -> StackConfig:
+    """``config`` (a new preset, a restored state) on the run's ``source``: a replay keeps its recording and
+    its robot file's body (planner limits lowered to it, as :func:`replay_config` does)."""
+    if source.kind == "replay":
+        return replay_config(config, source.path, rate=source.rate, loop=source.loop, robot=source.robot)
+    return config.model_copy(update={"source": source})

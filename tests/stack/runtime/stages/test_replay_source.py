@@ -225,3 +225,21 @@ def test_the_end_is_reported_and_loop_starts_over(tmp_path):
     r2 = SteppedRunner([once], once.config)
     r2.run_until(None, 2.0)
     assert once.info()["ended"] and once.info()["laps"] == 0 and once.info()["published"]["state"] == 6
+
+
+def test_a_preset_switch_keeps_the_replay_and_its_robot(tmp_path):
+    from stack.config import load_preset
+    from stack.core.robot_file import ROBOTS_DIR
+    from stack.runtime import NavStack
+
+    msgs = [
+        ("/husky_velocity_controller/odom", "nav_msgs/msg/Odometry", 0.1 * k, _odom(0.1 * k, 0.0))
+        for k in range(3)
+    ]
+    bag = write_ros2(tmp_path / "husky", msgs)
+    husky = str(ROBOTS_DIR / "husky_rl_test1.yaml")
+    config = replay_config(load_preset("real-params"), str(bag), robot=husky)
+    nav = NavStack(config, world="replay:husky", runner="stepped")
+    new = nav.use_preset("sim-tuned")
+    assert new.name == "sim-tuned" and new.source == config.source and new.robot == config.robot
+    assert new.planning.teb.max_vel_x == load_robot_file(husky).robot.max_vel_forward  # lowered to the robot
