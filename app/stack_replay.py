@@ -129,3 +129,39 @@ def run_stack_replay(
         summary["topview"] = str(out / "topview.png")
     (out / "summary.json").write_text(json.dumps(summary, indent=1, default=str))
     return summary
+
+
+def stack_command(args: Any, *, check_recording: Any) -> int:
+    """``offroad-nav replay BAG --stack``: parse the options, run, print the summary (``UsageError`` on a
+    bad recording, robot file, goal or an ``--ekf`` given with it)."""
+    from app.commands import UsageError
+    from stack.config import load_preset
+    from stack.core.robot_file import RobotFileError
+    from stack.runtime.stages.replay_source import replay_config
+
+    if args.ekf is not None:
+        raise UsageError(
+            "--ekf with --stack: the robot file's state_topic gives the pose (no EKF stage here)"
+        )
+    check_recording(args.bag, set())
+    try:
+        config = replay_config(load_preset(args.preset, mode=args.mode), args.bag, rate=0.0, robot=args.robot)
+    except RobotFileError as err:
+        raise UsageError(str(err)) from None
+    goal = None
+    if args.goal is not None:
+        try:
+            gx, gy = (float(v) for v in args.goal.split(","))
+        except ValueError:
+            raise UsageError(f"--goal {args.goal!r}: expected X,Y in metres (odom)") from None
+        goal = (gx, gy)
+    summary = run_stack_replay(config, Path(args.out), goal=goal, t_max=args.t_max, seed=args.seed)
+    report = summary["source"]["report"]
+    print(
+        f"replayed {report['yielded']} of {report['read']} messages to t={summary['t_end']:.3f} s: "
+        f"{summary['maps']} costmaps, published {summary['published']}"
+    )
+    for key, n in sorted(report["issues"].items()):
+        print(f"  {key}: {n}")
+    print(f"wrote {args.out} (costmaps/, plans.jsonl, commands.jsonl, summary.json, topview.png)")
+    return 0
