@@ -1,4 +1,5 @@
-"""`offroad-nav replay BAG --ekf CONFIG.yaml --out track.csv [--plot track.png]`: fuse a recording."""
+"""`offroad-nav replay BAG --ekf CONFIG.yaml --out track.csv [--plot track.png]`: fuse a recording;
+`offroad-nav replay BAG --stack --out DIR [--robot FILE]`: the whole pipeline over it, offline."""
 
 from __future__ import annotations
 
@@ -123,6 +124,12 @@ def _check_recording(bag: str, topics: set[str]) -> None:
 
 
 def _handler(args: argparse.Namespace) -> int:
+    if args.stack:
+        from app.stack_replay import stack_command
+
+        return stack_command(args, check_recording=_check_recording)
+    if args.ekf is None:
+        raise UsageError("--ekf CONFIG.yaml is required (or --stack for the whole pipeline)")
     cfg = _load_ekf(args.ekf)
     _check_recording(args.bag, {s.topic for s in cfg.sensors.values() if s.topic})
     run = replay_through_ekf(args.bag, cfg)
@@ -155,7 +162,14 @@ def register(sub: argparse._SubParsersAction) -> None:
         "replay", help="replay a ROS 1/2 bag or MCAP through the EKF and write the fused track"
     )
     p.add_argument("bag", help="ROS 1 .bag, ROS 2 bag folder or .mcap")
-    p.add_argument("--ekf", required=True, help="EKF config YAML (settings/localization/*.yaml)")
-    p.add_argument("--out", required=True, help="CSV of the fused track")
+    p.add_argument("--ekf", default=None, help="EKF config YAML (settings/localization/*.yaml)")
+    p.add_argument("--out", required=True, help="CSV of the fused track (--stack: output folder)")
+    p.add_argument("--stack", action="store_true", help="the whole pipeline (perception .. command gate)")
+    p.add_argument("--robot", default=None, help="--stack: robot file (default settings/robots/sim.yaml)")
+    p.add_argument("--preset", default="real-params", help="--stack: parameter preset (default real-params)")
+    p.add_argument("--mode", choices=["lidar", "mono"], default="lidar", help="--stack: perception path")
+    p.add_argument("--goal", default=None, metavar="X,Y", help="--stack: a goal (odom, m) to plan towards")
+    p.add_argument("--t-max", type=float, default=3600.0, help="--stack: stop after this many seconds")
+    p.add_argument("--seed", type=int, default=0, help="--stack: the simulated depth stand-in's seed")
     p.add_argument("--plot", default=None, help="PNG top view of the track over the GPS fixes")
     p.set_defaults(func=_handler)
