@@ -29,7 +29,7 @@ def test_bus_topics_are_written_with_their_ros_types_and_the_mounts(tmp_path):
     costs = np.array([[0, 100, 253], [254, 255, 1]], np.uint8)
     cm = Costmap(0.5, "odom", costs, 0.2, (-1.0, -2.0))
     snap = MapSnapshot(0.5, SimpleNamespace(local_inflated=cm, global_=cm), {}, 0)
-    obs.on_publish("state", state, 0.5)
+    obs.on_publish("truth_state", state, 0.5)
     obs.on_publish(
         "scan", LidarScan(0.5, "lidar", np.ones((4, 3), np.float32), np.arange(4, dtype=np.uint8)), 0.5
     )

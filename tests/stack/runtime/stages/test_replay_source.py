@@ -218,8 +218,8 @@ def test_the_end_is_reported_and_loop_starts_over(tmp_path):
     runner.run_until(None, 2.0)
     info = source.info()
     assert info["laps"] >= 2 and info["published"]["truth_state"] >= 6 * info["laps"]
-    state = runner.bus.latest("state")
-    assert runner.t - runner.bus["state"].latest().stamp < 0.1  # still fresh: looping
+    state = runner.bus.latest("truth_state")
+    assert runner.t - runner.bus["truth_state"].latest().stamp < 0.1  # still fresh: looping
     assert 0.0 <= state.pose.x <= 0.5
     once = ReplaySource(replay_config(_config(), str(bag), rate=0.0), load_robot_file(SIM_ROBOT_FILE))
     r2 = SteppedRunner([once], once.config)
