@@ -12,8 +12,8 @@ import numpy as np
 
 from app.bench.paper import REFERENCE_LENGTHS, TABLE_I_AVERAGE, TABLE_IV_SPL
 from app.bench.suite import family_sections
-from stack.bench import EpisodeResult, OraclePath, polyline_length
-from stack.core import RobotModel
+from stack.bench import EpisodeResult, OraclePath
+from stack.core import RobotModel, polyline_length
 from stack.worlds import World
 
 

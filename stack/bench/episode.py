@@ -18,10 +18,11 @@ from typing import Any
 
 import numpy as np
 
-from stack.bench.metrics import distance_ratio, is_success, polyline_length, spl_term
+from stack.bench.metrics import distance_ratio, is_success, spl_term
 from stack.bench.oracle import OracleConfig, OraclePath, oracle_path
 from stack.bench.protocol import EpisodeSpec, Protocol, stack_config, start_jitter
 from stack.bench.results import EpisodeResult
+from stack.core.geometry import polyline_length
 from stack.runtime.observer import RunnerObserver
 from stack.worlds import World, load_world
 from stack.worlds.schema import StartPose

@@ -17,11 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-
-def polyline_length(points: np.ndarray) -> float:
-    """Length (m) of an (N, 2) polyline; 0 for fewer than two points."""
-    p = np.asarray(points, dtype=float).reshape(-1, 2)
-    return float(np.linalg.norm(np.diff(p, axis=0), axis=1).sum()) if len(p) > 1 else 0.0
+from stack.core import polyline_length
 
 
 def is_success(final_xy: Sequence[float], goal_xy: Sequence[float], radius: float = 2.0) -> bool:

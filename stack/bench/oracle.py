@@ -24,7 +24,7 @@ from scipy import ndimage
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import dijkstra
 
-from stack.bench.metrics import polyline_length
+from stack.core.geometry import polyline_length
 from stack.core.robot import RobotModel
 from stack.worlds import OccupancyGrid, World, rasterize_colliders
 

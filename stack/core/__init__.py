@@ -1,5 +1,6 @@
 """Shared types: transforms, the snapshots stages exchange and the robot model."""
 
+from stack.core.geometry import polyline_length
 from stack.core.messages import (
     FREE,
     INSCRIBED,
@@ -52,6 +53,7 @@ __all__ = [
     "SparseDepthPoints",
     "VelocityCommand",
     "invert_transform",
+    "polyline_length",
     "make_transform",
     "matrix_to_rpy",
     "rot_x",

@@ -18,7 +18,7 @@ from stack.ground import pointops
 from stack.ground.cloth import ClothGrid
 from stack.ground.config import DOUBLE_MOVE, SINGLE_MOVE, CSFConfig
 from stack.ground.free_fall import DAMPING, free_fall
-from stack.ground.smoothing import smooth_slopes
+from stack.ground.slope_smoothing import smooth_slopes
 from stack.ground.sweep import relax_cloth
 
 MARGIN = 2  # particles of cloth beyond the bounding box on each side (the reference's clothbuffer_d)

@@ -13,7 +13,7 @@ from stack.planning.astar import (
 from stack.planning.costmaps import footprint_collides, inflated_costmap, relax_doubtful
 from stack.planning.hysteresis import path_cost, path_valid, prune_path
 from stack.planning.local import GoalChecker, LocalPlan, LocalPlanner, LocalPlannerConfig
-from stack.planning.smoothing import segment_max_cost, smooth_path
+from stack.planning.path_smoothing import segment_max_cost, smooth_path
 from stack.planning.teb import Candidate, TEBConfig, TEBPlanner
 
 __all__ = [

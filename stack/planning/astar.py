@@ -19,10 +19,11 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
 from stack.core.distance import exact_distance_cells
+from stack.core.geometry import polyline_length
 from stack.core.messages import INSCRIBED, LETHAL, UNKNOWN, Costmap
 from stack.planning.grid_search import reduced_cost_astar
 from stack.planning.hysteresis import path_cost, path_passable, path_valid, prefer_current, prune_path
-from stack.planning.smoothing import smooth_path
+from stack.planning.path_smoothing import smooth_path
 
 log = logging.getLogger(__name__)
 
@@ -261,7 +262,7 @@ class AStarPlanner:
             path=rest.copy(),
             cells=costmap.world_to_cell(rest),
             cost=cur_cost,
-            length=float(np.sum(np.hypot(*np.diff(rest, axis=0).T))),
+            length=polyline_length(rest),
             expanded=0 if fresh is None else fresh.expanded,
             goal=(float(goal_xy[0]), float(goal_xy[1])),
             reaches_goal=end_dist <= cfg.goal_snap_radius + 1e-9,
@@ -326,7 +327,7 @@ class AStarPlanner:
         if cfg.smooth:
             pts = smooth_path(costmap, pts, cost=cost)
         pts = resample_path(pts, cfg.path_resolution)
-        length = float(np.sum(np.hypot(*np.diff(pts, axis=0).T))) if len(pts) > 1 else 0.0
+        length = polyline_length(pts)
         return GlobalPlan(
             t=costmap.t,
             frame=costmap.frame,

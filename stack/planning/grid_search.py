@@ -112,7 +112,7 @@ def _limited_search(
     return cells, settled
 
 
-def path_cost(cost: np.ndarray, cells: list[tuple[int, int]]) -> float:
+def cells_cost(cost: np.ndarray, cells: list[tuple[int, int]]) -> float:
     """Sum of the entry costs (sqrt(2) times on diagonals) along an 8-connected cell path."""
     arr = np.asarray(cells, dtype=np.int64)
     if len(arr) < 2:
@@ -156,7 +156,7 @@ def reduced_cost_astar(
         cells, settled = _limited_search(pad, start, goal, hmin, bound)
         settled_total += settled
         if cells is not None:
-            return cells, path_cost(cost, cells), settled_total
+            return cells, cells_cost(cost, cells), settled_total
         if last or settled_total > max_settled:
             return None, math.inf, settled_total
         excess *= growth

@@ -13,7 +13,7 @@ from typing import Any
 import numpy as np
 
 from stack.config import SafetyConfig
-from stack.core import RobotState
+from stack.core import RobotState, polyline_length
 from stack.planning.local import MAKING_PROGRESS, GoalChecker
 from stack.runtime.snapshots import GlobalPlanSnapshot, GoalStatus, LocalPlanSnapshot, MissionStatus
 
@@ -54,18 +54,15 @@ class CancelMission:
     mission_id: str
 
 
-def path_length(path: np.ndarray) -> float:
-    """Length (m) of an (N, 2) polyline."""
-    return float(np.linalg.norm(np.diff(path, axis=0), axis=1).sum()) if len(path) > 1 else 0.0
-
-
 def remaining_along(path: np.ndarray | None, xy: np.ndarray, goal: np.ndarray) -> float:
     """Distance left: from the path vertex nearest ``xy`` to the path's end, else straight to ``goal``."""
     if path is None or len(path) < 2:
         return float(np.linalg.norm(goal - xy))
     k = int(np.argmin(np.linalg.norm(path - xy, axis=1)))
     return (
-        float(np.linalg.norm(path[k] - xy)) + path_length(path[k:]) + float(np.linalg.norm(goal - path[-1]))
+        float(np.linalg.norm(path[k] - xy))
+        + polyline_length(path[k:])
+        + float(np.linalg.norm(goal - path[-1]))
     )
 
 

@@ -14,6 +14,7 @@ from stack.perception.mono.depth_anything import (
 )
 from stack.perception.mono.depth_model import DepthModel, predict_frame
 from stack.perception.mono.edges import edge_mask
+from stack.perception.mono.ema import ScaleShiftEMA
 from stack.perception.mono.local_gain import GainField, fit_gain_field
 from stack.perception.mono.metrics import (
     absrel_delta1,
@@ -26,7 +27,6 @@ from stack.perception.mono.metrics import (
 from stack.perception.mono.phantoms import ObstacleGeometry
 from stack.perception.mono.pipeline import MonoPerception, MonoPerceptionConfig, build_depth_model
 from stack.perception.mono.rescale import AffineFit, disparity_to_depth, fit_scale_shift, sample_bilinear
-from stack.perception.mono.smoothing import ScaleShiftEMA
 from stack.perception.mono.sparse import VinsSimConfig, VinsSimulatedSource, external_points, stcd_points
 from stack.perception.mono.standin import SimulatedDepthConfig, SimulatedDepthModel
 

@@ -12,9 +12,9 @@ from stack.core import CameraFrame, PointCloud, SparseDepthPoints
 from stack.perception.mono.backproject import backproject
 from stack.perception.mono.depth_model import DepthModel, predict_frame
 from stack.perception.mono.edges import edge_mask
+from stack.perception.mono.ema import ScaleShiftEMA
 from stack.perception.mono.local_gain import GainField, fit_gain_field
 from stack.perception.mono.rescale import AffineFit, disparity_to_depth, fit_scale_shift, sample_bilinear
-from stack.perception.mono.smoothing import ScaleShiftEMA
 
 logger = logging.getLogger(__name__)
 

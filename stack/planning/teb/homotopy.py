@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from stack.core.geometry import polyline_length
 from stack.planning.teb.obstacles import ObstacleField
 
 
@@ -123,7 +124,7 @@ def explore_paths(
     adj &= reach[None, :]
     dfs(0, [0])
     polys = [nodes[p] for p in paths]
-    polys.sort(key=lambda p: float(np.sum(np.hypot(*np.diff(p, axis=0).T))))
+    polys.sort(key=polyline_length)
     out: list[np.ndarray] = []
     sigs: list[np.ndarray] = []
     for p in polys:

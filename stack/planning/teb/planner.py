@@ -13,6 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from stack.core.geometry import polyline_length
 from stack.core.messages import Costmap, RobotState, VelocityCommand
 from stack.core.robot import RobotModel
 from stack.core.transforms import wrap_angle
@@ -27,7 +28,7 @@ from stack.planning.teb.optimizer import optimize
 
 log = logging.getLogger(__name__)
 
-__all__ = ["Candidate", "FailureReason", "LocalPlan", "TEBPlanner", "band_length", "local_goal_and_vias"]
+__all__ = ["Candidate", "FailureReason", "LocalPlan", "TEBPlanner", "local_goal_and_vias"]
 
 
 @dataclass(frozen=True)
@@ -78,11 +79,6 @@ def local_goal_and_vias(
     keep = s <= s_goal
     pruned = np.vstack([seg[keep], [gx, gy]])
     return np.array([gx, gy, yaw]), vias, pruned, is_end
-
-
-def band_length(poses: np.ndarray) -> float:
-    """Length (m) of a band's (n, 3) pose polyline."""
-    return float(np.sum(np.hypot(*np.diff(poses[:, :2], axis=0).T))) if len(poses) > 1 else 0.0
 
 
 class TEBPlanner:
@@ -213,9 +209,9 @@ class TEBPlanner:
         self._goal = goal.copy()
         kept = [b for b in self.bands if update_band(b, robot, goal, cfg.min_samples)]
         if cfg.max_detour_factor is not None:
-            ref = float(np.sum(np.hypot(*np.diff(pruned, axis=0).T))) if len(pruned) > 1 else 0.0
+            ref = polyline_length(pruned)
             limit = cfg.max_detour_factor * ref + cfg.max_detour_margin
-            kept = [b for b in kept if band_length(b.poses) <= limit]
+            kept = [b for b in kept if polyline_length(b.poses) <= limit]
         # Keep one band per class, the selected one first, then by last cost.
         kept.sort(key=lambda b: (not b.selected, b.cost))
         sigs: list[np.ndarray] = []

@@ -4,7 +4,7 @@ from stack.runtime.stages.command import CommandGate
 from stack.runtime.stages.mapping import MappingStage
 from stack.runtime.stages.mission import MissionStage
 from stack.runtime.stages.perception import PerceptionStage, depth_model_label
-from stack.runtime.stages.planning import GlobalPlannerStage, LocalPlannerStage, path_blocked
+from stack.runtime.stages.planning import GlobalPlannerStage, LocalPlannerStage
 from stack.runtime.stages.source import SimSensors, SimSource
 
 __all__ = [
@@ -17,5 +17,4 @@ __all__ = [
     "SimSensors",
     "SimSource",
     "depth_model_label",
-    "path_blocked",
 ]

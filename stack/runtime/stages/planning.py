@@ -9,18 +9,11 @@ from typing import Any
 import numpy as np
 
 from stack.config import StackConfig
-from stack.runtime.mission import path_length
+from stack.core import polyline_length
 from stack.runtime.snapshots import GlobalPlanSnapshot, GoalStatus, LocalPlanSnapshot, MapSnapshot
 from stack.runtime.stage import Inputs, ResetStage, Stage
 
 log = logging.getLogger(__name__)
-
-
-def path_blocked(path: np.ndarray, costmap: Any, robot_xy: np.ndarray | None = None) -> bool:
-    """True when ``path`` (N, 2) ahead of the robot crosses a lethal / inscribed cell (unknown is not)."""
-    from stack.planning import path_blocked as blocked
-
-    return bool(blocked(costmap, path, from_xy=None if robot_xy is None else tuple(robot_xy)))
 
 
 #: The route hysteresis lets go of the current path when the robot moved less than this (m) ...
@@ -86,6 +79,8 @@ class GlobalPlannerStage(Stage):
         self.setup()
 
     def step(self, inputs: Inputs, t: float) -> dict[str, Any] | None:
+        from stack.planning import path_blocked
+
         goal: GoalStatus | None = inputs["goal"]
         snap: MapSnapshot | None = inputs["map"]
         state = inputs["state"]
@@ -100,7 +95,7 @@ class GlobalPlannerStage(Stage):
             self._path is not None
             and snap is not None
             and inputs.is_fresh("map")
-            and path_blocked(self._path, snap.global_, start)
+            and path_blocked(snap.global_, self._path, from_xy=(start[0], start[1]))
         )
         if not (new_goal or due or blocked):
             return None
@@ -131,7 +126,8 @@ class GlobalPlannerStage(Stage):
             self.last_plan = "no_path: A* found no path"
             return {"global_plan": GlobalPlanSnapshot(t, goal.id, None, "no_path", reason="A* found no path")}
         self.last_plan = f"ok: {reason}" if reason else "ok"
-        return {"global_plan": GlobalPlanSnapshot(t, goal.id, path, "ok", path_length(path), reason=reason)}
+        length = polyline_length(path)
+        return {"global_plan": GlobalPlanSnapshot(t, goal.id, path, "ok", length, reason=reason)}
 
     def _plan_optimistic(self, snap: MapSnapshot, start: np.ndarray, goal_xy: np.ndarray) -> tuple[Any, str]:
         """The ``astar.camera_trust_range`` fallback: a plan through lethal cells last seen by the camera

@@ -11,18 +11,12 @@ from stack.bench import (
     distance_ratio,
     is_success,
     mean_metrics,
-    polyline_length,
     reference_progress,
     spl_term,
 )
 
 # An L-shaped reference: (0, 0) -> (6, 0) -> (6, 4); length 10.
 REF = np.array([[0.0, 0.0], [6.0, 0.0], [6.0, 4.0]])
-
-
-def test_polyline_length():
-    assert polyline_length(REF) == pytest.approx(10.0)
-    assert polyline_length(REF[:1]) == 0.0
 
 
 def test_success_radius_is_inclusive():

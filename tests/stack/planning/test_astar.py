@@ -12,7 +12,7 @@ from scipy.sparse.csgraph import dijkstra
 
 from stack.core import INSCRIBED, LETHAL, UNKNOWN, Costmap
 from stack.planning import AStarConfig, AStarPlanner, astar_grid, path_blocked, step_costs
-from stack.planning.smoothing import segment_max_cost
+from stack.planning.path_smoothing import segment_max_cost
 
 
 def _maze(n: int = 61, seed: int = 0) -> np.ndarray:

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from stack.planning import astar_grid
-from stack.planning.grid_search import path_cost, reduced_cost_astar
+from stack.planning.grid_search import cells_cost, reduced_cost_astar
 from tests.stack.planning.reference_astar import astar_grid_heap
 from tests.stack.planning.test_astar import _dijkstra_cost
 
@@ -34,7 +34,7 @@ def test_random_fields_match_dijkstra_exactly(seed: int) -> None:
         return
     assert cells is not None and settled > 0
     assert total == pytest.approx(ref, rel=1e-9)
-    assert path_cost(cost, cells) == pytest.approx(total, rel=1e-12)
+    assert cells_cost(cost, cells) == pytest.approx(total, rel=1e-12)
     arr = np.asarray(cells)
     assert tuple(arr[0]) == s and tuple(arr[-1]) == g
     assert np.all(np.abs(np.diff(arr, axis=0)).max(axis=1) == 1)
