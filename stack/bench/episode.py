@@ -70,31 +70,13 @@ def _default_sim_config() -> Any:
     return SimConfig(threads=1)
 
 
-def run_episode(
-    spec: EpisodeSpec,
-    *,
-    protocol: Protocol | None = None,
-    world: World | None = None,
-    reference: OraclePath | None = None,
-    oracle_config: OracleConfig | None = None,
-    hooks: EpisodeHooks | None = None,
-) -> EpisodeResult:
-    """Run one episode (see the module docstring). ``world``/``reference``: pre-loaded to save time."""
+def _build_runner(
+    spec: EpisodeSpec, cfg: Any, run_world: World, *, protocol: Protocol, hooks: EpisodeHooks, timeout: float
+) -> tuple[Any, _StepCPU]:
+    """The stepped runner of an episode's stack, with the episode's parameters and hooks applied, and the
+    observer that sums each stage's CPU time."""
     from stack.config import apply_params
-    from stack.runtime import SetGoal, SteppedRunner, build_stages
-
-    protocol = protocol or Protocol()
-    hooks = hooks or EpisodeHooks()
-    w0, c0 = time.perf_counter(), time.process_time()
-    base = world if world is not None else load_world(spec.world)
-    if spec.goal not in base.spec.goals:
-        raise ValueError(f"world {base.name!r} has no goal {spec.goal!r} (goals: {list(base.spec.goals)})")
-    g = base.spec.goals[spec.goal]
-    goal_xy = (float(g.x), float(g.y))
-    cfg = stack_config(spec.config, base.name, edge_mask=spec.edge_mask, smoothing=spec.smoothing)
-    ref = reference or oracle_path(base, goal_xy, config=oracle_config, robot=cfg.robot)
-    timeout = protocol.timeout_s(ref.length)
-    run_world, start = jittered_world(base, spec.seed, protocol)
+    from stack.runtime import SteppedRunner, build_stages
 
     params = {
         "safety.goal_timeout_s": min(timeout + 60.0, 36000.0),
@@ -116,8 +98,12 @@ def run_episode(
     runner.add_observer(cpu)
     if hooks.on_runner is not None:
         hooks.on_runner(runner)
-    runner.submit("mission", SetGoal(GOAL_ID, goal_xy[0], goal_xy[1]))
-    w_setup = time.perf_counter() - w0
+    return runner, cpu
+
+
+def _drive(runner: Any, protocol: Protocol, timeout: float) -> tuple[Any, str, str, str | None]:
+    """Run until a collision, the goal's end or ``timeout``; after a goal reached, let the robot come to
+    rest. Returns (the runner's result, outcome, reason, obstacle id)."""
 
     def ended(r: Any) -> bool:
         if r.bus.latest("collision") is not None:
@@ -151,12 +137,51 @@ def run_episode(
         outcome, reason = "abort", goal.reason or goal.state
     else:
         outcome, reason = "timeout", f"no goal after {timeout:.0f} s"
-    traj = runner.trajectory()  # the whole run, settling included
+    return result, outcome, reason, obstacle_id
+
+
+def _driven(runner: Any, start: tuple) -> tuple[np.ndarray, tuple[float, float], np.ndarray]:
+    """(recorded trajectory [[t, x, y], ...], final position, driven (N, 2) polyline ending at the final
+    position) of the whole run, settling included."""
+    traj = runner.trajectory()
     state = runner.bus.latest("state")
     final = (float(state.pose.x), float(state.pose.y)) if state is not None else start[:2]
     xy = traj[:, 1:3] if len(traj) else np.array([start[:2]])
     if len(traj) == 0 or np.hypot(*(xy[-1] - np.asarray(final))) > 1e-9:
         xy = np.vstack([xy, final])
+    return traj, final, xy
+
+
+def run_episode(
+    spec: EpisodeSpec,
+    *,
+    protocol: Protocol | None = None,
+    world: World | None = None,
+    reference: OraclePath | None = None,
+    oracle_config: OracleConfig | None = None,
+    hooks: EpisodeHooks | None = None,
+) -> EpisodeResult:
+    """Run one episode (see the module docstring). ``world``/``reference``: pre-loaded to save time."""
+    from stack.runtime import SetGoal
+
+    protocol = protocol or Protocol()
+    hooks = hooks or EpisodeHooks()
+    w0, c0 = time.perf_counter(), time.process_time()
+    base = world if world is not None else load_world(spec.world)
+    if spec.goal not in base.spec.goals:
+        raise ValueError(f"world {base.name!r} has no goal {spec.goal!r} (goals: {list(base.spec.goals)})")
+    g = base.spec.goals[spec.goal]
+    goal_xy = (float(g.x), float(g.y))
+    cfg = stack_config(spec.config, base.name, edge_mask=spec.edge_mask, smoothing=spec.smoothing)
+    ref = reference or oracle_path(base, goal_xy, config=oracle_config, robot=cfg.robot)
+    timeout = protocol.timeout_s(ref.length)
+    run_world, start = jittered_world(base, spec.seed, protocol)
+
+    runner, cpu = _build_runner(spec, cfg, run_world, protocol=protocol, hooks=hooks, timeout=timeout)
+    runner.submit("mission", SetGoal(GOAL_ID, goal_xy[0], goal_xy[1]))
+    w_setup = time.perf_counter() - w0
+    result, outcome, reason, obstacle_id = _drive(runner, protocol, timeout)
+    traj, final, xy = _driven(runner, start)
     driven = polyline_length(xy)
     success = outcome != "collision" and is_success(final, goal_xy, protocol.success_radius)
     errors = [f"{t:.2f}s {stage}: {msg}" for t, stage, msg in result.errors]

@@ -148,17 +148,16 @@ class MappingPipeline:
     def _costmap(self, t: float, frame: str, data: np.ndarray, origin: tuple[float, float]) -> Costmap:
         return Costmap(t=t, frame=frame, data=data, resolution=self.elevation_cfg.resolution, origin=origin)
 
-    def update(self, cloud: PointCloud, robot_pose: Pose3D) -> MappingOutput:
-        """Fuse one cloud (``cloud.points`` (N, 3) in odom) seen from ``robot_pose`` (base_link in odom)."""
-        t_start = time.perf_counter()
-        res = self.elevation_cfg.resolution
+    def _follow(self, cloud: PointCloud, robot_pose: Pose3D) -> None:
+        """Create the maps at the first cloud, move the local map with the robot and clear its footprint
+        (``footprint_clearing``)."""
         if self.map is None:
             self.map = ElevationMap(self.elevation_cfg, center=(robot_pose.x, robot_pose.y))
         if self.global_map is None:
             self.global_map = GlobalHeightMap(
-                res, self.costmap_cfg.global_length, (robot_pose.x, robot_pose.y)
+                self.elevation_cfg.resolution, self.costmap_cfg.global_length, (robot_pose.x, robot_pose.y)
             )
-        emap, gmap, ecfg, ccfg = self.map, self.global_map, self.elevation_cfg, self.costmap_cfg
+        emap, ecfg = self.map, self.elevation_cfg
         emap.move_to(robot_pose.x, robot_pose.y)
         camera = cloud.source == "mono"
         if ecfg.footprint_clearing == "all" or (ecfg.footprint_clearing == "camera" and camera):
@@ -168,19 +167,25 @@ class MappingPipeline:
             )
             if held:
                 log.debug("footprint clearing: %d cells under the robot held an obstacle", held)
-        pts = self._crop(np.asarray(cloud.points, dtype=np.float32).reshape(-1, 3))
 
-        t0 = time.perf_counter()
+    def _segment(self, pts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(height above the cloth (N,) float32, ground mask (N,) bool) of the cropped points; the cloth
+        warm-starts the next cloud's."""
         if len(pts) >= 3:
             result = self._filter(pts, self.csf_cfg, warm_start=self._cloth)
             self._cloth = result.cloth
-            above = np.asarray(result.height_above_cloth, dtype=np.float32)
-            ground_mask = np.asarray(result.ground_mask, dtype=bool)
-        else:
-            above = np.zeros(len(pts), dtype=np.float32)
-            ground_mask = np.ones(len(pts), dtype=bool)
-        t1 = time.perf_counter()
-        low = min(ccfg.thresholds)
+            return (
+                np.asarray(result.height_above_cloth, dtype=np.float32),
+                np.asarray(result.ground_mask, dtype=bool),
+            )
+        return np.zeros(len(pts), dtype=np.float32), np.ones(len(pts), dtype=bool)
+
+    def _fuse(self, cloud: PointCloud, pts: np.ndarray, above: np.ndarray, robot_pose: Pose3D) -> np.ndarray:
+        """Fuse the segmented points into the local elevation map; returns its obstacle heights (cells a
+        camera has not confirmed yet are NaN, unknown)."""
+        emap, ecfg = self.map, self.elevation_cfg
+        camera = cloud.source == "mono"
+        low = min(self.costmap_cfg.thresholds)
         view = cloud.depth_view
         upd_pts, upd_above = pts, above
         if camera and view is not None and ecfg.camera_drop_blind_points and len(pts):
@@ -205,6 +210,20 @@ class MappingPipeline:
             with np.errstate(invalid="ignore"):
                 pending = (heights >= low) & (emap.layer("obstacle_streak") < confirm)
             heights[pending] = np.nan  # not yet confirmed: unknown to the costmaps and the global map
+        return heights
+
+    def update(self, cloud: PointCloud, robot_pose: Pose3D) -> MappingOutput:
+        """Fuse one cloud (``cloud.points`` (N, 3) in odom) seen from ``robot_pose`` (base_link in odom)."""
+        t_start = time.perf_counter()
+        res = self.elevation_cfg.resolution
+        self._follow(cloud, robot_pose)
+        emap, gmap, ccfg = self.map, self.global_map, self.costmap_cfg
+        pts = self._crop(np.asarray(cloud.points, dtype=np.float32).reshape(-1, 3))
+
+        t0 = time.perf_counter()
+        above, ground_mask = self._segment(pts)
+        t1 = time.perf_counter()
+        heights = self._fuse(cloud, pts, above, robot_pose)
         ground = emap.layer("ground_height")
         gmap.merge(heights, emap.window_index, ccfg.global_merge, emap.layer("view_range"))
         t2 = time.perf_counter()

@@ -87,11 +87,35 @@ def _hinge(x: np.ndarray, lo: float, hi: float) -> tuple[np.ndarray, np.ndarray]
     return e, over.astype(float) - under.astype(float)
 
 
-def evaluate(X: np.ndarray, b: Batch, w: Weights, field: ObstacleField) -> tuple[list[Block], np.ndarray]:
-    """Residual blocks at state ``X`` (P, 4) and the cost of each band (n_bands,)."""
+@dataclass
+class _Edges:
+    """Per-edge quantities of the concatenated bands (E = P - 1 edges): displacement, length, heading
+    cosines / sines at both ends, time gap, signed speed, yaw rate and the Jacobians of speed and yaw rate
+    over the edge's 7-variable window."""
+
+    dx: np.ndarray
+    dy: np.ndarray
+    dist: np.ndarray
+    c0: np.ndarray
+    s0: np.ndarray
+    c1: np.ndarray
+    s1: np.ndarray
+    dt: np.ndarray
+    proj: np.ndarray
+    inv_dt: np.ndarray
+    v: np.ndarray
+    om: np.ndarray
+    ux: np.ndarray
+    uy: np.ndarray
+    zero: np.ndarray
+    Jv: np.ndarray  # (E, 7)
+    Jw: np.ndarray  # (E, 7)
+
+
+def _edges(X: np.ndarray) -> _Edges:
+    """The edge quantities of state ``X`` (P, 4)."""
     x, y, th, dt_all = X[:, 0], X[:, 1], X[:, 2], X[:, 3]
-    P = len(X)
-    E = P - 1
+    E = len(X) - 1
     dx, dy = x[1:] - x[:-1], y[1:] - y[:-1]
     dist = np.sqrt(dx * dx + dy * dy + 1e-12)
     c, s = np.cos(th), np.sin(th)
@@ -108,48 +132,63 @@ def evaluate(X: np.ndarray, b: Batch, w: Weights, field: ObstacleField) -> tuple
     k = sgn * inv_dt
     Jv = np.stack([-ux * k, -uy * k, zero, -v * inv_dt, ux * k, uy * k, zero], axis=1)
     Jw = np.stack([zero, zero, -inv_dt, -om * inv_dt, zero, zero, inv_dt], axis=1)
+    return _Edges(dx, dy, dist, c0, s0, c1, s1, dt, proj, inv_dt, v, om, ux, uy, zero, Jv, Jw)
 
-    ev, sv = _hinge(v, w.v_lo, w.v_hi)
-    ew, sw = _hinge(om, -w.w_hi, w.w_hi)
-    cs, ss = c0 + c1, s0 + s1
-    e_nh = cs * dy - ss * dx
-    J_nh = np.stack([ss, -cs, -s0 * dy - c0 * dx, zero, -ss, cs, -s1 * dy - c1 * dx], axis=1)
-    fwd_on = proj < 0.0
-    e_fw = np.where(fwd_on, -proj, 0.0)
+
+def _boundary_accelerations(e: _Edges, b: Batch, w: Weights) -> tuple[list, list, list]:
+    """Start accelerations (from the measured velocity) and goal accelerations (to rest) of each edge:
+    (errors, slopes, Jacobians) in the order start linear, start angular, goal linear, goal angular."""
+    a_s = (e.v - b.v0) * e.inv_dt
+    J_as = e.Jv * e.inv_dt[:, None]
+    J_as[:, 3] -= a_s * e.inv_dt
+    aw_s = (e.om - b.w0) * e.inv_dt
+    J_aws = e.Jw * e.inv_dt[:, None]
+    J_aws[:, 3] -= aw_s * e.inv_dt
+    e_as, s_as = _hinge(a_s, -w.a_hi, w.a_hi)
+    e_aws, s_aws = _hinge(aw_s, -w.aw_hi, w.aw_hi)
+    a_g = -e.v * e.inv_dt
+    J_ag = -e.Jv * e.inv_dt[:, None]
+    J_ag[:, 3] -= a_g * e.inv_dt
+    aw_g = -e.om * e.inv_dt
+    J_awg = -e.Jw * e.inv_dt[:, None]
+    J_awg[:, 3] -= aw_g * e.inv_dt
+    e_ag, s_ag = _hinge(a_g, -w.a_hi, w.a_hi)
+    e_awg, s_awg = _hinge(aw_g, -w.aw_hi, w.aw_hi)
+    return [e_as, e_aws, e_ag, e_awg], [s_as, s_aws, s_ag, s_awg], [J_as, J_aws, J_ag, J_awg]
+
+
+def _edge_block(e: _Edges, b: Batch, w: Weights) -> Block:
+    """Edge residuals (window 7): velocity and yaw-rate limits, non-holonomic kinematics, forward drive,
+    time optimality, shortest path, start / goal accelerations."""
+    E, zero = len(e.dt), e.zero
+    ev, sv = _hinge(e.v, w.v_lo, w.v_hi)
+    ew, sw = _hinge(e.om, -w.w_hi, w.w_hi)
+    cs, ss = e.c0 + e.c1, e.s0 + e.s1
+    e_nh = cs * e.dy - ss * e.dx
+    J_nh = np.stack(
+        [ss, -cs, -e.s0 * e.dy - e.c0 * e.dx, zero, -ss, cs, -e.s1 * e.dy - e.c1 * e.dx], axis=1
+    )
+    fwd_on = e.proj < 0.0
+    e_fw = np.where(fwd_on, -e.proj, 0.0)
     J_fw = -fwd_on[:, None].astype(float) * np.stack(
-        [-c0, -s0, -dx * s0 + dy * c0, zero, c0, s0, zero], axis=1
+        [-e.c0, -e.s0, -e.dx * e.s0 + e.dy * e.c0, zero, e.c0, e.s0, zero], axis=1
     )
     J_t = np.zeros((E, 7))
     J_t[:, 3] = 1.0
-    J_sp = np.stack([-ux, -uy, zero, zero, ux, uy, zero], axis=1)
-    # Start and goal accelerations on the first / last edge of each band.
-    a_s = (v - b.v0) * inv_dt
-    J_as = Jv * inv_dt[:, None]
-    J_as[:, 3] -= a_s * inv_dt
-    aw_s = (om - b.w0) * inv_dt
-    J_aws = Jw * inv_dt[:, None]
-    J_aws[:, 3] -= aw_s * inv_dt
-    e_as, s_as = _hinge(a_s, -w.a_hi, w.a_hi)
-    e_aws, s_aws = _hinge(aw_s, -w.aw_hi, w.aw_hi)
+    J_sp = np.stack([-e.ux, -e.uy, zero, zero, e.ux, e.uy, zero], axis=1)
+    (e_as, e_aws, e_ag, e_awg), (s_as, s_aws, s_ag, s_awg), (J_as, J_aws, J_ag, J_awg) = (
+        _boundary_accelerations(e, b, w)
+    )
     fe = b.first_edge
     le = b.last_edge if w.goal_acc else np.zeros(E)
-    a_g = -v * inv_dt
-    J_ag = -Jv * inv_dt[:, None]
-    J_ag[:, 3] -= a_g * inv_dt
-    aw_g = -om * inv_dt
-    J_awg = -Jw * inv_dt[:, None]
-    J_awg[:, 3] -= aw_g * inv_dt
-    e_ag, s_ag = _hinge(a_g, -w.a_hi, w.a_hi)
-    e_awg, s_awg = _hinge(aw_g, -w.aw_hi, w.aw_hi)
-
     r_e = np.stack(
         [
             w.vel * ev,
             w.omega * ew,
             w.nh * e_nh,
             w.fwd * e_fw,
-            w.time * dt,
-            w.short * dist,
+            w.time * e.dt,
+            w.short * e.dist,
             w.acc * e_as * fe,
             w.acc_theta * e_aws * fe,
             w.acc * e_ag * le,
@@ -159,8 +198,8 @@ def evaluate(X: np.ndarray, b: Batch, w: Weights, field: ObstacleField) -> tuple
     )
     J_e = np.stack(
         [
-            (w.vel * sv)[:, None] * Jv,
-            (w.omega * sw)[:, None] * Jw,
+            (w.vel * sv)[:, None] * e.Jv,
+            (w.omega * sw)[:, None] * e.Jw,
             w.nh * J_nh,
             w.fwd * J_fw,
             w.time * J_t,
@@ -175,34 +214,41 @@ def evaluate(X: np.ndarray, b: Batch, w: Weights, field: ObstacleField) -> tuple
     ev_mask = b.edge_valid
     r_e *= ev_mask[:, None]
     J_e *= ev_mask[:, None, None]
-    blocks = [Block(r_e, J_e, 4 * np.arange(E), b.band[:-1])]
+    return Block(r_e, J_e, 4 * np.arange(E), b.band[:-1])
 
-    if P >= 3:
-        dsum = dt[:-1] + dt[1:]
-        inv_s = 1.0 / dsum
-        T = P - 2
-        acc = 2.0 * (v[1:] - v[:-1]) * inv_s
-        Ja = np.zeros((T, 11))
-        Ja[:, 0:7] -= Jv[:-1]
-        Ja[:, 4:11] += Jv[1:]
-        Ja *= (2.0 * inv_s)[:, None]
-        Ja[:, 3] -= acc * inv_s
-        Ja[:, 7] -= acc * inv_s
-        aw = 2.0 * (om[1:] - om[:-1]) * inv_s
-        Jaw = np.zeros((T, 11))
-        Jaw[:, 0:7] -= Jw[:-1]
-        Jaw[:, 4:11] += Jw[1:]
-        Jaw *= (2.0 * inv_s)[:, None]
-        Jaw[:, 3] -= aw * inv_s
-        Jaw[:, 7] -= aw * inv_s
-        ea, sa = _hinge(acc, -w.a_hi, w.a_hi)
-        eaw, saw = _hinge(aw, -w.aw_hi, w.aw_hi)
-        tv = b.triple_valid
-        r_t = np.stack([w.acc * ea * tv, w.acc_theta * eaw * tv], axis=1)
-        J_t3 = np.stack([(w.acc * sa * tv)[:, None] * Ja, (w.acc_theta * saw * tv)[:, None] * Jaw], axis=1)
-        blocks.append(Block(r_t, J_t3, 4 * np.arange(T), b.band[:-2]))
 
-    # Obstacles: footprint circles at x offsets along the heading.
+def _triple_block(e: _Edges, b: Batch, w: Weights) -> Block:
+    """Linear and angular acceleration limits over each triple of consecutive poses (window 11)."""
+    dt, v, om, Jv, Jw = e.dt, e.v, e.om, e.Jv, e.Jw
+    dsum = dt[:-1] + dt[1:]
+    inv_s = 1.0 / dsum
+    T = len(dt) - 1
+    acc = 2.0 * (v[1:] - v[:-1]) * inv_s
+    Ja = np.zeros((T, 11))
+    Ja[:, 0:7] -= Jv[:-1]
+    Ja[:, 4:11] += Jv[1:]
+    Ja *= (2.0 * inv_s)[:, None]
+    Ja[:, 3] -= acc * inv_s
+    Ja[:, 7] -= acc * inv_s
+    aw = 2.0 * (om[1:] - om[:-1]) * inv_s
+    Jaw = np.zeros((T, 11))
+    Jaw[:, 0:7] -= Jw[:-1]
+    Jaw[:, 4:11] += Jw[1:]
+    Jaw *= (2.0 * inv_s)[:, None]
+    Jaw[:, 3] -= aw * inv_s
+    Jaw[:, 7] -= aw * inv_s
+    ea, sa = _hinge(acc, -w.a_hi, w.a_hi)
+    eaw, saw = _hinge(aw, -w.aw_hi, w.aw_hi)
+    tv = b.triple_valid
+    r_t = np.stack([w.acc * ea * tv, w.acc_theta * eaw * tv], axis=1)
+    J_t3 = np.stack([(w.acc * sa * tv)[:, None] * Ja, (w.acc_theta * saw * tv)[:, None] * Jaw], axis=1)
+    return Block(r_t, J_t3, 4 * np.arange(T), b.band[:-2])
+
+
+def _obstacle_block(X: np.ndarray, b: Batch, w: Weights, field: ObstacleField) -> Block:
+    """Obstacle distance of each footprint circle (at x offsets along the heading) per pose (window 3)."""
+    x, y, th = X[:, 0], X[:, 1], X[:, 2]
+    c, s = np.cos(th), np.sin(th)
     ox = w.circle_x[None, :]
     px = x[:, None] + ox * c[:, None]
     py = y[:, None] + ox * s[:, None]
@@ -226,15 +272,28 @@ def evaluate(X: np.ndarray, b: Batch, w: Weights, field: ObstacleField) -> tuple
         on2 = d < w.infl_dist
         r_o.append(w.infl * np.where(on2, w.infl_dist - d, 0.0))
         J_o.append(-(w.infl * on2.astype(float))[..., None] * grad)
-    blocks.append(Block(np.concatenate(r_o, axis=1), np.concatenate(J_o, axis=1), 4 * np.arange(P), b.band))
+    return Block(np.concatenate(r_o, axis=1), np.concatenate(J_o, axis=1), 4 * np.arange(len(X)), b.band)
 
+
+def _via_block(X: np.ndarray, b: Batch, w: Weights) -> Block:
+    """Distance of each via-point's associated pose to the via-point (window 2)."""
+    vi = b.via_idx
+    r_v = w.via * (X[vi, :2] - b.via_xy)
+    J_v = np.zeros((len(vi), 2, 2))
+    J_v[:, 0, 0] = w.via
+    J_v[:, 1, 1] = w.via
+    return Block(r_v, J_v, 4 * vi, b.band[vi])
+
+
+def evaluate(X: np.ndarray, b: Batch, w: Weights, field: ObstacleField) -> tuple[list[Block], np.ndarray]:
+    """Residual blocks at state ``X`` (P, 4) and the cost of each band (n_bands,)."""
+    e = _edges(X)
+    blocks = [_edge_block(e, b, w)]
+    if len(X) >= 3:
+        blocks.append(_triple_block(e, b, w))
+    blocks.append(_obstacle_block(X, b, w, field))
     if len(b.via_idx):
-        vi = b.via_idx
-        r_v = w.via * (X[vi, :2] - b.via_xy)
-        J_v = np.zeros((len(vi), 2, 2))
-        J_v[:, 0, 0] = w.via
-        J_v[:, 1, 1] = w.via
-        blocks.append(Block(r_v, J_v, 4 * vi, b.band[vi]))
+        blocks.append(_via_block(X, b, w))
     return blocks, band_costs(blocks, b.n_bands)
 
 

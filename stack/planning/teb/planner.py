@@ -149,27 +149,7 @@ class TEBPlanner:
         )
         if done == 0:
             return self._fail(t, t0, robot, "timeout")
-        for b, c in zip(self.bands, costs, strict=True):
-            b.cost = float(c)
-            b.signature = winding_signature(b.poses[:, :2], fld.reps)
-        self._dedupe()
-        order = self._selection_order()
-        cands, chosen = [], -1
-        for i in order:
-            b = self.bands[i]
-            ok = self._feasible(b, local_costmap)
-            if ok and chosen < 0:
-                chosen = i
-        for i, b in enumerate(self.bands):
-            cands.append(
-                Candidate(
-                    b.poses.copy(),
-                    b.dts.copy(),
-                    b.cost,
-                    b.signature,
-                    i == chosen or self._feasible(b, local_costmap),
-                )
-            )
+        cands, chosen = self._choose(costs, fld, local_costmap)
         if chosen < 0:
             return self._fail(t, t0, robot, "no_feasible_trajectory", cands=cands, goal=goal)
         for i, b in enumerate(self.bands):
@@ -197,6 +177,34 @@ class TEBPlanner:
         )
 
     # --------------------------------------------------------------- helpers
+    def _choose(
+        self, costs: np.ndarray, fld: ObstacleField, local_costmap: Costmap
+    ) -> tuple[list[Candidate], int]:
+        """Store the optimised bands' costs and homotopy signatures, drop duplicates and pick the first
+        feasible band in selection order; returns (every band as a candidate, chosen index or -1)."""
+        for b, c in zip(self.bands, costs, strict=True):
+            b.cost = float(c)
+            b.signature = winding_signature(b.poses[:, :2], fld.reps)
+        self._dedupe()
+        order = self._selection_order()
+        cands, chosen = [], -1
+        for i in order:
+            b = self.bands[i]
+            ok = self._feasible(b, local_costmap)
+            if ok and chosen < 0:
+                chosen = i
+        for i, b in enumerate(self.bands):
+            cands.append(
+                Candidate(
+                    b.poses.copy(),
+                    b.dts.copy(),
+                    b.cost,
+                    b.signature,
+                    i == chosen or self._feasible(b, local_costmap),
+                )
+            )
+        return cands, chosen
+
     def _prepare_bands(
         self, robot: np.ndarray, goal: np.ndarray, pruned: np.ndarray, fld: ObstacleField, v0: float
     ) -> None:
