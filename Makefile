@@ -25,7 +25,7 @@ test: $(STAMP)
 	$(BIN)/python -m pytest -q $(ARGS)
 
 lint: $(STAMP)
-	$(BIN)/ruff check app stack tests scripts
+	$(BIN)/ruff check app stack tools tests scripts
 	# no block of 8 or more lines repeated between modules (tests/test_lint.py checks the same limit)
 	$(BIN)/pylint --disable=all --enable=duplicate-code --min-similarity-lines=8 --score=n app stack
 

@@ -11,7 +11,7 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
-PATHS = ["app", "stack", "tests", "scripts"]
+PATHS = ["app", "stack", "tools", "tests", "scripts"]
 #: Longest block of lines app/ and stack/ may repeat, comments aside (``make lint`` runs pylint's
 #: duplicate-code check with the same limit).
 MAX_DUPLICATE_LINES = 7

@@ -241,10 +241,8 @@ async def _load(
     return latencies, errors, ws_hz, ws_frames, lags
 
 
-def _scenario(args: argparse.Namespace, goal: list[float] | None) -> dict[str, Any]:
-    """One serve process: settle (driving to ``goal`` when given), sample stage Hz, load it, sample again."""
-    port, vport = _free_port(), _free_port()
-    token = secrets.token_urlsafe(12)
+def _serve_command(args: argparse.Namespace, port: int, vport: int) -> list[str]:
+    """The ``offroad-nav serve`` command line of one scenario, on loopback ports ``port`` / ``vport``."""
     cmd = [
         sys.executable,
         "-m",
@@ -269,48 +267,53 @@ def _scenario(args: argparse.Namespace, goal: list[float] | None) -> dict[str, A
         cmd.append("--no-viewer")
     if args.in_process_api:
         cmd.append("--in-process-api")
-    env = {**os.environ, "OFFROAD_NAV_TOKEN": token}
-    proc = subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    base = f"http://127.0.0.1:{port}"
-    try:
-        for _ in range(600):  # up to 120 s for the stack to start
-            try:
-                if httpx.get(f"{base}/status", timeout=1).status_code == 200:
-                    break
-            except httpx.HTTPError:
-                pass
-            if proc.poll() is not None:
-                raise RuntimeError(f"serve exited with {proc.returncode}")
-            time.sleep(0.2)
-        auth = {"Authorization": f"Bearer {token}"}
-        if goal is not None:
-            httpx.post(f"{base}/goals", json={"x": goal[0], "y": goal[1]}, headers=auth, timeout=5)
-        time.sleep(args.settle)
-        cpu = CpuShare({"stack": [proc.pid], "front": _children(proc.pid), "load_generator": [os.getpid()]})
-        cpu.start()
-        unloaded_before = _sample_hz(base)
-        cpu_unloaded = cpu.stop()
-        load_before = os.getloadavg()[0]
-        cpu.start()
-        latencies, errors, ws_hz, ws_frames, lags = asyncio.run(
-            _load(base, args.clients, args.client_hz, args.load_seconds, args.client)
-        )
-        cpu_loaded = cpu.stop()
-        load_after = os.getloadavg()[0]
-        client_lag = np.asarray(lags or [0.0])
-        loaded = _sample_hz(base, n=1)
-        time.sleep(3.5)  # the stages' rate window (3 s) forgets the loaded phase
-        unloaded_after = _sample_hz(base)
-        goal_state = httpx.get(f"{base}/goals/current", timeout=5).json().get("state") if goal else None
-    finally:
-        proc.send_signal(signal.SIGINT)
+    return cmd
+
+
+def _wait_ready(proc: subprocess.Popen, base: str) -> None:
+    """Wait (up to 120 s) until ``/status`` answers 200; an exited process is an error."""
+    for _ in range(600):
         try:
-            proc.wait(30)
-        except subprocess.TimeoutExpired:
-            proc.kill()
+            if httpx.get(f"{base}/status", timeout=1).status_code == 200:
+                break
+        except httpx.HTTPError:
+            pass
+        if proc.poll() is not None:
+            raise RuntimeError(f"serve exited with {proc.returncode}")
+        time.sleep(0.2)
+
+
+def _measure(
+    args: argparse.Namespace, proc: subprocess.Popen, base: str, token: str, goal: list | None
+) -> dict[str, Any]:
+    """Settle (driving to ``goal`` when given), sample the stage rates, load the API, sample again."""
+    auth = {"Authorization": f"Bearer {token}"}
+    if goal is not None:
+        httpx.post(f"{base}/goals", json={"x": goal[0], "y": goal[1]}, headers=auth, timeout=5)
+    time.sleep(args.settle)
+    cpu = CpuShare({"stack": [proc.pid], "front": _children(proc.pid), "load_generator": [os.getpid()]})
+    cpu.start()
+    m: dict[str, Any] = {"unloaded_before": _sample_hz(base)}
+    m["cpu_unloaded"] = cpu.stop()
+    m["load_before"] = os.getloadavg()[0]
+    cpu.start()
+    m["latencies"], m["errors"], m["ws_hz"], m["ws_frames"], m["lags"] = asyncio.run(
+        _load(base, args.clients, args.client_hz, args.load_seconds, args.client)
+    )
+    m["cpu_loaded"] = cpu.stop()
+    m["load_after"] = os.getloadavg()[0]
+    m["loaded"] = _sample_hz(base, n=1)
+    time.sleep(3.5)  # the stages' rate window (3 s) forgets the loaded phase
+    m["unloaded_after"] = _sample_hz(base)
+    m["goal_state"] = httpx.get(f"{base}/goals/current", timeout=5).json().get("state") if goal else None
+    return m
+
+
+def _stage_rates(before: dict, after: dict, loaded: dict) -> dict[str, dict]:
+    """Per stage: the unloaded rate (mean of before and after), the loaded rate and the drop (%)."""
     stages = {}
-    for name in unloaded_before:
-        ub, ua, lo = unloaded_before[name], unloaded_after.get(name, 0.0), loaded.get(name, 0.0)
+    for name, ub in before.items():
+        ua, lo = after.get(name, 0.0), loaded.get(name, 0.0)
         u = 0.5 * (ub + ua)
         drop = 100.0 * (u - lo) / u if min(ub, ua) > 0.5 else None
         stages[name] = {
@@ -320,6 +323,32 @@ def _scenario(args: argparse.Namespace, goal: list[float] | None) -> dict[str, A
             "loaded_hz": round(lo, 2),
             "drop_pct": None if drop is None else round(drop, 1),
         }
+    return stages
+
+
+def _scenario(args: argparse.Namespace, goal: list[float] | None) -> dict[str, Any]:
+    """One serve process: settle (driving to ``goal`` when given), sample stage Hz, load it, sample again."""
+    port, vport = _free_port(), _free_port()
+    token = secrets.token_urlsafe(12)
+    env = {**os.environ, "OFFROAD_NAV_TOKEN": token}
+    proc = subprocess.Popen(
+        _serve_command(args, port, vport), env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL
+    )
+    base = f"http://127.0.0.1:{port}"
+    try:
+        _wait_ready(proc, base)
+        m = _measure(args, proc, base, token, goal)
+    finally:
+        proc.send_signal(signal.SIGINT)
+        try:
+            proc.wait(30)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+    stages = _stage_rates(m["unloaded_before"], m["unloaded_after"], m["loaded"])
+    latencies, errors, ws_hz, ws_frames = m["latencies"], m["errors"], m["ws_hz"], m["ws_frames"]
+    client_lag = np.asarray(m["lags"] or [0.0])
+    goal_state, load_before, load_after = m["goal_state"], m["load_before"], m["load_after"]
+    cpu_unloaded, cpu_loaded = m["cpu_unloaded"], m["cpu_loaded"]
     drops = [stages[n]["drop_pct"] for n in COMPARED if n in stages and stages[n]["drop_pct"] is not None]
     lat = np.asarray(latencies) if latencies else np.asarray([np.nan])
     result = {

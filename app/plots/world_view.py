@@ -241,9 +241,8 @@ def draw_trajectories(
             )
 
 
-def _legend(
-    ax: Axes, world: World, colors: dict[str, str], trajectories: Sequence[Trajectory], show_goals: bool
-) -> None:
+def _obstacle_handles(world: World) -> list:
+    """Legend entries of the obstacle kinds the world holds, with their counts."""
     counts = world.counts()
     handles: list = []
 
@@ -289,45 +288,64 @@ def _legend(
             label=f"high grass ({counts['grass']})",
         ),
     )
+    return handles
+
+
+def _goal_handles(world: World) -> list:
+    """Legend entries of the goal marker and the reference paths (reliable or not) the world holds."""
+    handles = [
+        Line2D(
+            [],
+            [],
+            marker="*",
+            markersize=12,
+            linestyle="",
+            color="#777",
+            markeredgecolor="black",
+            label="goal (2 m radius)",
+        )
+    ]
+    refs = world.spec.reference_paths.values()
+    if any(r.reliable for r in refs):
+        handles.append(Line2D([], [], linestyle="--", color="#555", label="reference path"))
+    if any(not r.reliable for r in refs):
+        handles.append(Line2D([], [], linestyle=":", color="#555", label="reference path (unreliable)"))
+    return handles
+
+
+def _trajectory_handles(trajectories: Sequence[Trajectory]) -> list:
+    """Legend entries of the trajectory line and of each way a drawn trajectory ended."""
+    handles = [Line2D([], [], linestyle="-", color="#555", linewidth=1.6, label="trajectory")]
+    for end in sorted({t.end for t in trajectories} & set(palette.END_MARKERS)):
+        m, fc, ms = palette.END_MARKERS[end]
+        handles.append(
+            Line2D(
+                [],
+                [],
+                marker=m,
+                markersize=ms * 0.8,
+                linestyle="",
+                color=fc,
+                markeredgecolor="black",
+                label=end,
+            )
+        )
+    return handles
+
+
+def _legend(
+    ax: Axes, world: World, colors: dict[str, str], trajectories: Sequence[Trajectory], show_goals: bool
+) -> None:
+    handles = _obstacle_handles(world)
     handles.append(
         Line2D(
             [], [], marker=r"$\rightarrow$", markersize=14, linestyle="", color=palette.START, label="start"
         )
     )
     if show_goals and world.spec.goals:
-        handles.append(
-            Line2D(
-                [],
-                [],
-                marker="*",
-                markersize=12,
-                linestyle="",
-                color="#777",
-                markeredgecolor="black",
-                label="goal (2 m radius)",
-            )
-        )
-        refs = world.spec.reference_paths.values()
-        if any(r.reliable for r in refs):
-            handles.append(Line2D([], [], linestyle="--", color="#555", label="reference path"))
-        if any(not r.reliable for r in refs):
-            handles.append(Line2D([], [], linestyle=":", color="#555", label="reference path (unreliable)"))
+        handles += _goal_handles(world)
     if trajectories:
-        handles.append(Line2D([], [], linestyle="-", color="#555", linewidth=1.6, label="trajectory"))
-        for end in sorted({t.end for t in trajectories} & set(palette.END_MARKERS)):
-            m, fc, ms = palette.END_MARKERS[end]
-            handles.append(
-                Line2D(
-                    [],
-                    [],
-                    marker=m,
-                    markersize=ms * 0.8,
-                    linestyle="",
-                    color=fc,
-                    markeredgecolor="black",
-                    label=end,
-                )
-            )
+        handles += _trajectory_handles(trajectories)
     ax.legend(
         handles=handles,
         loc="upper center",

@@ -16,23 +16,12 @@ from stack.perception.mono.depth_model import DepthModel, predict_frame
 from stack.perception.mono.edges import edge_mask
 from stack.perception.mono.ema import ScaleShiftEMA
 from stack.perception.mono.local_gain import GainField, fit_gain_field
-from stack.perception.mono.metrics import (
-    absrel_delta1,
-    aligned_depth,
-    border_width_px,
-    discontinuity_distance_px,
-    oracle_affine,
-    oracle_metrics,
-)
-from stack.perception.mono.phantoms import ObstacleGeometry
 from stack.perception.mono.pipeline import MonoPerception, MonoPerceptionConfig, build_depth_model
 from stack.perception.mono.rescale import AffineFit, disparity_to_depth, fit_scale_shift, sample_bilinear
 from stack.perception.mono.sparse import VinsSimConfig, VinsSimulatedSource, external_points, stcd_points
 from stack.perception.mono.standin import SimulatedDepthConfig, SimulatedDepthModel
 
 __all__ = [
-    "ObstacleGeometry",
-    "border_width_px",
     "AffineFit",
     "DepthAnythingOnnx",
     "DepthAnythingV2",
@@ -46,11 +35,8 @@ __all__ = [
     "SimulatedDepthModel",
     "VinsSimConfig",
     "VinsSimulatedSource",
-    "absrel_delta1",
-    "aligned_depth",
     "backproject",
     "build_depth_model",
-    "discontinuity_distance_px",
     "disparity_to_depth",
     "edge_mask",
     "export_onnx",
@@ -58,8 +44,6 @@ __all__ = [
     "fit_gain_field",
     "fit_scale_shift",
     "network_input_size",
-    "oracle_affine",
-    "oracle_metrics",
     "predict_frame",
     "preprocess",
     "sample_bilinear",

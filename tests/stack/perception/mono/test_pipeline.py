@@ -3,6 +3,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from app.perf.depth_metrics import oracle_metrics
 from stack.core import CameraFrame, CameraIntrinsics, SparseDepthPoints
 from stack.perception import (
     MonoPerception,
@@ -14,7 +15,6 @@ from stack.perception import (
     external_points,
     stcd_points,
 )
-from stack.perception.mono import oracle_metrics
 
 K = CameraIntrinsics()
 SCALE, SHIFT = 25.0, 0.8  # the stand-in's defaults

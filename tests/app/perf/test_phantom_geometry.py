@@ -1,8 +1,11 @@
+"""ObstacleGeometry (phantom / obstacle points against the world geometry) and the border width metric."""
+
 from __future__ import annotations
 
 import numpy as np
 
-from stack.perception.mono import ObstacleGeometry, border_width_px, discontinuity_distance_px
+from app.perf.depth_metrics import border_width_px
+from app.perf.phantom_geometry import ObstacleGeometry
 from stack.worlds import parse_world
 
 
@@ -64,19 +67,3 @@ def test_border_width_of_a_blurred_step():
     inv = cv2.GaussianBlur((1.0 / depth).astype(np.float32), (0, 0), 6.0 / 2.563)
     width, n = border_width_px(3.0 * inv + 1.0, depth)
     assert n > 10 and abs(width - 6.0) < 0.3
-
-
-def test_discontinuity_distance_of_a_step_a_ramp_and_the_sky():
-    depth = np.full((40, 60), 10.0)
-    depth[:, 30:] = 5.0  # a step: columns 29 | 30
-    d = discontinuity_distance_px(depth)
-    assert d[5, 29] == 0.0 and d[5, 30] == 0.0
-    assert d[5, 20] == 9.0 and d[5, 45] == 15.0
-    # a smooth ramp (2 % a column) has no discontinuity
-    ramp = 10.0 * 1.02 ** np.arange(60)[None, :].repeat(40, axis=0)
-    assert np.all(np.isinf(discontinuity_distance_px(ramp)))
-    # sky above row 10: the horizon is a discontinuity, along rows
-    sky = np.full((40, 60), 8.0)
-    sky[:10] = np.inf
-    d = discontinuity_distance_px(sky)
-    assert d[9, 7] == 0.0 and d[10, 7] == 0.0 and d[30, 7] == 20.0 and d[0, 7] == 9.0

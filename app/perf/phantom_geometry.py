@@ -1,4 +1,5 @@
-"""Phantom points of a metric cloud against the world's true geometry (evaluation in simulation).
+"""Phantom points of a metric cloud against the world's true geometry (``offroad-nav perf perception`` in
+simulation).
 
 A phantom is a point more than ``elevated`` above the true terrain (``World.ground_height`` at its x, y)
 that lies in free space: at least ``free_space`` from every obstacle surface and outside every obstacle.
