@@ -16,8 +16,8 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
+from app.perf._phantom_geometry import ObstacleGeometry
 from app.perf.perception import MAX_DEPTH, NO_POINT, PHANTOM, pixel_status
-from app.perf.phantom_geometry import ObstacleGeometry
 from stack.core import CameraFrame, SemanticClass
 from stack.core.distance import exact_distance_cells
 from stack.perception import MonoPerception, SimulatedDepthConfig, SimulatedDepthModel

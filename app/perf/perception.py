@@ -26,9 +26,9 @@ from typing import Protocol
 
 import numpy as np
 
+from app.perf._depth_metrics import border_width_px, oracle_metrics
+from app.perf._phantom_geometry import ObstacleGeometry
 from app.perf._timing import median, time_ms
-from app.perf.depth_metrics import border_width_px, oracle_metrics
-from app.perf.phantom_geometry import ObstacleGeometry
 from stack.core import CameraFrame, Pose2D, SemanticClass
 from stack.perception import (
     MonoPerception,

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from app.perf.depth_metrics import border_width_px
-from app.perf.phantom_geometry import ObstacleGeometry
+from app.perf._depth_metrics import border_width_px
+from app.perf._phantom_geometry import ObstacleGeometry
 from stack.worlds import parse_world
 
 

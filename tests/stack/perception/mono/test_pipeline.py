@@ -3,7 +3,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from app.perf.depth_metrics import oracle_metrics
+from app.perf._depth_metrics import oracle_metrics
 from stack.core import CameraFrame, CameraIntrinsics, SparseDepthPoints
 from stack.perception import (
     MonoPerception,
