@@ -65,3 +65,13 @@ def test_the_module_runs_as_a_script():
         check=False,
     )
     assert out.returncode == 0 and "--dilations" in out.stdout
+
+
+def test_tools_are_not_installed_with_the_product():
+    import fnmatch
+    import tomllib
+
+    find = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]["packages"]["find"]
+    for package in ("tools", "tools.phantoms", "tools.attribution"):
+        assert not any(fnmatch.fnmatch(package, pattern) for pattern in find["include"]), package
+    assert all(any(fnmatch.fnmatch(p, pat) for pat in find["include"]) for p in ("app", "stack.core"))
