@@ -14,55 +14,39 @@ from stack.perception.mono.depth_anything import (
 )
 from stack.perception.mono.depth_model import DepthModel, predict_frame
 from stack.perception.mono.edges import edge_mask
+from stack.perception.mono.ema import ScaleShiftEMA
 from stack.perception.mono.local_gain import GainField, fit_gain_field
-from stack.perception.mono.metrics import (
-    absrel_delta1,
-    aligned_depth,
-    border_width_px,
-    discontinuity_distance_px,
-    oracle_affine,
-    oracle_metrics,
-)
-from stack.perception.mono.phantoms import ObstacleGeometry
 from stack.perception.mono.pipeline import MonoPerception, MonoPerceptionConfig, build_depth_model
 from stack.perception.mono.rescale import AffineFit, disparity_to_depth, fit_scale_shift, sample_bilinear
-from stack.perception.mono.smoothing import ScaleShiftEMA
 from stack.perception.mono.sparse import VinsSimConfig, VinsSimulatedSource, external_points, stcd_points
 from stack.perception.mono.standin import SimulatedDepthConfig, SimulatedDepthModel
 
-__all__ = [
-    "ObstacleGeometry",
-    "border_width_px",
-    "AffineFit",
+__all__ = [  # in the order of the modules above
+    "backproject",
     "DepthAnythingOnnx",
     "DepthAnythingV2",
-    "DepthModel",
     "DepthModelNotFoundError",
+    "export_onnx",
+    "network_input_size",
+    "preprocess",
+    "vits_config",
+    "DepthModel",
+    "predict_frame",
+    "edge_mask",
+    "ScaleShiftEMA",
     "GainField",
+    "fit_gain_field",
     "MonoPerception",
     "MonoPerceptionConfig",
-    "ScaleShiftEMA",
-    "SimulatedDepthConfig",
-    "SimulatedDepthModel",
+    "build_depth_model",
+    "AffineFit",
+    "disparity_to_depth",
+    "fit_scale_shift",
+    "sample_bilinear",
     "VinsSimConfig",
     "VinsSimulatedSource",
-    "absrel_delta1",
-    "aligned_depth",
-    "backproject",
-    "build_depth_model",
-    "discontinuity_distance_px",
-    "disparity_to_depth",
-    "edge_mask",
-    "export_onnx",
     "external_points",
-    "fit_gain_field",
-    "fit_scale_shift",
-    "network_input_size",
-    "oracle_affine",
-    "oracle_metrics",
-    "predict_frame",
-    "preprocess",
-    "sample_bilinear",
     "stcd_points",
-    "vits_config",
+    "SimulatedDepthConfig",
+    "SimulatedDepthModel",
 ]

@@ -13,6 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from stack.core.geometry import polyline_length
 from stack.core.messages import Costmap, RobotState, VelocityCommand
 from stack.core.robot import RobotModel
 from stack.core.transforms import wrap_angle
@@ -27,7 +28,7 @@ from stack.planning.teb.optimizer import optimize
 
 log = logging.getLogger(__name__)
 
-__all__ = ["Candidate", "FailureReason", "LocalPlan", "TEBPlanner", "band_length", "local_goal_and_vias"]
+__all__ = ["Candidate", "FailureReason", "LocalPlan", "TEBPlanner", "local_goal_and_vias"]
 
 
 @dataclass(frozen=True)
@@ -78,11 +79,6 @@ def local_goal_and_vias(
     keep = s <= s_goal
     pruned = np.vstack([seg[keep], [gx, gy]])
     return np.array([gx, gy, yaw]), vias, pruned, is_end
-
-
-def band_length(poses: np.ndarray) -> float:
-    """Length (m) of a band's (n, 3) pose polyline."""
-    return float(np.sum(np.hypot(*np.diff(poses[:, :2], axis=0).T))) if len(poses) > 1 else 0.0
 
 
 class TEBPlanner:
@@ -153,27 +149,7 @@ class TEBPlanner:
         )
         if done == 0:
             return self._fail(t, t0, robot, "timeout")
-        for b, c in zip(self.bands, costs, strict=True):
-            b.cost = float(c)
-            b.signature = winding_signature(b.poses[:, :2], fld.reps)
-        self._dedupe()
-        order = self._selection_order()
-        cands, chosen = [], -1
-        for i in order:
-            b = self.bands[i]
-            ok = self._feasible(b, local_costmap)
-            if ok and chosen < 0:
-                chosen = i
-        for i, b in enumerate(self.bands):
-            cands.append(
-                Candidate(
-                    b.poses.copy(),
-                    b.dts.copy(),
-                    b.cost,
-                    b.signature,
-                    i == chosen or self._feasible(b, local_costmap),
-                )
-            )
+        cands, chosen = self._choose(costs, fld, local_costmap)
         if chosen < 0:
             return self._fail(t, t0, robot, "no_feasible_trajectory", cands=cands, goal=goal)
         for i, b in enumerate(self.bands):
@@ -201,6 +177,34 @@ class TEBPlanner:
         )
 
     # --------------------------------------------------------------- helpers
+    def _choose(
+        self, costs: np.ndarray, fld: ObstacleField, local_costmap: Costmap
+    ) -> tuple[list[Candidate], int]:
+        """Store the optimised bands' costs and homotopy signatures, drop duplicates and pick the first
+        feasible band in selection order; returns (every band as a candidate, chosen index or -1)."""
+        for b, c in zip(self.bands, costs, strict=True):
+            b.cost = float(c)
+            b.signature = winding_signature(b.poses[:, :2], fld.reps)
+        self._dedupe()
+        order = self._selection_order()
+        cands, chosen = [], -1
+        for i in order:
+            b = self.bands[i]
+            ok = self._feasible(b, local_costmap)
+            if ok and chosen < 0:
+                chosen = i
+        for i, b in enumerate(self.bands):
+            cands.append(
+                Candidate(
+                    b.poses.copy(),
+                    b.dts.copy(),
+                    b.cost,
+                    b.signature,
+                    i == chosen or self._feasible(b, local_costmap),
+                )
+            )
+        return cands, chosen
+
     def _prepare_bands(
         self, robot: np.ndarray, goal: np.ndarray, pruned: np.ndarray, fld: ObstacleField, v0: float
     ) -> None:
@@ -213,9 +217,9 @@ class TEBPlanner:
         self._goal = goal.copy()
         kept = [b for b in self.bands if update_band(b, robot, goal, cfg.min_samples)]
         if cfg.max_detour_factor is not None:
-            ref = float(np.sum(np.hypot(*np.diff(pruned, axis=0).T))) if len(pruned) > 1 else 0.0
+            ref = polyline_length(pruned)
             limit = cfg.max_detour_factor * ref + cfg.max_detour_margin
-            kept = [b for b in kept if band_length(b.poses) <= limit]
+            kept = [b for b in kept if polyline_length(b.poses) <= limit]
         # Keep one band per class, the selected one first, then by last cost.
         kept.sort(key=lambda b: (not b.selected, b.cost))
         sigs: list[np.ndarray] = []
