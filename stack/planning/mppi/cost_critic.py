@@ -1,0 +1,194 @@
+"""The obstacle critic on the local costmap, with Nav2's CostCritic semantics.
+
+Each scored pose reads the cost of the cell under the robot's centre. A centre cost of 254 (lethal) or 253
+(inscribed: the inscribed circle lies inside the footprint, so an obstacle that close is under the robot)
+is a collision. Where the centre cost reaches the cost the inflation gives at the footprint's circumscribed
+radius, an obstacle may touch the footprint, and only there the footprint outline is checked cell by cell
+(a lethal cell under it is a collision): the inflated costmap is the potential field that spares the
+footprint check elsewhere. The same argument on a few circles covering the footprint skips the outline
+where the cells under their centres are cheap enough. A colliding trajectory scores ``collision_cost``;
+otherwise each pose adds its centre cost (``critical_cost`` for an unknown cell counted as 253), and the
+sum is scaled by ``weight / 254 / time_steps``; unknown and off-map cells count as ``unknown_cost`` (254: a
+collision). The per-trajectory loop runs compiled (numba) so it can stop at the first collision and check
+the footprint only at the few poses that need it.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numba
+import numpy as np
+
+from stack.core.messages import INSCRIBED, LETHAL, UNKNOWN, Costmap
+
+
+@dataclass(frozen=True)
+class Inflation:
+    """The costmap's inflation parameters (Nav2 InflationLayer): 253 within ``inscribed_radius`` (m) of a
+    lethal cell, ``252 * exp(-cost_scaling_factor * (d - inscribed_radius))`` out to ``inflation_radius``."""
+
+    inscribed_radius: float
+    inflation_radius: float
+    cost_scaling_factor: float
+
+
+def inflation_cost_at(radius: float, inflation: Inflation | None) -> int:
+    """The inflation cost at ``radius`` m from a lethal cell (Nav2 InflationLayer::computeCost); 0 when it
+    is unknown or beyond the inflation radius (a cost then says nothing about that distance)."""
+    if inflation is None or inflation.inflation_radius < radius:
+        return 0
+    if radius <= inflation.inscribed_radius:
+        return INSCRIBED
+    decay = (INSCRIBED - 1) * math.exp(-inflation.cost_scaling_factor * (radius - inflation.inscribed_radius))
+    return int(math.floor(decay + 1e-9))
+
+
+def circumscribed_cost(footprint: np.ndarray, inflation: Inflation | None) -> int:
+    """The inflation cost at the footprint's circumscribed radius: a centre cost below it means no lethal
+    cell is within that radius, so the footprint cannot touch one. 0 when unknown or when the inflation
+    does not reach that radius (then the footprint is checked at every pose)."""
+    return inflation_cost_at(float(np.max(np.hypot(footprint[:, 0], footprint[:, 1]))), inflation)
+
+
+def covering_circles(footprint: np.ndarray, inflation: Inflation | None, resolution: float) -> np.ndarray:
+    """(C, 3) circles (x, y in base_link, cost threshold) covering the footprint's bounding box along its
+    long side: where the cell under every circle centre costs less than its threshold, no lethal cell can
+    lie under the footprint (the radius is padded by half a cell diagonal, since the outline check reads
+    whole cells), and the outline check is skipped. Thresholds are 0 (never skip) when the inflation does
+    not reach that far."""
+    lo, hi = footprint.min(axis=0), footprint.max(axis=0)
+    length, width = hi - lo
+    along_x = length >= width
+    long_side, short_side = (length, width) if along_x else (width, length)
+    n = max(1, int(math.ceil(long_side / max(short_side, 1e-6))))
+    piece = long_side / n
+    radius = 0.5 * math.hypot(piece, short_side) + 0.5 * math.sqrt(2.0) * resolution
+    thr = float(inflation_cost_at(radius, inflation))
+    centre = 0.5 * (lo + hi)
+    offsets = (np.arange(n) + 0.5) * piece - 0.5 * long_side
+    xs = centre[0] + offsets if along_x else np.full(n, centre[0])
+    ys = np.full(n, centre[1]) if along_x else centre[1] + offsets
+    return np.stack([xs, ys, np.full(n, thr)], axis=1)
+
+
+def footprint_outline(footprint: np.ndarray, spacing: float) -> np.ndarray:
+    """(K, 2) points along the closed polygon ``footprint`` (V, 2), base_link, at most ``spacing`` apart."""
+    poly = np.asarray(footprint, dtype=float).reshape(-1, 2)
+    pts = []
+    for a, b in zip(poly, np.roll(poly, -1, axis=0), strict=True):
+        n = max(1, int(math.ceil(float(np.hypot(*(b - a))) / spacing)))
+        f = np.arange(n)[:, None] / n
+        pts.append(a + f * (b - a))
+    return np.vstack(pts)
+
+
+@dataclass(frozen=True)
+class CostScore:
+    """The critic's output: ``cost`` (B,) added to the samples' costs, ``collides`` (B,) bool, and how many
+    poses needed the footprint check (``footprint_checks``)."""
+
+    cost: np.ndarray
+    collides: np.ndarray
+    footprint_checks: int
+
+
+def score_costmap(  # noqa: PLR0917
+    x: np.ndarray,
+    y: np.ndarray,
+    yaw: np.ndarray,
+    costmap: Costmap,
+    outline: np.ndarray,
+    circles: np.ndarray,
+    *,
+    circumscribed: int,
+    consider_footprint: bool,
+    unknown_cost: int,
+    critical_cost: float,
+    collision_cost: float,
+    near_goal: bool,
+    weight: float,
+    power: int,
+    point_step: int,
+) -> CostScore:
+    """Score trajectories x, y, yaw (B, T) on ``costmap`` (see the module docstring); ``outline`` (K, 2)
+    from :func:`footprint_outline`, ``circles`` (C, 3) from :func:`covering_circles` (an empty (0, 3)
+    array: always check the outline); ``near_goal``: the graded costs do not repel."""
+    raw = np.zeros(x.shape[0])
+    collides = np.zeros(x.shape[0], dtype=np.bool_)
+    checks = _score(
+        np.ascontiguousarray(x, dtype=np.float64),
+        np.ascontiguousarray(y, dtype=np.float64),
+        np.ascontiguousarray(yaw, dtype=np.float64),
+        np.ascontiguousarray(costmap.data, dtype=np.uint8),
+        float(costmap.origin[0]),
+        float(costmap.origin[1]),
+        float(costmap.resolution),
+        np.ascontiguousarray(outline, dtype=np.float64),
+        np.ascontiguousarray(circles, dtype=np.float64),
+        int(circumscribed) if consider_footprint else 1000,
+        int(unknown_cost),
+        float(critical_cost),
+        bool(near_goal),
+        int(point_step),
+        raw,
+        collides,
+    )
+    raw[collides] = collision_cost
+    cost = (weight / float(LETHAL) * raw / x.shape[1]) ** power
+    return CostScore(cost, collides, int(checks))
+
+
+@numba.njit(cache=True, nogil=True)
+def _cell(data: np.ndarray, ox: float, oy: float, res: float, px: float, py: float) -> int:  # noqa: PLR0917
+    """The cell value at (px, py); off the map is unknown."""
+    j = int(math.floor((px - ox) / res))
+    i = int(math.floor((py - oy) / res))
+    if i < 0 or j < 0 or i >= data.shape[0] or j >= data.shape[1]:
+        return UNKNOWN
+    return int(data[i, j])
+
+
+@numba.njit(cache=True, nogil=True)
+def _score(  # noqa: PLR0917
+    x, y, yaw, data, ox, oy, res, outline, circles, circ, unknown, critical, near_goal, step, raw, collides
+):
+    checks = 0
+    for b in range(x.shape[0]):
+        acc = 0.0
+        for k in range(0, x.shape[1], step):
+            c = _cell(data, ox, oy, res, x[b, k], y[b, k])
+            if c == UNKNOWN:
+                c = unknown
+                if c >= LETHAL:
+                    collides[b] = True
+                    break
+            elif c >= INSCRIBED:
+                collides[b] = True
+                break
+            if c >= circ:
+                checks += 1
+                cs, sn = math.cos(yaw[b, k]), math.sin(yaw[b, k])
+                near = False
+                for q in range(circles.shape[0]):
+                    px = x[b, k] + cs * circles[q, 0] - sn * circles[q, 1]
+                    py = y[b, k] + sn * circles[q, 0] + cs * circles[q, 1]
+                    if _cell(data, ox, oy, res, px, py) >= circles[q, 2]:
+                        near = True
+                        break
+                for p in range(outline.shape[0] if near else 0):
+                    px = x[b, k] + cs * outline[p, 0] - sn * outline[p, 1]
+                    py = y[b, k] + sn * outline[p, 0] + cs * outline[p, 1]
+                    f = _cell(data, ox, oy, res, px, py)
+                    if f == LETHAL or (f == UNKNOWN and unknown >= LETHAL):
+                        collides[b] = True
+                        break
+                if collides[b]:
+                    break
+            if c >= INSCRIBED:
+                acc += critical
+            elif not near_goal:
+                acc += c
+        raw[b] = acc
+    return checks

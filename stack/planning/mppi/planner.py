@@ -1,0 +1,265 @@
+"""``MPPIPlanner``: one cycle of the sampling-based MPC local planner (Nav2's MPPI controller): noisy
+control sequences around the shifted previous optimum, rolled out through the kinematic model with its
+limits, scored by the critics on the path and the local costmap, softmax-averaged into the new optimum,
+smoothed, and the first step commanded."""
+
+from __future__ import annotations
+
+import logging
+import math
+import time
+
+import numpy as np
+
+from stack.core.messages import UNKNOWN, Costmap, RobotState, VelocityCommand
+from stack.planning.costmaps import HALF_LENGTH, HALF_WIDTH
+from stack.planning.mppi import critics as cr
+from stack.planning.mppi.config import MPPIConfig
+from stack.planning.mppi.cost_critic import (
+    CostScore,
+    Inflation,
+    circumscribed_cost,
+    covering_circles,
+    footprint_outline,
+    score_costmap,
+)
+from stack.planning.mppi.dynamics import KinematicLimits, Rollouts, rollout
+from stack.planning.mppi.update import savitzky_golay, shift, weighted_update
+from stack.planning.teb.planner import LocalPlan
+
+log = logging.getLogger(__name__)
+
+
+def rectangle_footprint(half_length: float = HALF_LENGTH, half_width: float = HALF_WIDTH) -> np.ndarray:
+    """(4, 2) corners of a rectangular footprint centred on base_link, counter-clockwise."""
+    hl, hw = half_length, half_width
+    return np.array([[hl, hw], [-hl, hw], [-hl, -hw], [hl, -hw]], dtype=float)
+
+
+def _usable_costmap(costmap: Costmap | None) -> Costmap | None:
+    """The costmap with uint8 cells (non-finite values become unknown), or None when it has no cells."""
+    if costmap is None:
+        return None
+    data = np.asarray(costmap.data)
+    if data.ndim != 2 or data.size == 0:
+        return None
+    if data.dtype != np.uint8:
+        f = data.astype(float)
+        bad = ~np.isfinite(f)
+        f[bad] = UNKNOWN
+        data = np.clip(np.round(f), 0, UNKNOWN).astype(np.uint8)
+        costmap = Costmap(
+            t=costmap.t, frame=costmap.frame, data=data, resolution=costmap.resolution, origin=costmap.origin
+        )
+    if not (math.isfinite(costmap.resolution) and costmap.resolution > 0.0):
+        return None
+    if not all(math.isfinite(o) for o in costmap.origin):
+        return None
+    return costmap
+
+
+class MPPIPlanner:
+    """Model Predictive Path Integral local planner (stateful: the warm-started control sequence).
+
+    ``footprint``: (V, 2) polygon in base_link (default: the robot's rectangle); ``limits``: the robot's
+    kinematic limits (default: those in ``config``); ``inflation``: the local costmap's inflation (its cost
+    at the circumscribed radius decides where the footprint is checked; None: everywhere).
+    """
+
+    def __init__(
+        self,
+        config: MPPIConfig | None = None,
+        *,
+        footprint: np.ndarray | None = None,
+        limits: KinematicLimits | None = None,
+        inflation: Inflation | None = None,
+    ) -> None:
+        self.config = config if config is not None else MPPIConfig()
+        self.footprint = rectangle_footprint() if footprint is None else np.asarray(footprint, dtype=float)
+        if self.footprint.ndim != 2 or self.footprint.shape[1] != 2 or len(self.footprint) < 3:
+            raise ValueError(f"footprint must be a (V >= 3, 2) polygon, got shape {self.footprint.shape}")
+        self._limits = limits
+        self.inflation = inflation
+        self.circumscribed = circumscribed_cost(self.footprint, inflation)
+        self._outline: tuple[float, np.ndarray, np.ndarray] | None = None
+        self.footprint_checks = 0  # poses whose footprint was checked in the last cycle
+        self.reset()
+
+    @property
+    def limits(self) -> KinematicLimits:
+        """The kinematic limits the rollouts keep to."""
+        return self._limits if self._limits is not None else KinematicLimits.from_config(self.config)
+
+    def set_config(self, config: MPPIConfig) -> None:
+        """Apply a new config between cycles; the sequence is kept when its length is unchanged."""
+        old = self.config
+        self.config = config
+        if (config.time_steps, config.seed) != (old.time_steps, old.seed):
+            self.reset()
+
+    def reset(self) -> None:
+        """Zero the control sequence and re-seed the noise (new goal or new episode)."""
+        self.rng = np.random.default_rng(self.config.seed)
+        self.sequence = np.zeros((self.config.time_steps, 2))
+        self._seq_t: float | None = None
+
+    # ------------------------------------------------------------------ cycle
+    def step(
+        self, state: RobotState, global_path: np.ndarray, local_costmap: Costmap, *, t: float
+    ) -> LocalPlan:
+        """One cycle. ``global_path``: (N, 2) metres in the costmap frame, start first."""
+        cfg = self.config
+        t0 = time.perf_counter()
+        robot = np.array([state.pose.x, state.pose.y, state.pose.yaw], dtype=float)
+        if not (np.isfinite(robot).all() and math.isfinite(state.v) and math.isfinite(state.omega)):
+            return self._fail(t, t0, np.zeros(3), "invalid_state")
+        plan = np.asarray(global_path, dtype=float).reshape(-1, 2)
+        plan = plan[np.isfinite(plan).all(axis=1)]
+        if len(plan) == 0:
+            return self._fail(t, t0, robot, "goal_unreachable")
+        costmap = _usable_costmap(local_costmap)
+        if costmap is None:
+            return self._fail(t, t0, robot, "no_costmap")
+        if math.hypot(*(plan[-1] - robot[:2])) <= cfg.xy_goal_tolerance:
+            self.reset()
+            return LocalPlan(
+                t,
+                VelocityCommand(t, 0.0, 0.0, "goal_reached"),
+                robot[None, :],
+                np.zeros(0),
+                status="goal_reached",
+                local_goal=np.append(plan[-1], robot[2]),
+                planning_time=time.perf_counter() - t0,
+            )
+        if self._seq_t is not None and cfg.shift_control_sequence:
+            self.sequence = shift(self.sequence, int(round((t - self._seq_t) / cfg.model_dt)))
+        ctx = cr.path_context(plan, robot, costmap, cfg)
+        v0, w0 = float(state.v), float(state.omega)
+        ok = False
+        for _attempt in range(cfg.retry_attempt_limit + 1):
+            ok, best = self._optimise(robot, v0, w0, ctx, costmap)
+            if ok:
+                break
+            self.sequence = np.zeros_like(self.sequence)
+        if not ok:
+            return self._fail(t, t0, robot, "no_feasible_trajectory", goal=ctx.goal)
+        if cfg.smoothing:
+            head = np.tile([v0, w0], (cfg.smoothing_window // 2, 1))
+            self.sequence = savitzky_golay(self.sequence, head, cfg.smoothing_window, cfg.smoothing_order)
+        lim = self.limits
+        self.sequence[:, 0] = np.clip(self.sequence[:, 0], lim.vx_min, lim.vx_max)
+        self.sequence[:, 1] = np.clip(self.sequence[:, 1], -lim.wz_max, lim.wz_max)
+        opt = self._rollout_sequence(robot, v0, w0)
+        if self._score(opt, ctx, costmap).collides[0]:
+            # the average of collision-free samples on both sides of an obstacle can hit it: take the best
+            self.sequence = best
+            opt = self._rollout_sequence(robot, v0, w0)
+        self._seq_t = t
+        band = np.vstack([robot[None, :], np.stack([opt.x[0], opt.y[0], opt.yaw[0]], axis=1)])
+        return LocalPlan(
+            t,
+            VelocityCommand(t, float(opt.v[0, 0]), float(opt.w[0, 0])),
+            band,
+            np.full(len(band) - 1, cfg.model_dt),
+            status="ok",
+            local_goal=np.array([ctx.goal[0], ctx.goal[1], ctx.goal_yaw]),
+            selected=0,
+            planning_time=time.perf_counter() - t0,
+        )
+
+    # --------------------------------------------------------------- helpers
+    def _optimise(
+        self, robot: np.ndarray, v0: float, w0: float, ctx: cr.PathContext, costmap: Costmap
+    ) -> tuple[bool, np.ndarray]:
+        """``iteration_count`` sample / score / update iterations on ``self.sequence``; returns whether
+        some sample was collision-free and the best sample's bounded sequence (T, 2)."""
+        cfg = self.config
+        std = np.array([cfg.vx_std, cfg.wz_std])
+        lim = self.limits
+        ok, best = False, self.sequence
+        pose = (float(robot[0]), float(robot[1]), float(robot[2]))
+        for _ in range(cfg.iteration_count):
+            noise = self.rng.standard_normal((2, cfg.batch_size, cfg.time_steps))
+            r = rollout(
+                self.sequence[None, :, 0] + cfg.vx_std * noise[0],
+                self.sequence[None, :, 1] + cfg.wz_std * noise[1],
+                pose, v0, w0, lim, cfg.model_dt,
+            )  # fmt: skip
+            score = self._score(r, ctx, costmap)
+            self.footprint_checks = score.footprint_checks
+            if score.collides.all():
+                continue
+            costs = score.cost.copy()
+            cr.constraint_critic(costs, r, cfg)
+            self._path_critics(costs, r, ctx)
+            samples = np.stack([r.v, r.w], axis=2)
+            ok = True
+            self.sequence, _ = weighted_update(
+                self.sequence, samples, costs, std=std, gamma=cfg.gamma, temperature=cfg.temperature
+            )
+            best = samples[int(np.argmin(costs))].copy()
+        return ok, best
+
+    def _path_critics(self, costs: np.ndarray, r: cr.Rollouts, ctx: cr.PathContext) -> None:
+        cfg = self.config
+        furthest = cr.furthest_reached(r, ctx)
+        cr.goal_critic(costs, r, ctx, cfg)
+        cr.goal_angle_critic(costs, r, ctx, cfg)
+        cr.prefer_forward_critic(costs, r, ctx, cfg)
+        cr.path_align_critic(costs, r, ctx, furthest, cfg)
+        cr.path_follow_critic(costs, r, ctx, furthest, cfg)
+        cr.path_angle_critic(costs, r, ctx, furthest, cfg)
+
+    def _score(self, r: Rollouts, ctx: cr.PathContext, cm: Costmap) -> CostScore:
+        cfg = self.config
+        return score_costmap(
+            r.x,
+            r.y,
+            r.yaw,
+            cm,
+            *self._outline_for(cm.resolution),
+            circumscribed=self.circumscribed,
+            consider_footprint=cfg.consider_footprint,
+            unknown_cost=cfg.unknown_cost,
+            critical_cost=cfg.critical_cost,
+            collision_cost=cfg.collision_cost,
+            near_goal=ctx.goal_dist < cfg.near_goal_distance,
+            weight=cfg.cost_weight,
+            power=cfg.cost_power,
+            point_step=cfg.cost_trajectory_point_step,
+        )
+
+    def _rollout_sequence(self, robot: np.ndarray, v0: float, w0: float) -> Rollouts:
+        """The optimal sequence rolled out (1, T) from the robot's pose and speed."""
+        pose = (float(robot[0]), float(robot[1]), float(robot[2]))
+        seq = self.sequence
+        return rollout(seq[None, :, 0], seq[None, :, 1], pose, v0, w0, self.limits, self.config.model_dt)
+
+    def _outline_for(self, resolution: float) -> tuple[np.ndarray, np.ndarray]:
+        """The footprint outline sampled every costmap cell (as a line raster visits them) and its covering
+        circles (cached per resolution)."""
+        if self._outline is None or self._outline[0] != resolution:
+            self._outline = (
+                resolution,
+                footprint_outline(self.footprint, resolution),
+                covering_circles(self.footprint, self.inflation, resolution),
+            )
+        return self._outline[1], self._outline[2]
+
+    def _fail(
+        self, t: float, t0: float, robot: np.ndarray, reason: str, *, goal: np.ndarray | None = None
+    ) -> LocalPlan:
+        log.debug("MPPI: %s", reason)
+        self.sequence = np.zeros_like(self.sequence)
+        self._seq_t = None
+        local_goal = np.array([goal[0], goal[1], robot[2]]) if goal is not None else robot.copy()
+        return LocalPlan(
+            t,
+            VelocityCommand(t, 0.0, 0.0, reason),
+            np.zeros((0, 3)),
+            np.zeros(0),
+            status="failed",
+            reason=reason,
+            local_goal=local_goal,
+            planning_time=time.perf_counter() - t0,
+        )
