@@ -34,7 +34,14 @@ class MPPIConfig(BaseModel):
         description="weight of the control-cost term gamma / std^2 * u . (u_sample - u) added to each "
         "sample's cost before the softmax (the information-theoretic MPPI trade-off)",
     )
-    vx_std: float = Field(0.2, gt=0.0, le=5.0, description="m/s, standard deviation of the speed noise")
+    vx_std: float = Field(
+        0.4,
+        gt=0.0,
+        le=5.0,
+        description="m/s, standard deviation of the speed noise (Nav2: 0.2 for its 0.5 m/s example robot; "
+        "with 0.2 this 1.5 m/s robot levels off near 0.5 m/s, since the path critics reward only the "
+        "progress some sample makes)",
+    )
     wz_std: float = Field(0.4, gt=0.0, le=5.0, description="rad/s, standard deviation of the yaw-rate noise")
     seed: int = Field(0, ge=0, le=2**32 - 1, description="seed of the noise generator (reset re-seeds)")
     retry_attempt_limit: int = Field(

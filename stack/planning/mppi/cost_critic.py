@@ -170,7 +170,7 @@ def _score(  # noqa: PLR0917
             if c >= circ:
                 checks += 1
                 cs, sn = math.cos(yaw[b, k]), math.sin(yaw[b, k])
-                near = False
+                near = circles.shape[0] == 0
                 for q in range(circles.shape[0]):
                     px = x[b, k] + cs * circles[q, 0] - sn * circles[q, 1]
                     py = y[b, k] + sn * circles[q, 0] + cs * circles[q, 1]

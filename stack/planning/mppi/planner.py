@@ -236,12 +236,12 @@ class MPPIPlanner:
         return rollout(seq[None, :, 0], seq[None, :, 1], pose, v0, w0, self.limits, self.config.model_dt)
 
     def _outline_for(self, resolution: float) -> tuple[np.ndarray, np.ndarray]:
-        """The footprint outline sampled every costmap cell (as a line raster visits them) and its covering
-        circles (cached per resolution)."""
+        """The footprint outline sampled every half cell (so no cell the outline crosses is skipped) and its
+        covering circles (cached per resolution)."""
         if self._outline is None or self._outline[0] != resolution:
             self._outline = (
                 resolution,
-                footprint_outline(self.footprint, resolution),
+                footprint_outline(self.footprint, 0.5 * resolution),
                 covering_circles(self.footprint, self.inflation, resolution),
             )
         return self._outline[1], self._outline[2]
