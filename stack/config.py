@@ -47,6 +47,7 @@ ElevationMapConfig = _stage_config("stack.mapping", "ElevationMapConfig")
 CostmapConfig = _stage_config("stack.mapping", "CostmapConfig")
 AStarConfig = _stage_config("stack.planning", "AStarConfig")
 TEBConfig = _stage_config("stack.planning", "TEBConfig")
+MPPIConfig = _stage_config("stack.planning", "MPPIConfig")
 
 
 class _Section(BaseModel):
@@ -75,10 +76,11 @@ class MappingSection(_Section):
 
 
 class PlanningSection(_Section):
-    """Global (A*) and local (TEB) planners."""
+    """Global (A*) and local (TEB, MPPI) planners."""
 
     astar: AStarConfig = Field(default_factory=AStarConfig, description="global grid A*")
     teb: TEBConfig = Field(default_factory=TEBConfig, description="timed elastic band")
+    mppi: MPPIConfig = Field(default_factory=MPPIConfig, description="model predictive path integral")
 
 
 class RunnerConfig(_Section):

@@ -24,7 +24,8 @@ def register(sub: argparse._SubParsersAction) -> None:
         "--configs",
         type=_csv,
         default=None,
-        help="comma-separated: lidar-sim-tuned,lidar-real-params,mono-stcd (default: all three)",
+        help="comma-separated: lidar-sim-tuned,lidar-real-params,mono-stcd,lidar-real-params-mppi "
+        "(default: all four)",
     )
     p.add_argument("--edge-mask", type=_on_off, default=None, help="mono: edge mask on|off (default: preset)")
     p.add_argument("--smoothing", type=_on_off, default=None, help="mono: scale/shift EMA on|off")

@@ -2,7 +2,8 @@
 
 Configurations (DESIGN.md section 4): ``lidar-sim-tuned`` (the sim-tuned preset with its per-world
 overrides), ``lidar-real-params`` and ``mono-stcd`` (the real-params preset, monocular perception with STCD
-sparse points). Mono variants toggle the edge mask and the scale/shift smoothing (the paper's Table IV).
+sparse points), and ``lidar-real-params-mppi`` (real-params with the MPPI local planner instead of TEB).
+Mono variants toggle the edge mask and the scale/shift smoothing (the paper's Table IV).
 """
 
 from __future__ import annotations
@@ -16,14 +17,25 @@ import numpy as np
 
 from stack.config import StackConfig, apply_params, load_preset
 
-ConfigName = Literal["lidar-sim-tuned", "lidar-real-params", "mono-stcd"]
-CONFIG_NAMES: tuple[ConfigName, ...] = ("lidar-sim-tuned", "lidar-real-params", "mono-stcd")
+ConfigName = Literal["lidar-sim-tuned", "lidar-real-params", "mono-stcd", "lidar-real-params-mppi"]
+CONFIG_NAMES: tuple[ConfigName, ...] = (
+    "lidar-sim-tuned",
+    "lidar-real-params",
+    "mono-stcd",
+    "lidar-real-params-mppi",
+)
 
 #: configuration -> (preset, perception mode)
 _PRESETS: dict[str, tuple[str, Literal["lidar", "mono"]]] = {
     "lidar-sim-tuned": ("sim-tuned", "lidar"),
     "lidar-real-params": ("real-params", "lidar"),
     "mono-stcd": ("real-params", "mono"),
+    "lidar-real-params-mppi": ("real-params", "lidar"),
+}
+
+#: configuration -> dotted parameters applied on top of its preset
+_OVERLAYS: dict[str, dict[str, object]] = {
+    "lidar-real-params-mppi": {"planning.local.kind": "mppi"},
 }
 
 #: The paper's four ablation variants (Table IV): (edge mask, smoothing).
@@ -111,7 +123,7 @@ def stack_config(
         raise ValueError(f"unknown configuration {config!r}; known: {', '.join(CONFIG_NAMES)}")
     preset, mode = _PRESETS[config]
     cfg = load_preset(preset, world=world_name, mode=mode)
-    params: dict[str, object] = {}
+    params: dict[str, object] = dict(_OVERLAYS.get(config, {}))
     if mode == "mono":
         params["perception.mono.sparse_source"] = "stcd"
         if edge_mask is not None:

@@ -1,4 +1,4 @@
-"""Planning: cost-aware grid A* (global) and a Timed-Elastic-Band local planner with homotopy classes."""
+"""Planning: cost-aware grid A* (global); local planners: Timed-Elastic-Band with homotopy classes, MPPI."""
 
 from stack.planning.astar import (
     AStarConfig,
@@ -12,6 +12,7 @@ from stack.planning.astar import (
 )
 from stack.planning.costmaps import footprint_collides, footprint_samples, inflated_costmap, relax_doubtful
 from stack.planning.hysteresis import path_cost, path_valid, prune_path
+from stack.planning.mppi import MPPIConfig, MPPIPlanner
 from stack.planning.smoothing import segment_max_cost, smooth_path
 from stack.planning.teb import Candidate, LocalPlan, TEBConfig, TEBPlanner
 
@@ -21,6 +22,8 @@ __all__ = [
     "Candidate",
     "GlobalPlan",
     "LocalPlan",
+    "MPPIConfig",
+    "MPPIPlanner",
     "TEBConfig",
     "TEBPlanner",
     "astar_grid",
