@@ -1,7 +1,8 @@
 """Planning: A* time for a 30 m plan on a 0.15 m grid in the medium and hard worlds (against scipy's plain
-Dijkstra on the same 8-connected graph and the former pure-Python A*, side by side), and the TEB cycle time
+Dijkstra on the same 8-connected graph and the former pure-Python A*, side by side), the TEB cycle time
 (homotopy classes on): a synthetic 3-class gap case and a closed loop in the simulator on the ground-truth
-costmap."""
+costmap, the MPPI cycle time at its default batch (2000 samples x 56 steps, footprint check on) in the same
+closed loop, and, from a benchmark folder (``--bench``), the median local-planner CPU per episode."""
 
 from __future__ import annotations
 
@@ -25,11 +26,17 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--goal", default="20m", help="goal of the closed-loop TEB run (default 20m)")
     parser.add_argument("--cycles", type=int, default=200, help="max TEB cycles in the closed loop")
     parser.add_argument("--repeats", type=int, default=15, help="A* repetitions")
+    parser.add_argument(
+        "--bench",
+        default=None,
+        help="a benchmark folder (runs.jsonl): report the median local-planner CPU per episode per config",
+    )
 
 
 def run(args: argparse.Namespace) -> dict:
     from stack.config import load_preset
-    from stack.planning import AStarPlanner, TEBPlanner, inflated_costmap
+    from stack.planning import AStarPlanner, MPPIPlanner, TEBPlanner, inflated_costmap
+    from stack.planning.mppi import Inflation
     from stack.sim import Simulator
     from stack.worlds import load_world, rasterize_colliders
 
@@ -40,34 +47,36 @@ def run(args: argparse.Namespace) -> dict:
     }
     world = load_world(args.world)
     occ = rasterize_colliders(world, 0.15)
-    costmap = inflated_costmap(occ.occupied, 0.15, occ.origin)
-    teb = TEBPlanner(cfg.planning.teb)
-    sim = Simulator(world, seed=0)
-    g = world.spec.goals[args.goal]
-    goal = (g.x, g.y)
-    st, plan, dt = sim.state, None, 1.0 / 12.0
-    t_ms, classes, statuses = [], [], {}
-    for _ in range(args.cycles):
-        xy = (st.pose.x, st.pose.y)
-        if astar.needs_replan(plan, costmap, sim.t, goal, xy):
-            plan = astar.plan(costmap, xy, goal) or plan
-        t0 = time.perf_counter()
-        out = teb.step(st, plan.path, costmap, t=sim.t)
-        t_ms.append((time.perf_counter() - t0) * 1000.0)
-        classes.append(len(out.candidates))
-        key = out.reason or out.status
-        statuses[key] = statuses.get(key, 0) + 1
-        if out.status == "goal_reached":
-            break
-        st = sim.step(out.cmd.v, out.cmd.omega, dt)
-        if sim.collision is not None:
-            break
+    cm = cfg.mapping.costmap
+    inflation = Inflation(cm.inscribed_radius, cm.inflation_radius, cm.cost_scaling_factor)
+    costmap = inflated_costmap(
+        occ.occupied,
+        0.15,
+        occ.origin,
+        inscribed_radius=inflation.inscribed_radius,
+        inflation_radius=inflation.inflation_radius,
+        cost_scaling_factor=inflation.cost_scaling_factor,
+    )
+    goal = (world.spec.goals[args.goal].x, world.spec.goals[args.goal].y)
+    loop = {"astar": astar, "costmap": costmap, "goal": goal, "cycles": args.cycles}
+    teb = _closed_loop(TEBPlanner(cfg.planning.teb), Simulator(world, seed=0), **loop)
+    mppi = _closed_loop(MPPIPlanner(cfg.planning.mppi, inflation=inflation), Simulator(world, seed=0), **loop)
+    t_ms, classes = teb["ms"], teb["classes"]
     synth_ms, synth_classes = _synthetic_three_classes(cfg.planning.teb)
     multi = [t for t, c in zip(t_ms, classes, strict=True) if c >= 2]
     first = astar_rows.get("medium") or next(iter(astar_rows.values()), {})
     return {
         "world": args.world,
         "preset": args.preset,
+        "mppi_ms": median(mppi["ms"]),
+        "mppi_p90_ms": float(np.percentile(mppi["ms"], 90)) if mppi["ms"] else float("nan"),
+        "mppi_cycles": len(mppi["ms"]),
+        "mppi_footprint_checks": median(mppi["checks"]),
+        "mppi_reached": mppi["statuses"].get("goal_reached", 0) > 0,
+        "mppi_collision": mppi["collision"],
+        "mppi_final_dist_m": mppi["final_dist_m"],
+        "mppi_statuses": mppi["statuses"],
+        "bench_cpu": _bench_cpu(args.bench) if args.bench else {},
         "astar_ms": first.get("astar_ms", float("nan")),
         "astar_worlds": astar_rows,
         "teb_ms": median(t_ms),
@@ -79,10 +88,58 @@ def run(args: argparse.Namespace) -> dict:
         "teb_ms_synthetic_gap": synth_ms,
         "classes_synthetic_gap": synth_classes,
         "goal": args.goal,
-        "reached": statuses.get("goal_reached", 0) > 0,
-        "collision": sim.collision is not None,
-        "final_dist_m": math.dist((st.pose.x, st.pose.y), goal),
-        "statuses": statuses,
+        "reached": teb["statuses"].get("goal_reached", 0) > 0,
+        "collision": teb["collision"],
+        "final_dist_m": teb["final_dist_m"],
+        "statuses": teb["statuses"],
+    }
+
+
+def _closed_loop(planner, sim, *, astar, costmap, goal: tuple[float, float], cycles: int) -> dict:
+    """Drive ``planner`` at 12 Hz in ``sim`` towards ``goal`` on ``costmap``: cycle times (ms), TEB classes,
+    MPPI footprint checks, statuses, collision and the final distance."""
+    st, plan, dt = sim.state, None, 1.0 / 12.0
+    out: dict = {"ms": [], "classes": [], "checks": [], "statuses": {}}
+    for _ in range(cycles):
+        xy = (st.pose.x, st.pose.y)
+        if astar.needs_replan(plan, costmap, sim.t, goal, xy):
+            plan = astar.plan(costmap, xy, goal) or plan
+        t0 = time.perf_counter()
+        local = planner.step(st, plan.path, costmap, t=sim.t)
+        out["ms"].append((time.perf_counter() - t0) * 1000.0)
+        out["classes"].append(len(local.candidates))
+        out["checks"].append(getattr(planner, "footprint_checks", 0))
+        key = local.reason or local.status
+        out["statuses"][key] = out["statuses"].get(key, 0) + 1
+        if local.status == "goal_reached":
+            break
+        st = sim.step(local.cmd.v, local.cmd.omega, dt)
+        if sim.collision is not None:
+            break
+    out["collision"] = sim.collision is not None
+    out["final_dist_m"] = math.dist((st.pose.x, st.pose.y), goal)
+    return out
+
+
+def _bench_cpu(folder: str) -> dict[str, dict[str, float]]:
+    """Per configuration: episodes and the median local-planner / whole-episode CPU seconds of each episode
+    in ``folder``/runs.jsonl (the benchmark times each stage's step in its own thread)."""
+    import json
+    from pathlib import Path
+
+    rows: dict[str, dict[str, list[float]]] = {}
+    for line in (Path(folder) / "runs.jsonl").read_text().splitlines():
+        if not line.strip():
+            continue
+        r = json.loads(line)
+        wall = r.get("wall") or {}
+        acc = rows.setdefault(r["label"], {"local_planner_s": [], "cpu_s": []})
+        for key in acc:
+            if key in wall:
+                acc[key].append(float(wall[key]))
+    return {
+        label: {"episodes": len(v["cpu_s"]), **{k: median(x) for k, x in v.items()}}
+        for label, v in rows.items()
     }
 
 
@@ -198,6 +255,11 @@ def format_text(result: dict) -> str:
             f" cost ratio {a['python_cost_ratio']:.6f}",
         ]
     lines += [
+        f"  MPPI cycle (closed loop, {r['world']}, 2000 x 56, footprint on): {r['mppi_ms']:.1f} ms median,"
+        f" p90 {r['mppi_p90_ms']:.1f} ms (target <= 50 ms) over {r['mppi_cycles']} cycles,"
+        f" {r['mppi_footprint_checks']:.0f} footprint checks median; reached={r['mppi_reached']}"
+        f" collision={r['mppi_collision']} final distance {r['mppi_final_dist_m']:.2f} m,"
+        f" statuses {r['mppi_statuses']}",
         f"  TEB cycle (closed loop, {r['world']}): {r['teb_ms']:.1f} ms median, p90 {r['teb_p90_ms']:.1f} ms"
         f" (target <= 50 ms); with >= 2 classes {r['teb_ms_multi_class']:.1f} ms",
         f"  synthetic gap (two discs, 6 m lookahead): {r['teb_ms_synthetic_gap']:.1f} ms median with"
@@ -206,4 +268,9 @@ def format_text(result: dict) -> str:
         f"  closed loop to {r['goal']}: reached={r['reached']} collision={r['collision']}"
         f" final distance {r['final_dist_m']:.2f} m, statuses {r['statuses']}",
     ]
+    for label, c in r["bench_cpu"].items():
+        lines.append(
+            f"  benchmark {label}: local planner {c['local_planner_s']:.1f} s CPU median per episode"
+            f" (episode {c['cpu_s']:.1f} s) over {c['episodes']} episodes"
+        )
     return "\n".join(lines)
