@@ -97,8 +97,9 @@ class MPPIConfig(BaseModel):
     cost_power: int = Field(1, ge=1, le=4, description="CostCritic power")
     consider_footprint: bool = Field(
         True,
-        description="CostCritic: check the full footprint wherever the centre cell's cost reaches the cost "
-        "at the circumscribed radius (else the centre point only: inscribed is a collision)",
+        description="CostCritic: check the footprint outline wherever the centre cell's cost reaches the "
+        "cost at the circumscribed radius (a lethal cell under it is a collision); off: the centre point "
+        "only, and an inscribed centre cost is a collision",
     )
     critical_cost: float = Field(
         300.0, ge=0.0, le=1e6, description="CostCritic: added per pose whose centre cost is 253 or more"
@@ -114,6 +115,11 @@ class MPPIConfig(BaseModel):
     )
     cost_trajectory_point_step: int = Field(
         2, ge=1, le=20, description="CostCritic: every n-th trajectory point is scored"
+    )
+    clear_footprint: bool = Field(
+        True,
+        description="Nav2's footprint clearing: lethal cells under the robot's current footprint count as "
+        "inscribed for the cycle (the robot stands there, so every trajectory would start in collision)",
     )
     unknown_cost: int = Field(
         0,

@@ -1,13 +1,14 @@
 """The obstacle critic on the local costmap, with Nav2's CostCritic semantics.
 
-Each scored pose reads the cost of the cell under the robot's centre. A centre cost of 254 (lethal) or 253
-(inscribed: the inscribed circle lies inside the footprint, so an obstacle that close is under the robot)
-is a collision. Where the centre cost reaches the cost the inflation gives at the footprint's circumscribed
+Each scored pose reads the cost of the cell under the robot's centre. A centre cost of 254 (lethal) is a
+collision. Where the centre cost reaches the cost the inflation gives at the footprint's circumscribed
 radius, an obstacle may touch the footprint, and only there the footprint outline is checked cell by cell
-(a lethal cell under it is a collision): the inflated costmap is the potential field that spares the
-footprint check elsewhere. The same argument on a few circles covering the footprint skips the outline
-where the cells under their centres are cheap enough. A colliding trajectory scores ``collision_cost``;
-otherwise each pose adds its centre cost (``critical_cost`` for an unknown cell counted as 253), and the
+(a lethal cell under it is a collision; an inscribed centre cost alone is not, since a coarse costmap
+marks whole cells inscribed that reach beyond the inscribed radius): the inflated costmap is the potential
+field that spares the footprint check elsewhere. Without the footprint check (the circular-robot model)
+an inscribed centre cost is a collision. The same argument on a few circles covering the footprint skips
+the outline where the cells under their centres are cheap enough. A colliding trajectory scores
+``collision_cost``; otherwise each pose adds its centre cost (``critical_cost`` at 253 or more), and the
 sum is scaled by ``weight / 254 / time_steps``; unknown and off-map cells count as ``unknown_cost`` (254: a
 collision). The per-trajectory loop runs compiled (numba) so it can stop at the first collision and check
 the footprint only at the few poses that need it.
@@ -84,6 +85,48 @@ def footprint_outline(footprint: np.ndarray, spacing: float) -> np.ndarray:
     return np.vstack(pts)
 
 
+def inside_polygon(points: np.ndarray, polygon: np.ndarray) -> np.ndarray:
+    """(N,) bool: which ``points`` (N, 2) lie inside the closed ``polygon`` (V, 2) (even-odd rule)."""
+    x, y = points[:, 0:1], points[:, 1:2]
+    a, b = polygon, np.roll(polygon, -1, axis=0)
+    crosses = (a[None, :, 1] > y) != (b[None, :, 1] > y)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        xc = a[None, :, 0] + (y - a[None, :, 1]) * (b[None, :, 0] - a[None, :, 0]) / (
+            b[None, :, 1] - a[None, :, 1]
+        )
+    return np.count_nonzero(crosses & (x < xc), axis=1) % 2 == 1
+
+
+def clear_footprint(costmap: Costmap, pose: np.ndarray, footprint: np.ndarray) -> Costmap:
+    """A copy of ``costmap`` whose lethal cells under the footprint at ``pose`` (x, y, yaw) are inscribed
+    (Nav2's footprint clearing): the robot stands there, so they are sensing artefacts or a contact already
+    made, and must not make every trajectory that leaves them a collision."""
+    res = costmap.resolution
+    lo, hi = footprint.min(axis=0), footprint.max(axis=0)
+    gx, gy = np.meshgrid(np.arange(lo[0], hi[0] + 1e-9, 0.5 * res), np.arange(lo[1], hi[1] + 1e-9, 0.5 * res))
+    local = np.stack([gx.ravel(), gy.ravel()], axis=1)
+    local = np.vstack([local[inside_polygon(local, footprint)], footprint_outline(footprint, 0.5 * res)])
+    c, s = math.cos(pose[2]), math.sin(pose[2])
+    world = np.stack(
+        [pose[0] + c * local[:, 0] - s * local[:, 1], pose[1] + s * local[:, 0] + c * local[:, 1]], axis=1
+    )
+    ij = costmap.world_to_cell(world)
+    ij = ij[costmap.in_bounds(ij)]
+    under = costmap.data[ij[:, 0], ij[:, 1]] == LETHAL
+    if not under.any():
+        return costmap
+    data = costmap.data.copy()
+    data[ij[under, 0], ij[under, 1]] = INSCRIBED
+    return Costmap(t=costmap.t, frame=costmap.frame, data=data, resolution=res, origin=costmap.origin)
+
+
+def looks_inflated(costmap: Costmap) -> bool:
+    """Whether the costmap carries an inflation (inscribed cells beside its lethal ones): a raw obstacle map
+    gives no potential field, so the footprint must be checked at every pose."""
+    lethal = costmap.data == LETHAL
+    return not lethal.any() or bool((costmap.data == INSCRIBED).any())
+
+
 @dataclass(frozen=True)
 class CostScore:
     """The critic's output: ``cost`` (B,) added to the samples' costs, ``collides`` (B,) bool, and how many
@@ -127,7 +170,7 @@ def score_costmap(  # noqa: PLR0917
         float(costmap.resolution),
         np.ascontiguousarray(outline, dtype=np.float64),
         np.ascontiguousarray(circles, dtype=np.float64),
-        int(circumscribed) if consider_footprint else 1000,
+        int(circumscribed) if consider_footprint else 1000,  # above every cost: never the footprint
         int(unknown_cost),
         float(critical_cost),
         bool(near_goal),
@@ -164,7 +207,7 @@ def _score(  # noqa: PLR0917
                 if c >= LETHAL:
                     collides[b] = True
                     break
-            elif c >= INSCRIBED:
+            elif c == LETHAL or (c == INSCRIBED and circ > INSCRIBED):
                 collides[b] = True
                 break
             if c >= circ:

@@ -19,8 +19,10 @@ from stack.planning.mppi.cost_critic import (
     CostScore,
     Inflation,
     circumscribed_cost,
+    clear_footprint,
     covering_circles,
     footprint_outline,
+    looks_inflated,
     score_costmap,
 )
 from stack.planning.mppi.dynamics import KinematicLimits, Rollouts, rollout
@@ -82,6 +84,8 @@ class MPPIPlanner:
         self.inflation = inflation
         self.circumscribed = circumscribed_cost(self.footprint, inflation)
         self._outline: tuple[float, np.ndarray, np.ndarray] | None = None
+        self._inflated = True  # whether the last costmap carried an inflation
+        self._warned_raw = False
         self.footprint_checks = 0  # poses whose footprint was checked in the last cycle
         self.reset()
 
@@ -133,6 +137,12 @@ class MPPIPlanner:
             )
         if self._seq_t is not None and cfg.shift_control_sequence:
             self.sequence = shift(self.sequence, int(round((t - self._seq_t) / cfg.model_dt)))
+        if cfg.clear_footprint:
+            costmap = clear_footprint(costmap, robot, self.footprint)
+        self._inflated = looks_inflated(costmap)
+        if not self._inflated and not self._warned_raw:
+            log.warning("MPPI: the local costmap has no inflation; checking the footprint at every pose")
+            self._warned_raw = True
         ctx = cr.path_context(plan, robot, costmap, cfg)
         v0, w0 = float(state.v), float(state.omega)
         ok = False
@@ -212,13 +222,15 @@ class MPPIPlanner:
 
     def _score(self, r: Rollouts, ctx: cr.PathContext, cm: Costmap) -> CostScore:
         cfg = self.config
+        outline, circles = self._outline_for(cm.resolution)
         return score_costmap(
             r.x,
             r.y,
             r.yaw,
             cm,
-            *self._outline_for(cm.resolution),
-            circumscribed=self.circumscribed,
+            outline,
+            circles if self._inflated else circles[:0],
+            circumscribed=self.circumscribed if self._inflated else 0,
             consider_footprint=cfg.consider_footprint,
             unknown_cost=cfg.unknown_cost,
             critical_cost=cfg.critical_cost,

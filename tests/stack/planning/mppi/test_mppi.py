@@ -136,7 +136,7 @@ def test_every_rollout_keeps_the_kinematic_limits() -> None:
     np.testing.assert_allclose(step, np.abs(r.v[:, 1:]) * dt, atol=1e-9)
 
 
-def _score(cm: Costmap, poses: np.ndarray, *, circles: np.ndarray | None = None, circ: int | None = None):
+def _score(cm: Costmap, poses: np.ndarray, *, circles: np.ndarray | None = None, footprint: bool = True):
     fp = rectangle_footprint()
     return score_costmap(
         poses[..., 0],
@@ -145,8 +145,8 @@ def _score(cm: Costmap, poses: np.ndarray, *, circles: np.ndarray | None = None,
         cm,
         footprint_outline(fp, 0.5 * cm.resolution),
         covering_circles(fp, INFLATION, cm.resolution) if circles is None else circles,
-        circumscribed=circumscribed_cost(fp, INFLATION) if circ is None else circ,
-        consider_footprint=True,
+        circumscribed=circumscribed_cost(fp, INFLATION),
+        consider_footprint=footprint,
         unknown_cost=0,
         critical_cost=300.0,
         collision_cost=1e6,
@@ -180,9 +180,15 @@ def test_footprint_checked_only_where_the_centre_cost_reaches_the_circumscribed_
         s = _score(cm, pose, circles=np.zeros((0, 3)))
         assert s.footprint_checks == int(checked)
         assert bool(s.collides[0]) is checked
+    # an inscribed centre: the footprint decides (no lethal cell under it: no collision, the critical cost)
+    data[25, 29] = 0
     data[20, 20] = INSCRIBED
-    cm = Costmap(t=0.0, frame="odom", data=data, resolution=RES, origin=(-2.0, -2.0))
-    assert _score(cm, pose).collides[0]
+    cm = Costmap(t=0.0, frame="odom", data=data.copy(), resolution=RES, origin=(-2.0, -2.0))
+    s = _score(cm, pose)
+    assert not s.collides[0] and s.footprint_checks == 1
+    assert s.cost[0] == pytest.approx(3.81 / 254 * 300.0)
+    # the circular-robot model (no footprint): an inscribed centre is a collision
+    assert _score(cm, pose, footprint=False).collides[0]
 
 
 def test_covering_circles_skip_only_footprints_that_are_free() -> None:
@@ -242,3 +248,25 @@ def test_nan_costmap_cells_are_unknown_not_nan() -> None:
     cm = Costmap(0.0, "odom", np.full((200, 200), math.nan), RES, ORIGIN)
     out = blocked.step(state(), straight(), cm, t=0.0)
     assert (out.status, out.reason, out.cmd.v) == ("failed", "no_feasible_trajectory", 0.0)
+
+
+def test_lethal_cells_under_the_robot_are_cleared_not_a_dead_end() -> None:
+    cm = world((0.0, 0.0, 0.25), (0.9, 0.5, 0.15))  # phantoms under the robot's centre and its outline
+    cleared = MPPIPlanner(small(), inflation=INFLATION).step(state(), straight(), cm, t=0.0)
+    assert cleared.status == "ok" and cleared.cmd.v > 0.0
+    stuck = MPPIPlanner(small(clear_footprint=False), inflation=INFLATION).step(
+        state(), straight(), cm, t=0.0
+    )
+    assert (stuck.status, stuck.reason) == ("failed", "no_feasible_trajectory")
+
+
+def test_raw_costmap_without_inflation_still_checks_the_footprint() -> None:
+    n = int(20 / RES)
+    yy, xx = np.mgrid[0:n, 0:n]
+    x, y = ORIGIN[0] + (xx + 0.5) * RES, ORIGIN[1] + (yy + 0.5) * RES
+    data = np.zeros((n, n), dtype=np.uint8)
+    data[(x > 3.0) & (x < 5.0) & (y > 0.4) & (y < 0.7)] = LETHAL  # beside the centre line, in the footprint
+    cm = Costmap(0.0, "odom", data, RES, ORIGIN)
+    poses, _ = drive(MPPIPlanner(MPPIConfig(batch_size=1000), inflation=INFLATION), cm, straight(), 70)
+    assert not footprint_collides(cm, poses, footprint_samples(0.95, 0.6, RES / 2)).any()
+    assert poses[-1, 0] > 5.0
