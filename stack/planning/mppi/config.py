@@ -2,9 +2,10 @@
 
 Names and defaults follow Nav2's ``nav2_mppi_controller`` (its documented defaults: 2000 samples x 56 steps
 of 0.05 s, temperature 0.3, gamma 0.015, the critics' weights, powers and thresholds). The velocity and
-acceleration limits are this robot's (the real-params TEB limits: 1.5 m/s forward only, 2 rad/s, 4 m/s^2,
-1.5 rad/s^2) instead of Nav2's 0.5 m/s example robot; the path-point offsets keep Nav2's meaning because the
-path is resampled at Nav2's usual 5 cm costmap resolution (``path_spacing``).
+acceleration limits are this robot's (the real-params TEB limits: 1.5 m/s, 2 rad/s, 4 m/s^2, 1.5 rad/s^2;
+reverse at Nav2's -0.35 m/s) instead of Nav2's 0.5 m/s example robot, and the speed noise is scaled with
+them; the path-point offsets keep Nav2's meaning because the path is resampled at Nav2's usual 5 cm
+costmap resolution (``path_spacing``).
 """
 
 from __future__ import annotations
@@ -57,7 +58,11 @@ class MPPIConfig(BaseModel):
     # Kinematic limits (skid-steer / differential drive).
     vx_max: float = Field(1.5, gt=0.0, le=10.0, description="m/s, forward speed limit")
     vx_min: float = Field(
-        0.0, ge=-5.0, le=0.0, description="m/s, reverse speed limit (<= 0; 0: forward only)"
+        -0.35,
+        ge=-5.0,
+        le=0.0,
+        description="m/s, reverse speed limit (<= 0; 0: forward only). Nav2's default: reversing lets the "
+        "robot back out of a passage it cannot turn in (the prefer-forward critic keeps it rare)",
     )
     wz_max: float = Field(2.0, gt=0.0, le=5.0, description="rad/s, yaw-rate limit (both directions)")
     ax_max: float = Field(4.0, gt=0.0, le=20.0, description="m/s^2, acceleration limit (speeding up)")
