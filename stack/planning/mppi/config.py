@@ -123,8 +123,16 @@ class MPPIConfig(BaseModel):
     )
     clear_footprint: bool = Field(
         True,
-        description="Nav2's footprint clearing: lethal cells under the robot's current footprint count as "
-        "inscribed for the cycle (the robot stands there, so every trajectory would start in collision)",
+        description="Nav2's footprint clearing, as a last resort: when every sample collides even from a "
+        "reset sequence, lethal cells inside the footprint's inscribed circle count as inscribed and the "
+        "cycle is optimised again (the robot stands there: sensing artefacts would otherwise hold it)",
+    )
+    footprint_padding: float = Field(
+        0.0,
+        ge=0.0,
+        le=1.0,
+        description="m added outwards to the footprint's vertices on x and y for the cost critic (Nav2's "
+        "footprint_padding)",
     )
     unknown_cost: int = Field(
         0,

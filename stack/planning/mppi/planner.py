@@ -63,7 +63,8 @@ def _usable_costmap(costmap: Costmap | None) -> Costmap | None:
 class MPPIPlanner:
     """Model Predictive Path Integral local planner (stateful: the warm-started control sequence).
 
-    ``footprint``: (V, 2) polygon in base_link (default: the robot's rectangle); ``limits``: the robot's
+    ``footprint``: (V, 2) polygon in base_link (default: the robot's rectangle), padded by the config's
+    ``footprint_padding`` for the cost critic; ``limits``: the robot's
     kinematic limits (default: those in ``config``); ``inflation``: the local costmap's inflation (its cost
     at the circumscribed radius decides where the footprint is checked; None: everywhere).
     """
@@ -77,9 +78,11 @@ class MPPIPlanner:
         inflation: Inflation | None = None,
     ) -> None:
         self.config = config if config is not None else MPPIConfig()
-        self.footprint = rectangle_footprint() if footprint is None else np.asarray(footprint, dtype=float)
-        if self.footprint.ndim != 2 or self.footprint.shape[1] != 2 or len(self.footprint) < 3:
-            raise ValueError(f"footprint must be a (V >= 3, 2) polygon, got shape {self.footprint.shape}")
+        poly = rectangle_footprint() if footprint is None else np.asarray(footprint, dtype=float)
+        if poly.ndim != 2 or poly.shape[1] != 2 or len(poly) < 3:
+            raise ValueError(f"footprint must be a (V >= 3, 2) polygon, got shape {poly.shape}")
+        # Nav2's footprint_padding: every vertex moves outwards on x and on y
+        self.footprint = poly + np.sign(poly) * self.config.footprint_padding
         self._limits = limits
         self.inflation = inflation
         self.circumscribed = circumscribed_cost(self.footprint, inflation)
@@ -137,20 +140,16 @@ class MPPIPlanner:
             )
         if self._seq_t is not None and cfg.shift_control_sequence:
             self.sequence = shift(self.sequence, int(round((t - self._seq_t) / cfg.model_dt)))
-        if cfg.clear_footprint:
-            costmap = clear_footprint(costmap, robot, self.footprint)
         self._inflated = looks_inflated(costmap)
         if not self._inflated and not self._warned_raw:
             log.warning("MPPI: the local costmap has no inflation; checking the footprint at every pose")
             self._warned_raw = True
         ctx = cr.path_context(plan, robot, costmap, cfg)
         v0, w0 = float(state.v), float(state.omega)
-        ok = False
-        for _attempt in range(cfg.retry_attempt_limit + 1):
-            ok, best = self._optimise(robot, v0, w0, ctx, costmap)
-            if ok:
-                break
-            self.sequence = np.zeros_like(self.sequence)
+        ok, best = self._optimise_with_retries(robot, v0, w0, ctx, costmap)
+        if not ok and cfg.clear_footprint:
+            costmap = clear_footprint(costmap, robot, self.footprint)
+            ok, best = self._optimise_with_retries(robot, v0, w0, ctx, costmap)
         if not ok:
             return self._fail(t, t0, robot, "no_feasible_trajectory", goal=ctx.goal)
         if cfg.smoothing:
@@ -178,6 +177,18 @@ class MPPIPlanner:
         )
 
     # --------------------------------------------------------------- helpers
+    def _optimise_with_retries(
+        self, robot: np.ndarray, v0: float, w0: float, ctx: cr.PathContext, costmap: Costmap
+    ) -> tuple[bool, np.ndarray]:
+        """:meth:`_optimise`, from a zero sequence again up to ``retry_attempt_limit`` times while every
+        sample collides (Nav2's fallback)."""
+        for _attempt in range(self.config.retry_attempt_limit + 1):
+            ok, best = self._optimise(robot, v0, w0, ctx, costmap)
+            if ok:
+                return ok, best
+            self.sequence = np.zeros_like(self.sequence)
+        return False, best
+
     def _optimise(
         self, robot: np.ndarray, v0: float, w0: float, ctx: cr.PathContext, costmap: Costmap
     ) -> tuple[bool, np.ndarray]:

@@ -250,14 +250,17 @@ def test_nan_costmap_cells_are_unknown_not_nan() -> None:
     assert (out.status, out.reason, out.cmd.v) == ("failed", "no_feasible_trajectory", 0.0)
 
 
-def test_lethal_cells_under_the_robot_are_cleared_not_a_dead_end() -> None:
-    cm = world((0.0, 0.0, 0.25), (0.9, 0.5, 0.15))  # phantoms under the robot's centre and its outline
-    cleared = MPPIPlanner(small(), inflation=INFLATION).step(state(), straight(), cm, t=0.0)
-    assert cleared.status == "ok" and cleared.cmd.v > 0.0
-    stuck = MPPIPlanner(small(clear_footprint=False), inflation=INFLATION).step(
-        state(), straight(), cm, t=0.0
+def test_lethal_cells_at_the_robots_core_are_cleared_its_edge_is_not() -> None:
+    core = world((0.0, 0.0, 0.25))  # a phantom under the robot's centre
+    out = MPPIPlanner(small(), inflation=INFLATION).step(state(), straight(), core, t=0.0)
+    assert out.status == "ok" and out.cmd.v > 0.0
+    kept = MPPIPlanner(small(clear_footprint=False), inflation=INFLATION).step(
+        state(), straight(), core, t=0.0
     )
-    assert (stuck.status, stuck.reason) == ("failed", "no_feasible_trajectory")
+    assert (kept.status, kept.reason) == ("failed", "no_feasible_trajectory")
+    edge = world((0.0, 0.0, 0.25), (0.95, 0.55, 0.1))  # and an obstacle under the front-left corner
+    out = MPPIPlanner(small(), inflation=INFLATION).step(state(), straight(), edge, t=0.0)
+    assert (out.status, out.reason) == ("failed", "no_feasible_trajectory")
 
 
 def test_raw_costmap_without_inflation_still_checks_the_footprint() -> None:
