@@ -124,8 +124,9 @@ class MPPIConfig(BaseModel):
     clear_footprint: bool = Field(
         True,
         description="Nav2's footprint clearing, as a last resort: when every sample collides even from a "
-        "reset sequence, lethal cells inside the footprint's inscribed circle count as inscribed and the "
-        "cycle is optimised again (the robot stands there: sensing artefacts would otherwise hold it)",
+        "reset sequence, the lethal cells under the robot's current footprint count as inscribed and the "
+        "cycle is optimised again (the robot stands there: artefacts and coarse cells shared with an "
+        "obstacle beside it would otherwise hold it)",
     )
     footprint_padding: float = Field(
         0.0,

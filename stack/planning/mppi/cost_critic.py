@@ -85,35 +85,38 @@ def footprint_outline(footprint: np.ndarray, spacing: float) -> np.ndarray:
     return np.vstack(pts)
 
 
-def inscribed_radius(footprint: np.ndarray) -> float:
-    """The radius (m) of the largest circle about base_link inside the polygon ``footprint`` (V, 2)."""
-    a, b = footprint, np.roll(footprint, -1, axis=0)
-    d = b - a
-    t = np.clip(-(a * d).sum(axis=1) / np.maximum((d * d).sum(axis=1), 1e-12), 0.0, 1.0)
-    return float(np.min(np.hypot(*(a + t[:, None] * d).T)))
-
-
 def clear_footprint(costmap: Costmap, pose: np.ndarray, footprint: np.ndarray) -> Costmap:
-    """A copy of ``costmap`` whose lethal cells with centres inside the footprint's inscribed circle at
-    ``pose`` (x, y, yaw) are inscribed (Nav2's footprint clearing, kept to the robot's core): the robot
-    stands there, so they are sensing artefacts; cells under the footprint's edge stay, since a coarse
-    cell there may hold a real obstacle beside the robot."""
+    """A copy of ``costmap`` whose lethal cells under the footprint at ``pose`` (x, y, yaw) are inscribed
+    (Nav2's footprint clearing): the robot stands there, so they are sensing artefacts or coarse cells it
+    shares with an obstacle beside it; trajectories may then leave them, while every cell the footprint
+    does not cover yet is still checked."""
     res = costmap.resolution
-    r = inscribed_radius(footprint)
-    ij = costmap.world_to_cell(np.array([pose[:2]]))[0]
-    k = int(math.ceil(r / res)) + 1
-    ii, jj = np.mgrid[ij[0] - k : ij[0] + k + 1, ij[1] - k : ij[1] + k + 1]
-    cells = np.stack([ii.ravel(), jj.ravel()], axis=1)
-    cells = cells[costmap.in_bounds(cells)]
-    centres = costmap.cell_to_world(cells)
-    near = np.hypot(centres[:, 0] - pose[0], centres[:, 1] - pose[1]) <= r
-    cells = cells[near]
-    lethal = costmap.data[cells[:, 0], cells[:, 1]] == LETHAL
+    lo, hi = footprint.min(axis=0), footprint.max(axis=0)
+    gx, gy = np.meshgrid(np.arange(lo[0], hi[0] + 1e-9, 0.5 * res), np.arange(lo[1], hi[1] + 1e-9, 0.5 * res))
+    local = np.stack([gx.ravel(), gy.ravel()], axis=1)
+    local = np.vstack([local[_inside(local, footprint)], footprint_outline(footprint, 0.5 * res)])
+    c, s = math.cos(pose[2]), math.sin(pose[2])
+    world = np.stack(
+        [pose[0] + c * local[:, 0] - s * local[:, 1], pose[1] + s * local[:, 0] + c * local[:, 1]], axis=1
+    )
+    ij = costmap.world_to_cell(world)
+    ij = ij[costmap.in_bounds(ij)]
+    lethal = costmap.data[ij[:, 0], ij[:, 1]] == LETHAL
     if not lethal.any():
         return costmap
     data = costmap.data.copy()
-    data[cells[lethal, 0], cells[lethal, 1]] = INSCRIBED
+    data[ij[lethal, 0], ij[lethal, 1]] = INSCRIBED
     return Costmap(t=costmap.t, frame=costmap.frame, data=data, resolution=res, origin=costmap.origin)
+
+
+def _inside(points: np.ndarray, polygon: np.ndarray) -> np.ndarray:
+    """(N,) bool: which ``points`` (N, 2) lie inside the closed ``polygon`` (V, 2) (even-odd rule)."""
+    x, y = points[:, 0:1], points[:, 1:2]
+    a, b = polygon[None], np.roll(polygon, -1, axis=0)[None]
+    crosses = (a[..., 1] > y) != (b[..., 1] > y)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        xc = a[..., 0] + (y - a[..., 1]) * (b[..., 0] - a[..., 0]) / (b[..., 1] - a[..., 1])
+    return np.count_nonzero(crosses & (x < xc), axis=1) % 2 == 1
 
 
 def looks_inflated(costmap: Costmap) -> bool:

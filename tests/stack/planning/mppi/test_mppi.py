@@ -250,17 +250,17 @@ def test_nan_costmap_cells_are_unknown_not_nan() -> None:
     assert (out.status, out.reason, out.cmd.v) == ("failed", "no_feasible_trajectory", 0.0)
 
 
-def test_lethal_cells_at_the_robots_core_are_cleared_its_edge_is_not() -> None:
-    core = world((0.0, 0.0, 0.25))  # a phantom under the robot's centre
-    out = MPPIPlanner(small(), inflation=INFLATION).step(state(), straight(), core, t=0.0)
+def test_lethal_cells_under_the_robot_are_cleared_only_when_nothing_else_moves() -> None:
+    cm = world((0.0, 0.0, 0.25), (0.95, 0.55, 0.1))  # phantoms under the robot's centre and its corner
+    planner = MPPIPlanner(small(), inflation=INFLATION)
+    out = planner.step(state(), straight(), cm, t=0.0)
     assert out.status == "ok" and out.cmd.v > 0.0
-    kept = MPPIPlanner(small(clear_footprint=False), inflation=INFLATION).step(
-        state(), straight(), core, t=0.0
-    )
+    kept = MPPIPlanner(small(clear_footprint=False), inflation=INFLATION).step(state(), straight(), cm, t=0.0)
     assert (kept.status, kept.reason) == ("failed", "no_feasible_trajectory")
-    edge = world((0.0, 0.0, 0.25), (0.95, 0.55, 0.1))  # and an obstacle under the front-left corner
-    out = MPPIPlanner(small(), inflation=INFLATION).step(state(), straight(), edge, t=0.0)
-    assert (out.status, out.reason) == ("failed", "no_feasible_trajectory")
+    # a cell not under the footprint yet still counts: the path ahead is walled off
+    wall = world((0.0, 0.0, 0.25), (2.5, 0.0, 1.2))
+    ahead = MPPIPlanner(small(vx_min=0.0), inflation=INFLATION).step(state(), straight(), wall, t=0.0)
+    assert ahead.band[-1, 0] < 1.5 - 0.95
 
 
 def test_raw_costmap_without_inflation_still_checks_the_footprint() -> None:
