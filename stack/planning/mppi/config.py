@@ -123,10 +123,9 @@ class MPPIConfig(BaseModel):
     )
     clear_footprint: bool = Field(
         True,
-        description="Nav2's footprint clearing, as a last resort: when every sample collides even from a "
-        "reset sequence, the lethal cells under the robot's current footprint count as inscribed and the "
-        "cycle is optimised again (the robot stands there: artefacts and coarse cells shared with an "
-        "obstacle beside it would otherwise hold it)",
+        description="Nav2's footprint clearing: the lethal cells under the robot's current footprint count "
+        "as inscribed for the cycle (the robot stands there: artefacts and coarse cells shared with an "
+        "obstacle beside it would otherwise hold it); cells it does not cover yet are still checked",
     )
     footprint_padding: float = Field(
         0.0,

@@ -140,6 +140,8 @@ class MPPIPlanner:
             )
         if self._seq_t is not None and cfg.shift_control_sequence:
             self.sequence = shift(self.sequence, int(round((t - self._seq_t) / cfg.model_dt)))
+        if cfg.clear_footprint:
+            costmap = clear_footprint(costmap, robot, self.footprint)
         self._inflated = looks_inflated(costmap)
         if not self._inflated and not self._warned_raw:
             log.warning("MPPI: the local costmap has no inflation; checking the footprint at every pose")
@@ -147,9 +149,6 @@ class MPPIPlanner:
         ctx = cr.path_context(plan, robot, costmap, cfg)
         v0, w0 = float(state.v), float(state.omega)
         ok, best = self._optimise_with_retries(robot, v0, w0, ctx, costmap)
-        if not ok and cfg.clear_footprint:
-            costmap = clear_footprint(costmap, robot, self.footprint)
-            ok, best = self._optimise_with_retries(robot, v0, w0, ctx, costmap)
         if not ok:
             return self._fail(t, t0, robot, "no_feasible_trajectory", goal=ctx.goal)
         if cfg.smoothing:

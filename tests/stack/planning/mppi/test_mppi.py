@@ -250,7 +250,7 @@ def test_nan_costmap_cells_are_unknown_not_nan() -> None:
     assert (out.status, out.reason, out.cmd.v) == ("failed", "no_feasible_trajectory", 0.0)
 
 
-def test_lethal_cells_under_the_robot_are_cleared_only_when_nothing_else_moves() -> None:
+def test_lethal_cells_under_the_robot_are_cleared_cells_ahead_are_not() -> None:
     cm = world((0.0, 0.0, 0.25), (0.95, 0.55, 0.1))  # phantoms under the robot's centre and its corner
     planner = MPPIPlanner(small(), inflation=INFLATION)
     out = planner.step(state(), straight(), cm, t=0.0)
