@@ -1,11 +1,12 @@
 """``MPPIConfig``: every tunable of the sampling-based MPC local planner (``planning.mppi``).
 
 Names and defaults follow Nav2's ``nav2_mppi_controller`` (its documented defaults: 2000 samples x 56 steps
-of 0.05 s, temperature 0.3, gamma 0.015, the critics' weights, powers and thresholds). The velocity and
-acceleration limits are this robot's (the real-params TEB limits: 1.5 m/s, 2 rad/s, 4 m/s^2, 1.5 rad/s^2;
-reverse at Nav2's -0.35 m/s) instead of Nav2's 0.5 m/s example robot, and the speed noise is scaled with
-them; the path-point offsets keep Nav2's meaning because the path is resampled at Nav2's usual 5 cm
-costmap resolution (``path_spacing``).
+of 0.05 s, temperature 0.3, gamma 0.015, the critics' weights, powers and thresholds). The limits are
+this robot's instead of Nav2's 0.5 m/s example robot: the real-params speed cap 1.5 m/s, the vehicle's own
+yaw-rate and acceleration limits (1 rad/s, 2 m/s^2, 2 rad/s^2: the rollouts must be drivable, so not the
+TEB presets' 2 rad/s), reverse at Nav2's -0.35 m/s, and the speed noise scaled with them. The path-point
+offsets keep Nav2's meaning because the path is resampled at Nav2's usual 5 cm costmap resolution
+(``path_spacing``).
 """
 
 from __future__ import annotations
@@ -64,10 +65,18 @@ class MPPIConfig(BaseModel):
         description="m/s, reverse speed limit (<= 0; 0: forward only). Nav2's default: reversing lets the "
         "robot back out of a passage it cannot turn in (the prefer-forward critic keeps it rare)",
     )
-    wz_max: float = Field(2.0, gt=0.0, le=5.0, description="rad/s, yaw-rate limit (both directions)")
-    ax_max: float = Field(4.0, gt=0.0, le=20.0, description="m/s^2, acceleration limit (speeding up)")
-    ax_min: float = Field(-4.0, ge=-20.0, lt=0.0, description="m/s^2, deceleration limit (slowing down)")
-    az_max: float = Field(1.5, gt=0.0, le=20.0, description="rad/s^2, yaw acceleration limit")
+    wz_max: float = Field(
+        1.0, gt=0.0, le=5.0, description="rad/s, yaw-rate limit (both directions; the robot's 1.0)"
+    )
+    ax_max: float = Field(
+        2.0, gt=0.0, le=20.0, description="m/s^2, acceleration limit (speeding up; the robot's 2.0)"
+    )
+    ax_min: float = Field(
+        -2.0, ge=-20.0, lt=0.0, description="m/s^2, deceleration limit (slowing down; the robot's 2.0)"
+    )
+    az_max: float = Field(
+        2.0, gt=0.0, le=20.0, description="rad/s^2, yaw acceleration limit (the robot's 2.0)"
+    )
     # Smoothing of the optimal sequence.
     smoothing: bool = Field(
         True, description="Savitzky-Golay filter on the optimal sequence after each cycle"

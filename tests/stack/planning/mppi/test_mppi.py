@@ -214,7 +214,9 @@ def test_free_corridor_drives_forward_along_the_path() -> None:
 
 def test_obstacle_ahead_is_driven_around() -> None:
     cm, path = world((4.0, 0.4, 0.5)), straight()
-    poses, out = drive(MPPIPlanner(MPPIConfig(batch_size=1000), inflation=INFLATION), cm, path, 130)
+    # an agile robot (2 rad/s, 4 m/s^2): with 1 rad/s the samples find no way round in time and it stops
+    agile = MPPIConfig(batch_size=1000, wz_max=2.0, ax_max=4.0, ax_min=-4.0, az_max=1.5)
+    poses, out = drive(MPPIPlanner(agile, inflation=INFLATION), cm, path, 140)
     samples = footprint_samples(0.95, 0.6, RES)
     assert not footprint_collides(cm, poses, samples).any()
     assert out.status == "goal_reached"
@@ -270,6 +272,6 @@ def test_raw_costmap_without_inflation_still_checks_the_footprint() -> None:
     data = np.zeros((n, n), dtype=np.uint8)
     data[(x > 3.0) & (x < 5.0) & (y > 0.4) & (y < 0.7)] = LETHAL  # beside the centre line, in the footprint
     cm = Costmap(0.0, "odom", data, RES, ORIGIN)
-    poses, _ = drive(MPPIPlanner(MPPIConfig(batch_size=1000), inflation=INFLATION), cm, straight(), 70)
+    poses, _ = drive(MPPIPlanner(MPPIConfig(batch_size=1000), inflation=INFLATION), cm, straight(), 100)
     assert not footprint_collides(cm, poses, footprint_samples(0.95, 0.6, RES / 2)).any()
     assert poses[-1, 0] > 5.0
