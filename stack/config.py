@@ -29,7 +29,7 @@ from stack.ground import CSFConfig
 from stack.localization.loop import LocalizationConfig
 from stack.mapping import CostmapConfig, ElevationMapConfig
 from stack.perception import LidarPerceptionConfig, MonoPerceptionConfig
-from stack.planning import AStarConfig, TEBConfig
+from stack.planning import AStarConfig, MPPIConfig, TEBConfig
 from stack.planning.local import LocalPlannerConfig
 
 log = logging.getLogger(__name__)
@@ -63,14 +63,15 @@ class MappingSection(_Section):
 
 
 class PlanningSection(_Section):
-    """The global planner (A*), the local planner stage (``local.kind`` picks the planner, e.g. ``teb``) and
-    each local planner's own section."""
+    """The global planner (A*), the local planner stage (``local.kind`` picks the planner: ``teb``, ``mppi``)
+    and each local planner's own section."""
 
     astar: AStarConfig = Field(default_factory=AStarConfig, description="global grid A*")
     local: LocalPlannerConfig = Field(
         default_factory=LocalPlannerConfig, description="local planner choice, goal check, recoveries"
     )
     teb: TEBConfig = Field(default_factory=TEBConfig, description="timed elastic band")
+    mppi: MPPIConfig = Field(default_factory=MPPIConfig, description="model predictive path integral")
 
 
 class RunnerConfig(_Section):

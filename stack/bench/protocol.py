@@ -1,9 +1,10 @@
 """The paper's benchmark protocol: configurations, per-run seeds, start jitter, timeouts, episode specs.
 
-Configurations (DESIGN.md section 4): ``lidar-sim-tuned`` (the sim-tuned preset with its per-world
-overrides), ``lidar-real-params`` and ``mono-stcd`` (the real-params preset, monocular perception with STCD
-sparse points); ``lidar-real-params-ekf`` is real-params with the EKF in the loop (``localization.kind:
-ekf``: the stages drive on the estimate, the run is scored on the true pose).
+Configurations: ``lidar-sim-tuned`` (the sim-tuned preset with its per-world overrides),
+``lidar-real-params`` and ``mono-stcd`` (the real-params preset, monocular perception with STCD sparse points)
+are the paper's; ``lidar-real-params-ekf`` is real-params with the EKF in the loop (``localization.kind:
+ekf``: the stages drive on the estimate, the run is scored on the true pose) and ``lidar-real-params-mppi``
+real-params with the MPPI local planner instead of TEB.
 Mono variants toggle the edge mask and the scale/shift smoothing (the paper's Table IV).
 """
 
@@ -18,11 +19,14 @@ import numpy as np
 
 from stack.config import StackConfig, apply_params, load_preset
 
-ConfigName = Literal["lidar-sim-tuned", "lidar-real-params", "lidar-real-params-ekf", "mono-stcd"]
+ConfigName = Literal[
+    "lidar-sim-tuned", "lidar-real-params", "lidar-real-params-ekf", "lidar-real-params-mppi", "mono-stcd"
+]
 CONFIG_NAMES: tuple[ConfigName, ...] = (
     "lidar-sim-tuned",
     "lidar-real-params",
     "lidar-real-params-ekf",
+    "lidar-real-params-mppi",
     "mono-stcd",
 )
 
@@ -32,6 +36,13 @@ _PRESETS: dict[str, tuple[str, Literal["lidar", "mono"]]] = {
     "lidar-real-params": ("real-params", "lidar"),
     "lidar-real-params-ekf": ("real-params", "lidar"),
     "mono-stcd": ("real-params", "mono"),
+    "lidar-real-params-mppi": ("real-params", "lidar"),
+}
+
+#: configuration -> dotted parameters applied on top of its preset
+_OVERLAYS: dict[str, dict[str, object]] = {
+    "lidar-real-params-ekf": {"localization.kind": "ekf"},
+    "lidar-real-params-mppi": {"planning.local.kind": "mppi"},
 }
 
 #: The paper's four ablation variants (Table IV): (edge mask, smoothing).
@@ -119,9 +130,7 @@ def stack_config(
         raise ValueError(f"unknown configuration {config!r}; known: {', '.join(CONFIG_NAMES)}")
     preset, mode = _PRESETS[config]
     cfg = load_preset(preset, world=world_name, mode=mode)
-    params: dict[str, object] = {}
-    if config.endswith("-ekf"):
-        params["localization.kind"] = "ekf"
+    params: dict[str, object] = dict(_OVERLAYS.get(config, {}))
     if mode == "mono":
         params["perception.mono.sparse_source"] = "stcd"
         if edge_mask is not None:

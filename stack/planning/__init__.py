@@ -1,5 +1,5 @@
 """Planning: cost-aware grid A* (global), the local planner interface (:mod:`stack.planning.local`) and its
-Timed-Elastic-Band planner with homotopy classes."""
+planners: Timed-Elastic-Band with homotopy classes, MPPI."""
 
 from stack.planning.astar import (
     AStarConfig,
@@ -13,6 +13,7 @@ from stack.planning.astar import (
 from stack.planning.costmaps import footprint_collides, inflated_costmap, relax_doubtful
 from stack.planning.hysteresis import path_cost, path_valid, prune_path
 from stack.planning.local import GoalChecker, LocalPlan, LocalPlanner, LocalPlannerConfig
+from stack.planning.mppi import MPPIConfig, MPPIPlanner
 from stack.planning.path_smoothing import segment_max_cost, smooth_path
 from stack.planning.teb import Candidate, TEBConfig, TEBPlanner
 
@@ -25,6 +26,8 @@ __all__ = [
     "LocalPlan",
     "LocalPlanner",
     "LocalPlannerConfig",
+    "MPPIConfig",
+    "MPPIPlanner",
     "TEBConfig",
     "TEBPlanner",
     "astar_grid",

@@ -5,6 +5,7 @@ and the mission manager share, and the recoveries applied around any planner."""
 from stack.planning.local.base import (
     MAKING_PROGRESS,
     FailureReason,
+    InflationLaw,
     LocalPlan,
     LocalPlanner,
     LocalPlanStatus,
@@ -22,8 +23,10 @@ from stack.planning.local.recoveries import (
 )
 from stack.planning.local.registry import (
     build_local_planner,
+    inflation_law,
     local_planner_kinds,
     planner_config,
+    planner_entry,
     register_local_planner,
     unregister_local_planner,
 )
@@ -32,6 +35,7 @@ __all__ = [
     "MAKING_PROGRESS",
     "FailureReason",
     "GoalChecker",
+    "InflationLaw",
     "LocalPlan",
     "LocalPlanStatus",
     "LocalPlanner",
@@ -45,9 +49,11 @@ __all__ = [
     "build_local_planner",
     "goal_checker",
     "goal_reached_plan",
+    "inflation_law",
     "local_planner_kinds",
     "path_ahead",
     "planner_config",
+    "planner_entry",
     "register_local_planner",
     "rotate_command",
     "unregister_local_planner",

@@ -76,3 +76,14 @@ class LocalPlanner(Protocol):
     def set_config(self, config: Any) -> None:
         """Apply a new config of the planner's own section between cycles."""
         ...
+
+
+@dataclass(frozen=True)
+class InflationLaw:
+    """How the inflated local costmap was made (Nav2's InflationLayer): 253 within ``inscribed_radius`` (m)
+    of a lethal cell, ``252 * exp(-cost_scaling_factor * (d - inscribed_radius))`` out to
+    ``inflation_radius``, 0 beyond."""
+
+    inscribed_radius: float
+    inflation_radius: float
+    cost_scaling_factor: float

@@ -7,10 +7,10 @@ from __future__ import annotations
 import importlib
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, Literal
 
 from stack.core.robot import RobotModel
-from stack.planning.local.base import LocalPlanner
+from stack.planning.local.base import InflationLaw, LocalPlanner
 
 if TYPE_CHECKING:
     from stack.planning.local.recoveries import RecoveringPlanner
@@ -20,32 +20,56 @@ if TYPE_CHECKING:
 PlannerFactory = Callable[..., LocalPlanner] | str
 
 
+#: Which local costmap a planner reads: the map's cost layers as marked (``raw``: lethal cells and unknown,
+#: TEB builds its own obstacle field from them) or inflated by the robot (``inflated``, Nav2's
+#: InflationLayer: a cost critic that reads a cell's cost).
+CostmapKind = Literal["raw", "inflated"]
+
+
 @dataclass(frozen=True)
 class PlannerEntry:
-    """A registered planner: its factory and the dotted path of its config section in ``StackConfig``."""
+    """A registered planner: its factory, the dotted path of its config section in ``StackConfig`` and the
+    local costmap it reads. A planner of the inflated costmap is also handed the inflation law
+    (``inflation=InflationLaw``): what a cost means in metres from a lethal cell."""
 
     kind: str
     factory: PlannerFactory
     config_section: str
+    costmap: CostmapKind = "raw"
 
-    def build(self, config: Any, robot: RobotModel) -> LocalPlanner:
+    def build(self, config: Any, robot: RobotModel, inflation: InflationLaw | None = None) -> LocalPlanner:
         factory = self.factory
         if isinstance(factory, str):
             module, _, name = factory.partition(":")
             factory = getattr(importlib.import_module(module), name)
+        if self.costmap == "inflated":
+            return factory(config, robot=robot, inflation=inflation)
         return factory(config, robot=robot)
+
+
+
+def inflation_law(stack_config: Any) -> InflationLaw:
+    """The inflation of ``stack_config``'s costmaps for its robot."""
+    from stack.mapping.costmap import inflation_radius
+
+    inscribed = stack_config.robot.inscribed_radius
+    ccfg = stack_config.mapping.costmap
+    return InflationLaw(inscribed, inflation_radius(ccfg, inscribed), ccfg.cost_scaling_factor)
 
 
 _REGISTRY: dict[str, PlannerEntry] = {}
 
 
-def register_local_planner(kind: str, factory: PlannerFactory, config_section: str) -> None:
-    """Make ``kind`` selectable as ``planning.local.kind``. ``factory(section_config) -> LocalPlanner``;
+def register_local_planner(
+    kind: str, factory: PlannerFactory, config_section: str, *, costmap: CostmapKind = "raw"
+) -> None:
+    """Make ``kind`` selectable as ``planning.local.kind``. ``factory(section_config, robot=RobotModel)``
+    (and ``inflation=InflationLaw`` with ``costmap="inflated"``) ``-> LocalPlanner``;
     ``config_section``: the dotted path of the planner's config in ``StackConfig`` (e.g. ``planning.teb``),
     handed to the factory and to ``set_config`` when it changes. Registering a kind again replaces it."""
     if not kind or not config_section:
         raise ValueError("a local planner needs a kind and a config section")
-    _REGISTRY[kind] = PlannerEntry(kind, factory, config_section)
+    _REGISTRY[kind] = PlannerEntry(kind, factory, config_section, costmap)
 
 
 def unregister_local_planner(kind: str) -> None:
@@ -82,8 +106,10 @@ def build_local_planner(stack_config: Any) -> RecoveringPlanner:
     from stack.planning.local.recoveries import RecoveringPlanner
 
     robot = stack_config.robot
-    inner = planner_entry(stack_config.planning.local.kind).build(planner_config(stack_config), robot)
+    entry = planner_entry(stack_config.planning.local.kind)
+    inner = entry.build(planner_config(stack_config), robot, inflation_law(stack_config))
     return RecoveringPlanner(inner, stack_config.planning.local.recovery, robot=robot)
 
 
 register_local_planner("teb", "stack.planning.teb:TEBPlanner", "planning.teb")
+register_local_planner("mppi", "stack.planning.mppi:MPPIPlanner", "planning.mppi", costmap="inflated")

@@ -206,6 +206,13 @@ class LocalPlannerStage(Stage):
     def on_reset(self, command: ResetStage) -> None:
         self.setup()
 
+    def _costmap(self, snap: MapSnapshot) -> Any:
+        """The local costmap the selected planner reads (its registry entry says raw or inflated)."""
+        from stack.planning.local import planner_entry
+
+        inflated = planner_entry(self.config.planning.local.kind).costmap == "inflated"
+        return snap.local_inflated if inflated else snap.local
+
     def step(self, inputs: Inputs, t: float) -> dict[str, Any] | None:
         goal: GoalStatus | None = inputs["goal"]
         plan: GlobalPlanSnapshot | None = inputs["global_plan"]
@@ -222,7 +229,7 @@ class LocalPlannerStage(Stage):
             self.planner.reset()
             local = goal_reached_plan(state, goal_xy, t=t)
         else:
-            local = self.planner.step(state, plan.path, snap.local, t=t)
+            local = self.planner.step(state, plan.path, self._costmap(snap), t=t)
         self.last_status = local.status
         return {"local_plan": LocalPlanSnapshot(t, goal.id, local)}
 
