@@ -19,6 +19,7 @@ from typing import Any, Literal
 
 from mcap.writer import CompressionType, Writer
 
+from stack.recording import sensors
 from stack.recording.navigation import (
     encode_command,
     encode_costmap,
@@ -27,16 +28,7 @@ from stack.recording.navigation import (
     encode_stage_status,
 )
 from stack.recording.schemas import schema_text, serialize
-from stack.recording.sensors import (
-    Encoded,
-    encode_depth,
-    encode_frame,
-    encode_gnss,
-    encode_imu,
-    encode_odometry,
-    encode_scan,
-    encode_tf,
-)
+from stack.recording.sensors import Encoded
 
 log = logging.getLogger(__name__)
 
@@ -55,17 +47,21 @@ class TopicSpec:
 def default_topics() -> dict[str, TopicSpec]:
     """The stack's topics and their ROS 2 types (a fresh dict: callers may add or replace entries)."""
     return {
-        "/lidar/points": TopicSpec(encode_scan, "LidarScan -> sensor_msgs/PointCloud2 (sensor frame)"),
-        "/camera/image": TopicSpec(
-            encode_frame, "CameraFrame -> Image rgb8, /camera_info, /depth 32FC1, /labels mono8"
+        "/lidar/points": TopicSpec(
+            sensors.encode_scan, "LidarScan -> sensor_msgs/PointCloud2 (sensor frame)"
         ),
-        "/camera/depth": TopicSpec(encode_depth, "DepthImage -> Image 32FC1 metres"),
-        "/imu/data": TopicSpec(encode_imu, "ImuMeasurement -> sensor_msgs/Imu"),
-        "/odom": TopicSpec(encode_odometry, "OdometryMeasurement -> nav_msgs/Odometry"),
-        "/ground_truth/odom": TopicSpec(encode_odometry, "RobotState -> nav_msgs/Odometry (the pose used)"),
-        "/gps/fix": TopicSpec(encode_gnss, "GnssFix -> sensor_msgs/NavSatFix"),
-        "/tf": TopicSpec(encode_tf, "RobotState / transforms -> tf2_msgs/TFMessage"),
-        "/tf_static": TopicSpec(encode_tf, "sensor mounts -> tf2_msgs/TFMessage"),
+        "/camera/image": TopicSpec(
+            sensors.encode_frame, "CameraFrame -> Image rgb8, /camera_info, /depth 32FC1, /labels mono8"
+        ),
+        "/camera/depth": TopicSpec(sensors.encode_depth, "DepthImage -> Image 32FC1 metres"),
+        "/imu/data": TopicSpec(sensors.encode_imu, "ImuMeasurement -> sensor_msgs/Imu"),
+        "/odom": TopicSpec(sensors.encode_odometry, "OdometryMeasurement -> nav_msgs/Odometry"),
+        "/ground_truth/odom": TopicSpec(
+            sensors.encode_odometry, "RobotState -> nav_msgs/Odometry (the pose used)"
+        ),
+        "/gps/fix": TopicSpec(sensors.encode_gnss, "GnssFix -> sensor_msgs/NavSatFix"),
+        "/tf": TopicSpec(sensors.encode_tf, "RobotState / transforms -> tf2_msgs/TFMessage"),
+        "/tf_static": TopicSpec(sensors.encode_tf, "sensor mounts -> tf2_msgs/TFMessage"),
         "/costmap/local": TopicSpec(
             encode_costmap, "Costmap -> OccupancyGrid (Nav2 values) + /raw_costs mono8"
         ),
