@@ -1,4 +1,4 @@
-"""The paper's published numbers (DESIGN.md section 4) for side-by-side tables."""
+"""The paper's published numbers (its Tables I and IV) for side-by-side tables."""
 
 from __future__ import annotations
 

@@ -1,6 +1,6 @@
 """Full mapping update (CSF + elevation map + costmaps) on a 128 x 512 LiDAR scan, at 0.5 m and 0.15 m.
 
-Targets (issue 4): median <= 25 ms at 0.5 m (real-params) and <= 60 ms at 0.15 m (sim-tuned). The scans
+Targets: median <= 25 ms at 0.5 m (real-params) and <= 60 ms at 0.15 m (sim-tuned). The scans
 come from the built-in simulator when ``stack.sim`` is importable (a short straight drive in one world),
 otherwise from a synthetic 128 x 512 dome scan of a rolling heightfield with boxes; the output says which.
 """

@@ -1,6 +1,6 @@
 """The paper's navigation metrics: success rate, SPL (as the paper writes it, and the standard one) and DR.
 
-Definitions (DESIGN.md section 4, the paper's Table I):
+Definitions (the paper's Table I):
 
 - success S_i: the final position lies within ``success_radius`` (2 m) of the goal;
 - SPL (paper) = (1/N) sum_i S_i * l*_i / l^_i, with l* the reference length and l^ the driven length. There

@@ -25,7 +25,7 @@ InputSide = Annotated[int, Field(ge=14, le=2044)]
 
 
 class MonoPerceptionConfig(BaseModel):
-    """Monocular depth path (DESIGN.md section 3; paper: RANSAC rescaling, Sobel mask, EMA 0.8, 20 m)."""
+    """Monocular depth path (the paper's: RANSAC rescaling, Sobel edge mask, EMA 0.8, 20 m range)."""
 
     model_config = ConfigDict(extra="forbid")
 
