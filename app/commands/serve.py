@@ -80,6 +80,17 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=run)
 
 
+def _check_tls(cert: str | None, key: str | None) -> None:
+    """Refuse a missing, unreadable or unpaired TLS file before anything starts (a user's mistake)."""
+    from app.commands import UsageError
+
+    if (cert is None) != (key is None):
+        raise UsageError("--tls-cert and --tls-key go together")
+    for flag, path in (("--tls-cert", cert), ("--tls-key", key)):
+        if path is not None and not Path(path).is_file():
+            raise UsageError(f"{flag}: no such file: {path}")
+
+
 def run(args: argparse.Namespace) -> int:
     from app.service import Service, ServiceSettings
     from app.service.presets import default_presets_dir, resolve_preset
@@ -88,6 +99,7 @@ def run(args: argparse.Namespace) -> int:
     from stack.runtime import NavStack
     from stack.worlds import load_world
 
+    _check_tls(args.tls_cert, args.tls_key)
     # Stage threads are CPU-bound Python: a short GIL switch interval keeps the API's event loop responsive.
     sys.setswitchinterval(args.switch_interval)
     world = load_world(args.world)

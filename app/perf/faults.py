@@ -244,6 +244,7 @@ def run_faults(
 
 
 def run(args: argparse.Namespace) -> dict:
+    from app.commands import UsageError
     from stack.bench import stack_config
     from stack.config import apply_params
     from stack.runtime import NavStack
@@ -252,7 +253,7 @@ def run(args: argparse.Namespace) -> dict:
     faults = [f.strip() for f in args.faults.split(",") if f.strip()]
     unknown = sorted(set(faults) - set(FAULTS))
     if unknown:
-        raise SystemExit(f"perf faults: unknown fault(s) {', '.join(unknown)}; known: {', '.join(FAULTS)}")
+        raise UsageError(f"--faults: unknown fault(s) {', '.join(unknown)}; known: {', '.join(FAULTS)}")
     world = load_world(args.world)
     cfg = stack_config(args.config, world.name)
     cfg = apply_params(cfg, {"safety.goal_timeout_s": 3600.0})

@@ -33,6 +33,27 @@ def _slider_step(t: Tunable) -> float:
     return float(f"{span / 100:.1g}") or 0.01
 
 
+def slider_range(t: Tunable) -> tuple[float, float, float] | None:
+    """``(min, max, step)`` of a bounded numeric tunable's slider, None when it has no two bounds.
+
+    An exclusive bound (the model says ``gt`` / ``lt``) is refused by the validation, so the slider starts
+    one step inside it; the current value stays reachable even when it lies closer to the bound than a step.
+    """
+    if t.type not in ("float", "int") or t.ge is None or t.le is None:
+        return None
+    step = _slider_step(t)
+    lo, hi = float(t.ge), float(t.le)
+    if t.exclusive_min:
+        lo += step
+        if t.value is not None and t.value < lo:
+            lo = float(t.value)
+    if t.exclusive_max:
+        hi -= step
+        if t.value is not None and t.value > hi:
+            hi = float(t.value)
+    return lo, hi, step
+
+
 def add_control(gui: Any, t: Tunable, on_change: Callable[[str, Any, int | None], None]) -> Any | None:
     """One viser control for a tunable (None for kinds the panel does not edit, e.g. lists);
     ``on_change(key, value, client_id)`` gets every edit with the id of the client that made it."""
@@ -44,8 +65,9 @@ def add_control(gui: Any, t: Tunable, on_change: Callable[[str, Any, int | None]
         )
     elif t.type == "bool":
         handle = gui.add_checkbox(label, bool(t.value), hint=hint)
-    elif t.type in ("float", "int") and t.ge is not None and t.le is not None and t.value is not None:
-        handle = gui.add_slider(label, t.ge, t.le, _slider_step(t), t.value, hint=hint)
+    elif (bounds := slider_range(t)) is not None and t.value is not None:
+        lo, hi, step = bounds
+        handle = gui.add_slider(label, lo, hi, step, t.value, hint=hint)
     elif t.type in ("float", "int") and t.value is not None:
         handle = gui.add_number(label, t.value, hint=hint)
     elif (

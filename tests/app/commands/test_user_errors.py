@@ -31,6 +31,8 @@ CASES = {
     "serve device world": (["serve", "--world", "/dev/zero"], "/dev/zero"),
     "serve folder world": (["serve", "--world", "{tmp}"], "not a regular file"),
     "serve unknown preset": (["serve", "--preset", "nope"], "nope"),
+    "serve missing tls file": (["serve", "--tls-cert", "nope", "--tls-key", "{tmp}/k.pem"], "nope"),
+    "serve tls cert without key": (["serve", "--tls-cert", "{tmp}/notes.txt"], "--tls-key"),
     "serve network without weights": (["serve", "--depth-model", "depth_anything_v2"], "model_path"),
     "bench unknown world": (["bench", "--worlds", "nope", "--out", "{tmp}/b", "--no-progress"], "nope"),
     "bench unknown config": (["bench", "--configs", "nope", "--out", "{tmp}/b", "--no-progress"], "nope"),
@@ -38,6 +40,7 @@ CASES = {
     "bench report of nothing": (["bench", "--report-only", "{tmp}/none"], "none"),
     "bench bad number": (["bench", "--runs", "many"], "many"),
     "perf unknown benchmark": (["perf", "nope"], "nope"),
+    "perf unknown fault": (["perf", "faults", "--faults", "nope"], "nope"),
     "model missing dir": (
         ["model", "export-onnx", "--model-dir", "{tmp}/nope", "--out", "{tmp}/m.onnx"],
         "nope",
