@@ -17,7 +17,7 @@ class _Gui:
     def __init__(self) -> None:
         self.sliders: dict[str, tuple[float, float, float, Any]] = {}
 
-    def add_slider(self, label, lo, hi, step, value, hint=""):  # noqa: ARG002
+    def add_slider(self, label, lo, hi, step, value, hint=""):  # noqa: ARG002, PLR0917 (viser's signature)
         self.sliders[label] = (lo, hi, step, value)
         return _Handle(value)
 
