@@ -1,6 +1,7 @@
 // offroad-nav operator console: plain JS, no build step.
 // Streams costmap frames over /ws/costmap, draws robot / paths / band / goal, sends goals on click and
-// tunes the stack through the REST API (commanding calls carry the bearer token).
+// tunes the stack through the REST API (commanding calls carry the bearer token). A click either sends a goal
+// or adds a waypoint to the mission being drafted; presets are listed, loaded and saved.
 "use strict";
 
 const SLIDERS = [
@@ -14,7 +15,10 @@ const SLIDERS = [
 const $ = (id) => document.getElementById(id);
 const canvas = $("costmap");
 const ctx = canvas.getContext("2d");
-const state = { frame: null, image: null, layer: "local", framesDrawn: 0, params: {}, mode: null, ws: null };
+const state = {
+  frame: null, image: null, layer: "local", framesDrawn: 0, params: {}, mode: null, ws: null,
+  click: "goal", waypoints: [], missions: [], preset: null,
+};
 window.consoleState = state; // for tests and debugging
 
 // ---- token -----------------------------------------------------------------------------------------
@@ -46,7 +50,15 @@ async function api(method, path, body) {
   if (token) headers.Authorization = "Bearer " + token;
   const res = await fetch(path, { method, headers, body: body === undefined ? undefined : JSON.stringify(body) });
   const data = res.headers.get("content-type")?.includes("json") ? await res.json() : null;
-  if (!res.ok) throw new Error((data && data.detail) || res.status + " " + res.statusText);
+  if (!res.ok) {
+    // a refusal's body is {detail, field, errors}: show the one line, and the field when it does not name it
+    const detail = (data && typeof data.detail === "string" && data.detail) || res.status + " " + res.statusText;
+    const field = data && data.field;
+    const err = new Error(field && !detail.includes(field) ? `${field}: ${detail}` : detail);
+    err.field = field || null;
+    err.status = res.status;
+    throw err;
+  }
   return data;
 }
 
@@ -90,6 +102,24 @@ function drawRobot(r) {
   ctx.restore();
 }
 
+function drawWaypoints(points, colour, draft, current) {
+  if (!points.length) return;
+  polyline(points.map((p) => [p.x, p.y]), colour, 1.5, draft ? 0.9 : 0.5);
+  ctx.save();
+  ctx.font = "bold 11px system-ui, sans-serif";
+  points.forEach((p, i) => {
+    const [u, v] = toCanvas(p.x, p.y);
+    ctx.fillStyle = colour;
+    ctx.strokeStyle = colour;
+    ctx.lineWidth = 2;
+    if (draft) ctx.fillRect(u - 5, v - 5, 10, 10);
+    else { ctx.beginPath(); ctx.arc(u, v, i === current ? 8 : 6, 0, 2 * Math.PI); ctx.stroke(); }
+    ctx.fillStyle = "#fff";
+    if (draft) ctx.fillText(String(i + 1), u - 3, v + 4);
+  });
+  ctx.restore();
+}
+
 function draw() {
   const f = state.frame;
   if (!f || !state.image) return;
@@ -105,6 +135,9 @@ function draw() {
     ctx.fillStyle = f.goal.state === "active" ? "#f5b800" : "#9ca3af";
     ctx.beginPath(); ctx.arc(u, v, 7, 0, 2 * Math.PI); ctx.fill();
   }
+  const active = state.missions.find((m) => m.state === "active");
+  if (active) drawWaypoints(active.waypoints.map(([x, y]) => ({ x, y })), "#0d9488", false, active.index);
+  drawWaypoints(state.waypoints, "#0d9488", true, -1);
   if (f.robot) drawRobot(f.robot);
   state.framesDrawn += 1;
   canvas.dataset.frames = String(state.framesDrawn);
@@ -134,12 +167,16 @@ document.querySelectorAll('input[name="layer"]').forEach((el) =>
     if (state.ws && state.ws.readyState === 1) state.ws.send(JSON.stringify({ layer: state.layer }));
   }));
 
+document.querySelectorAll('input[name="click"]').forEach((el) =>
+  el.addEventListener("change", () => { state.click = el.value; }));
+
 canvas.addEventListener("click", async (ev) => {
   if (!state.frame) return;
   const rect = canvas.getBoundingClientRect();
   const px = ((ev.clientX - rect.left) / rect.width) * canvas.width;
   const py = ((ev.clientY - rect.top) / rect.height) * canvas.height;
   const [x, y] = toWorld(px, py);
+  if (state.click === "mission") { addWaypoint(x, y); return; }
   try {
     const r = await api("POST", "/goals", { x, y, frame: state.frame.frame === "map" ? "map" : "odom" });
     state.lastGoal = { id: r.id, x, y };
@@ -157,6 +194,117 @@ document.querySelectorAll(".toggle button").forEach((b) =>
     catch (e) { message("mode: " + e.message); }
   }));
 
+// ---- mission panel (POST / GET / DELETE /missions) ---------------------------------------------------
+function addWaypoint(x, y) {
+  state.waypoints.push({ x, y });
+  renderWaypoints();
+  draw();
+}
+
+function renderWaypoints() {
+  const list = $("waypoints");
+  list.innerHTML = "";
+  state.waypoints.forEach((w, i) => {
+    const li = document.createElement("li");
+    li.innerHTML = `<span>(${w.x.toFixed(1)}, ${w.y.toFixed(1)})</span>` +
+      `<button type="button" class="remove" title="remove waypoint ${i + 1}">remove</button>`;
+    li.querySelector("button").addEventListener("click", () => {
+      state.waypoints.splice(i, 1);
+      renderWaypoints();
+      draw();
+    });
+    list.appendChild(li);
+  });
+  $("mission-start").disabled = state.waypoints.length === 0;
+}
+
+$("mission-start").addEventListener("click", async () => {
+  if (!state.waypoints.length) return;
+  const body = {
+    waypoints: state.waypoints.map((w) => ({ x: w.x, y: w.y })),
+    loop: $("mission-loop").checked,
+    frame: state.frame && state.frame.frame === "map" ? "map" : "odom",
+  };
+  try {
+    const r = await api("POST", "/missions", body);
+    state.lastMission = r.id;
+    state.waypoints = [];
+    renderWaypoints();
+    $("mission-error").textContent = "";
+    message(`mission ${r.id} started`, true);
+    await refreshMissions();
+  } catch (e) { $("mission-error").textContent = "mission: " + e.message; }
+});
+
+$("mission-clear").addEventListener("click", () => { state.waypoints = []; renderWaypoints(); draw(); });
+
+async function cancelMission(id) {
+  try {
+    await api("DELETE", `/missions/${encodeURIComponent(id)}`);
+    $("mission-error").textContent = "";
+    message(`mission ${id} canceled`, true);
+    await refreshMissions();
+  } catch (e) { $("mission-error").textContent = "cancel: " + e.message; }
+}
+
+$("mission-cancel").addEventListener("click", async () => {
+  const active = state.missions.filter((m) => m.state === "active");
+  if (!active.length) { $("mission-error").textContent = "no active mission"; return; }
+  for (const m of active) await cancelMission(m.id);
+});
+
+async function refreshMissions() {
+  let data;
+  try { data = await api("GET", "/missions"); } catch (e) { return; }
+  state.missions = data.missions;
+  const rows = data.missions.slice().reverse().map((m) => {
+    const where = m.state === "active" ? ` · at ${m.index + 1}/${m.waypoints.length}` : "";
+    const laps = m.loop ? ` · loop, ${m.laps} laps` : "";
+    return `<tr data-id="${m.id}"><td title="${m.id}">${m.id.slice(0, 10)}</td>` +
+      `<td class="num">${m.waypoints.length}</td>` +
+      `<td class="${m.state}">${m.state}${where}${laps}${m.reason ? " · " + m.reason : ""}</td>` +
+      `<td>${m.state === "active" ? '<button type="button" class="cancel-mission">cancel</button>' : ""}</td></tr>`;
+  });
+  const body = document.querySelector("#missions tbody");
+  body.innerHTML = rows.join("") || '<tr><td colspan="4" class="hint">no mission yet</td></tr>';
+  body.querySelectorAll("button.cancel-mission").forEach((b) =>
+    b.addEventListener("click", () => cancelMission(b.closest("tr").dataset.id)));
+}
+
+// ---- presets (GET /params/presets, POST /params/preset, POST /params/preset/save) --------------------
+async function loadPresets(select) {
+  const names = await api("GET", "/params/presets");
+  const box = $("preset-select");
+  box.innerHTML = names.map((n) => `<option value="${n}">${n}</option>`).join("");
+  const want = select || state.preset;
+  if (want && names.includes(want)) box.value = want;
+}
+
+$("preset-load").addEventListener("click", async () => {
+  const name = $("preset-select").value;
+  if (!name) return;
+  try {
+    const r = await api("POST", "/params/preset", { name });
+    state.preset = r.preset;
+    $("preset-error").textContent = "";
+    message(`preset ${name} loaded`, true);
+    await buildSliders();
+    refreshStatus();
+  } catch (e) { $("preset-error").textContent = "preset: " + e.message; }
+});
+
+$("preset-save").addEventListener("click", async () => {
+  const name = $("preset-name").value.trim();
+  try {
+    const r = await api("POST", "/params/preset/save", { name });
+    state.preset = r.preset;
+    $("preset-error").textContent = "";
+    $("preset-name").value = "";
+    await loadPresets(name);
+    message(`preset ${name} saved`, true);
+  } catch (e) { $("preset-error").textContent = "save: " + e.message; }
+});
+
 // ---- sliders (bounds from /params/schema) -----------------------------------------------------------
 async function buildSliders() {
   const schema = await api("GET", "/params/schema");
@@ -168,8 +316,11 @@ async function buildSliders() {
     if (!t) continue;
     const isList = Array.isArray(t.value);
     const value = isList ? t.value[0] : t.value;
-    const lo = t.ge ?? 0, hi = t.le ?? Math.max(1, 4 * value);
+    let lo = t.ge ?? 0, hi = t.le ?? Math.max(1, 4 * value);
     const step = t.type === "int" ? 1 : Math.max((hi - lo) / 200, 0.001);
+    // an exclusive bound is refused by the server: the slider stops one step inside it
+    if (t.exclusive_min) lo = Math.min(lo + step, value);
+    if (t.exclusive_max) hi = Math.max(hi - step, value);
     const div = document.createElement("div");
     div.className = "slider";
     div.innerHTML = `<label><span>${label}</span><output></output></label>
@@ -193,6 +344,11 @@ async function refreshStatus() {
   let s;
   try { s = await api("GET", "/status"); } catch (e) { $("summary").textContent = "offline"; return; }
   state.mode = s.mode;
+  if (s.preset !== state.preset) {
+    state.preset = s.preset;
+    if (document.activeElement !== $("preset-select") && [...$("preset-select").options].some((o) => o.value === s.preset))
+      $("preset-select").value = s.preset;
+  }
   const warning = s.service && s.service.warning;
   $("transport-warning").textContent = warning ? "⚠ " + warning : "";
   $("transport-warning").hidden = !warning;
@@ -221,9 +377,12 @@ async function refreshStatus() {
   const h = s.health || {};
   const stops = [...(h.failed || []).map((n) => n + " failed"), ...(h.stalled || []).map((n) => n + " stalled")];
   if (h.localization) stops.push("localization diverged: " + h.localization);
-  $("health").textContent = stops.length ? "robot stopped: " + stops.join(", ")
-    : (h.slow && h.slow.length ? `slow: ${h.slow.join(", ")} · speed × ${h.speed_scale}` : "");
+  const slow = h.slow && h.slow.length ? `slow: ${h.slow.join(", ")} · speed × ${h.speed_scale}` : "";
+  const parts = stops.length ? ["robot stopped: " + stops.join(", ")] : slow ? [slow] : [];
+  if (h.stop_reason && (stops.length || (g && g.state === "active"))) parts.push("zero command: " + h.stop_reason);
+  $("health").textContent = parts.join(" · ");
   $("health").className = stops.length ? "health failed" : "health slow";
+  refreshMissions();
 }
 
 async function init() {
@@ -235,6 +394,8 @@ async function init() {
     else $("viewer-link").style.display = "none";
   } catch (e) { /* older server */ }
   try { await buildSliders(); } catch (e) { $("param-error").textContent = e.message; }
+  try { await loadPresets(); } catch (e) { $("preset-error").textContent = e.message; }
+  renderWaypoints();
   connect();
   refreshStatus();
   setInterval(refreshStatus, 1000);

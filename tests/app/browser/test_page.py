@@ -87,3 +87,90 @@ def test_page_draws_costmap_and_click_sends_goal(service):
             assert not errors, errors
         finally:
             browser.close()
+
+
+@pytest.fixture
+def guarded_service(tmp_path):
+    """Reads need the token too (the page trades it for a session cookie and sends it on the stream)."""
+    config = load_preset("sim-tuned")
+    nav = NavStack(config, stages=fake_stages(config))
+    settings = ServiceSettings(
+        port=0, viewer=False, token="browser-token-456", protect_reads=True, presets_dir=tmp_path / "presets"
+    )
+    svc = Service(nav, settings)
+    svc.start()
+    yield svc
+    svc.stop()
+
+
+def _click_map(page, fx: float, fy: float) -> None:
+    box = page.locator("#costmap").bounding_box()
+    page.mouse.click(box["x"] + box["width"] * fx, box["y"] + box["height"] * fy)
+
+
+def test_mission_panel_and_presets_with_protected_reads(guarded_service):
+    if not Path(CHROMIUM).exists() and shutil.which("chromium") is None:
+        pytest.skip(f"chromium not installed at {CHROMIUM} (scripts/setup_browser.sh installs it)")
+    sync_api = pytest.importorskip(
+        "playwright.sync_api", reason="playwright not installed (pip install playwright)"
+    )
+    ARTIFACTS.mkdir(exist_ok=True)
+    service, nav = guarded_service, guarded_service.nav
+    with sync_api.sync_playwright() as p:
+        browser = p.chromium.launch(executable_path=CHROMIUM, args=ARGS, headless=True)
+        try:
+            page = browser.new_page(viewport={"width": 1200, "height": 1100})
+            errors: list[str] = []
+            page.on("pageerror", lambda e: errors.append(str(e)))
+            page.goto(f"{service.url}/#token={service.settings.token}")
+            page.wait_for_function(
+                "Number(document.getElementById('costmap').dataset.frames || 0) >= 1", timeout=15000
+            )
+            page.wait_for_function("document.querySelectorAll('#preset-select option').length >= 2")
+            # mission mode: clicks add waypoints (no goal is sent); one is removed again
+            page.check("input[name='click'][value='mission']")
+            _click_map(page, 0.25, 0.25)  # (-5, 3.75) on the 20 m x 15 m map whose corner is (-10, -7.5)
+            _click_map(page, 0.5, 0.5)  # (0, 0): removed below
+            _click_map(page, 0.75, 0.75)  # (5, -3.75)
+            assert page.locator("#waypoints li").count() == 3 and nav.current_goal() is None
+            page.locator("#waypoints li").nth(1).locator("button.remove").click()
+            assert page.locator("#waypoints li").count() == 2
+            page.check("#mission-loop")
+            page.click("#mission-start")
+            page.wait_for_selector("#missions tbody td.active", timeout=10000)
+            (mission,) = nav.missions().values()
+            m = mission if isinstance(mission, dict) else mission.__dict__
+            assert m["state"] == "active" and m["loop"] is True
+            (x0, y0), (x1, y1) = m["waypoints"]
+            assert (x0, y0) == (pytest.approx(-5.0, abs=0.3), pytest.approx(3.75, abs=0.3))
+            assert (x1, y1) == (pytest.approx(5.0, abs=0.3), pytest.approx(-3.75, abs=0.3))
+            assert page.locator("#waypoints li").count() == 0  # the draft is now the active mission
+            page.screenshot(path=str(ARTIFACTS / "console-mission.png"), full_page=True)
+            page.click("#mission-cancel")
+            page.wait_for_selector("#missions tbody td.canceled", timeout=10000)
+            assert page.locator("#missions tbody td.active").count() == 0
+            (mission,) = nav.missions().values()
+            assert (mission if isinstance(mission, dict) else mission.__dict__)["state"] == "canceled"
+            # a refused name shows the 422's field and detail
+            page.fill("#preset-name", "not a name!")
+            page.click("#preset-save")
+            page.wait_for_function("document.getElementById('preset-error').textContent.includes('name')")
+            # save the live params as a user preset: it is written and selected in the list
+            page.fill("#preset-name", "field-tuned")
+            page.click("#preset-save")
+            page.wait_for_function(
+                "[...document.querySelectorAll('#preset-select option')].some(o => o.value === 'field-tuned')",
+                timeout=10000,
+            )
+            assert page.input_value("#preset-select") == "field-tuned"
+            assert page.text_content("#preset-error") == ""
+            assert (service.settings.presets_dir / "field-tuned.yaml").is_file()
+            # load a built-in preset from the selector
+            page.select_option("#preset-select", "real-params")
+            page.click("#preset-load")
+            page.wait_for_function("document.getElementById('summary').textContent.includes('real-params')")
+            assert nav.config.name == "real-params"
+            page.screenshot(path=str(ARTIFACTS / "console-presets.png"), full_page=True)
+            assert not errors, errors
+        finally:
+            browser.close()
