@@ -139,9 +139,8 @@ def test_mission_panel_and_presets_with_protected_reads(guarded_service):
             page.click("#mission-start")
             page.wait_for_selector("#missions tbody td.active", timeout=10000)
             (mission,) = nav.missions().values()
-            m = mission if isinstance(mission, dict) else mission.__dict__
-            assert m["state"] == "active" and m["loop"] is True
-            (x0, y0), (x1, y1) = m["waypoints"]
+            assert mission.state == "active" and mission.loop is True
+            (x0, y0), (x1, y1) = mission.waypoints
             assert (x0, y0) == (pytest.approx(-5.0, abs=0.3), pytest.approx(3.75, abs=0.3))
             assert (x1, y1) == (pytest.approx(5.0, abs=0.3), pytest.approx(-3.75, abs=0.3))
             assert page.locator("#waypoints li").count() == 0  # the draft is now the active mission
@@ -150,7 +149,7 @@ def test_mission_panel_and_presets_with_protected_reads(guarded_service):
             page.wait_for_selector("#missions tbody td.canceled", timeout=10000)
             assert page.locator("#missions tbody td.active").count() == 0
             (mission,) = nav.missions().values()
-            assert (mission if isinstance(mission, dict) else mission.__dict__)["state"] == "canceled"
+            assert mission.state == "canceled"
             # a refused name shows the 422's field and detail
             page.fill("#preset-name", "not a name!")
             page.click("#preset-save")
@@ -158,10 +157,8 @@ def test_mission_panel_and_presets_with_protected_reads(guarded_service):
             # save the live params as a user preset: it is written and selected in the list
             page.fill("#preset-name", "field-tuned")
             page.click("#preset-save")
-            page.wait_for_function(
-                "[...document.querySelectorAll('#preset-select option')].some(o => o.value === 'field-tuned')",
-                timeout=10000,
-            )
+            saved = "#preset-select option[value='field-tuned']"
+            page.wait_for_selector(saved, state="attached", timeout=10000)
             assert page.input_value("#preset-select") == "field-tuned"
             assert page.text_content("#preset-error") == ""
             assert (service.settings.presets_dir / "field-tuned.yaml").is_file()
