@@ -8,6 +8,7 @@ import time
 
 import pytest
 
+from app.commands import UsageError
 from app.perf import faults
 from stack.config import StackConfig, apply_params
 from stack.runtime import NavStack
@@ -71,5 +72,5 @@ def test_perf_faults_reduced_reports_finite_stop_times_and_a_live_service():
 
 def test_perf_faults_refuses_an_unknown_fault():
     args = argparse.Namespace(faults="crash,meteor", config="lidar-real-params", world="easy")
-    with pytest.raises(SystemExit, match="meteor"):
+    with pytest.raises(UsageError, match="meteor"):
         faults.run(args)
