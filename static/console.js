@@ -232,7 +232,7 @@ $("mission-start").addEventListener("click", async () => {
     renderWaypoints();
     $("mission-error").textContent = "";
     message(`mission ${r.id} started`, true);
-    await refreshMissions();
+    refreshStatus(); // the goal block shows the mission's first waypoint without waiting for the next poll
   } catch (e) { $("mission-error").textContent = "mission: " + e.message; }
 });
 
