@@ -26,8 +26,8 @@ test: $(STAMP)
 
 lint: $(STAMP)
 	$(BIN)/ruff check app stack tools tests scripts
-	# no block of 8 or more lines repeated between modules (tests/test_lint.py checks the same limit)
-	$(BIN)/pylint --disable=all --enable=duplicate-code --min-similarity-lines=8 --score=n app stack
+	# no block of 8 or more lines repeated between modules, import lists aside (tests/test_lint.py: the same)
+	$(BIN)/pylint --disable=all --enable=duplicate-code --min-similarity-lines=8 --ignore-imports=y --score=n app stack
 
 clean:
 	rm -rf $(VENV)

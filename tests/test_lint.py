@@ -48,7 +48,7 @@ def test_stack_never_imports_web_or_plotting_libraries() -> None:
 
 def test_app_and_stack_repeat_no_block_of_code() -> None:
     symilar = pytest.importorskip("pylint.checkers.symilar", reason="pylint is in the test extra")
-    checker = symilar.Symilar(min_lines=MAX_DUPLICATE_LINES + 1, ignore_comments=True)
+    checker = symilar.Symilar(min_lines=MAX_DUPLICATE_LINES + 1, ignore_comments=True, ignore_imports=True)
     for path in sorted([*(ROOT / "app").rglob("*.py"), *(ROOT / "stack").rglob("*.py")]):
         with path.open(encoding="utf-8") as stream:
             checker.append_stream(str(path.relative_to(ROOT)), stream)

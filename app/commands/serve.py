@@ -8,6 +8,7 @@ import signal
 import sys
 import threading
 from pathlib import Path
+from typing import Any
 
 log = logging.getLogger(__name__)
 
@@ -134,23 +135,12 @@ def _check_tls(cert: str | None, key: str | None) -> None:
             raise UsageError(f"{flag}: no such file: {path}")
 
 
-def run(args: argparse.Namespace) -> int:
-    from app.service import Service, ServiceSettings
-    from app.service.presets import default_presets_dir, resolve_preset
+def _settings(args: argparse.Namespace, presets_dir: Path) -> Any:
+    """The service's settings from the command line."""
+    from app.service import ServiceSettings
     from app.service.state import default_state_file
-    from stack.config import apply_params, load_preset
-    from stack.runtime import NavStack
-    from stack.worlds import load_world
 
-    _check_tls(args.tls_cert, args.tls_key)
-    # Stage threads are CPU-bound Python: a short GIL switch interval keeps the API's event loop responsive.
-    sys.setswitchinterval(args.switch_interval)
-    world = load_world(args.world)
-    presets_dir = args.presets_dir or default_presets_dir()
-    config = load_preset(resolve_preset(args.preset, presets_dir), world=world.name, mode=args.mode)
-    if args.depth_model is not None:
-        config = apply_params(config, {"perception.mono.depth_model": args.depth_model})
-    settings = ServiceSettings(
+    return ServiceSettings(
         host=args.host,
         port=args.port,
         viser_port=args.viser_port,
@@ -168,6 +158,47 @@ def run(args: argparse.Namespace) -> int:
         if args.cors_origin is None
         else [*ServiceSettings(host=args.host, port=args.port).origins(), *args.cors_origin],
     )
+
+
+def _announce(service: Any, settings: Any, nav: Any, world: str, seed: int) -> None:
+    """Print where the console, the API and the 3D view are, the token and what runs."""
+    print(f"console:  {service.url}/#token={settings.token}", flush=True)
+    print(f"REST API: {service.url}/docs", flush=True)
+    if service.viser_port is not None:
+        where = (
+            f"{service.url}/viewer/"
+            if settings.front_process
+            else f"http://127.0.0.1:{service.viser_port}"
+        )
+        print(f"3D view:  {where} (commands from the console's session only)", flush=True)
+    print(f"token:    {settings.token}", flush=True)
+    print(f"reads:    {'need the token' if settings.protect_reads else 'open'}", flush=True)
+    warning = settings.transport_warning()
+    if warning:
+        print(f"WARNING:  {warning}", flush=True)
+    print(
+        f"world {world}, mode {nav.mode}, preset {nav.config.name}, seed {seed}; "
+        f"state {settings.state_file}; Ctrl-C stops",
+        flush=True,
+    )
+
+
+def run(args: argparse.Namespace) -> int:
+    from app.service import Service
+    from app.service.presets import default_presets_dir, resolve_preset
+    from stack.config import apply_params, load_preset
+    from stack.runtime import NavStack
+    from stack.worlds import load_world
+
+    _check_tls(args.tls_cert, args.tls_key)
+    # Stage threads are CPU-bound Python: a short GIL switch interval keeps the API's event loop responsive.
+    sys.setswitchinterval(args.switch_interval)
+    world = load_world(args.world)
+    presets_dir = args.presets_dir or default_presets_dir()
+    config = load_preset(resolve_preset(args.preset, presets_dir), world=world.name, mode=args.mode)
+    if args.depth_model is not None:
+        config = apply_params(config, {"perception.mono.depth_model": args.depth_model})
+    settings = _settings(args, presets_dir)
     config, world_ref = _source(args, config, world)
     nav = NavStack(config, world=world_ref, seed=args.seed)
     recording = _recording(args, nav)
@@ -181,25 +212,7 @@ def run(args: argparse.Namespace) -> int:
     previous = {s: signal.signal(s, _on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
     try:
         service.start()
-        print(f"console:  {service.url}/#token={settings.token}", flush=True)
-        print(f"REST API: {service.url}/docs", flush=True)
-        if service.viser_port is not None:
-            where = (
-                f"{service.url}/viewer/"
-                if settings.front_process
-                else f"http://127.0.0.1:{service.viser_port}"
-            )
-            print(f"3D view:  {where} (commands from the console's session only)", flush=True)
-        print(f"token:    {settings.token}", flush=True)
-        print(f"reads:    {'need the token' if settings.protect_reads else 'open'}", flush=True)
-        warning = settings.transport_warning()
-        if warning:
-            print(f"WARNING:  {warning}", flush=True)
-        print(
-            f"world {world.name}, mode {nav.mode}, preset {nav.config.name}, seed {args.seed}; "
-            f"state {settings.state_file}; Ctrl-C stops",
-            flush=True,
-        )
+        _announce(service, settings, nav, world.name, args.seed)
         while not stop.wait(0.5):
             pass
     finally:

@@ -65,7 +65,7 @@ def test_teb_is_the_default_and_comes_wrapped_in_the_recoveries() -> None:
 def test_an_unknown_kind_is_refused_naming_the_key() -> None:
     with pytest.raises(ParamError) as err:
         apply_params(load_preset("sim-tuned"), {"planning.local.kind": "nope"})
-    assert err.value.key == "planning.local.kind" and "known: teb" in str(err.value)
+    assert err.value.key == "planning.local.kind" and "(known: mppi, teb)" in str(err.value)
 
 
 def test_changing_the_kind_rebuilds_the_stage_planner(straight) -> None:
