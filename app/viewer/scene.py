@@ -12,6 +12,7 @@ from __future__ import annotations
 import logging
 import threading
 from collections import deque
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -43,6 +44,56 @@ def _segments(path: np.ndarray | list | None, z: float) -> np.ndarray:
     p = np.asarray(path, dtype=np.float32)[:, :2]
     p3 = np.concatenate([p, np.full((len(p), 1), z, np.float32)], axis=1)
     return np.stack([p3[:-1], p3[1:]], axis=1)
+
+
+@dataclass(frozen=True)
+class TerrainGrid:
+    """Ground heights (ny, nx) (m, NaN where unknown) on the cells of ``grid`` (a costmap's geometry)."""
+
+    grid: Any
+    heights: np.ndarray
+
+    def height(self, xy: np.ndarray) -> np.ndarray:
+        """(N,) heights under the points (N, 2); NaN outside the grid or where unknown."""
+        cells = self.grid.world_to_cell(xy)
+        out = np.full(len(xy), np.nan)
+        if self.heights.shape != self.grid.data.shape:
+            return out
+        inside = self.grid.in_bounds(cells)
+        out[inside] = self.heights[cells[inside, 0], cells[inside, 1]]
+        return out
+
+
+def ray_terrain_hit(
+    origin: np.ndarray,
+    direction: np.ndarray,
+    ground: TerrainGrid | None,
+    z_plane: float,
+    *,
+    step: float = 0.05,
+    max_range: float = 300.0,
+) -> np.ndarray | None:
+    """The first point (3,) where the ray ``origin + s * direction`` (s > 0) passes below the terrain: the
+    heights of ``ground`` where it knows them, the plane ``z = z_plane`` elsewhere; sampled every ``step`` m
+    along the ray and refined linearly between the last sample above and the first below. None when the ray
+    never reaches the terrain within ``max_range`` m or is not finite."""
+    o, d = np.asarray(origin, float), np.asarray(direction, float)
+    if not (np.isfinite(o).all() and np.isfinite(d).all()) or np.linalg.norm(d) < 1e-9:
+        return None
+    d = d / np.linalg.norm(d)
+    s = np.arange(0.0, max_range + step, step)
+    pts = o + s[:, None] * d
+    terrain = np.full(len(s), float(z_plane))
+    if ground is not None:
+        known = ground.height(pts[:, :2])
+        terrain = np.where(np.isfinite(known), known, terrain)
+    gap = pts[:, 2] - terrain
+    below = np.flatnonzero(gap <= 0.0)
+    if len(below) == 0 or below[0] == 0:
+        return None
+    k = int(below[0])
+    f = gap[k - 1] / (gap[k - 1] - gap[k])  # linear between the last sample above and the first below
+    return pts[k - 1] + f * (pts[k] - pts[k - 1])
 
 
 def height_colours(above: np.ndarray, ground_mask: np.ndarray | None) -> np.ndarray:
@@ -208,15 +259,21 @@ class Viewer:
         self._world_name = sim.world.name
 
     def _click(self, origin: np.ndarray, direction: np.ndarray) -> None:
-        """Intersect the click ray with the ground plane under the robot; send the point as a goal."""
+        """Where the click ray meets the terrain (the elevation map's ground, else the ground plane under the
+        robot) becomes the goal."""
         state = self.nav.latest("state")
         z0 = 0.0 if state is None else state.pose.z - self.nav.config.robot.base_height
-        if abs(direction[2]) < 1e-6:
+        snap = self.nav.latest("map")
+        ground = None
+        if snap is not None:
+            ground = TerrainGrid(snap.local, np.asarray(snap.output.ground_height, dtype=float))
+        if not (np.isfinite(origin).all() and np.isfinite(direction).all()):
+            self.panel.error.content = "**goal refused**: x, y: the click ray is not finite"
+            log.warning("viewer goal refused: a non-finite click ray")
             return
-        s = (z0 - origin[2]) / direction[2]
-        if s <= 0:
+        p = ray_terrain_hit(origin, direction, ground, z0)
+        if p is None:
             return
-        p = origin + s * direction
         try:
             gid = self.nav.set_goal(float(p[0]), float(p[1]))
         except GoalRejected as err:

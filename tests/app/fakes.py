@@ -56,6 +56,16 @@ class FakeMappingOutput:
     global_: Costmap
     points: np.ndarray
     ground_mask: np.ndarray
+    cloth: object = None  # no cloth: the viewer colours points by the ground mask
+
+    @property
+    def ground_height(self) -> np.ndarray:
+        """Flat ground at z = 0 under the whole local map (the fake robot drives on a plane)."""
+        return np.zeros(self.local.data.shape)
+
+    @property
+    def obstacle_height(self) -> np.ndarray:
+        return np.where(self.local.data >= 253, 1.0, 0.0)
 
 
 class FakeMapper(Stage):
