@@ -12,7 +12,8 @@ from tests.app.fakes import fake_stages
 from tests.app.viewer import viser_client
 
 TOKEN = "viewer-token-123456"
-CLICK = viser_client.scene_click((4.0, -2.0, 10.0), (0.0, 0.0, -1.0))  # straight down at (4, -2)
+# straight down at (-9, -2): behind the fake robot and 9 m away, so no goal is reached during a test
+CLICK = viser_client.scene_click((-9.0, -2.0, 10.0), (0.0, 0.0, -1.0))
 
 
 @pytest.fixture
@@ -49,7 +50,7 @@ def test_goal_cancel_and_params_without_a_session_do_nothing(nav):
         assert nav.param("ground.csf.rigidness") == 6 and nav.mode == "lidar"
         assert nav.current_goal() is None
         assert viewer.panel.handles["ground.csf.rigidness"].value == 6  # the moved control is put back
-        gid = nav.set_goal(3.0, 1.0)
+        gid = nav.set_goal(-9.0, 1.0)
         viser_client.send(url, [viser_client.gui_update(_cancel_button(viewer), True)])
         goal = nav.current_goal()
         assert goal.id == gid and goal.state == "active"
@@ -78,7 +79,7 @@ def test_a_session_from_an_allowed_origin_commands(nav):
         viser_client.send(url, _commands(viewer), headers=cookie, origin="http://ok")
         assert nav.param("ground.csf.rigidness") == 2 and nav.mode == "mono"
         goal = nav.current_goal()
-        assert goal is not None and (goal.x, goal.y) == (4.0, -2.0)
+        assert goal is not None and (goal.x, goal.y) == (-9.0, -2.0)
         viser_client.send(url, [viser_client.gui_update(_cancel_button(viewer), True)], headers=cookie)
         assert nav.current_goal().state == "canceled"
     finally:
