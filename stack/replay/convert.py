@@ -101,7 +101,11 @@ def intrinsics_from_camera_info(msg: object) -> CameraIntrinsics:
 
 def image_to_frame(msg: object, intrinsics: CameraIntrinsics | None = None) -> CameraFrame:
     """A colour / mono sensor_msgs/Image -> :class:`CameraFrame`, (H, W, 3) uint8 RGB; a depth encoding
-    raises :class:`RecordingError` (read those with :func:`decode_image`)."""
+    raises :class:`RecordingError` (read those with :func:`decode_image`). Without ``intrinsics``: fx = fy =
+    the image width, the principal point at the centre (what ``BagReplay`` has always assumed)."""
+    if intrinsics is None:
+        w, h = int(msg.width), int(msg.height)
+        intrinsics = CameraIntrinsics(w, h, float(w), float(w), w / 2.0, h / 2.0)
     out = decode_image(msg, intrinsics=intrinsics)
     if not isinstance(out, CameraFrame):
         reason = f"{msg.encoding!r} is a depth image, not a camera frame"
