@@ -38,21 +38,20 @@ def _field(loc: tuple | list) -> str:
     return ".".join(parts) or "body"
 
 
+def _unprocessable(detail: str, field: str | None, errors: list[dict[str, str]]) -> JSONResponse:
+    """The one 422 body (``ErrorResponse``): ``detail``, the first ``field`` at fault, every error."""
+    body = {"detail": detail, "field": field, "errors": errors}
+    return JSONResponse(body, status_code=status.HTTP_422_UNPROCESSABLE_CONTENT)
+
+
 async def _validation_error(request: Request, exc: RequestValidationError) -> JSONResponse:
     errors = [{"field": _field(e["loc"]), "message": e["msg"]} for e in exc.errors()]
     detail = "; ".join(f"{e['field']}: {e['message']}" for e in errors)
-    return JSONResponse(
-        {"detail": detail, "field": errors[0]["field"] if errors else None, "errors": errors},
-        status_code=status.HTTP_422_UNPROCESSABLE_CONTENT,
-    )
+    return _unprocessable(detail, errors[0]["field"] if errors else None, errors)
 
 
 async def _param_error(request: Request, exc: ParamError) -> JSONResponse:
-    errors = [{"field": k, "message": m} for k, m in exc.errors]
-    return JSONResponse(
-        {"detail": str(exc), "field": exc.key, "errors": errors},
-        status_code=status.HTTP_422_UNPROCESSABLE_CONTENT,
-    )
+    return _unprocessable(str(exc), exc.key, [{"field": k, "message": m} for k, m in exc.errors])
 
 
 def service_status(settings: ServiceSettings) -> dict[str, Any]:
@@ -86,10 +85,7 @@ def _openapi(app: FastAPI, *, protect_reads: bool) -> dict[str, Any]:
 
 
 async def _goal_rejected(request: Request, exc: GoalRejected) -> JSONResponse:
-    return JSONResponse(
-        {"detail": str(exc), "field": exc.field, "errors": [{"field": exc.field, "message": exc.reason}]},
-        status_code=status.HTTP_422_UNPROCESSABLE_CONTENT,
-    )
+    return _unprocessable(str(exc), exc.field, [{"field": exc.field, "message": exc.reason}])
 
 
 #: What every route documents for its errors: the one body shape the handlers above produce.

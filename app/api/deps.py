@@ -12,7 +12,7 @@ from typing import Annotated
 from fastapi import Depends, HTTPException, Request, status
 from fastapi.security import HTTPAuthorizationCredentials, HTTPBearer
 
-from app.api.door import UNAUTHORIZED, bearer, session_ok, token_ok
+from app.api.door import UNAUTHORIZED, read_credentials_ok, token_ok
 from app.service.settings import ServiceSettings
 from stack.runtime import NavStack
 
@@ -44,10 +44,7 @@ def read_access(request: Request, settings: Annotated[ServiceSettings, Depends(g
     """Read-only endpoints: open unless ``protect_reads`` (then the bearer token or the session cookie).
     Not declared as a security dependency: ``create_app`` documents the scheme on reads only when it is
     enforced."""
-    if settings.protect_reads and not (
-        token_ok(bearer(request.headers.raw), settings.token)
-        or session_ok(request.headers.get("cookie"), settings.token)
-    ):
+    if settings.protect_reads and not read_credentials_ok(request.headers.raw, settings.token):
         raise _unauthorized()
 
 

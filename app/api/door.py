@@ -66,6 +66,12 @@ def session_ok(cookie_header: str | None, token: str) -> bool:
     return morsel is not None and secrets.compare_digest(morsel.value.encode(), session_value(token).encode())
 
 
+def read_credentials_ok(raw_headers: list[tuple[bytes, bytes]], token: str) -> bool:
+    """Whether raw ASGI ``headers`` carry what a protected read needs: the bearer token or the session
+    cookie derived from it."""
+    return token_ok(bearer(raw_headers), token) or session_ok(_raw_header(raw_headers, b"cookie"), token)
+
+
 def session_cookie(token: str, *, secure: bool) -> str:
     """A ``Set-Cookie`` value for the session: HttpOnly, SameSite=Strict, Secure over TLS."""
     return f"{SESSION_COOKIE}={session_value(token)}; Path=/; HttpOnly; SameSite=Strict" + (
@@ -85,11 +91,15 @@ def origin_allowed(origin: str | None, host: str | None, scheme: str, allowed: I
     return parts.scheme == want and host is not None and parts.netloc.lower() == host.lower()
 
 
-def _header(scope: dict, name: bytes) -> str | None:
-    for k, v in scope["headers"]:
+def _raw_header(raw_headers: Iterable[tuple[bytes, bytes]], name: bytes) -> str | None:
+    for k, v in raw_headers:
         if k.lower() == name:
             return v.decode("latin-1")
     return None
+
+
+def _header(scope: dict, name: bytes) -> str | None:
+    return _raw_header(scope["headers"], name)
 
 
 def _json_response(status: int, detail: str, extra: list[tuple[bytes, bytes]] | None = None) -> list[dict]:
@@ -133,11 +143,7 @@ class Door:
             await self.app(scope, receive, send)
 
     def _read_allowed(self, scope: dict) -> bool:
-        if not self.protect_reads:
-            return True
-        return token_ok(bearer(scope["headers"]), self.token) or session_ok(
-            _header(scope, b"cookie"), self.token
-        )
+        return not self.protect_reads or read_credentials_ok(scope["headers"], self.token)
 
     async def _http(self, scope: dict, receive: Any, send: Any) -> None:
         method, path = scope["method"], scope["path"]

@@ -135,7 +135,7 @@ def _alive(nav: Any) -> bool:
         nav.status()
     except Exception:  # noqa: BLE001 - a status that raises is a dead service
         return False
-    return all(th.is_alive() for th in runner._threads) and len(runner._threads) == len(runner.slots)
+    return runner.all_alive
 
 
 def _drive(nav: Any, goals: list[tuple[float, float]], speed: float, timeout: float) -> float:

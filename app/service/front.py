@@ -38,7 +38,6 @@ class Snapshots:
         self.status: bytes | None = None
         self.overlay: bytes = b"{}"
         self.images: dict[tuple[str, str], tuple[int, bytes]] = {}
-        self.changed = threading.Event()
 
     def apply(self, msg: tuple) -> None:
         kind = msg[0]

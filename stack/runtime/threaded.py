@@ -64,6 +64,11 @@ class ThreadedRunner(RunnerCommands, Observable):
     def running(self) -> bool:
         return any(t.is_alive() for t in self._threads)
 
+    @property
+    def all_alive(self) -> bool:
+        """Whether every stage has its thread and every thread is alive (a started, whole runner)."""
+        return len(self._threads) == len(self.slots) and all(t.is_alive() for t in self._threads)
+
     def stats(self) -> dict[str, dict[str, Any]]:
         """Per-stage measured output frequency, latency (wall ms), health; ``timing`` (``ok`` / ``slow`` /
         ``stalled``) and ``busy_s`` from the watchdog, and ``state`` says ``stalled`` for a running stage
