@@ -91,6 +91,7 @@ class MPPIPlanner:
         # Nav2's footprint_padding: every vertex moves outwards on x and on y
         self.footprint = poly + np.sign(poly) * self.config.footprint_padding
         self._limits = limits
+        self._config_limits = KinematicLimits.from_config(self.config)
         self.inflation = inflation
         self.circumscribed = circumscribed_cost(self.footprint, inflation)
         self._outline: tuple[float, np.ndarray, np.ndarray] | None = None
@@ -102,12 +103,13 @@ class MPPIPlanner:
     @property
     def limits(self) -> KinematicLimits:
         """The kinematic limits the rollouts keep to."""
-        return self._limits if self._limits is not None else KinematicLimits.from_config(self.config)
+        return self._limits if self._limits is not None else self._config_limits
 
     def set_config(self, config: MPPIConfig) -> None:
         """Apply a new config between cycles; the sequence is kept when its length is unchanged."""
         old = self.config
         self.config = config
+        self._config_limits = KinematicLimits.from_config(config)
         if (config.time_steps, config.seed) != (old.time_steps, old.seed):
             self.reset()
 

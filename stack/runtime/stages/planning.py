@@ -176,6 +176,7 @@ class LocalPlannerStage(Stage):
         super().__init__(config)
         self.planner = None
         self.goal_checker = None
+        self._reads_inflated = False  # the planner's registry entry: the inflated local costmap
         self.last_status = ""
 
     def rate_hz(self) -> float:
@@ -185,10 +186,11 @@ class LocalPlannerStage(Stage):
         return self.config.runner.planning_latency_s
 
     def setup(self) -> None:
-        from stack.planning.local import build_local_planner, goal_checker
+        from stack.planning.local import build_local_planner, goal_checker, planner_entry
 
         self.planner = build_local_planner(self.config)
         self.goal_checker = goal_checker(self.config.planning.local)
+        self._reads_inflated = planner_entry(self.config.planning.local.kind).costmap == "inflated"
 
     def configure(self, old: StackConfig, new: StackConfig) -> None:
         if self.planner is None:
@@ -208,10 +210,7 @@ class LocalPlannerStage(Stage):
 
     def _costmap(self, snap: MapSnapshot) -> Any:
         """The local costmap the selected planner reads (its registry entry says raw or inflated)."""
-        from stack.planning.local import planner_entry
-
-        inflated = planner_entry(self.config.planning.local.kind).costmap == "inflated"
-        return snap.local_inflated if inflated else snap.local
+        return snap.local_inflated if self._reads_inflated else snap.local
 
     def step(self, inputs: Inputs, t: float) -> dict[str, Any] | None:
         goal: GoalStatus | None = inputs["goal"]

@@ -23,6 +23,8 @@ from typing import Literal
 
 import numpy as np
 
+from stack.core.transforms import wrap_angle
+
 #: Integer direction vectors (dx, dy) of the 16 lattice headings, counter-clockwise from +x.
 HEADING_VECTORS: tuple[tuple[int, int], ...] = (
     (1, 0), (2, 1), (1, 1), (1, 2), (0, 1), (-1, 2), (-1, 1), (-2, 1),
@@ -47,10 +49,6 @@ class Primitive:
     end: int
     delta: tuple[int, int]
     samples: np.ndarray
-
-
-def _wrap(a: float) -> float:
-    return (a + math.pi) % (2.0 * math.pi) - math.pi
 
 
 def _sample_line_arc_line(
@@ -85,7 +83,7 @@ def _sample_line_arc_line(
 def _turn(start: int, end: int, min_radius_cells: float, reach: int) -> Primitive | None:
     """The shortest line-arc-line move from ``start`` to ``end`` heading ending on a cell centre."""
     a0, a1 = HEADING_ANGLES[start], HEADING_ANGLES[end]
-    dtheta = _wrap(a1 - a0)
+    dtheta = wrap_angle(a1 - a0)
     u0 = np.array([math.cos(a0), math.sin(a0)])
     u1 = np.array([math.cos(a1), math.sin(a1)])
     inverse = np.linalg.inv(np.stack([u0, u1], axis=1))
