@@ -65,6 +65,7 @@ class ReplaySource(Stage):
     ):
         super().__init__(config)
         self.robot = robot
+        self._extrinsics = robot.extrinsics()  # base_link -> sensor mounts of the (frozen) robot file
         self.path = path or config.source.path
         if not self.path:
             raise ValueError("ReplaySource needs a recording (source.path)")
@@ -275,7 +276,7 @@ class ReplaySource(Stage):
         try:
             T_base = tf.lookup(r.base_frame, frame, stamp)
         except TransformError:
-            T_base = r.extrinsics().get(frame)
+            T_base = self._extrinsics.get(frame)
         if T_base is None:
             self.playback.issue(
                 "missing_transform",
@@ -288,14 +289,19 @@ class ReplaySource(Stage):
         return Pose3D.from_matrix(self._state.pose.matrix() @ T_base)
 
     # -- status -----------------------------------------------------------------------------------
+    @staticmethod
+    def _add_issues(rep: Any, issues: dict[str, int]) -> dict[str, int]:
+        """``issues`` (``kind:topic`` -> count) with the counts of playback report ``rep`` added."""
+        for (kind, topic), n in rep.counts.items():
+            key = f"{kind}:{topic or '<file>'}"
+            issues[key] = issues.get(key, 0) + n
+        return issues
+
     def _fold_report(self) -> None:
         rep = self.playback.report
         self._totals["read"] += rep.read
         self._totals["yielded"] += rep.yielded
-        issues = self._totals["issues"]
-        for (kind, topic), n in rep.counts.items():
-            key = f"{kind}:{topic or '<file>'}"
-            issues[key] = issues.get(key, 0) + n
+        self._add_issues(rep, self._totals["issues"])
 
     def report(self) -> dict[str, Any]:
         """Playback totals over every lap so far: read, yielded, issues ``kind:topic`` -> count, the last
@@ -303,9 +309,7 @@ class ReplaySource(Stage):
         rep = self.playback.report if self.playback is not None else None
         issues = dict(self._totals["issues"])
         if rep is not None:
-            for (kind, topic), n in rep.counts.items():
-                key = f"{kind}:{topic or '<file>'}"
-                issues[key] = issues.get(key, 0) + n
+            self._add_issues(rep, issues)
         return {
             "read": self._totals["read"] + (rep.read if rep else 0),
             "yielded": self._totals["yielded"] + (rep.yielded if rep else 0),
