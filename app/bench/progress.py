@@ -1,4 +1,5 @@
-"""A progress bar with ETA on stderr (redrawn in place on a terminal, one line per update otherwise)."""
+"""The benchmark's progress bar with ETA on stderr, drawn by tqdm: redrawn in place on a terminal, one line
+per update otherwise (a log file or CI output gets readable lines, not carriage returns)."""
 
 from __future__ import annotations
 
@@ -6,57 +7,45 @@ import sys
 import time
 from typing import TextIO
 
-
-def _hms(seconds: float) -> str:
-    s = int(max(seconds, 0.0) + 0.5)
-    h, rem = divmod(s, 3600)
-    m, s = divmod(rem, 60)
-    return f"{h}h{m:02d}m{s:02d}s" if h else f"{m}m{s:02d}s"
+from tqdm import tqdm
 
 
 class ProgressBar:
-    """``update(done, note)`` after each finished item; ETA from the mean time per item so far.
+    """``update(done, note)`` after each finished item; the ETA comes from the rate of the items done since
+    the bar started.
 
-    ``already``: items done before the bar started (reused runs): counted in the bar, not in the rate."""
+    ``already``: items done before the bar started (reused runs): counted in the bar, not in the rate
+    (tqdm's ``initial``)."""
 
-    def __init__(
-        self,
-        total: int,
-        *,
-        stream: TextIO | None = None,
-        width: int = 28,
-        enabled: bool = True,
-        already: int = 0,
-    ):
+    def __init__(self, total: int, *, stream: TextIO | None = None, enabled: bool = True, already: int = 0):
         self.total = max(int(total), 0)
         self.already = max(int(already), 0)
         self.stream = stream or sys.stderr
-        self.width = width
         self.enabled = enabled
         self.t0 = time.perf_counter()
-        self.done = 0
-        self._tty = bool(getattr(self.stream, "isatty", lambda: False)())
+        self.done = self.already
+        tty = bool(getattr(self.stream, "isatty", lambda: False)())
+        self._bar = (
+            tqdm(total=self.total, initial=self.already, file=self.stream, dynamic_ncols=True, leave=True)
+            if enabled and tty
+            else None
+        )
 
     def line(self, done: int, note: str = "") -> str:
         """The text of the bar after ``done`` items."""
         elapsed = time.perf_counter() - self.t0
-        frac = done / self.total if self.total else 1.0
-        filled = int(round(frac * self.width))
-        fresh = done - self.already
-        eta = elapsed / fresh * (self.total - done) if fresh > 0 else float("nan")
-        eta_s = _hms(eta) if fresh > 0 else "?"
-        bar = "#" * filled + "." * (self.width - filled)
-        return f"[{bar}] {done}/{self.total} {100 * frac:3.0f}% elapsed {_hms(elapsed)} ETA {eta_s}  {note}"
+        return tqdm.format_meter(done, self.total, elapsed, initial=self.already, postfix=note or None)
 
     def update(self, done: int, note: str = "") -> None:
-        self.done = done
+        """Move the bar to ``done`` items with ``note`` (the last finished item) beside it."""
+        step, self.done = done - self.done, done
         if not self.enabled:
             return
-        text = self.line(done, note)
-        if self._tty:
-            self.stream.write("\r\x1b[2K" + text[:200])
+        if self._bar is not None:
+            self._bar.set_postfix_str(note[:120], refresh=False)
+            self._bar.update(step)
             if done >= self.total:
-                self.stream.write("\n")
-        else:
-            self.stream.write(text + "\n")
+                self._bar.close()
+            return
+        self.stream.write(self.line(done, note) + "\n")
         self.stream.flush()

@@ -5,6 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.spatial.transform import Rotation
 
 
 def rot_x(a: float) -> np.ndarray:
@@ -26,16 +27,21 @@ def rot_z(a: float) -> np.ndarray:
 
 
 def rpy_to_matrix(roll: float, pitch: float, yaw: float) -> np.ndarray:
-    """R = Rz(yaw) Ry(pitch) Rx(roll), the ROS fixed-axis roll-pitch-yaw convention."""
-    return rot_z(yaw) @ rot_y(pitch) @ rot_x(roll)
+    """R = Rz(yaw) Ry(pitch) Rx(roll), the ROS fixed-axis roll-pitch-yaw convention (scipy's extrinsic
+    ``xyz``)."""
+    return Rotation.from_euler("xyz", (roll, pitch, yaw)).as_matrix()
 
 
 def matrix_to_rpy(R: np.ndarray) -> tuple[float, float, float]:
-    """Inverse of :func:`rpy_to_matrix` (pitch in [-pi/2, pi/2])."""
-    pitch = float(np.arcsin(np.clip(-R[2, 0], -1.0, 1.0)))
-    roll = float(np.arctan2(R[2, 1], R[2, 2]))
-    yaw = float(np.arctan2(R[1, 0], R[0, 0]))
-    return roll, pitch, yaw
+    """Inverse of :func:`rpy_to_matrix` (pitch in [-pi/2, pi/2]). ``R`` must be a rotation matrix (it is
+    not re-orthonormalised)."""
+    roll, pitch, yaw = Rotation.from_matrix(R, assume_valid=True).as_euler("xyz")
+    return float(roll), float(pitch), float(yaw)
+
+
+def rotation_vector(R: np.ndarray) -> np.ndarray:
+    """(3,) axis times angle (rad) of a rotation matrix: the SO(3) logarithm."""
+    return Rotation.from_matrix(R, assume_valid=True).as_rotvec()
 
 
 def make_transform(R: np.ndarray, t: np.ndarray | tuple[float, float, float]) -> np.ndarray:

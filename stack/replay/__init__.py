@@ -34,7 +34,7 @@ from stack.replay.reader import (
     ReplayRun,
     replay_through_ekf,
 )
-from stack.replay.tf import TransformTree, slerp, transforms_from_ros
+from stack.replay.tf import TransformTree, transforms_from_ros
 from stack.replay.types import DecodedCloud, DepthImage, StampedTransform, TransformBatch
 
 __all__ = [
@@ -71,7 +71,6 @@ __all__ = [
     "pointcloud2_to_scan",
     "pose_from_ros",
     "replay_through_ekf",
-    "slerp",
     "stamp_seconds",
     "transforms_from_ros",
 ]

@@ -8,25 +8,13 @@ import logging
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.spatial.transform import Rotation
+from scipy.spatial.transform import Rotation, Slerp
 
 from stack.replay.errors import TransformError
 from stack.replay.pointcloud import header_stamp
 from stack.replay.types import StampedTransform, TransformBatch
 
 log = logging.getLogger(__name__)
-
-
-def slerp(q0: np.ndarray, q1: np.ndarray, a: float) -> np.ndarray:
-    """Spherical interpolation of unit quaternions (x, y, z, w) at fraction ``a`` along the short arc."""
-    d = float(np.dot(q0, q1))
-    if d < 0.0:
-        q1, d = -q1, -d
-    if d > 0.9995:  # nearly parallel: normalised lerp avoids dividing by sin(~0)
-        q = q0 + a * (q1 - q0)
-        return q / np.linalg.norm(q)
-    theta = np.arccos(d)
-    return (np.sin((1.0 - a) * theta) * q0 + np.sin(a * theta) * q1) / np.sin(theta)
 
 
 @dataclass
@@ -61,7 +49,8 @@ class _Edge:
         a = (t - a_item.t) / (b_item.t - a_item.t)
         T = np.eye(4)
         T[:3, 3] = (1.0 - a) * a_item.translation + a * b_item.translation
-        T[:3, :3] = Rotation.from_quat(slerp(a_item.rotation, b_item.rotation, a)).as_matrix()
+        # spherical interpolation of the rotation along the short arc
+        T[:3, :3] = Slerp([0.0, 1.0], Rotation.from_quat([a_item.rotation, b_item.rotation]))(a).as_matrix()
         return T
 
 

@@ -12,6 +12,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from stack.core import CameraFrame, LidarScan, Pose2D, RobotModel, RobotState, make_transform, rpy_to_matrix
+from stack.core.transforms import rotation_vector
 from stack.sim.camera import R_BODY_OPTICAL, CameraModel
 from stack.sim.collision import ColliderSet, Collision
 from stack.sim.config import MountConfig, SimConfig
@@ -40,13 +41,6 @@ class ImuTruth:
 def mount_matrix(m: MountConfig) -> np.ndarray:
     """4x4 base_link -> sensor body transform of a mount."""
     return make_transform(rpy_to_matrix(m.roll, m.pitch, m.yaw), (m.x, m.y, m.z))
-
-
-def _log_so3(R: np.ndarray) -> np.ndarray:
-    """Rotation vector of a rotation matrix."""
-    angle = float(np.arccos(np.clip((np.trace(R) - 1.0) * 0.5, -1.0, 1.0)))
-    w = np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]]) * 0.5
-    return w if angle < 1e-6 else w * (angle / np.sin(angle))
 
 
 def _check_drive(config: SimConfig, robot: RobotModel) -> None:
@@ -169,7 +163,7 @@ class Simulator:
         velocity = (T[:3, 3] - T_prev[:3, 3]) / dt
         accel = (velocity - self._velocity) / dt
         R = T[:3, :3]
-        omega = _log_so3(T_prev[:3, :3].T @ R) / dt
+        omega = rotation_vector(T_prev[:3, :3].T @ R) / dt
         self._velocity = velocity
         specific = R.T @ (accel + np.array([0.0, 0.0, GRAVITY]))
         self._imu = ImuTruth(

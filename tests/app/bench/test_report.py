@@ -111,8 +111,9 @@ def test_progress_bar_eta():
     bar.update(0, "start")
     bar.update(2, "half")
     text = buf.getvalue().splitlines()
-    assert "0/4" in text[0] and "ETA ?" in text[0]
-    assert "2/4" in text[1] and " 50%" in text[1] and "ETA 0m0" in text[1]
+    assert len(text) == 2  # not a terminal: one line per update, no carriage returns
+    assert "0/4" in text[0] and "<?" in text[0] and "start" in text[0]
+    assert "2/4" in text[1] and " 50%" in text[1] and "half" in text[1] and "<?" not in text[1]
 
 
 def test_progress_bar_eta_counts_only_fresh_items_in_the_rate(monkeypatch):
@@ -123,8 +124,8 @@ def test_progress_bar_eta_counts_only_fresh_items_in_the_rate(monkeypatch):
     bar.update(8, "reused")
     bar.update(9, "one fresh run in 60 s")
     first, second = buf.getvalue().splitlines()
-    assert "8/10" in first and "ETA ?" in first
-    assert "9/10" in second and "ETA 1m00s" in second  # 60 s per fresh run, one left (not 60/9 s)
+    assert "8/10" in first and "<?" in first
+    assert "9/10" in second and "[01:00<01:00" in second  # 60 s per fresh run, one left (not 60/9 s)
 
 
 def test_a_rebuilt_report_names_the_commit_the_runs_were_made_at(tmp_path):

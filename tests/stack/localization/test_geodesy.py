@@ -1,4 +1,5 @@
-"""WGS84 geodesy: ECEF reference values and lat/lon/alt <-> ENU round trips."""
+"""WGS84 geodesy: ECEF reference values, the values of the stack's former closed-form implementation (kept
+when pymap3d replaced it), and lat/lon/alt <-> ENU round trips."""
 
 from __future__ import annotations
 
@@ -13,6 +14,31 @@ def test_ecef_reference_points():
     np.testing.assert_allclose(geodetic_to_ecef(0.0, 0.0, 0.0), [WGS84_A, 0.0, 0.0], atol=1e-6)
     np.testing.assert_allclose(geodetic_to_ecef(0.0, 90.0, 10.0), [0.0, WGS84_A + 10.0, 0.0], atol=1e-6)
     np.testing.assert_allclose(geodetic_to_ecef(90.0, 0.0, 0.0), [0.0, 0.0, WGS84_B], atol=1e-6)
+
+
+def test_values_of_the_former_implementation_are_kept():
+    """ENU and geodetic values as the stack computed them before pymap3d (WGS84 in closed form, Bowring's
+    start and three fixed-point passes): the EKF's GNSS positions do not move by more than micrometres."""
+    ltp = LocalTangentPlane(42.3758, -71.1474, 7.0)
+    cases = {
+        (42.3758, -71.1464, 7.0): (82.361586151895722, 4.8442390088121744e-04, -5.3096206882063404e-04),
+        (42.38, -71.14, 30.0): (609.4373168747812, 466.56735735299344, 22.953826717088166),
+        (42.37, -71.16, -5.0): (-1037.8495144732601, -644.1896511346034, -12.116912436691974),
+    }
+    for geo, enu in cases.items():
+        np.testing.assert_allclose(ltp.to_enu(*geo), enu, atol=1e-6)
+    back = {
+        (120.5, -340.25, 2.0): (42.37273690267201, -71.14593701085317, 9.010231596417725),
+        (-2500.0, 4000.0, -50.0): (42.41180599468498, -71.17777154269201, -41.25380030181259),
+    }
+    for enu, (lat, lon, alt) in back.items():
+        la, lo, al = ltp.to_geodetic(np.array(enu))
+        assert abs(la - lat) < 1e-10 and abs(lo - lon) < 1e-10 and abs(al - alt) < 1e-6
+    np.testing.assert_allclose(
+        geodetic_to_ecef(48.71, 2.21, 100.0),
+        [4213650.227355657, 162608.62474647578, 4769414.470464626],
+        atol=1e-6,
+    )
 
 
 def test_enu_axes_point_east_and_north():
