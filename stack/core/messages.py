@@ -75,7 +75,8 @@ class LidarScan:
 class CameraFrame:
     """One camera image. ``rgb``: (H, W, 3) uint8; ``depth``: (H, W) float32 metric z-depth (inf = sky) when
     the source knows it (simulation); ``labels``: (H, W) uint8 SemanticClass or None;
-    ``sensor_pose``: camera optical frame in ``odom`` at ``t`` when known."""
+    ``sensor_pose``: camera optical frame in ``odom`` at ``t`` when known; ``sparse``: a SLAM's metric
+    points projected into this image, when the source has them (mono's external sparse depth)."""
 
     t: float
     frame: str
@@ -84,6 +85,7 @@ class CameraFrame:
     depth: np.ndarray | None = None
     labels: np.ndarray | None = None
     sensor_pose: Pose3D | None = None
+    sparse: SparseDepthPoints | None = None
 
 
 @dataclass(frozen=True)

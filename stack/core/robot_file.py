@@ -95,7 +95,14 @@ class CameraSensor(_Part):
     map_points_topic: str | None = Field(
         None,
         description="PointCloud2 of a visual(-inertial) SLAM's metric map points (mono's external sparse "
-        "depth source)",
+        "depth source, ``perception.mono.sparse_source: external``), in any frame the tf tree connects to "
+        "the camera's",
+    )
+    map_points_max_age_s: float = Field(
+        1.0,
+        gt=0.0,
+        le=30.0,
+        description="SLAM map points older than this (s) at an image's stamp are not used for that image",
     )
 
 
@@ -149,7 +156,11 @@ class RobotFile(_Part):
                 out.append(p.topic)
         if self.camera is not None:
             cam = self.camera
-            out += [t for t in (cam.topic, cam.info_topic, cam.depth_topic, cam.labels_topic) if t]
+            out += [
+                t
+                for t in (cam.topic, cam.info_topic, cam.depth_topic, cam.labels_topic, cam.map_points_topic)
+                if t
+            ]
         return [*dict.fromkeys(out)]
 
 

@@ -6,7 +6,7 @@ import cv2
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
-from stack.core import CameraFrame, SparseDepthPoints
+from stack.core import CameraFrame, CameraIntrinsics, SparseDepthPoints
 
 
 def _require_depth(frame: CameraFrame) -> np.ndarray:
@@ -52,6 +52,27 @@ def external_points(
         raise ValueError(f"uv has {len(uv)} rows but depth has {len(depth)}")
     ok = np.all(np.isfinite(uv), axis=1) & np.isfinite(depth)
     return SparseDepthPoints(t=t, uv=uv[ok], depth=depth[ok], source=source)
+
+
+def project_points(
+    t: float,
+    points_cam: np.ndarray,
+    intrinsics: CameraIntrinsics,
+    *,
+    max_depth: float = 20.0,
+    source: str = "external",
+) -> SparseDepthPoints:
+    """Metric points (N, 3) in the camera optical frame (z forward) projected into the image: the points in
+    front of the camera, inside the image and nearer than ``max_depth``, with their z as depth."""
+    pts = np.asarray(points_cam, dtype=np.float64).reshape(-1, 3)
+    pts = pts[np.all(np.isfinite(pts), axis=1)]
+    z = pts[:, 2]
+    front = (z > 1e-3) & (z < max_depth)
+    pts, z = pts[front], z[front]
+    k = intrinsics
+    uv = np.column_stack([k.fx * pts[:, 0] / z + k.cx, k.fy * pts[:, 1] / z + k.cy])
+    inside = (uv[:, 0] >= 0) & (uv[:, 0] < k.width) & (uv[:, 1] >= 0) & (uv[:, 1] < k.height)
+    return SparseDepthPoints(t=t, uv=uv[inside], depth=z[inside], source=source)
 
 
 class VinsSimConfig(BaseModel):

@@ -92,8 +92,10 @@ class PerceptionStage(Stage):
         from stack.perception import VinsSimConfig, VinsSimulatedSource, stcd_points
 
         cfg = self.config.perception.mono
-        if frame.depth is None or cfg.sparse_source == "external":
-            return None  # a live source delivers SLAM points with the frame (not in simulation)
+        if cfg.sparse_source == "external":
+            return frame.sparse  # a SLAM's map points, projected into the frame by its source
+        if frame.depth is None:
+            return None
         if cfg.sparse_source == "vins_sim":
             if self._vins is None:
                 self._vins = VinsSimulatedSource(VinsSimConfig(seed=self.seed))

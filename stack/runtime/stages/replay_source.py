@@ -25,9 +25,18 @@ from typing import Any
 import numpy as np
 
 from stack.config import StackConfig
-from stack.core import CameraFrame, CameraIntrinsics, Pose3D, RobotState
+from stack.core import (
+    CameraFrame,
+    CameraIntrinsics,
+    Pose3D,
+    RobotState,
+    SparseDepthPoints,
+    invert_transform,
+    transform_points,
+)
 from stack.core.robot_file import RobotFile
 from stack.localization.measurements import GnssFix, ImuMeasurement, OdometryMeasurement
+from stack.perception.mono.sparse import project_points
 from stack.replay import (
     DecodedCloud,
     DepthImage,
@@ -85,6 +94,7 @@ class ReplaySource(Stage):
         self.last_stamp: float | None = None
         self._frames: list[tuple[float, CameraFrame]] = []  # this step's frames, before their companions
         self._companions: dict[tuple[str, float], np.ndarray] = {}  # (depth | labels, stamp) -> image
+        self._map_points: tuple[float, str, np.ndarray] | None = None  # newest SLAM points: stamp, frame, xyz
 
     # -- lifecycle --------------------------------------------------------------------------------
     def rate_hz(self) -> float:
@@ -187,6 +197,8 @@ class ReplaySource(Stage):
                 pose = self._sensor_pose(item.scan.frame, msg.stamp, topic)
                 if pose is not None:
                     out["scan"] = replace(item.scan, t=rt, sensor_pose=pose)
+            if r.camera is not None and topic == r.camera.map_points_topic:
+                self._map_points = (msg.stamp, item.scan.frame, np.asarray(item.scan.points, np.float64))
         elif isinstance(item, CameraFrame) and r.camera is not None:
             if topic == r.camera.topic:
                 pose = self._sensor_pose(item.frame, msg.stamp, topic)
@@ -210,9 +222,37 @@ class ReplaySource(Stage):
                 frame,
                 depth=depth if depth is not None else frame.depth,
                 labels=labels if labels is not None else frame.labels,
+                sparse=self._sparse_for(frame, stamp),
             )
         self._frames.clear()
         self._companions.clear()
+
+    def _sparse_for(self, frame: CameraFrame, stamp: float) -> SparseDepthPoints | None:
+        """The newest SLAM map points projected into ``frame`` (recorded at ``stamp``): moved into the
+        camera's optical frame through the recording's tf tree at the image's stamp (points in ``odom`` go
+        through the frame's own pose). None when the robot file names no map points topic, none has
+        arrived, they are older than ``map_points_max_age_s`` or no transform reaches them (reported)."""
+        cam = self.robot.camera
+        if cam is None or cam.map_points_topic is None or self._map_points is None:
+            return None
+        points_stamp, points_frame, xyz = self._map_points
+        if stamp - points_stamp > cam.map_points_max_age_s:
+            self._skip("stale_map_points")
+            return None
+        if points_frame == frame.frame:
+            T = np.eye(4)
+        else:
+            try:
+                T = self.playback.tf.lookup(frame.frame, points_frame, stamp)
+            except TransformError as e:
+                if points_frame != self.robot.odom_frame or frame.sensor_pose is None:
+                    self.playback.issue("missing_transform", cam.map_points_topic, stamp, e.reason)
+                    self._skip("no_map_points_pose")
+                    return None
+                T = invert_transform(frame.sensor_pose.matrix())
+        pts = transform_points(T, xyz)
+        max_depth = self.config.perception.mono.max_depth
+        return project_points(frame.t, pts, frame.intrinsics, max_depth=max_depth, source="slam")
 
     def _state_from_tf(self, batch: TransformBatch, rt: float, out: dict[str, Any]) -> None:
         r = self.robot

@@ -243,3 +243,80 @@ def test_a_preset_switch_keeps_the_replay_and_its_robot(tmp_path):
     new = nav.use_preset("sim-tuned")
     assert new.name == "sim-tuned" and new.source == config.source and new.robot == config.robot
     assert new.planning.teb.max_vel_x == load_robot_file(husky).robot.max_vel_forward  # lowered to the robot
+
+
+def _slam_robot_file(tmp_path):
+    """The simulator's robot file with a SLAM map points topic for the camera."""
+    import yaml
+
+    data = yaml.safe_load(SIM_ROBOT_FILE.read_text())
+    data["camera"]["map_points_topic"] = "/slam/points"
+    path = tmp_path / "sim_slam.yaml"
+    path.write_text(yaml.safe_dump(data))
+    return path
+
+
+def test_slam_map_points_are_projected_into_each_frame_through_the_tf_tree(tmp_path):
+    """External sparse depth: map points in odom reach the image through the frame's pose, points already
+    in the optical frame project as they are, points older than map_points_max_age_s are not used."""
+    from tests.stack.replay.bags import image
+
+    PC2, ODOM, IMG = "sensor_msgs/msg/PointCloud2", "nav_msgs/msg/Odometry", "sensor_msgs/msg/Image"
+    rng = np.random.default_rng(4)
+    wall = np.column_stack([np.full(40, 5.0), rng.uniform(-2, 2, 40), rng.uniform(0.0, 1.5, 40)])
+    behind = np.array([[-3.0, 0.0, 0.5]])  # behind the camera: never projected
+    in_cam = np.column_stack([rng.uniform(-1, 1, 30), rng.uniform(-0.5, 0.5, 30), rng.uniform(2, 9, 30)])
+    pix = rng.integers(0, 255, (360, 640, 3), dtype=np.uint8)
+    msgs = [("/ground_truth/odom", ODOM, 0.05 * k, _odom(0.05 * k, 0.0)) for k in range(50)]
+    odom_pts = cloud(0.05, np.vstack([wall, behind]).astype(np.float32), dtype="<f8")
+    odom_pts.header.frame_id = "odom"
+    cam_pts = cloud(0.55, in_cam.astype(np.float32), dtype="<f8")
+    cam_pts.header.frame_id = "camera_optical"
+    msgs += [("/slam/points", PC2, 0.05, odom_pts), ("/slam/points", PC2, 0.55, cam_pts)]
+    msgs += [("/camera/image", IMG, t, image(t, pix, "rgb8", "camera_optical")) for t in (0.3, 0.8, 2.4)]
+    bag = write_ros2(tmp_path / "slam", msgs)
+
+    frames = []
+
+    class _Frames(RunnerObserver):
+        def on_publish(self, topic, value, t):
+            if topic == "frame":
+                frames.append(value)
+
+    config = replay_config(_config("mono-stcd"), str(bag), rate=0.0, robot=str(_slam_robot_file(tmp_path)))
+    source = ReplaySource(config, load_robot_file(config.source.robot))
+    runner = SteppedRunner([source], config)
+    runner.add_observer(_Frames())
+    runner.run_until(None, 2.6)
+    assert len(frames) == 3
+    k = frames[0].intrinsics
+    # camera at base (0, 0, 0.46) + mount (0.85, 0, 0.30): optical x = -y, y = -(z - 0.76), z = x - 0.85
+    depth = wall[:, 0] - 0.85
+    u = k.fx * -wall[:, 1] / depth + k.cx
+    v = k.fy * -(wall[:, 2] - 0.76) / depth + k.cy
+    seen = (u >= 0) & (u < k.width) & (v >= 0) & (v < k.height)
+    first = frames[0].sparse
+    assert first is not None and first.source == "slam" and len(first.depth) == seen.sum() >= 10
+    np.testing.assert_allclose(first.depth, depth[seen], atol=1e-6)
+    np.testing.assert_allclose(first.uv, np.column_stack([u, v])[seen], atol=1e-4)
+    second = frames[1].sparse
+    u2 = k.fx * in_cam[:, 0] / in_cam[:, 2] + k.cx
+    v2 = k.fy * in_cam[:, 1] / in_cam[:, 2] + k.cy
+    seen2 = (u2 >= 0) & (u2 < k.width) & (v2 >= 0) & (v2 < k.height)
+    np.testing.assert_allclose(second.depth, in_cam[seen2, 2], atol=1e-9)
+    assert frames[2].sparse is None and source.info()["skipped"]["stale_map_points"] == 1
+
+
+def test_mono_with_external_sparse_depth_fits_on_the_frames_slam_points():
+    """``sparse_source: external`` hands the frame's SLAM points to the fit (no ground-truth depth read)."""
+    from stack.core import CameraFrame, CameraIntrinsics, SparseDepthPoints
+    from stack.runtime.stages.perception import PerceptionStage
+
+    config = apply_params(_config("mono-stcd"), {"perception.mono.sparse_source": "external"})
+    stage = PerceptionStage(config)
+    pts = SparseDepthPoints(t=1.0, uv=np.array([[10.0, 20.0]]), depth=np.array([3.0]), source="slam")
+    k = CameraIntrinsics(fx=100.0, fy=100.0, cx=32.0, cy=24.0, width=64, height=48)
+    rgb = np.zeros((48, 64, 3), np.uint8)
+    depth = np.full((48, 64), 2.0, np.float32)  # a simulator's true depth: external must not read it
+    assert stage._sparse(CameraFrame(1.0, "cam", rgb, k, depth=depth, sparse=pts)) is pts
+    assert stage._sparse(CameraFrame(1.0, "cam", rgb, k, depth=depth)) is None
