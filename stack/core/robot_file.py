@@ -17,6 +17,7 @@ from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from stack.core.robot import RobotModel
 from stack.core.transforms import make_transform, rpy_to_matrix
+from stack.ros2.config import DdsConfig
 
 
 class _Part(BaseModel):
@@ -135,6 +136,9 @@ class RobotFile(_Part):
     odometry: MeasurementSensor | None = Field(None, description="wheel odometry, if any")
     gnss: MeasurementSensor | None = Field(None, description="the GNSS receiver, if any")
     timeouts: Timeouts = Field(default_factory=Timeouts, description="staleness limits per input")
+    dds: DdsConfig = Field(
+        default_factory=DdsConfig, description="how a live ROS 2 source joins the robot's DDS network"
+    )
 
     def extrinsics(self) -> dict[str, np.ndarray]:
         """Sensor frame -> 4x4 base_link <- sensor, for every sensor the file declares."""
