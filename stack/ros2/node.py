@@ -44,7 +44,7 @@ TOPIC_PREFIX = "rt/"
 _ROS_NAME = re.compile(r"/?[A-Za-z_][A-Za-z0-9_]*(/[A-Za-z_][A-Za-z0-9_]*)*")
 #: seconds between repeated logs of a failing callback
 _LOG_EVERY_S = 10.0
-#: samples taken per reader and wake-up
+#: samples taken from one reader before the others get their turn
 _TAKE_MAX = 64
 
 
@@ -69,7 +69,7 @@ def ros_type(dds_type: str) -> str:
 
 
 def stamp(t: float) -> Time:
-    """Seconds (wall or sim clock) -> ``builtin_interfaces/Time`` (floor to the nanosecond)."""
+    """Seconds (wall or sim clock) -> ``builtin_interfaces/Time`` (to the nearest nanosecond)."""
     ns = round(t * 1e9)
     sec, nanosec = divmod(ns, 1_000_000_000)
     return Time(sec=sec, nanosec=nanosec)
@@ -122,6 +122,7 @@ class Subscription:
     condition: ReadCondition
     received: int = 0  #: samples delivered to the callback
     callback_errors: int = 0  #: callbacks that raised
+    decode_errors: int = 0  #: samples that arrived but did not decode (dropped)
     _last_log: float = field(default=-1e9, repr=False)
 
     def matched(self) -> int:
@@ -132,15 +133,20 @@ class Subscription:
 class Publisher:
     """One writer: ``publish(msg)`` serialises and sends a message of its type."""
 
-    def __init__(self, topic: str, msg_type: type[IdlStruct], qos: Qos, writer: DataWriter) -> None:
+    def __init__(
+        self, topic: str, msg_type: type[IdlStruct], qos: Qos, writer: DataWriter, node: Ros2Node
+    ) -> None:
         self.topic, self.msg_type, self.qos = topic, msg_type, qos
-        self._writer = writer
+        self._writer, self._node = writer, node
         self.published = 0
 
     def publish(self, msg: IdlStruct) -> None:
-        """Send ``msg`` (TypeError if it is not of this publisher's type)."""
+        """Send ``msg`` (TypeError if it is not of this publisher's type, RuntimeError once the node is
+        closed)."""
         if not isinstance(msg, self.msg_type):
             raise TypeError(f"{self.topic}: publishes {self.msg_type.__name__}, got {type(msg).__name__}")
+        if self._node.closed:
+            raise RuntimeError(f"{self.topic}: node {self._node.name} is closed")
         self._writer.write(msg)
         self.published += 1
 
@@ -203,18 +209,23 @@ class Ros2Node:
         self._topics: dict[str, Topic] = {}
         self._subs: list[Subscription] = []
         self._pubs: list[Publisher] = []
-        alive = SampleState.Any | ViewState.Any | InstanceState.Alive
-        self._discovery = {
-            kind: (reader, ReadCondition(reader, alive))
-            for kind, reader in (
-                ("pub", BuiltinDataReader(self._participant, BuiltinTopicDcpsPublication)),
-                ("sub", BuiltinDataReader(self._participant, BuiltinTopicDcpsSubscription)),
-            )
-        }
-        self._waitset = WaitSet(self._participant)
-        self._wake = GuardCondition(self._participant)
-        self._waitset.attach(self._wake)
         self._sim_time: float = 0.0
+        try:
+            alive = SampleState.Any | ViewState.Any | InstanceState.Alive
+            self._discovery = {
+                kind: (reader, ReadCondition(reader, alive))
+                for kind, reader in (
+                    ("pub", BuiltinDataReader(self._participant, BuiltinTopicDcpsPublication)),
+                    ("sub", BuiltinDataReader(self._participant, BuiltinTopicDcpsSubscription)),
+                )
+            }
+            self._waitset = WaitSet(self._participant)
+            self._wake = GuardCondition(self._participant)
+            self._waitset.attach(self._wake)
+        except Exception:
+            _delete(self._participant)
+            _DOMAINS.release(config.domain_id)
+            raise
         self._thread = threading.Thread(target=self._serve, name=f"ros2-{name}", daemon=True)
         self._thread.start()
         if config.use_sim_time:
@@ -257,7 +268,7 @@ class Ros2Node:
     def publisher(self, topic: str, msg_type: type[IdlStruct], qos: Qos) -> Publisher:
         """A writer of ``msg_type`` on ``topic`` with ``qos``."""
         t = self._topic(topic, msg_type)
-        pub = Publisher(topic, msg_type, qos, DataWriter(self._participant, t, qos=qos.to_cyclone()))
+        pub = Publisher(topic, msg_type, qos, DataWriter(self._participant, t, qos=qos.to_cyclone()), self)
         with self._lock:
             self._pubs.append(pub)
         return pub
@@ -267,28 +278,35 @@ class Ros2Node:
     def _serve(self) -> None:
         while True:
             self._waitset.wait(1_000_000_000)
+            self._wake.set(False)
             with self._lock:
                 if self._closed:
                     return
                 subs = list(self._subs)
-            self._wake.set(False)
             for sub in subs:
                 self._drain(sub)
+                if self._closed:  # closed from a callback: the readers are gone
+                    return
 
     def _drain(self, sub: Subscription) -> None:
-        try:
-            samples = sub.reader.take(N=_TAKE_MAX, condition=sub.condition)
-        except Exception:  # a sample that does not decode: Cyclone has already dropped it from the reader
-            sub.callback_errors += 1
-            self._log_failure(sub, "a sample did not decode")
-            return
-        now = time.monotonic()
-        for msg in samples:
+        # one sample per take, so a sample that does not decode costs only itself
+        for _ in range(_TAKE_MAX):
+            try:
+                samples = sub.reader.take(N=1, condition=sub.condition)
+            except Exception:  # already taken off the reader: count it and go on
+                if self._closed:
+                    return
+                sub.decode_errors += 1
+                self._log_failure(sub, "a sample did not decode")
+                continue
+            if not samples:
+                return
+            msg = samples[0]
             if not isinstance(msg, sub.msg_type):  # dispose / unregister notifications carry no data
                 continue
             sub.received += 1
             try:
-                sub.callback(msg, now)
+                sub.callback(msg, time.monotonic())
             except Exception:
                 sub.callback_errors += 1
                 self._log_failure(sub, "its callback raised")
@@ -297,7 +315,8 @@ class Ros2Node:
         now = time.monotonic()
         if now - sub._last_log >= _LOG_EVERY_S:
             sub._last_log = now
-            log.exception("%s: %s (%d failures so far)", sub.topic, what, sub.callback_errors)
+            failures = sub.callback_errors + sub.decode_errors
+            log.exception("%s: %s (%d failures so far)", sub.topic, what, failures)
 
     def _on_clock(self, msg: Clock, _rx: float) -> None:
         self._sim_time = to_seconds(msg.clock)
@@ -333,6 +352,10 @@ class Ros2Node:
 
     # -- shutdown ----------------------------------------------------------------------------------------
 
+    @property
+    def closed(self) -> bool:
+        return self._closed
+
     def close(self) -> None:
         """Stop the reader thread and delete the participant (and every reader and writer)."""
         with self._lock:
@@ -340,7 +363,8 @@ class Ros2Node:
                 return
             self._closed = True
         self._wake.set(True)
-        self._thread.join(timeout=5.0)
+        if threading.current_thread() is not self._thread:  # close() from a callback: the thread ends itself
+            self._thread.join(timeout=5.0)
         _delete(self._participant)
         _DOMAINS.release(self._domain_id)
 
