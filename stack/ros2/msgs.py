@@ -3,12 +3,13 @@
 They are written once by hand from the ROS 2 ``.msg`` definitions, with field names, types and order exactly
 as rosidl generates its IDL, and the DDS type names ROS 2 uses (``pkg::msg::dds_::Type_``), so a ROS 2 node
 and this stack see the same type on the wire. ``byte`` is IDL ``octet`` (``types.byte``); ``bool`` is
-``bool``; ``string`` is ``str``; fixed arrays (covariances, camera matrices) are lists of floats.
+``bool``; ``char`` is ``uint8``; ``string`` is ``str``; fixed float arrays (covariances, camera matrices)
+are lists of floats.
 
 The large byte arrays (``PointCloud2.data``, ``Image.data``, ``CompressedImage.data``,
 ``OccupancyGrid.data``) take the numpy path of :mod:`stack.ros2.cdr`: a decoded message holds a 1-D
-``uint8`` (``int8`` for the grid) numpy array, and a numpy array (any C-contiguous dtype: its raw bytes) or
-``bytes`` is accepted when publishing.
+``uint8`` (``int8`` for the grid) numpy array, and any numpy array (its raw bytes in C order), bytes or
+an int list is accepted when publishing.
 
 No ``from __future__ import annotations`` here: Cyclone reads the field annotations as objects
 (``sequence[PointField]`` as a string does not resolve).
@@ -18,7 +19,19 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from cyclonedds.idl import IdlStruct
-from cyclonedds.idl.types import array, byte, float32, float64, int8, int32, sequence, uint8, uint16, uint32
+from cyclonedds.idl.types import (
+    array,
+    bounded_str,
+    byte,
+    float32,
+    float64,
+    int8,
+    int32,
+    sequence,
+    uint8,
+    uint16,
+    uint32,
+)
 
 from stack.ros2.cdr import use_numpy_octets
 
@@ -315,6 +328,29 @@ class DiagnosticArray(IdlStruct, typename="diagnostic_msgs::msg::dds_::Diagnosti
     status: sequence[DiagnosticStatus] = field(default_factory=list)
 
 
+# rmw_dds_common: what a ROS 2 participant announces on ``ros_discovery_info`` (its nodes and their readers
+# and writers), so ``ros2 node list`` and ``ros2 topic info -v`` name the node ------------------------------
+
+
+@dataclass
+class Gid(IdlStruct, typename="rmw_dds_common::msg::dds_::Gid_"):
+    data: array[uint8, 24] = bytes(24)  #: decodes as bytes (Cyclone's octet array); DDS GUID + zeros
+
+
+@dataclass
+class NodeEntitiesInfo(IdlStruct, typename="rmw_dds_common::msg::dds_::NodeEntitiesInfo_"):
+    node_namespace: bounded_str[256] = "/"
+    node_name: bounded_str[256] = ""
+    reader_gid_seq: sequence[Gid] = field(default_factory=list)
+    writer_gid_seq: sequence[Gid] = field(default_factory=list)
+
+
+@dataclass
+class ParticipantEntitiesInfo(IdlStruct, typename="rmw_dds_common::msg::dds_::ParticipantEntitiesInfo_"):
+    gid: Gid = field(default_factory=Gid)
+    node_entities_info_seq: sequence[NodeEntitiesInfo] = field(default_factory=list)
+
+
 for _cls in (PointCloud2, Image, CompressedImage, OccupancyGrid):
     use_numpy_octets(_cls, "data")
 
@@ -326,7 +362,7 @@ MESSAGE_TYPES: dict[str, type[IdlStruct]] = {
         PoseWithCovarianceStamped, Twist, TwistStamped, TwistWithCovariance, Transform, TransformStamped,
         TFMessage, PointField, PointCloud2, Image, CompressedImage, RegionOfInterest, CameraInfo, Imu,
         NavSatStatus, NavSatFix, Odometry, MapMetaData, OccupancyGrid, Path, KeyValue, DiagnosticStatus,
-        DiagnosticArray,
+        DiagnosticArray, Gid, NodeEntitiesInfo, ParticipantEntitiesInfo,
     )
 }  # fmt: skip
 

@@ -34,14 +34,17 @@ from cyclonedds.sub import DataReader
 from cyclonedds.topic import Topic
 
 from stack.ros2.config import DdsConfig, cyclone_xml
-from stack.ros2.msgs import Clock, Time
-from stack.ros2.qos import Durability, History, Qos, Reliability
+from stack.ros2.msgs import Clock, Gid, NodeEntitiesInfo, ParticipantEntitiesInfo, Time
+from stack.ros2.qos import LATCHED, Durability, History, Qos, Reliability
 
 log = logging.getLogger(__name__)
 
 #: ROS 2 prefixes DDS topics of ROS topics with ``rt/``.
 TOPIC_PREFIX = "rt/"
 _ROS_NAME = re.compile(r"/?[A-Za-z_][A-Za-z0-9_]*(/[A-Za-z_][A-Za-z0-9_]*)*")
+_NODE_NAME = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")
+#: where ROS 2 participants announce their nodes and the nodes' readers and writers (no ``rt/`` prefix)
+GRAPH_TOPIC = "ros_discovery_info"
 #: seconds between repeated logs of a failing callback
 _LOG_EVERY_S = 10.0
 #: samples taken from one reader before the others get their turn
@@ -187,6 +190,11 @@ class _Domains:
 _DOMAINS = _Domains()
 
 
+def _gid(guid) -> Gid:
+    """A DDS GUID (16 bytes) as ROS 2 Humble's 24-byte gid."""
+    return Gid(data=guid.bytes + bytes(8))
+
+
 def _delete(entity: object) -> None:
     """Delete a Cyclone entity now (and its children); idempotent, as its finaliser is."""
     entity.__del__()
@@ -196,6 +204,8 @@ class Ros2Node:
     """A DDS participant speaking ROS 2: ``subscribe``, ``publisher``, ``endpoints``, ``type_mismatches``."""
 
     def __init__(self, config: DdsConfig, name: str = "offroad_nav") -> None:
+        if not _NODE_NAME.fullmatch(name):
+            raise ValueError(f"node name {name!r}: letters, digits and _, not starting with a digit")
         self.config, self.name = config, name
         self._domain_id = config.domain_id
         _DOMAINS.acquire(config.domain_id, cyclone_xml(config))
@@ -222,6 +232,9 @@ class Ros2Node:
             self._waitset = WaitSet(self._participant)
             self._wake = GuardCondition(self._participant)
             self._waitset.attach(self._wake)
+            graph = Topic(self._participant, GRAPH_TOPIC, ParticipantEntitiesInfo)
+            self._graph = DataWriter(self._participant, graph, qos=LATCHED.to_cyclone())
+            self._announce()
         except Exception:
             _delete(self._participant)
             _DOMAINS.release(config.domain_id)
@@ -263,6 +276,7 @@ class Ros2Node:
         with self._lock:
             self._subs.append(sub)
         self._waitset.attach(cond)
+        self._announce()
         return sub
 
     def publisher(self, topic: str, msg_type: type[IdlStruct], qos: Qos) -> Publisher:
@@ -271,7 +285,19 @@ class Ros2Node:
         pub = Publisher(topic, msg_type, qos, DataWriter(self._participant, t, qos=qos.to_cyclone()), self)
         with self._lock:
             self._pubs.append(pub)
+        self._announce()
         return pub
+
+    def _announce(self) -> None:
+        """Tell the ROS 2 graph this participant holds node ``name`` with these readers and writers."""
+        with self._lock:
+            readers = [_gid(s.reader.guid) for s in self._subs]
+            writers = [_gid(p._writer.guid) for p in self._pubs]
+        node = NodeEntitiesInfo(
+            node_namespace="/", node_name=self.name, reader_gid_seq=readers, writer_gid_seq=writers
+        )
+        info = ParticipantEntitiesInfo(gid=_gid(self._participant.guid), node_entities_info_seq=[node])
+        self._graph.write(info)
 
     # -- the reader thread -------------------------------------------------------------------------------
 

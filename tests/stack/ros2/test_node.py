@@ -178,3 +178,41 @@ def test_loopback_config_keeps_everything_on_127_0_0_1(dds_config: DdsConfig, tm
     assert "ownip: udp/127.0.0.1" in log
     addrs = set(re.findall(r"udp/(\d+\.\d+\.\d+\.\d+):\d+", log))
     assert addrs == {"127.0.0.1"}, addrs
+
+
+def test_the_node_is_announced_to_the_ros2_graph(dds_config):
+    """``ros_discovery_info`` (what ``ros2 node list`` reads) names the node and its readers and writers."""
+    from cyclonedds.sub import DataReader
+    from cyclonedds.topic import Topic
+
+    from stack.ros2.msgs import ParticipantEntitiesInfo
+    from stack.ros2.node import GRAPH_TOPIC
+    from stack.ros2.qos import Qos
+
+    with Ros2Node(dds_config, name="robot_nav") as node, Ros2Node(dds_config, name="watcher") as watcher:
+        pub = node.publisher("/ros2wire_test/cmd_vel", Twist, COMMAND)
+        sub = node.subscribe("/ros2wire_test/odom_twist", Twist, COMMAND, lambda _m, _t: None)
+        p = watcher._participant  # noqa: SLF001 - a raw reader of the graph topic, as a ROS 2 tool has
+        reader = DataReader(
+            p,
+            Topic(p, GRAPH_TOPIC, ParticipantEntitiesInfo),
+            qos=Qos("reliable", "transient_local", 50).to_cyclone(),
+        )
+        infos: dict[bytes, ParticipantEntitiesInfo] = {}
+
+        def announced() -> bool:
+            infos.update({s.gid.data: s for s in reader.take(50)})
+            return any(
+                n.node_name == "robot_nav" and n.writer_gid_seq and n.reader_gid_seq
+                for s in infos.values()
+                for n in s.node_entities_info_seq
+            )
+
+        assert _wait(announced)
+        gid = node._participant.guid.bytes + bytes(8)  # noqa: SLF001
+        (entry,) = infos[gid].node_entities_info_seq
+        assert (entry.node_namespace, entry.node_name) == ("/", "robot_nav")
+        assert [g.data for g in entry.writer_gid_seq] == [pub._writer.guid.bytes + bytes(8)]  # noqa: SLF001
+        assert [g.data for g in entry.reader_gid_seq] == [sub.reader.guid.bytes + bytes(8)]
+    with pytest.raises(ValueError, match="node name"):
+        Ros2Node(dds_config, name="2fast")

@@ -77,7 +77,7 @@ def _to_rosbags(name: str, msg):
             if sub_node == Nodetype.NAME:
                 kw[fname] = [_to_rosbags(sub_desc, x) for x in v]
             else:
-                kw[fname] = np.asarray(v, dtype=_NP[sub_desc[0]])
+                kw[fname] = np.asarray(list(v) if isinstance(v, bytes) else v, dtype=_NP[sub_desc[0]])
         else:
             kw[fname] = v
     return TS.types[name](**kw)
@@ -87,6 +87,8 @@ def _plain(v):
     if dataclasses.is_dataclass(v):  # rosbags' classes also carry the constants and __msgtype__ as fields
         names = [f.name for f in dataclasses.fields(v) if not f.name.isupper() and f.name != "__msgtype__"]
         return {n: _plain(getattr(v, n)) for n in names}
+    if isinstance(v, bytes):  # Cyclone decodes a fixed uint8 array (Gid.data) as bytes
+        return list(v)
     if isinstance(v, np.ndarray | list | tuple):
         return [_plain(x) for x in (v.tolist() if isinstance(v, np.ndarray) else v)]
     if isinstance(v, np.generic):
