@@ -22,25 +22,18 @@ import time
 from pathlib import Path
 
 import numpy as np
-from cyclonedds.idl import make_idl_struct
 
 from app.perf._timing import median, time_ms
-from stack.ros2.config import loopback_config
-from stack.ros2.msgs import Header, PointCloud2, PointField
-from stack.ros2.node import Ros2Node, stamp, to_seconds
-from stack.ros2.qos import SENSOR
+
+# stack.ros2 (and the DDS library) load when the benchmark runs, not whenever the CLI starts
 
 ROOT = Path(__file__).resolve().parents[2]
 TOPIC = "/perf_dds/points"
 
 
-#: PointCloud2 with Cyclone's generic machines (a type of its own, same fields and type name)
-_GenericCloud = make_idl_struct(
-    "GenericPointCloud2", PointCloud2.__idl_typename__, dict(PointCloud2.__annotations__)
-)
+def _cloud(seed: int = 0):
+    from stack.ros2.msgs import Header, PointCloud2, PointField
 
-
-def _cloud(seed: int = 0) -> PointCloud2:
     names = ("x", "y", "z", "intensity", "t", "reflectivity", "ring", "ambient")
     fields = [PointField(name=n, offset=4 * i, datatype=PointField.FLOAT32) for i, n in enumerate(names)]
     data = np.random.default_rng(seed).integers(0, 256, 128 * 512 * 32, dtype=np.uint8)
@@ -59,9 +52,17 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def _codec(repeats: int) -> dict:
+    from cyclonedds.idl import make_idl_struct
+
+    from stack.ros2.msgs import PointCloud2
+
+    # PointCloud2 with Cyclone's generic machines: a type of its own, same fields and type name
+    generic_cls = make_idl_struct(
+        "GenericPointCloud2", PointCloud2.__idl_typename__, dict(PointCloud2.__annotations__)
+    )
     cloud = _cloud()
     raw = cloud.serialize()
-    generic = _GenericCloud(**{f: getattr(cloud, f) for f in cloud.__dataclass_fields__})
+    generic = generic_cls(**{f: getattr(cloud, f) for f in cloud.__dataclass_fields__})
     generic.data = cloud.data.tolist()
     assert generic.serialize() == raw  # same bytes on the wire
     few = max(3, repeats // 5)
@@ -71,13 +72,18 @@ def _codec(repeats: int) -> dict:
         "ours_deserialize_ms": median(time_ms(lambda: PointCloud2.deserialize(raw), repeats=repeats)),
         "generic_serialize_ms": median(time_ms(generic.serialize, repeats=few, warmup=1)),
         "generic_deserialize_ms": median(
-            time_ms(lambda: _GenericCloud.deserialize(raw), repeats=few, warmup=1)
+            time_ms(lambda: generic_cls.deserialize(raw), repeats=few, warmup=1)
         ),
     }
 
 
 def publish(domain_id: int, hz: float, count: int) -> None:
     """The publishing process: wait for a matched reader, then ``count`` clouds at ``hz``."""
+    from stack.ros2.config import loopback_config
+    from stack.ros2.msgs import PointCloud2
+    from stack.ros2.node import Ros2Node, stamp
+    from stack.ros2.qos import SENSOR
+
     with Ros2Node(loopback_config(domain_id), name="perf_dds_pub") as node:
         pub = node.publisher(TOPIC, PointCloud2, SENSOR)
         end = time.monotonic() + 20.0
@@ -95,6 +101,11 @@ def publish(domain_id: int, hz: float, count: int) -> None:
 
 
 def _delivery(domain_id: int, hz: float, count: int) -> dict:
+    from stack.ros2.config import loopback_config
+    from stack.ros2.msgs import PointCloud2
+    from stack.ros2.node import Ros2Node, to_seconds
+    from stack.ros2.qos import SENSOR
+
     latencies: list[float] = []
     lock = threading.Lock()
 
