@@ -90,12 +90,17 @@ def loopback_config(domain_id: int = 0, **overrides: object) -> DdsConfig:
     return DdsConfig(domain_id=domain_id, interface="lo", multicast=False, peers=("127.0.0.1",), **overrides)
 
 
+def interface_is_address(interface: str) -> bool:
+    """Whether ``interface`` is an IPv4 / IPv6 address (else an interface name such as ``wlan0``)."""
+    return re.fullmatch(r"[0-9.]+|[0-9a-fA-F]*:[0-9a-fA-F:.]*", interface) is not None
+
+
 def cyclone_xml(config: DdsConfig) -> str:
     """The Cyclone DDS XML configuration (``CYCLONEDDS_URI`` content) for ``config``."""
     general = []
     if config.interface is not None:
         iface = config.interface
-        key = "address" if re.fullmatch(r"[0-9.]+|[0-9a-fA-F:]+:[0-9a-fA-F:]*", iface) else "name"
+        key = "address" if interface_is_address(iface) else "name"
         general.append(
             f"<Interfaces><NetworkInterface {key}={quoteattr(iface)} "
             f'multicast="{"true" if config.multicast else "false"}"/></Interfaces>'

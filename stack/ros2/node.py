@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import logging
 import re
+import socket
 import threading
 import time
 from collections.abc import Callable
@@ -19,6 +20,7 @@ from typing import Literal, NamedTuple
 
 from cyclonedds.builtin import BuiltinDataReader, BuiltinTopicDcpsPublication, BuiltinTopicDcpsSubscription
 from cyclonedds.core import (
+    DDSException,
     GuardCondition,
     InstanceState,
     Policy,
@@ -33,7 +35,7 @@ from cyclonedds.pub import DataWriter
 from cyclonedds.sub import DataReader
 from cyclonedds.topic import Topic
 
-from stack.ros2.config import DdsConfig, cyclone_xml
+from stack.ros2.config import DdsConfig, cyclone_xml, interface_is_address
 from stack.ros2.msgs import Clock, Gid, NodeEntitiesInfo, ParticipantEntitiesInfo, Time
 from stack.ros2.qos import LATCHED, Durability, History, Qos, Reliability
 
@@ -175,7 +177,14 @@ class _Domains:
                     )
                 self._open[domain_id] = (have, dom, n + 1)
             else:
-                self._open[domain_id] = (xml, Domain(domain_id, xml), 1)
+                try:
+                    dom = Domain(domain_id, xml)
+                except DDSException as e:
+                    raise RuntimeError(
+                        f"DDS domain {domain_id}: Cyclone DDS did not start with this configuration ({e}; "
+                        "its reason is on stderr)"
+                    ) from None
+                self._open[domain_id] = (xml, dom, 1)
 
     def release(self, domain_id: int) -> None:
         with self._lock:
@@ -188,6 +197,15 @@ class _Domains:
 
 
 _DOMAINS = _Domains()
+
+
+def _check_interface(interface: str | None) -> None:
+    """A named interface must exist on this host (ValueError listing those that do)."""
+    if interface is None or interface_is_address(interface):
+        return
+    names = [n for _, n in socket.if_nameindex()]
+    if interface not in names:
+        raise ValueError(f"dds.interface {interface!r}: no such network interface here ({', '.join(names)})")
 
 
 def _gid(guid) -> Gid:
@@ -206,6 +224,7 @@ class Ros2Node:
     def __init__(self, config: DdsConfig, name: str = "offroad_nav") -> None:
         if not _NODE_NAME.fullmatch(name):
             raise ValueError(f"node name {name!r}: letters, digits and _, not starting with a digit")
+        _check_interface(config.interface)
         self.config, self.name = config, name
         self._domain_id = config.domain_id
         _DOMAINS.acquire(config.domain_id, cyclone_xml(config))

@@ -84,3 +84,10 @@ def test_robot_file_dds_section(tmp_path, monkeypatch):
     path.write_text(yaml.safe_dump({**base, "dds": {"domain": 12}}))
     with pytest.raises(RobotFileError, match=r"dds\.domain"):
         load_robot_file(path)
+
+
+def test_a_missing_interface_is_named():
+    from stack.ros2.node import Ros2Node
+
+    with pytest.raises(ValueError, match=r"dds.interface 'nonexist0': no such network interface here \(.*lo"):
+        Ros2Node(DdsConfig(domain_id=5, interface="nonexist0", multicast=False, peers=("127.0.0.1",)))
