@@ -22,11 +22,11 @@ _EXPORTS = {
     "Ros2Node": "node",
     "Publisher": "node",
     "Subscription": "node",
-    "Endpoint": "node",
-    "TypeMismatch": "node",
-    "stamp": "node",
-    "to_seconds": "node",
-    "dds_topic": "node",
+    "Endpoint": "discovery",
+    "TypeMismatch": "discovery",
+    "stamp": "names",
+    "to_seconds": "names",
+    "dds_topic": "names",
 }
 __all__ = [
     "COMMAND",
@@ -49,16 +49,9 @@ __all__ = [
 
 if TYPE_CHECKING:
     from stack.ros2.config import DdsConfig, cyclone_xml, loopback_config
-    from stack.ros2.node import (
-        Endpoint,
-        Publisher,
-        Ros2Node,
-        Subscription,
-        TypeMismatch,
-        dds_topic,
-        stamp,
-        to_seconds,
-    )
+    from stack.ros2.discovery import Endpoint, TypeMismatch
+    from stack.ros2.names import dds_topic, stamp, to_seconds
+    from stack.ros2.node import Publisher, Ros2Node, Subscription
     from stack.ros2.qos import COMMAND, LATCHED, RELIABLE, SENSOR, Qos
 
 

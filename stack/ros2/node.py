@@ -1,10 +1,11 @@
 """A small ROS 2 participant over Cyclone DDS: publishers, subscriptions with callbacks, and what discovery
 sees (endpoints, and publishers of a subscribed topic under another type, which DDS never matches).
 
-ROS 2's wire conventions: a topic ``/cmd_vel`` is the DDS topic ``rt/cmd_vel``; a type
-``geometry_msgs/msg/Twist`` is ``geometry_msgs::msg::dds_::Twist_`` (the message classes carry it).
-Subscriptions are served by one reader thread the node owns; callbacks get ``(msg, receive_monotonic_s)``
-and an exception in one is logged (rate-limited) and counted, never fatal.
+ROS 2's wire conventions (:mod:`stack.ros2.names`): a topic ``/cmd_vel`` is the DDS topic ``rt/cmd_vel``; a
+type ``geometry_msgs/msg/Twist`` is ``geometry_msgs::msg::dds_::Twist_`` (the message classes carry it).
+The node announces itself on ``ros_discovery_info`` as ROS 2 participants do. Subscriptions are served by
+one reader thread the node owns; callbacks get ``(msg, receive_monotonic_s)`` and an exception in one is
+logged (rate-limited) and counted, never fatal.
 """
 
 from __future__ import annotations
@@ -16,34 +17,24 @@ import threading
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Literal, NamedTuple
 
 from cyclonedds.builtin import BuiltinDataReader, BuiltinTopicDcpsPublication, BuiltinTopicDcpsSubscription
-from cyclonedds.core import (
-    DDSException,
-    GuardCondition,
-    InstanceState,
-    Policy,
-    ReadCondition,
-    SampleState,
-    ViewState,
-    WaitSet,
-)
-from cyclonedds.domain import Domain, DomainParticipant
+from cyclonedds.core import GuardCondition, InstanceState, ReadCondition, SampleState, ViewState, WaitSet
+from cyclonedds.domain import DomainParticipant
 from cyclonedds.idl import IdlStruct
 from cyclonedds.pub import DataWriter
 from cyclonedds.sub import DataReader
 from cyclonedds.topic import Topic
 
 from stack.ros2.config import DdsConfig, cyclone_xml, interface_is_address
-from stack.ros2.msgs import Clock, Gid, NodeEntitiesInfo, ParticipantEntitiesInfo, Time
-from stack.ros2.qos import LATCHED, Durability, History, Qos, Reliability
+from stack.ros2.discovery import Endpoint, TypeMismatch, endpoint_from_dcps
+from stack.ros2.domains import DOMAINS, delete_entity
+from stack.ros2.msgs import Clock, Gid, NodeEntitiesInfo, ParticipantEntitiesInfo
+from stack.ros2.names import dds_topic, ros_topic, ros_type, stamp, to_seconds
+from stack.ros2.qos import LATCHED, Qos
 
 log = logging.getLogger(__name__)
 
-#: ROS 2 prefixes DDS topics of ROS topics with ``rt/``.
-TOPIC_PREFIX = "rt/"
-_ROS_NAME = re.compile(r"/?[A-Za-z_][A-Za-z0-9_]*(/[A-Za-z_][A-Za-z0-9_]*)*")
 _NODE_NAME = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")
 #: where ROS 2 participants announce their nodes and the nodes' readers and writers (no ``rt/`` prefix)
 GRAPH_TOPIC = "ros_discovery_info"
@@ -51,68 +42,6 @@ GRAPH_TOPIC = "ros_discovery_info"
 _LOG_EVERY_S = 10.0
 #: samples taken from one reader before the others get their turn
 _TAKE_MAX = 64
-
-
-def dds_topic(topic: str) -> str:
-    """``/cmd_vel`` (or ``cmd_vel``) -> ``rt/cmd_vel``; ValueError naming the topic if it is no ROS name."""
-    if not _ROS_NAME.fullmatch(topic):
-        raise ValueError(f"topic {topic!r}: not a ROS 2 topic name (e.g. /points or /camera/image_raw)")
-    return TOPIC_PREFIX + topic.lstrip("/")
-
-
-def ros_topic(dds_name: str) -> str:
-    """``rt/cmd_vel`` -> ``/cmd_vel``; other DDS topics unchanged."""
-    return "/" + dds_name[len(TOPIC_PREFIX) :] if dds_name.startswith(TOPIC_PREFIX) else dds_name
-
-
-def ros_type(dds_type: str) -> str:
-    """``geometry_msgs::msg::dds_::Twist_`` -> ``geometry_msgs/msg/Twist``; other names unchanged."""
-    parts = dds_type.split("::")
-    if len(parts) == 4 and parts[2] == "dds_" and parts[3].endswith("_"):
-        return f"{parts[0]}/{parts[1]}/{parts[3][:-1]}"
-    return dds_type
-
-
-def stamp(t: float) -> Time:
-    """Seconds (wall or sim clock) -> ``builtin_interfaces/Time`` (to the nearest nanosecond)."""
-    ns = round(t * 1e9)
-    sec, nanosec = divmod(ns, 1_000_000_000)
-    return Time(sec=sec, nanosec=nanosec)
-
-
-def to_seconds(t: Time) -> float:
-    """``builtin_interfaces/Time`` -> seconds."""
-    return t.sec + t.nanosec * 1e-9
-
-
-@dataclass(frozen=True)
-class Endpoint:
-    """A reader or writer as DDS discovery reports it (ours included)."""
-
-    topic: str  #: DDS topic name, ``rt/...`` for ROS topics
-    type_name: str  #: DDS type name, ``pkg::msg::dds_::Type_`` for ROS types
-    kind: Literal["pub", "sub"]
-    reliability: Reliability
-    durability: Durability | Literal["transient", "persistent"]
-    history: History | None  #: None when the remote did not announce it
-    depth: int | None  #: keep_last depth
-    local: bool  #: created by this node's participant
-
-    @property
-    def ros_topic(self) -> str:
-        return ros_topic(self.topic)
-
-    @property
-    def ros_type(self) -> str:
-        return ros_type(self.type_name)
-
-
-class TypeMismatch(NamedTuple):
-    """A publisher on one of our subscribed topics under another type (DDS never delivers its samples)."""
-
-    topic: str  #: ROS topic name
-    our_type: str  #: ROS type name we subscribe with
-    their_type: str  #: the type name the publisher announced (ROS form where it follows the convention)
 
 
 @dataclass
@@ -160,45 +89,6 @@ class Publisher:
         return len(self._writer.get_matched_subscriptions())
 
 
-class _Domains:
-    """One Cyclone domain per domain id and process, shared by the nodes configured identically."""
-
-    def __init__(self) -> None:
-        self._lock = threading.Lock()
-        self._open: dict[int, tuple[str, Domain, int]] = {}
-
-    def acquire(self, domain_id: int, xml: str) -> None:
-        with self._lock:
-            if domain_id in self._open:
-                have, dom, n = self._open[domain_id]
-                if have != xml:
-                    raise ValueError(
-                        f"DDS domain {domain_id} is already open in this process with another configuration"
-                    )
-                self._open[domain_id] = (have, dom, n + 1)
-            else:
-                try:
-                    dom = Domain(domain_id, xml)
-                except DDSException as e:
-                    raise RuntimeError(
-                        f"DDS domain {domain_id}: Cyclone DDS did not start with this configuration ({e}; "
-                        "its reason is on stderr)"
-                    ) from None
-                self._open[domain_id] = (xml, dom, 1)
-
-    def release(self, domain_id: int) -> None:
-        with self._lock:
-            xml, dom, n = self._open[domain_id]
-            if n > 1:
-                self._open[domain_id] = (xml, dom, n - 1)
-            else:
-                del self._open[domain_id]
-                _delete(dom)
-
-
-_DOMAINS = _Domains()
-
-
 def _check_interface(interface: str | None) -> None:
     """A named interface must exist on this host (ValueError listing those that do)."""
     if interface is None or interface_is_address(interface):
@@ -213,11 +103,6 @@ def _gid(guid) -> Gid:
     return Gid(data=guid.bytes + bytes(8))
 
 
-def _delete(entity: object) -> None:
-    """Delete a Cyclone entity now (and its children); idempotent, as its finaliser is."""
-    entity.__del__()
-
-
 class Ros2Node:
     """A DDS participant speaking ROS 2: ``subscribe``, ``publisher``, ``endpoints``, ``type_mismatches``."""
 
@@ -227,11 +112,11 @@ class Ros2Node:
         _check_interface(config.interface)
         self.config, self.name = config, name
         self._domain_id = config.domain_id
-        _DOMAINS.acquire(config.domain_id, cyclone_xml(config))
+        DOMAINS.acquire(config.domain_id, cyclone_xml(config))
         try:
             self._participant = DomainParticipant(config.domain_id)
         except Exception:
-            _DOMAINS.release(config.domain_id)
+            DOMAINS.release(config.domain_id)
             raise
         self._lock = threading.Lock()
         self._closed = False
@@ -255,8 +140,8 @@ class Ros2Node:
             self._graph = DataWriter(self._participant, graph, qos=LATCHED.to_cyclone())
             self._announce()
         except Exception:
-            _delete(self._participant)
-            _DOMAINS.release(config.domain_id)
+            delete_entity(self._participant)
+            DOMAINS.release(config.domain_id)
             raise
         self._thread = threading.Thread(target=self._serve, name=f"ros2-{name}", daemon=True)
         self._thread.start()
@@ -381,7 +266,7 @@ class Ros2Node:
         for kind, (reader, cond) in self._discovery.items():
             for ep in reader.read(N=100_000, condition=cond):
                 if not ep.topic_name.startswith("DCPS"):
-                    out.append(_endpoint(ep, kind, ep.participant_key == me))
+                    out.append(endpoint_from_dcps(ep, kind, ep.participant_key == me))
         return out
 
     def type_mismatches(self) -> list[TypeMismatch]:
@@ -410,8 +295,8 @@ class Ros2Node:
         self._wake.set(True)
         if threading.current_thread() is not self._thread:  # close() from a callback: the thread ends itself
             self._thread.join(timeout=5.0)
-        _delete(self._participant)
-        _DOMAINS.release(self._domain_id)
+        delete_entity(self._participant)
+        DOMAINS.release(self._domain_id)
 
     def __enter__(self) -> Ros2Node:
         return self
@@ -420,28 +305,16 @@ class Ros2Node:
         self.close()
 
 
-def _endpoint(ep, kind: Literal["pub", "sub"], local: bool) -> Endpoint:
-    qos = ep.qos
-    rel = qos[Policy.Reliability] if Policy.Reliability in qos else None
-    dur = qos[Policy.Durability] if Policy.Durability in qos else None
-    hist = qos[Policy.History] if Policy.History in qos else None
-    # DDS defaults when a policy is not announced: readers best effort, writers reliable, volatile
-    reliability = (
-        ("reliable" if kind == "pub" else "best_effort")
-        if rel is None
-        else ("best_effort" if rel == Policy.Reliability.BestEffort else "reliable")
-    )
-    durability = {
-        None: "volatile",
-        Policy.Durability.Volatile: "volatile",
-        Policy.Durability.TransientLocal: "transient_local",
-        Policy.Durability.Transient: "transient",
-        Policy.Durability.Persistent: "persistent",
-    }[dur]
-    if hist is None:
-        history, depth = None, None
-    elif hist == Policy.History.KeepAll:
-        history, depth = "keep_all", None
-    else:
-        history, depth = "keep_last", hist.depth
-    return Endpoint(ep.topic_name, ep.type_name, kind, reliability, durability, history, depth, local)
+__all__ = [
+    "GRAPH_TOPIC",
+    "Endpoint",
+    "Publisher",
+    "Ros2Node",
+    "Subscription",
+    "TypeMismatch",
+    "dds_topic",
+    "ros_topic",
+    "ros_type",
+    "stamp",
+    "to_seconds",
+]
