@@ -141,7 +141,13 @@ class SafetyConfig(_Section):
         None,
         gt=0.0,
         le=10.0,
-        description="deadman: stop when the operator's heartbeat is older than this (s); None: no deadman",
+        description="deadman: stop and disarm when the operator's heartbeat is older than this (s) while "
+        "armed; None: 1.0 s where arming is required, else no deadman",
+    )
+    require_arm: bool | None = Field(
+        None,
+        description="the robot moves only after an operator arms it (POST /drive/arm); None: the source "
+        "decides (required for a live ROS 2 robot, not for the simulator or a replay); fixed for a run",
     )
     no_path_abort_s: float = Field(
         30.0,
@@ -204,6 +210,11 @@ def planner_limits(config: StackConfig) -> list[tuple[str, str, float]]:
         ("acc_lim_x", "max_acc_linear", r.max_acc_linear),
         ("acc_lim_theta", "max_acc_angular", r.max_acc_angular),
     ]
+
+
+#: Leaves outside ``robot`` / ``source`` that are fixed for a run: a live change could let the robot move
+#: without an armed operator.
+FIXED_KEYS = frozenset({"safety.require_arm"})
 
 
 class ParamError(ValueError):
@@ -341,8 +352,8 @@ def apply_params(config: StackConfig, params: dict[str, Any], *, strict: bool = 
     unknown = []
     for key, value in params.items():
         parts = key.split(".")
-        if parts[0] in ("robot", "source"):
-            unknown.append((key, f"the {parts[0]} is fixed for a run (set it at start)"))
+        if parts[0] in ("robot", "source") or key in FIXED_KEYS:
+            unknown.append((key, f"{key} is fixed for a run (set it at start)"))
             continue
         node = data
         for p in parts[:-1]:
@@ -461,7 +472,7 @@ def tunables(config: StackConfig, *, prefix: str = "") -> list[Tunable]:
     def walk(model: BaseModel, base: str) -> None:
         for name, info in type(model).model_fields.items():
             key = f"{base}{name}"
-            if key in ("name", "robot", "source"):  # fixed for a run, not live tunables
+            if key in ("name", "robot", "source") or key in FIXED_KEYS:  # fixed for a run, not tunables
                 continue
             value = getattr(model, name)
             if isinstance(value, BaseModel):

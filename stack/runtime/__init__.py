@@ -4,6 +4,7 @@
 thread per stage, wall clock: the service)."""
 
 from stack.runtime.build import build_stages
+from stack.runtime.drive import Arm, Disarm, DriveStatus, arming_required, deadman_timeout
 from stack.runtime.goal_validation import GoalRejected, MapExtent
 from stack.runtime.mailbox import Bus, Mailbox, Sample
 from stack.runtime.mission import (
@@ -40,10 +41,13 @@ from stack.runtime.stepped import RunResult, SteppedRunner
 from stack.runtime.threaded import ThreadedRunner
 
 __all__ = [
+    "Arm",
     "Bus",
     "CancelGoal",
     "CancelMission",
     "CommandGate",
+    "Disarm",
+    "DriveStatus",
     "GlobalPlanSnapshot",
     "GlobalPlannerStage",
     "GoalRejected",
@@ -78,5 +82,7 @@ __all__ = [
     "ThreadedRunner",
     "NavStack",
     "plain",
+    "arming_required",
     "build_stages",
+    "deadman_timeout",
 ]

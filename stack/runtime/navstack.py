@@ -18,7 +18,9 @@ from pathlib import Path
 from typing import Any, Literal
 
 from stack.config import StackConfig, apply_params, get_param, load_preset
+from stack.core import VelocityCommand
 from stack.runtime.build import build_stages
+from stack.runtime.drive import Arm, Disarm, DriveStatus, arming_required, deadman_timeout
 from stack.runtime.goal_validation import GoalRejected, MapExtent, check_goal, check_waypoints
 from stack.runtime.mission import CancelGoal, CancelMission, SetGoal, StartMission
 from stack.runtime.snapshots import GoalStatus, MissionStatus
@@ -124,6 +126,9 @@ class NavStack:
             from stack.runtime.stages.replay_source import keep_source
 
             new = keep_source(new, self._config.source)
+        if new.safety.require_arm != self._config.safety.require_arm:  # nor whether arming is required
+            safety = new.safety.model_copy(update={"require_arm": self._config.safety.require_arm})
+            new = new.model_copy(update={"safety": safety})
         with self._lock:
             self._version += 1
             self._config = new
@@ -273,6 +278,43 @@ class NavStack:
                     )
         return True
 
+    # -- arming, stop, deadman --------------------------------------------------------------------
+    def arm(self) -> None:
+        """Let the robot move (the gate applies it before its next tick; arming renews the deadman)."""
+        self.heartbeat()
+        self._submit("command", Arm())
+
+    def stop_robot(self, reason: str = "operator_stop") -> None:
+        """Zero the velocity now and disarm: a zero command goes on ``cmd`` at once (as the watchdog's
+        does), and the gate, disarmed before its next tick, keeps it zero until the robot is armed again."""
+        self._submit("command", Disarm(reason))
+        now = self.now()
+        self.bus["cmd"].put(VelocityCommand(now, 0.0, 0.0, "disarmed"), now)
+
+    def heartbeat(self) -> None:
+        """Renew the operator's deadman (cheap: one mailbox put)."""
+        self.bus["heartbeat"].put(True, self.now())
+
+    def drive_status(self) -> dict[str, Any]:
+        """``required``, ``armed``, ``reason`` (why disarmed; None while armed) and ``heartbeat_age_s`` (s
+        since the deadman was last renewed, by a heartbeat or the arm itself; None before either) with
+        ``heartbeat_timeout_s`` (the deadman in force; None: none)."""
+        drive: DriveStatus | None = self.bus.latest("drive")
+        cfg = self._config
+        if drive is None:  # the gate has not ticked yet: its initial state
+            required = arming_required(cfg)
+            drive = DriveStatus(0.0, required, not required, "not_armed" if required else None)
+        hb = self.bus["heartbeat"].latest()
+        renewed = max(-math.inf if hb is None else hb.stamp, drive.armed_t)
+        age = None if math.isinf(renewed) else round(max(self.now() - renewed, 0.0), 3)
+        return {
+            "required": drive.required,
+            "armed": drive.armed,
+            "reason": drive.reason,
+            "heartbeat_age_s": age,
+            "heartbeat_timeout_s": deadman_timeout(cfg),
+        }
+
     # -- simulation -------------------------------------------------------------------------------
     def reset_sim(self, world: str | None = None, seed: int | None = None) -> None:
         """Reload the world (validated here, ``WorldFileError`` if unknown) and reset every stage; a new
@@ -378,5 +420,6 @@ class NavStack:
                 "inputs": inputs,
                 "health": health,
                 "collision": collision,
+                "drive": self.drive_status(),
             }
         )

@@ -1,8 +1,10 @@
 """Command / safety gate: the only stage that writes the velocity the robot executes.
 
 Zero velocity (with a ``reason``) while any stage is failed or stalled, while the state estimator reports
-divergence (``localization``), when the operator's heartbeat lapsed (``heartbeat``, with
-``safety.heartbeat_timeout_s`` set), when there is no active goal, after a cancel, when the robot state or
+divergence (``localization``), while the robot is disarmed (``disarmed``: not yet armed where arming is
+required, after an operator stop, after a lapsed deadman), when the operator's heartbeat lapsed while armed
+(``heartbeat``, older than :func:`stack.runtime.drive.deadman_timeout`: the gate disarms), when there is no
+active goal, after a cancel, when the robot state or
 the perception input is stale, or when the local plan is older than ``safety.cmd_timeout_s`` or belongs to
 another goal. While any stage is slow the command is scaled by ``safety.slow_speed_scale``; every command
 it passes is clamped to the robot's velocity limits. The robot never keeps moving on stale data; the gate
@@ -10,14 +12,18 @@ ticks at ``runner.command_hz``, so a zero command follows a condition within one
 timing table, ``docs/ARCHITECTURE.md``, "Stopping").
 
 ``heartbeat``: any value, published by whatever renews the operator's deadman; only its age is read.
+``drive``: the gate's :class:`~stack.runtime.drive.DriveStatus`, published when it changes.
 """
 
 from __future__ import annotations
 
+import math
+from dataclasses import replace
 from typing import Any
 
 from stack.config import StackConfig
 from stack.core import RobotModel, VelocityCommand
+from stack.runtime.drive import Arm, Disarm, DriveStatus, arming_required, deadman_timeout
 from stack.runtime.mission import CancelGoal, SetGoal
 from stack.runtime.snapshots import GoalStatus, LocalizationHealth, LocalPlanSnapshot
 from stack.runtime.stage import Inputs, Stage
@@ -31,17 +37,23 @@ def clamp_to_robot(v: float, omega: float, robot: RobotModel) -> tuple[float, fl
 
 
 class CommandGate(Stage):
-    """Publishes ``cmd`` (``VelocityCommand``) every tick."""
+    """Publishes ``cmd`` (``VelocityCommand``) every tick and ``drive`` when the arming state changes;
+    takes ``Arm`` / ``Disarm`` (applied before its next tick, so a stop is a zero on that tick)."""
 
     name = "command"
     inputs = ("local_plan", "goal", "cloud", "state", "health", "localization", "heartbeat")
-    outputs = ("cmd",)
+    outputs = ("cmd", "drive")
 
     def __init__(self, config: StackConfig):
         super().__init__(config)
         self._cancel_pending = False
         self._canceled_goal: str | None = None
         self.last_reason = "idle"
+        required = arming_required(config)
+        self._armed = not required  # where arming is not required the robot starts armed
+        self._disarm_reason: str | None = "not_armed" if required else None
+        self._armed_t = -math.inf
+        self._published: DriveStatus | None = None
 
     def rate_hz(self) -> float:
         return self.config.runner.command_hz
@@ -52,15 +64,47 @@ class CommandGate(Stage):
             self._cancel_pending = True
         elif isinstance(command, SetGoal):
             self._cancel_pending = False
+        elif isinstance(command, Arm):
+            self._armed, self._disarm_reason, self._armed_t = True, None, self.now
+        elif isinstance(command, Disarm):
+            self._disarm(command.reason)
         else:
             super().handle(command)
 
+    def _disarm(self, reason: str) -> None:
+        if self._armed:
+            self._armed, self._disarm_reason = False, reason
+
+    def configure(self, old: StackConfig, new: StackConfig) -> None:
+        if arming_required(new) and not arming_required(old):
+            self._disarm("not_armed")
+
     def reset(self) -> None:
         self._cancel_pending = False
+        if arming_required(self.config):  # a restarted gate never comes back armed
+            self._disarm("command_restarted")
+
+    def drive_status(self, t: float) -> DriveStatus:
+        """The arming state now (what ``drive`` carries)."""
+        return DriveStatus(
+            t,
+            arming_required(self.config),
+            self._armed,
+            self._disarm_reason,
+            self._armed_t,
+            deadman_timeout(self.config),
+        )
+
+    def _deadman_lapsed(self, inputs: Inputs) -> bool:
+        """Armed, a deadman in force, and neither a heartbeat nor the arm itself within its timeout."""
+        timeout = deadman_timeout(self.config)
+        if not self._armed or timeout is None:
+            return False
+        return min(inputs.age("heartbeat"), inputs.t - self._armed_t) > timeout
 
     def _fault_reason(self, inputs: Inputs) -> str | None:
-        """A stop that no goal state lifts: a failed or stalled stage, divergence, a lapsed deadman."""
-        s = self.config.safety
+        """A stop that no goal state lifts: a failed or stalled stage, divergence, a disarmed robot (named
+        ``heartbeat_lapsed`` when the deadman disarmed it)."""
         health: HealthSnapshot | None = inputs["health"]
         if health is not None and health.failed():
             return "stage_failed:" + ",".join(health.failed())
@@ -69,8 +113,8 @@ class CommandGate(Stage):
         loc: LocalizationHealth | None = inputs["localization"]
         if loc is not None and loc.diverged:
             return "localization_diverged"
-        if s.heartbeat_timeout_s is not None and inputs.age("heartbeat") > s.heartbeat_timeout_s:
-            return "heartbeat_lapsed"
+        if not self._armed:  # a lapsed deadman keeps its own name for as long as it holds the robot
+            return "heartbeat_lapsed" if self._disarm_reason == "heartbeat_lapsed" else "disarmed"
         return None
 
     def _zero_reason(self, inputs: Inputs) -> str | None:
@@ -98,6 +142,15 @@ class CommandGate(Stage):
         return None
 
     def step(self, inputs: Inputs, t: float) -> dict[str, Any]:
+        if self._deadman_lapsed(inputs):
+            self._disarm("heartbeat_lapsed")
+        out = self._command(inputs, t)
+        drive = self.drive_status(t)
+        if self._published is None or replace(self._published, t=t) != drive:
+            out["drive"] = self._published = drive
+        return out
+
+    def _command(self, inputs: Inputs, t: float) -> dict[str, Any]:
         reason = self._zero_reason(inputs)
         self.last_reason = reason or "tracking"
         if reason is not None:

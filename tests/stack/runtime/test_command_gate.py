@@ -7,8 +7,10 @@ from dataclasses import dataclass
 from stack.config import StackConfig, apply_params
 from stack.core import Pose3D, RobotState, VelocityCommand
 from stack.runtime import (
+    Arm,
     CancelGoal,
     CommandGate,
+    Disarm,
     GoalStatus,
     HealthSnapshot,
     LocalPlanSnapshot,
@@ -104,9 +106,83 @@ def test_fault_rules_stalled_diverged_and_deadman():
     assert _run(gate, _inputs(1.0, localization=LocalizationHealth(0.9, False))).v == 1.2
     assert _run(gate, _inputs(1.0)).v == 1.2  # no deadman configured: no heartbeat needed
     deadman = CommandGate(apply_params(StackConfig(), {"safety.heartbeat_timeout_s": 0.5}))
-    assert _run(deadman, _inputs(1.0)).reason == "heartbeat_lapsed"  # never renewed
-    assert _run(deadman, _inputs(1.0, heartbeat_t=0.4)).reason == "heartbeat_lapsed"
     assert _run(deadman, _inputs(1.0, heartbeat_t=0.6)).v == 1.2
+    assert _run(deadman, _inputs(1.0, heartbeat_t=0.4)).reason == "heartbeat_lapsed"
+    # the lapse disarmed the robot: a fresh heartbeat alone does not move it again, an arm does
+    assert _run(deadman, _inputs(1.0, heartbeat_t=0.9)).reason == "heartbeat_lapsed"
+    deadman.submit(Arm())
+    assert _run(deadman, _inputs(1.0, heartbeat_t=0.9)).v == 1.2
+    never = CommandGate(apply_params(StackConfig(), {"safety.heartbeat_timeout_s": 0.5}))
+    assert _run(never, _inputs(1.0)).reason == "heartbeat_lapsed"  # never renewed
+
+
+def _armed_config(**safety) -> StackConfig:
+    return StackConfig.model_validate({"safety": {"require_arm": True, **safety}})
+
+
+def _drive(gate: CommandGate, inputs: Inputs) -> tuple[VelocityCommand, object]:
+    gate.apply_pending(inputs.t)
+    out = gate.step(inputs, inputs.t)
+    return out["cmd"], out.get("drive")
+
+
+def test_disarmed_until_armed_where_arming_is_required():
+    gate = CommandGate(_armed_config())
+    cmd, drive = _drive(gate, _inputs(1.0, heartbeat_t=0.99))
+    assert (cmd.v, cmd.omega, cmd.reason) == (0.0, 0.0, "disarmed")
+    assert (drive.required, drive.armed, drive.reason) == (True, False, "not_armed")
+    assert drive.heartbeat_timeout_s == 1.0  # the default deadman where arming is required
+    gate.submit(Arm())
+    cmd, drive = _drive(gate, _inputs(1.0))
+    assert (cmd.v, cmd.omega) == (1.2, 0.3)  # arming counts as a renewal: no heartbeat yet needed
+    assert (drive.armed, drive.reason, drive.armed_t) == (True, None, 1.0)
+    cmd, drive = _drive(gate, _inputs(1.0))
+    assert cmd.v == 1.2 and drive is None  # published only when the arming state changes
+
+
+def test_a_stop_zeroes_on_the_next_tick_and_stays_disarmed():
+    gate = CommandGate(_armed_config())
+    gate.submit(Arm())
+    assert _run(gate, _inputs(1.0, heartbeat_t=0.95)).v == 1.2
+    gate.submit(Disarm())
+    cmd, drive = _drive(gate, _inputs(1.04, heartbeat_t=1.0))
+    assert (cmd.v, cmd.omega, cmd.reason) == (0.0, 0.0, "disarmed")
+    assert (drive.armed, drive.reason) == (False, "operator_stop")
+    gate.submit(SetGoal("h", 1.0, 1.0))  # neither a new goal nor a heartbeat lifts the stop
+    assert _run(gate, _inputs(1.08, goal=_goal("h"), plan_goal="h", heartbeat_t=1.05)).reason == "disarmed"
+    gate.submit(Arm())
+    assert _run(gate, _inputs(1.1, goal=_goal("h"), plan_goal="h")).v == 1.2
+
+
+def test_a_lapsed_heartbeat_while_armed_disarms():
+    gate = CommandGate(_armed_config(heartbeat_timeout_s=0.5))
+    assert _run(gate, _inputs(0.1, heartbeat_t=0.05)).reason == "disarmed"  # no deadman while disarmed
+    gate.submit(Arm())
+    assert _run(gate, _inputs(0.2, heartbeat_t=0.05)).v == 1.2  # counted from the arm at 0.2
+    assert _run(gate, _inputs(0.95, heartbeat_t=0.6)).v == 1.2
+    cmd, drive = _drive(gate, _inputs(1.15, heartbeat_t=0.6))
+    assert (cmd.v, cmd.omega, cmd.reason) == (0.0, 0.0, "heartbeat_lapsed")
+    assert (drive.armed, drive.reason) == (False, "heartbeat_lapsed")
+    assert _run(gate, _inputs(1.2, heartbeat_t=1.19)).reason == "heartbeat_lapsed"  # latched
+    # a lapse behind another fault still disarms
+    gate.submit(Arm())
+    failed = HealthSnapshot(0.0, {"mapping": StageHealth("failed", 1, "boom")})
+    assert _run(gate, _inputs(1.3, heartbeat_t=1.19)).v == 1.2
+    assert _run(gate, _inputs(2.0, heartbeat_t=1.19, health=failed)).reason == "stage_failed:mapping"
+    assert _run(gate, _inputs(2.0, heartbeat_t=1.99)).reason == "heartbeat_lapsed"
+
+
+def test_the_simulator_starts_armed_and_a_restart_disarms_only_where_arming_is_required():
+    sim = CommandGate(StackConfig())
+    cmd, drive = _drive(sim, _inputs(1.0))
+    assert cmd.v == 1.2 and (drive.required, drive.armed, drive.heartbeat_timeout_s) == (False, True, None)
+    sim.reset()
+    assert _run(sim, _inputs(1.0)).v == 1.2
+    live = CommandGate(_armed_config())
+    live.submit(Arm())
+    assert _run(live, _inputs(1.0)).v == 1.2
+    live.reset()
+    assert _run(live, _inputs(1.0)).reason == "disarmed"
 
 
 def test_a_slow_stage_scales_the_command():
