@@ -17,8 +17,9 @@ from fastapi.staticfiles import StaticFiles
 
 from app.api.deps import Read
 from app.api.door import OPEN_PATHS, door_layers
+from app.api.drive import NavDriveActions
 from app.api.models import ErrorResponse
-from app.api.routes import costmap, goals, missions, params, session
+from app.api.routes import costmap, drive, goals, missions, params, session
 from app.api.routes import status as status_routes
 from app.api.stream import SubscriberLimit
 from app.service.frames import FrameCache
@@ -148,9 +149,10 @@ def create_app(
     app.add_exception_handler(RequestValidationError, _validation_error)
     app.add_exception_handler(ParamError, _param_error)
     app.add_exception_handler(GoalRejected, _goal_rejected)
-    for cls, kwargs in door_layers(settings, app.state.status_cache.body):
+    app.state.drive_actions = NavDriveActions(nav)
+    for cls, kwargs in door_layers(settings, app.state.status_cache.body, app.state.drive_actions):
         app.add_middleware(cls, **kwargs)
-    for module in (goals, missions, params, status_routes, costmap, session):
+    for module in (goals, missions, params, status_routes, costmap, session, drive):
         app.include_router(module.router, responses=ERROR_RESPONSES)
     app.openapi = lambda: _openapi(app, protect_reads=bool(settings.protect_reads))  # type: ignore[method-assign]
 

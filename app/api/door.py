@@ -4,7 +4,8 @@ Whichever process owns the public port (the front process, or the FastAPI app wi
 wraps its app in :func:`door_layers`, so the rules live here once:
 
 - commands (any method but GET / HEAD / OPTIONS) need ``Authorization: Bearer <token>``, checked from the
-  headers before one byte of the body is read;
+  headers before one byte of the body is read; the operator's stop and heartbeat (whose bodies are never
+  read) pass on right after that check, so nothing about a body can hold a stop back;
 - reads need the token (or the viewer session cookie) when ``protect_reads``; the page, its static files
   and the API documents are always open (the page is where the operator types the token);
 - a body larger than ``max_body_bytes`` gets 413: from ``Content-Length`` before reading, or while it
@@ -25,6 +26,8 @@ from collections.abc import Iterable
 from http.cookies import CookieError, SimpleCookie
 from typing import Any
 from urllib.parse import parse_qs, urlsplit
+
+from app.api.drive import BODYLESS_PATHS
 
 log = logging.getLogger(__name__)
 
@@ -158,6 +161,9 @@ class Door:
             for msg in _json_response(401, UNAUTHORIZED, [(b"www-authenticate", b"Bearer")]):
                 await send(msg)
             return
+        if method == "POST" and path in BODYLESS_PATHS:
+            await self.app(scope, receive, send)
+            return
         length = _header(scope, b"content-length")
         if length is not None:
             if not length.strip().isdigit():
@@ -225,18 +231,22 @@ class Door:
             await send({"type": "websocket.close", "code": 1008, "reason": reason})
 
 
-def door_layers(settings: Any, status_body: Any) -> list[tuple[type, dict[str, Any]]]:
-    """The public middleware stack, innermost first: the ``/status`` fast path, the door, CORS.
+def door_layers(settings: Any, status_body: Any, drive: Any) -> list[tuple[type, dict[str, Any]]]:
+    """The public middleware stack, innermost first: the ``/status`` and the stop / heartbeat fast paths,
+    the door, CORS.
 
-    ``status_body`` returns the encoded status (None when there is none yet). The front process and the
-    FastAPI app both build their public app from this list, so both doors are the same."""
+    ``status_body`` returns the encoded status (None when there is none yet); ``drive`` is the
+    :class:`~app.api.drive.DriveActions` a stop or a heartbeat runs. The front process and the FastAPI app
+    both build their public app from this list, so both doors are the same."""
     from fastapi.middleware.cors import CORSMiddleware
 
+    from app.api.drive import DriveFastPath
     from app.api.fastpath import StatusFastPath
 
     origins = settings.origins()
     return [
         (StatusFastPath, {"body": status_body}),
+        (DriveFastPath, {"actions": drive}),
         (
             Door,
             {

@@ -143,3 +143,31 @@ class PresetSaveRequest(_Strict):
         pattern=r"^[A-Za-z0-9][A-Za-z0-9_-]*$",
         description="user preset name: letters, digits, '-' and '_' (a built-in name is refused)",
     )
+
+
+class ArmRequest(_Strict):
+    """Arming takes no options: an unknown field is refused (422 naming it), so a misspelt setting never
+    arms a robot on values the operator did not mean."""
+
+
+class DriveResponse(BaseModel):
+    """The robot's arming state and the operator's deadman (as ``/status`` ``drive`` shows them)."""
+
+    required: bool = Field(description="the robot moves only once armed (a live robot; safety.require_arm)")
+    armed: bool = Field(description="the command gate passes commands")
+    reason: str | None = Field(
+        None, description="why it is disarmed: not_armed, operator_stop, heartbeat_lapsed, ...; None: armed"
+    )
+    heartbeat_age_s: float | None = Field(
+        None, description="s since the deadman was renewed (a heartbeat or the arm); None: never"
+    )
+    heartbeat_timeout_s: float | None = Field(
+        None, description="the deadman in force: renew within this (s) while armed; None: no deadman"
+    )
+
+
+class StopResponse(BaseModel):
+    """What a stop leaves: the robot disarmed by the operator (zero from the gate's next tick)."""
+
+    armed: Literal[False] = False
+    reason: Literal["operator_stop"] = "operator_stop"

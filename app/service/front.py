@@ -147,6 +147,7 @@ class FrontApp:
     def __init__(
         self, snaps: Snapshots, conn: Any, backend: str, settings: Any, viser_port: int | None = None
     ):
+        from app.api.drive import PipeDriveActions
         from app.api.stream import SubscriberLimit
 
         self.snaps = snaps
@@ -155,6 +156,7 @@ class FrontApp:
         self.viser_port = viser_port
         self._send_lock = threading.Lock()
         self.frames = SnapshotFrames(snaps, conn, self._send_lock)
+        self.drive = PipeDriveActions(conn, self._send_lock)
         self.limit = SubscriberLimit(settings.max_streams_per_client)
         self.backend = Backend(backend)
         self.viewer = None if viser_port is None else Backend(f"http://127.0.0.1:{viser_port}")
@@ -295,10 +297,11 @@ class FrontApp:
 
 
 def public_app(app: FrontApp) -> Any:
-    """The front app inside the door (the same layers the FastAPI app has)."""
+    """The front app inside the door (the same layers the FastAPI app has; a stop or a heartbeat goes to
+    the stack over the pipe)."""
     from app.api.door import door_layers, wrap
 
-    return wrap(app, door_layers(app.settings, lambda: app.snaps.status))
+    return wrap(app, door_layers(app.settings, lambda: app.snaps.status, app.drive))
 
 
 def main(conn: Any) -> None:

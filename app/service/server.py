@@ -186,7 +186,11 @@ class Service:
             raise RuntimeError(f"the front process did not start: {msg[-1]} (port in use?)")
         self._front_port = int(msg[1])
         self._publisher = SnapshotPublisher(
-            self._front_conn, self.app.state.frames, self.app.state.status_cache, hz=s.snapshot_hz
+            self._front_conn,
+            self.app.state.frames,
+            self.app.state.status_cache,
+            self.app.state.drive_actions,
+            hz=s.snapshot_hz,
         )
         self._publisher.publish_once()  # /status answers from the first request on
         self._publisher.start()

@@ -6,6 +6,7 @@ import asyncio
 import json
 import os
 import threading
+import time
 
 import httpx
 import pytest
@@ -106,6 +107,52 @@ def test_stream_sends_image_and_overlay_and_switches_format(front):
     assert first["type"] == "costmap" and first["format"] == "png" and first["layer"] == "local"
     assert {"png", "robot", "band", "global_path", "goal", "cmd", "mode"} <= set(first)
     assert raw["layer"] == "global" and "data" in raw and raw["width"] == 40 and raw["robot"] is not None
+
+
+def test_stop_and_heartbeat_go_to_the_stack_over_the_pipe(front):
+    nav, url = front.nav, front.url
+    assert httpx.post(f"{url}/drive/stop").status_code == 401
+    httpx.post(f"{url}/goals", json={"x": 9.0, "y": 0.0}, headers=AUTH)
+    poll(lambda: (cmd := nav.latest("cmd")) is not None and cmd.v > 0.5)
+    t0 = time.monotonic()
+    r = httpx.post(f"{url}/drive/stop", headers=AUTH)
+    assert r.status_code == 200 and r.json() == {"armed": False, "reason": "operator_stop"}
+    poll(lambda: nav.latest("cmd").v == 0.0 and not nav.drive_status()["armed"], every=0.005)
+    assert time.monotonic() - t0 < 1.0
+    before = nav.bus["heartbeat"].version
+    assert httpx.post(f"{url}/drive/heartbeat", headers=AUTH).status_code == 204
+    poll(lambda: nav.bus["heartbeat"].version > before)
+    assert httpx.post(f"{url}/drive/arm", headers=AUTH).status_code == 202  # forwarded to the FastAPI app
+    poll(lambda: nav.drive_status()["armed"])
+    httpx.delete(f"{url}/goals/current", headers=AUTH)
+
+
+class _Actions:
+    def __init__(self) -> None:
+        self.calls: list[str] = []
+
+    def stop(self) -> None:
+        self.calls.append("stop")
+
+    def heartbeat(self) -> None:
+        self.calls.append("heartbeat")
+
+
+def test_the_publisher_runs_the_fronts_drive_messages_between_rounds():
+    from multiprocessing import Pipe
+
+    from app.service.publisher import SnapshotPublisher
+
+    here, there = Pipe()
+    actions = _Actions()
+    pub = SnapshotPublisher(here, None, None, actions, hz=0.5)  # type: ignore[arg-type]
+    pub.start()
+    try:
+        there.send(("drive", "stop"))
+        there.send(("drive", "heartbeat"))
+        poll(lambda: actions.calls == ["stop", "heartbeat"])  # long before the next 2 s round
+    finally:
+        pub.stop()
 
 
 def test_protected_reads_and_shutdown_frees_the_port():
