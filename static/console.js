@@ -1,7 +1,8 @@
 // offroad-nav operator console: plain JS, no build step.
 // Streams costmap frames over /ws/costmap, draws robot / paths / band / goal, sends goals on click and
 // tunes the stack through the REST API (commanding calls carry the bearer token). A click either sends a goal
-// or adds a waypoint to the mission being drafted; presets are listed, loaded and saved.
+// or adds a waypoint to the mission being drafted; presets are listed, loaded and saved. The drive bar arms
+// the robot, stops it (the button or Esc) and, while armed, renews the operator's deadman heartbeat.
 "use strict";
 
 const SLIDERS = [
@@ -18,6 +19,7 @@ const ctx = canvas.getContext("2d");
 const state = {
   frame: null, image: null, layer: "local", framesDrawn: 0, params: {}, mode: null, ws: null,
   click: "goal", waypoints: [], missions: [], preset: null,
+  drive: null, stopsSent: 0, heartbeatsSent: 0,
 };
 window.consoleState = state; // for tests and debugging
 
@@ -60,6 +62,71 @@ async function api(method, path, body) {
     throw err;
   }
   return data;
+}
+
+// ---- drive: arm, stop, heartbeat --------------------------------------------------------------------
+// The stop carries only the bearer header: no body, no JSON, nothing the server has to parse, and it is
+// sent with keepalive so it leaves even while the page is closing.
+function stopRobot() {
+  const token = $("token").value.trim();
+  state.stopsSent += 1;
+  renderDrive({ ...(state.drive || {}), armed: false, reason: "operator_stop" }, true);
+  fetch("/drive/stop", { method: "POST", headers: token ? { Authorization: "Bearer " + token } : {}, keepalive: true })
+    .then((res) => { if (!res.ok) message(`stop: ${res.status} ${res.statusText}`); else message("robot stopped", true); })
+    .catch((e) => message("stop: " + e.message));
+}
+
+// The drive state this page just changed wins over a /status asked before the change reached the gate.
+const DRIVE_SETTLE_MS = 300;
+
+function renderDrive(d, local) {
+  if (local) state.driveSetAt = performance.now();
+  state.drive = d;
+  const bar = $("drive-bar");
+  if (!d) return;
+  bar.className = "drive-bar " + (d.armed ? "armed" : "disarmed");
+  $("drive-state").textContent = d.armed ? "ARMED" : "DISARMED";
+  $("arm").disabled = !!d.armed;
+  const parts = [];
+  if (!d.armed && d.reason) parts.push(d.reason.replace(/_/g, " "));
+  if (d.required === false) parts.push("arming not required on this source");
+  if (d.armed && d.heartbeat_timeout_s != null) parts.push(`deadman ${d.heartbeat_timeout_s} s`);
+  if (d.armed && d.heartbeat_age_s != null && d.heartbeat_timeout_s != null)
+    parts.push(`heartbeat ${d.heartbeat_age_s.toFixed(2)} s ago`);
+  $("drive-detail").textContent = parts.join(" · ");
+}
+
+$("stop").addEventListener("click", stopRobot);
+document.addEventListener("keydown", (ev) => {
+  if (ev.key === "Escape" || ev.key === "Esc") { ev.preventDefault(); stopRobot(); }
+}, true);
+
+$("arm").addEventListener("click", async () => {
+  try { renderDrive(await api("POST", "/drive/arm"), true); message("armed", true); restartHeartbeat(); }
+  catch (e) { message("arm: " + e.message); }
+});
+
+const savedPeriod = parseFloat(localStorage.getItem("offroadNavHeartbeat") || "");
+if (savedPeriod > 0) $("heartbeat-period").value = String(savedPeriod);
+$("heartbeat-period").addEventListener("change", () => {
+  localStorage.setItem("offroadNavHeartbeat", $("heartbeat-period").value);
+  restartHeartbeat();
+});
+
+function heartbeatPeriodS() {
+  const v = parseFloat($("heartbeat-period").value);
+  return v >= 0.1 && v <= 5 ? v : 0.5;
+}
+
+async function heartbeat() {
+  if (!state.drive || !state.drive.armed || !$("token").value.trim()) return;
+  try { await api("POST", "/drive/heartbeat"); state.heartbeatsSent += 1; }
+  catch (e) { message("heartbeat: " + e.message); }
+}
+
+function restartHeartbeat() {
+  if (state.heartbeatTimer) clearInterval(state.heartbeatTimer);
+  state.heartbeatTimer = setInterval(heartbeat, heartbeatPeriodS() * 1000);
 }
 
 // ---- drawing ---------------------------------------------------------------------------------------
@@ -342,8 +409,10 @@ async function buildSliders() {
 // ---- status ----------------------------------------------------------------------------------------
 async function refreshStatus() {
   let s;
+  const asked = performance.now();
   try { s = await api("GET", "/status"); } catch (e) { $("summary").textContent = "offline"; return; }
   state.mode = s.mode;
+  if (s.drive && asked > (state.driveSetAt || 0) + DRIVE_SETTLE_MS) renderDrive(s.drive);
   if (s.preset !== state.preset) {
     state.preset = s.preset;
     if (document.activeElement !== $("preset-select") && [...$("preset-select").options].some((o) => o.value === s.preset))
@@ -396,6 +465,7 @@ async function init() {
   try { await buildSliders(); } catch (e) { $("param-error").textContent = e.message; }
   try { await loadPresets(); } catch (e) { $("preset-error").textContent = e.message; }
   renderWaypoints();
+  restartHeartbeat();
   connect();
   refreshStatus();
   setInterval(refreshStatus, 1000);

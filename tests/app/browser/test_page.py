@@ -7,6 +7,7 @@ package; skipped with the reason otherwise. The screenshot lands in ``test-artif
 from __future__ import annotations
 
 import shutil
+import time
 from pathlib import Path
 
 import pytest
@@ -168,6 +169,72 @@ def test_mission_panel_and_presets_with_protected_reads(guarded_service):
             page.wait_for_function("document.getElementById('summary').textContent.includes('real-params')")
             assert nav.config.name == "real-params"
             page.screenshot(path=str(ARTIFACTS / "console-presets.png"), full_page=True)
+            assert not errors, errors
+        finally:
+            browser.close()
+
+
+@pytest.fixture
+def armed_service():
+    """A robot that must be armed (as on a live source), with a 1 s deadman."""
+    config = load_preset("sim-tuned")
+    safety = config.safety.model_copy(update={"require_arm": True, "heartbeat_timeout_s": 1.0})
+    config = config.model_copy(update={"safety": safety})
+    nav = NavStack(config, stages=fake_stages(config))
+    svc = Service(nav, ServiceSettings(port=0, viewer=False, token="browser-token-789"))
+    svc.start()
+    yield svc
+    svc.stop()
+
+
+def test_arm_heartbeat_and_escape_stops(armed_service):
+    if not Path(CHROMIUM).exists() and shutil.which("chromium") is None:
+        pytest.skip(f"chromium not installed at {CHROMIUM} (scripts/setup_browser.sh installs it)")
+    sync_api = pytest.importorskip(
+        "playwright.sync_api", reason="playwright not installed (pip install playwright)"
+    )
+    ARTIFACTS.mkdir(exist_ok=True)
+    service, nav = armed_service, armed_service.nav
+    with sync_api.sync_playwright() as p:
+        browser = p.chromium.launch(executable_path=CHROMIUM, args=ARGS, headless=True)
+        try:
+            page = browser.new_page(viewport={"width": 1100, "height": 800})
+            errors: list[str] = []
+            page.on("pageerror", lambda e: errors.append(str(e)))
+            page.goto(f"{service.url}/#token={service.settings.token}")
+            page.wait_for_function(
+                "document.getElementById('drive-state').textContent === 'DISARMED'"
+                " && document.getElementById('drive-detail').textContent.includes('not armed')",
+                timeout=15000,
+            )
+            nav.set_goal(9.0, 0.0)
+            page.click("#arm")
+            page.wait_for_function(
+                "document.getElementById('drive-state').textContent === 'ARMED'", timeout=10000
+            )
+            page.wait_for_function("window.consoleState.heartbeatsSent >= 4", timeout=10000)
+            # four renewals at 0.5 s: well past the 1 s deadman, and the robot still armed and driving
+            assert nav.drive_status()["armed"] and nav.latest("cmd").v > 0.5
+            page.screenshot(path=str(ARTIFACTS / "console-armed.png"), full_page=True)
+            page.focus("#heartbeat-period")  # Esc stops whatever has the focus
+            page.keyboard.press("Escape")
+            page.wait_for_function(
+                "document.getElementById('drive-state').textContent === 'DISARMED'", timeout=5000
+            )
+            deadline = time.monotonic() + 5.0
+            while nav.drive_status()["reason"] != "operator_stop" and time.monotonic() < deadline:
+                time.sleep(0.02)
+            assert nav.drive_status() | {"heartbeat_age_s": None} == {
+                "required": True,
+                "armed": False,
+                "reason": "operator_stop",
+                "heartbeat_age_s": None,
+                "heartbeat_timeout_s": 1.0,
+            }
+            assert nav.latest("cmd").v == 0.0
+            sent = page.evaluate("window.consoleState.heartbeatsSent")
+            time.sleep(1.2)  # disarmed: the page stops renewing
+            assert page.evaluate("window.consoleState.heartbeatsSent") == sent
             assert not errors, errors
         finally:
             browser.close()
