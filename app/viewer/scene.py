@@ -105,6 +105,14 @@ def height_colours(above: np.ndarray, ground_mask: np.ndarray | None) -> np.ndar
     return col.astype(np.uint8)
 
 
+def drive_markdown(drive: dict[str, Any]) -> str:
+    """The arming state as the panel shows it (``drive``: ``NavStack.drive_status()``)."""
+    if drive["armed"]:
+        return "## 🟢 ARMED"
+    reason = (drive["reason"] or "disarmed").replace("_", " ")
+    return f"## 🔴 DISARMED  \n{reason}"
+
+
 class Viewer:
     """Viser server + update thread; ``start()`` / ``stop()``; ``port`` is the bound port. ``authorize``
     decides from a client's handshake headers whether it may command (None: no client may)."""
@@ -190,6 +198,11 @@ class Viewer:
             if self.access.allowed(event.client_id):
                 self._click(np.asarray(event.ray_origin, float), np.asarray(event.ray_direction, float))
 
+        with gui.add_folder("Drive"):
+            self.h["drive_md"] = gui.add_markdown(drive_markdown(self.nav.drive_status()))
+            stop = gui.add_button("STOP", color="red", icon="hand-stop", hint="stop now and disarm")
+            stop.on_click(lambda e: self.access.allowed(e.client_id) and self.nav.stop_robot())
+            gui.add_markdown("Arm from the console page: it renews the deadman heartbeat while armed.")
         with gui.add_folder("Goal"):
             self.h["goal_md"] = gui.add_markdown("no goal")
             cancel = gui.add_button("Cancel goal")
@@ -300,8 +313,11 @@ class Viewer:
         gp = self._fresh("global_plan")
         lp = self._fresh("local_plan")
         goal = nav.current_goal()
+        drive = drive_markdown(nav.drive_status())
         z = 0.0 if state is None else float(state.pose.z) - 0.4
         with self.server.atomic():
+            if h["drive_md"].content != drive:
+                h["drive_md"].content = drive
             if state is not None:
                 p = state.pose
                 h["robot"].position = (p.x, p.y, p.z)

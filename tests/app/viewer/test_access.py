@@ -84,3 +84,32 @@ def test_a_session_from_an_allowed_origin_commands(nav):
         assert nav.current_goal().state == "canceled"
     finally:
         viewer.stop()
+
+
+def _button(viewer: Viewer, label: str):
+    gui = viewer.server.gui
+    return next(h for h in gui._gui_input_handle_from_uuid.values() if getattr(h, "label", "") == label)
+
+
+def test_the_stop_button_disarms_only_for_a_session_and_the_panel_shows_it(nav):
+    import time
+
+    from app.api.door import SESSION_COOKIE, session_ok, session_value
+
+    viewer = Viewer(nav, port=0, hz=20.0, authorize=lambda h: session_ok(h.get("cookie"), TOKEN))
+    try:
+        viewer.start()
+        url = f"ws://127.0.0.1:{viewer.port}/"
+        assert "ARMED" in viewer.h["drive_md"].content and "DISARMED" not in viewer.h["drive_md"].content
+        press = [viser_client.gui_update(_button(viewer, "STOP"), True)]
+        viser_client.send(url, press)  # no session: nothing happens
+        assert nav.drive_status()["armed"]
+        viser_client.send(url, press, headers={"Cookie": f"{SESSION_COOKIE}={session_value(TOKEN)}"})
+        assert nav.latest("cmd").v == 0.0 and nav.latest("cmd").reason == "disarmed"
+        deadline = time.monotonic() + 5.0
+        while "DISARMED" not in viewer.h["drive_md"].content and time.monotonic() < deadline:
+            time.sleep(0.02)
+        assert "DISARMED" in viewer.h["drive_md"].content and "operator stop" in viewer.h["drive_md"].content
+        assert not nav.drive_status()["armed"]
+    finally:
+        viewer.stop()
