@@ -9,7 +9,12 @@ installs around one stage object's ``step`` (the service has no such door):
 - ``hang``: the ``--stage`` step blocks until the fault is cleared;
 - ``nan_scan``: every LiDAR scan's points are NaN (a blind sensor);
 - ``stale_scans``: no scan is published;
-- ``lost_pose``: the source stops publishing ``state``.
+- ``lost_pose``: the source stops publishing ``state``;
+- ``operator_stop``: the operator's stop (``NavStack.stop_robot``, what ``POST /drive/stop`` runs); cleared
+  by an arm;
+- ``heartbeat_lapse``: the operator's client stops renewing the deadman (the run renews it every
+  ``HEARTBEAT_PERIOD_S`` otherwise, with ``safety.heartbeat_timeout_s`` = ``DEADMAN_S`` when the config has
+  none); cleared by renewing and an arm.
 
 For each fault: when the stop condition held by the stop timing table (``docs/ARCHITECTURE.md``,
 "Stopping": the crash itself, the stall time after the hang began, the input's timeout after its last
@@ -29,8 +34,23 @@ from typing import Any, Literal
 
 import numpy as np
 
-FaultName = Literal["crash", "hang", "nan_scan", "stale_scans", "lost_pose"]
-FAULTS: tuple[FaultName, ...] = ("crash", "hang", "nan_scan", "stale_scans", "lost_pose")
+FaultName = Literal[
+    "crash", "hang", "nan_scan", "stale_scans", "lost_pose", "operator_stop", "heartbeat_lapse"
+]
+FAULTS: tuple[FaultName, ...] = (
+    "crash",
+    "hang",
+    "nan_scan",
+    "stale_scans",
+    "lost_pose",
+    "operator_stop",
+    "heartbeat_lapse",
+)
+#: Faults on the operator's side (no stage is wrapped).
+OPERATOR_FAULTS = frozenset({"operator_stop", "heartbeat_lapse"})
+#: How often the run's stand-in console renews the deadman, and the deadman it sets when there is none.
+HEARTBEAT_PERIOD_S = 0.5
+DEADMAN_S = 1.0
 #: The output whose producer an input fault wraps.
 _FAULT_OUTPUT = {"nan_scan": "scan", "stale_scans": "scan", "lost_pose": "state"}
 #: True speed (m/s) below which the robot counts as stopped.
@@ -94,6 +114,51 @@ class FaultInjector:
         return out
 
 
+class OperatorFault:
+    """The operator's side of the table: a console that arms the robot and renews the deadman every
+    ``HEARTBEAT_PERIOD_S`` (its own thread, from construction to ``uninstall()``); ``operator_stop`` stops
+    the robot, ``heartbeat_lapse`` pauses the renewals; ``clear()`` renews and arms again. ``fired_t``:
+    runner time of the stop or of the last renewal before the pause."""
+
+    name = "operator"
+
+    def __init__(self, nav: Any):
+        self.nav = nav
+        self.stage = self
+        self.fault: FaultName | None = None
+        self.fired_t: float | None = None
+        self._renewing = threading.Event()
+        self._renewing.set()
+        self._stop = threading.Event()
+        nav.arm()  # armed with a renewed deadman, whatever happened before the renewals began
+        self._thread = threading.Thread(target=self._renew, name="perf-heartbeat", daemon=True)
+        self._thread.start()
+
+    def _renew(self) -> None:
+        while not self._stop.wait(HEARTBEAT_PERIOD_S):
+            if self._renewing.is_set():
+                self.nav.heartbeat()
+
+    def inject(self, fault: FaultName) -> None:
+        self.fault = fault
+        if fault == "operator_stop":
+            self.fired_t = self.nav.now()
+            self.nav.stop_robot()
+        else:
+            self._renewing.clear()
+            sample = self.nav.bus["heartbeat"].latest()
+            self.fired_t = None if sample is None else sample.stamp
+
+    def clear(self) -> None:
+        self.fault = None
+        self._renewing.set()
+        self.nav.arm()
+
+    def uninstall(self) -> None:
+        self._stop.set()
+        self._thread.join(2.0)
+
+
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--config", default="lidar-real-params", help="benchmark configuration (LiDAR)")
     parser.add_argument("--world", default="easy", help="world name or path")
@@ -155,15 +220,19 @@ def _drive(nav: Any, goals: list[tuple[float, float]], speed: float, timeout: fl
     return best
 
 
-def _trigger_t(nav: Any, fault: FaultName, injector: FaultInjector) -> float | None:
+def _trigger_t(nav: Any, fault: FaultName, injector: FaultInjector | OperatorFault) -> float | None:
     """Runner time at which the timing table's stop condition held."""
     from stack.runtime.watchdog import stall_after_s
 
     safety = nav.config.safety
     if injector.fired_t is None:
         return None
-    if fault == "crash":
+    if fault in ("crash", "operator_stop"):
         return injector.fired_t
+    if fault == "heartbeat_lapse":
+        from stack.runtime import deadman_timeout
+
+        return injector.fired_t + (deadman_timeout(nav.config) or 0.0)
     if fault == "hang":
         stage = injector.stage
         return injector.fired_t + stall_after_s(1.0 / stage.rate_hz(), safety)
@@ -175,7 +244,13 @@ def _trigger_t(nav: Any, fault: FaultName, injector: FaultInjector) -> float | N
 
 
 def measure_fault(
-    nav: Any, injector: FaultInjector, fault: FaultName, *, goals: list, speed: float, timeout: float
+    nav: Any,
+    injector: FaultInjector | OperatorFault,
+    fault: FaultName,
+    *,
+    goals: list,
+    speed: float,
+    timeout: float,
 ) -> dict[str, Any]:
     """Inject ``fault`` once the robot is at speed; time the zero command and the stop; clear; check."""
     v0 = _drive(nav, goals, speed, timeout)
@@ -227,11 +302,19 @@ def run_faults(
     speed: float,
     timeout: float,
 ) -> list[dict[str, Any]]:
-    """Measure each fault in turn on a started ``nav`` (one injector per targeted stage object)."""
-    injectors: dict[int, FaultInjector] = {}
+    """Measure each fault in turn on a started ``nav`` (one injector per targeted stage object; the
+    operator's renewals run from the start when an operator fault is asked for)."""
+    injectors: dict[int, FaultInjector | OperatorFault] = {}
+    operator = OperatorFault(nav) if OPERATOR_FAULTS & set(faults) else None
+    if operator is not None:
+        injectors[id(operator)] = operator
     rows = []
     try:
         for fault in faults:
+            target: Any
+            if fault in OPERATOR_FAULTS:
+                rows.append(measure_fault(nav, operator, fault, goals=goals, speed=speed, timeout=timeout))
+                continue
             if fault in ("crash", "hang"):
                 target = nav.runner.stage(stage)
             else:
@@ -258,6 +341,8 @@ def run(args: argparse.Namespace) -> dict:
     world = load_world(args.world)
     cfg = stack_config(args.config, world.name)
     cfg = apply_params(cfg, {"safety.goal_timeout_s": 3600.0})
+    if "heartbeat_lapse" in faults and cfg.safety.heartbeat_timeout_s is None:
+        cfg = apply_params(cfg, {"safety.heartbeat_timeout_s": DEADMAN_S})
     nav = NavStack(cfg, world=world, seed=0, runner="threaded")
     g = world.spec.goals[args.goal]
     s = world.spec.start

@@ -74,3 +74,26 @@ def test_perf_faults_refuses_an_unknown_fault():
     args = argparse.Namespace(faults="crash,meteor", config="lidar-real-params", world="easy")
     with pytest.raises(UsageError, match="meteor"):
         faults.run(args)
+
+
+def test_perf_faults_times_the_operator_stop_and_the_deadman():
+    cfg = apply_params(StackConfig(), {"safety.heartbeat_timeout_s": 0.6})
+    nav = NavStack(cfg, stages=fake_stages(cfg))
+    nav.start(timeout=10)
+    try:
+        goals = [(9.0, 0.0), (-9.0, 0.0)]
+        rows = faults.run_faults(
+            nav, ["operator_stop", "heartbeat_lapse"], stage="mapping", goals=goals, speed=0.9, timeout=5.0
+        )
+    finally:
+        nav.stop()
+    stop, lapse = rows
+    assert (stop["fault"], stop["reason"], stop["stage"]) == ("operator_stop", "disarmed", "operator")
+    assert stop["condition_after_ms"] is not None and 0.0 <= stop["condition_after_ms"] < 50.0
+    assert lapse["reason"] == "heartbeat_lapsed"
+    # the deadman holds 0.6 s after the last renewal, which came at most one renewal period before the pause
+    assert 0.0 < lapse["condition_after_ms"] <= 600.0
+    for r in rows:
+        assert set(r) == KEYS and r["speed_at_injection"] >= 0.9
+        assert r["zero_cmd_ms"] is not None and 0.0 <= r["zero_cmd_ms"] < 1000.0
+        assert r["stopped_ms"] is not None and r["alive"]  # armed again, it drives
