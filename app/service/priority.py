@@ -18,7 +18,7 @@ import threading
 
 log = logging.getLogger(__name__)
 
-KEEP_NAMES = ("MainThread", "uvicorn", "publisher", "renicer")
+KEEP_NAMES = ("MainThread", "uvicorn", "publisher", "front-requests", "renicer")
 KEEP_PREFIXES = ("AnyIO worker",)
 _TASKS = "/proc/self/task"
 

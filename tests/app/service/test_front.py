@@ -70,6 +70,7 @@ def test_stage_threads_run_below_the_api(front):
     stages = [tid for name, tid in threads.items() if name.startswith("stage-")]
     assert stages and all(nice(tid) == COMPUTE_NICE for tid in stages)
     assert nice(threads["uvicorn"]) == BASE_NICE and nice(threads["publisher"]) == BASE_NICE
+    assert nice(threads["front-requests"]) == BASE_NICE  # where a stop from the front arrives
     assert nice(front._front.pid) == BASE_NICE  # the front process: the operator's port
 
 
@@ -138,19 +139,19 @@ class _Actions:
         self.calls.append("heartbeat")
 
 
-def test_the_publisher_runs_the_fronts_drive_messages_between_rounds():
+def test_the_publisher_runs_the_fronts_drive_messages_as_they_arrive():
     from multiprocessing import Pipe
 
     from app.service.publisher import SnapshotPublisher
 
     here, there = Pipe()
     actions = _Actions()
-    pub = SnapshotPublisher(here, None, None, actions, hz=0.5)  # type: ignore[arg-type]
+    pub = SnapshotPublisher(here, None, None, actions, hz=0.2)  # type: ignore[arg-type]
     pub.start()
     try:
         there.send(("drive", "stop"))
         there.send(("drive", "heartbeat"))
-        poll(lambda: actions.calls == ["stop", "heartbeat"])  # long before the next 2 s round
+        poll(lambda: actions.calls == ["stop", "heartbeat"], timeout=2.0)  # long before the first 5 s round
     finally:
         pub.stop()
 
