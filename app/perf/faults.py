@@ -377,7 +377,7 @@ def format_text(result: dict) -> str:
         f"Fault injection, threaded stack, {result['config']} in {result['world']} "
         f"(targets: zero command <= {t['zero_cmd_ms']:.0f} ms, stopped <= {t['stopped_ms']:.0f} ms after "
         f"the stop condition holds), {result['wall_s']} s",
-        f"  {'fault':12s} {'stage':10s} {'v0':>5s} {'cond ms':>8s} {'zero ms':>8s} {'stop ms':>8s} "
+        f"  {'fault':15s} {'stage':10s} {'v0':>5s} {'cond ms':>8s} {'zero ms':>8s} {'stop ms':>8s} "
         f"{'zero/inj':>9s} {'stop/inj':>9s} {'alive':>6s}  reason",
     ]
     for r in result["faults"]:
@@ -389,7 +389,7 @@ def format_text(result: dict) -> str:
         met = zero is not None and stop is not None and zero <= t["zero_cmd_ms"] and stop <= t["stopped_ms"]
         flag = "" if met else "  MISS"
         lines.append(
-            f"  {r['fault']:12s} {r['stage']:10s} {r['speed_at_injection']:5.2f} "
+            f"  {r['fault']:15s} {r['stage']:10s} {r['speed_at_injection']:5.2f} "
             f"{f(r['condition_after_ms'])} {f(r['zero_cmd_ms'])} {f(r['stopped_ms'])} "
             f"{f(r['zero_cmd_from_injection_ms'], 9)} "
             f"{f(r['stopped_from_injection_ms'], 9)} {'yes' if r['alive'] else 'NO':>6s}  {r['reason']}{flag}"
