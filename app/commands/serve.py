@@ -87,6 +87,13 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--loop", action="store_true", help="replay: start over at the end of the recording")
     p.add_argument("--robot", default=None, help="robot file (default settings/robots/sim.yaml)")
     p.add_argument("--record", type=Path, default=None, metavar="FILE.mcap", help="record the run as MCAP")
+    p.add_argument(
+        "--require-arm",
+        action=argparse.BooleanOptionalAction,
+        default=None,
+        help="the robot moves only once armed (safety.require_arm; default: the source decides, required "
+        "for a live robot, not for sim / replay)",
+    )
     p.add_argument("--switch-interval", type=float, default=0.001, help="Python GIL switch interval (s)")
     p.set_defaults(func=run)
 
@@ -173,6 +180,13 @@ def _announce(service: Any, settings: Any, nav: Any, world: str, seed: int) -> N
         print(f"3D view:  {where} (commands from the console's session only)", flush=True)
     print(f"token:    {settings.token}", flush=True)
     print(f"reads:    {'need the token' if settings.protect_reads else 'open'}", flush=True)
+    drive = nav.drive_status()
+    if drive["required"]:
+        print(
+            f"drive:    disarmed until armed (page: Arm, or POST /drive/arm); deadman "
+            f"{drive['heartbeat_timeout_s']} s; STOP / Esc / POST /drive/stop stop and disarm",
+            flush=True,
+        )
     warning = settings.transport_warning()
     if warning:
         print(f"WARNING:  {warning}", flush=True)
@@ -200,6 +214,9 @@ def run(args: argparse.Namespace) -> int:
         config = apply_params(config, {"perception.mono.depth_model": args.depth_model})
     settings = _settings(args, presets_dir)
     config, world_ref = _source(args, config, world)
+    if args.require_arm is not None:  # fixed for a run: set here, never through apply_params
+        safety = config.safety.model_copy(update={"require_arm": args.require_arm})
+        config = config.model_copy(update={"safety": safety})
     nav = NavStack(config, world=world_ref, seed=args.seed)
     recording = _recording(args, nav)
     service = Service(nav, settings)
