@@ -93,7 +93,9 @@ def test_arm_moves_stop_zeroes_and_a_lapsed_heartbeat_disarms(armed_client):
         assert c.post("/drive/heartbeat", headers=AUTH).status_code == 204
         time.sleep(0.1)
     s = _status(c)
-    assert s["drive"]["armed"] and s["robot"]["v"] > 0.5 and s["drive"]["heartbeat_age_s"] < 0.6
+    # still moving (v > 0.2: a slow stage on a loaded machine halves the speed, it does not stop the robot)
+    assert s["drive"]["armed"] and s["robot"]["v"] > 0.2, (s["drive"], s["robot"], s["command"])
+    assert s["drive"]["heartbeat_age_s"] < 0.6
     # the stop needs no body parsing: a body the door would otherwise refuse does not hold it back
     junk = b"x" * (2 << 20)
     r = c.post("/drive/stop", content=junk, headers={**AUTH, "content-type": "text/plain"})

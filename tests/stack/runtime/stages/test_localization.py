@@ -124,3 +124,72 @@ def test_ekf_in_the_loop_drives_the_easy_world_and_status_names_divergence():
     assert truth.pose.x > 1.0  # driving on the estimate
     assert np.hypot(truth.pose.x - est.pose.x, truth.pose.y - est.pose.y) < 1.0
     assert runner.bus.latest("state").frame == "odom" and runner.bus.latest("map_odom") is not None
+
+
+def _bag_prefix(src: Path, dst: Path, seconds: float) -> Path:
+    """The first ``seconds`` of a ROS 1 bag, copied message for message."""
+    from rosbags.rosbag1 import Reader, Writer
+
+    with Reader(src) as reader, Writer(dst) as writer:
+        conns = {
+            c.id: writer.add_connection(c.topic, c.msgtype, msgdef=c.msgdef.data, md5sum=c.digest)
+            for c in reader.connections
+        }
+        end = reader.start_time + round(seconds * 1e9)
+        for conn, stamp, raw in reader.messages():
+            if stamp <= end:
+                writer.write(conns[conn.id], stamp, raw)
+    return dst
+
+
+def test_the_husky_bag_through_the_localization_stage_ends_where_the_offline_replay_does(
+    shared_data, tmp_path
+):
+    """robot_localization's test1.bag (first 60 s) replayed through the source and the localization stage in
+    the loop, and through ``offroad-nav replay``'s offline filter: the map filter's final position in ENU and
+    the odom filter's final pose relative to its start agree."""
+    from stack.core.robot_file import ROBOTS_DIR, load_robot_file
+    from stack.localization.loop import resolve_filter
+    from stack.replay.reader import replay_through_ekf
+    from stack.runtime.observer import RunnerObserver
+    from stack.runtime.stages.replay_source import ReplaySource, replay_config
+
+    bag = _bag_prefix(shared_data / "real/rosbag/robot_localization_test1.bag", tmp_path / "h.bag", 60.0)
+    husky = str(ROBOTS_DIR / "husky_rl_test1.yaml")
+    loop = {"kind": "ekf", "odom_filter": "husky_test1_odom", "map_filter": "husky_test1_gps"}
+    config = apply_params(
+        replay_config(load_preset("real-params"), str(bag), rate=0.0, robot=husky),
+        {f"localization.{k}": v for k, v in loop.items()},
+    )
+    source, stage = ReplaySource(config, load_robot_file(husky)), LocalizationStage(config)
+    runner = SteppedRunner([source, stage], config)
+    starts = []
+
+    class _FirstState(RunnerObserver):
+        def on_publish(self, topic, value, t):
+            if topic == "state" and not starts:
+                starts.append(value)
+
+    runner.add_observer(_FirstState())
+    result = runner.run_until(lambda r: source.ended, t_max=200.0)
+    assert not result.errors and stage.info()["reason"] is None
+    offline_map = replay_through_ekf(bag, resolve_filter("husky_test1_gps"))
+    offline_odom = replay_through_ekf(bag, resolve_filter("husky_test1_odom"))
+
+    def at(track, t):  # the offline track (30 Hz) interpolated to recording time t
+        times = np.array([f.t for f in track])
+        return np.array([np.interp(t, times, [f.x[i] for f in track]) for i in range(3)])
+
+    s0 = source._s0  # the recording time of runner time 0
+    map_state = runner.bus.latest("map_state")
+    p = map_state.pose
+    in_loop = stage.filters[1].ekf.navsat.world_to_enu(np.array([p.x, p.y, p.z]))
+    offline = offline_map.ekf.navsat.world_to_enu(at(offline_map.track, s0 + map_state.t))
+    assert np.linalg.norm(in_loop[:2] - offline[:2]) < 0.02
+    state = runner.bus.latest("state")
+    # the offline filter starts at the origin, the loop's at the first wheel odometry pose; both take their
+    # heading from the IMU's absolute yaw, so the displacements compare in the frame itself
+    moved = np.array([state.pose.x - starts[0].pose.x, state.pose.y - starts[0].pose.y])
+    odom_final = at(offline_odom.track, s0 + state.t)
+    assert np.linalg.norm(moved - odom_final[:2]) < 0.02, (moved, odom_final, starts[0].pose)
+    assert np.linalg.norm(odom_final[:2]) > 10.0  # the robot drove: the comparison has teeth
