@@ -117,6 +117,42 @@ class Timeouts(_Part):
     gnss_s: float = Field(2.0, gt=0.0, le=60.0, description="newest GNSS fix older than this: stale")
 
 
+class Ros2Interface(_Part):
+    """How the stack talks to a live ROS 2 robot (``source.kind: ros2``): the command it publishes, the
+    outputs RViz / Foxglove / Nav2 tools watch (Nav2's topic names by default) and the optional goal input."""
+
+    cmd_vel_topic: str = Field("/cmd_vel", min_length=1, description="velocity command topic")
+    cmd_vel_stamped: bool = Field(
+        False, description="publish geometry_msgs/TwistStamped (frame base_link) instead of Twist"
+    )
+    cmd_rate_hz: float = Field(
+        20.0, ge=5.0, le=200.0, description="cmd_vel is published at this fixed rate, zero while stopped"
+    )
+    cmd_timeout_s: float = Field(
+        0.15,
+        gt=0.0,
+        le=1.0,
+        description="a command gate output older than this is not repeated: zero is published instead",
+    )
+    local_costmap_topic: str = Field("/local_costmap/costmap", min_length=1, description="OccupancyGrid")
+    global_costmap_topic: str = Field("/global_costmap/costmap", min_length=1, description="OccupancyGrid")
+    global_plan_topic: str = Field("/plan", min_length=1, description="nav_msgs/Path of the global plan")
+    local_plan_topic: str = Field("/local_plan", min_length=1, description="nav_msgs/Path, the local band")
+    goal_topic: str = Field("/offroad_nav/goal", min_length=1, description="PoseStamped of the active goal")
+    diagnostics_topic: str = Field("/diagnostics", min_length=1, description="DiagnosticArray of the stages")
+    map_rate_hz: float = Field(2.0, gt=0.0, le=20.0, description="most costmap publications per second")
+    diagnostics_rate_hz: float = Field(
+        1.0, gt=0.0, le=20.0, description="diagnostics publications per second"
+    )
+    goal_input: bool = Field(
+        False, description="accept geometry_msgs/PoseStamped goals (RViz's 2D Goal Pose) on goal_input_topic"
+    )
+    goal_input_topic: str = Field("/goal_pose", min_length=1, description="goal input topic")
+    tf_tolerance_s: float = Field(
+        0.1, ge=0.0, le=1.0, description="s a live tf lookup may reach past an edge's newest stamp"
+    )
+
+
 class RobotFile(_Part):
     """A real (or the simulated) robot: body, frames, sensors and their topics."""
 
@@ -129,12 +165,16 @@ class RobotFile(_Part):
         None,
         description="nav_msgs/Odometry giving the robot state when replayed (None: the tf odom -> base_link)",
     )
+    slam_pose_topic: str | None = Field(
+        None, description="geometry_msgs/PoseWithCovarianceStamped of a SLAM system (live ROS 2 source only)"
+    )
     lidar: LidarSensor | None = Field(None, description="the LiDAR, if any")
     camera: CameraSensor | None = Field(None, description="the camera, if any")
     imu: MeasurementSensor | None = Field(None, description="the IMU, if any")
     odometry: MeasurementSensor | None = Field(None, description="wheel odometry, if any")
     gnss: MeasurementSensor | None = Field(None, description="the GNSS receiver, if any")
     timeouts: Timeouts = Field(default_factory=Timeouts, description="staleness limits per input")
+    ros2: Ros2Interface = Field(default_factory=Ros2Interface, description="live ROS 2 outputs and inputs")
 
     def extrinsics(self) -> dict[str, np.ndarray]:
         """Sensor frame -> 4x4 base_link <- sensor, for every sensor the file declares."""

@@ -24,13 +24,21 @@ def build_stages(
     sim_config: Any = None,
     depth_model: Any = None,
     sensors: Literal["auto", "both", "lidar", "camera"] = "auto",
+    ros2: Any = None,
 ) -> list[Stage]:
     """Fresh stage objects for one run (``world``: a name, a path or a ``World``). Order matters only for
     ties in the stepped runner: upstream stages first. ``sensors="auto"`` renders only what the active
     perception mode reads (``runner.render_inactive_sensor`` renders both). ``config.source.kind`` picks the
     source: the simulator (``world``, ``seed``, ``sim_config``, ``sensors``) or a recording (``replay``, read
-    with the robot file ``config.source.robot``, the simulator's robot by default)."""
-    if config.source.kind == "replay":
+    with the robot file ``config.source.robot``, the simulator's robot by default) or a live ROS 2 robot
+    (``ros2``, the source's ``Ros2Binding`` or a factory of one; default a participant on the robot file's
+    ``dds`` configuration)."""
+    if config.source.kind == "ros2":
+        from stack.core.robot_file import load_robot_file
+        from stack.runtime.stages.ros2_source import Ros2Source
+
+        sources = [Ros2Source(config, load_robot_file(config.source.robot), binding=ros2)]
+    elif config.source.kind == "replay":
         from stack.core.robot_file import SIM_ROBOT_FILE, load_robot_file
         from stack.runtime.stages.replay_source import ReplaySource
 

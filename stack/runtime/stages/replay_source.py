@@ -343,29 +343,41 @@ def replay_config(
     loop: bool = False,
     robot: str | None = None,
 ) -> StackConfig:
-    """``config`` with ``source.kind = replay`` on ``path`` and the robot file's body as ``config.robot``;
-    planner limits above the replayed robot's are lowered to its limits (logged), as the robot's platform
-    would clamp them. Raises :class:`stack.core.robot_file.RobotFileError` or pydantic's
+    """``config`` with ``source.kind = replay`` on ``path`` and the robot file's body as ``config.robot``
+    (see :func:`robot_source_config`). Raises :class:`stack.core.robot_file.RobotFileError` or pydantic's
     ``ValidationError``."""
-    from stack.config import planner_limits
-    from stack.core.robot_file import SIM_ROBOT_FILE, load_robot_file
     from stack.core.source_config import SourceConfig
 
-    robot_file = load_robot_file(robot or SIM_ROBOT_FILE)
-    source = SourceConfig(kind="replay", path=str(path), rate=rate, loop=loop, robot=robot)
+    return robot_source_config(
+        config, SourceConfig(kind="replay", path=str(path), rate=rate, loop=loop, robot=robot)
+    )
+
+
+def robot_source_config(config: StackConfig, source: Any) -> StackConfig:
+    """``config`` on ``source`` (a recording or a live robot) with its robot file's body (the simulator's
+    robot by default) as ``config.robot``; planner limits above the robot's are lowered to its limits
+    (logged), as the robot's platform would clamp them. Raises
+    :class:`stack.core.robot_file.RobotFileError` or pydantic's ``ValidationError``."""
+    from stack.config import planner_limits
+    from stack.core.robot_file import SIM_ROBOT_FILE, load_robot_file
+
+    robot_file = load_robot_file(source.robot or SIM_ROBOT_FILE)
     data = config.model_dump()
     data["robot"], data["source"] = robot_file.robot.model_dump(), source.model_dump()
     teb = data["planning"]["teb"]
     for key, limit, value in planner_limits(config.model_copy(update={"robot": robot_file.robot})):
         if teb[key] > value:
-            log.info("replay: planning.teb.%s %s -> %s (the robot's %s)", key, teb[key], value, limit)
+            log.info(
+                "%s: planning.teb.%s %s -> %s (the robot's %s)", source.kind, key, teb[key], value, limit
+            )
             teb[key] = value
     return StackConfig.model_validate(data)
 
 
 def keep_source(config: StackConfig, source: Any) -> StackConfig:
-    """``config`` (a new preset, a restored state) on the run's ``source``: a replay keeps its recording and
-    its robot file's body (planner limits lowered to it, as :func:`replay_config` does)."""
-    if source.kind == "replay":
-        return replay_config(config, source.path, rate=source.rate, loop=source.loop, robot=source.robot)
+    """``config`` (a new preset, a restored state) on the run's ``source``: a replay or a live robot keeps
+    its recording / robot file and the file's body (planner limits lowered to it, as
+    :func:`robot_source_config` does)."""
+    if source.kind in ("replay", "ros2"):
+        return robot_source_config(config, source)
     return config.model_copy(update={"source": source})

@@ -1,0 +1,360 @@
+"""The stack's outputs on ROS 2: the velocity command, costmaps, plans, goal and diagnostics.
+
+:class:`Ros2Outputs` is a runner observer (``runner.add_observer``: it sees every value the stages publish
+without touching a stage) with its own thread, for two reasons: ``cmd_vel`` must be published at a fixed
+rate whatever the command stage does (a reliable, keep-last-1 writer, as ros2_control's reader expects),
+and it must fall to zero when the gate's command is late (a crashed or stalled command stage publishes
+nothing, so a publisher driven by its outputs would fall silent instead of stopping the robot). Encoding
+costmaps and paths on that thread also keeps the work off the stages' threads.
+
+Published (topic names from the robot file's ``ros2`` section, Nav2's names by default):
+
+================================  =====================================  ===================================
+``cmd_vel``                       Twist (or TwistStamped, base_link)     COMMAND, at ``cmd_rate_hz``
+local / global costmap            OccupancyGrid (Nav2's cost mapping)    LATCHED, at most ``map_rate_hz``
+global plan, local band           Path                                   RELIABLE, on change
+goal                              PoseStamped                            LATCHED, on change
+``/diagnostics``                  DiagnosticArray (rate, latency, state)  RELIABLE, ``diagnostics_rate_hz``
+================================  =====================================  ===================================
+
+Every command is clamped to the robot's velocity limits and its acceleration limits (a rising speed only:
+a stop is published at once). The messages are built by the recorder's encoders
+(:mod:`stack.recording.navigation`, rosbags classes) and copied field by field into the DDS types
+(:func:`to_idl`), so a recording and the live topics carry the same values.
+
+Optional goal input: a ``geometry_msgs/PoseStamped`` on ``goal_input_topic`` (off by default) goes to the
+``goals`` callable given (``NavStack.set_goal``: the validation every REST goal passes); a refused goal is
+logged and counted, never raised into DDS.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import logging
+import threading
+import time
+from collections.abc import Callable, Mapping
+from dataclasses import replace
+from types import SimpleNamespace
+from typing import Any
+
+import numpy as np
+
+from stack.core import RobotModel, VelocityCommand
+from stack.core.robot_file import RobotFile
+from stack.recording.navigation import (
+    encode_command,
+    encode_costmap,
+    encode_goal,
+    encode_path,
+    encode_stage_status,
+)
+from stack.recording.schemas import T, header
+from stack.ros2.binding import Ros2Binding
+from stack.ros2.clock import RobotClock
+from stack.runtime.observer import RunnerObserver
+
+log = logging.getLogger(__name__)
+
+#: Diagnostics values taken from a stage's runner summary (scalars; the stage's own info is left out).
+DIAGNOSTIC_KEYS = ("state", "hz", "rate_hz", "latency_ms", "latency_p95_ms", "timing", "errors", "last_error")
+
+
+def to_idl(msg: Any, types: Mapping[str, type]) -> Any:
+    """A rosbags message (``__msgtype__`` = ``pkg/msg/Type``) as the class ``types`` holds for its type,
+    field by field (nested messages and sequences too). uint8 / int8 arrays stay numpy (the DDS types'
+    fast path); other arrays become lists."""
+    cls = types[msg.__msgtype__]
+    kwargs = {}
+    for f in dataclasses.fields(cls):
+        if not f.init or f.name.startswith("__") or f.name.isupper():
+            continue
+        kwargs[f.name] = _value(getattr(msg, f.name), types)
+    return cls(**kwargs)
+
+
+def _value(v: Any, types: Mapping[str, type]) -> Any:
+    if hasattr(v, "__msgtype__"):
+        return to_idl(v, types)
+    if isinstance(v, np.ndarray):
+        return v if v.dtype in (np.uint8, np.int8) else v.tolist()
+    if isinstance(v, list | tuple):
+        return [_value(x, types) for x in v]
+    return v
+
+
+def limit_acceleration(
+    v: float, omega: float, prev: tuple[float, float], dt: float, robot: RobotModel
+) -> tuple[float, float]:
+    """(v, omega) with a rising magnitude limited to the robot's acceleration over ``dt`` from ``prev``;
+    a falling magnitude (braking, a stop) passes unchanged, so a stop is never delayed."""
+
+    def one(x: float, x0: float, a: float) -> float:
+        if abs(x) <= abs(x0) and x * x0 >= 0.0:
+            return x
+        base = x0 if x * x0 > 0.0 else 0.0  # a sign change brakes to zero first (at once), then accelerates
+        step = a * dt
+        return float(np.clip(x, base - step, base + step))
+
+    return one(v, prev[0], robot.max_acc_linear), one(omega, prev[1], robot.max_acc_angular)
+
+
+class Ros2Outputs(RunnerObserver):
+    """Publishes the stack's outputs on ROS 2 (see the module docstring); :meth:`start` / :meth:`stop`.
+
+    ``stats``: the runner's per-stage summaries (``ThreadedRunner.stats``) for the diagnostics (default:
+    the ``health`` topic's states); ``goals``: ``goals(x, y, frame)`` submits a goal (the goal input is
+    subscribed only when the robot file enables it and this is given)."""
+
+    def __init__(
+        self,
+        robot: RobotFile,
+        *,
+        binding: Ros2Binding | None = None,
+        use_sim_time: bool | None = None,
+        stats: Callable[[], dict[str, dict[str, Any]]] | None = None,
+        goals: Callable[[float, float, str], Any] | None = None,
+        monotonic: Callable[[], float] = time.monotonic,
+    ) -> None:
+        from stack.ros2.binding import ros2_binding
+
+        self.robot = robot
+        self.io = robot.ros2
+        self.binding = binding or ros2_binding(robot.dds, "offroad_nav_outputs")
+        self._own_binding = binding is None
+        use_sim_time = robot.dds.use_sim_time if use_sim_time is None else use_sim_time
+        self.clock = RobotClock(use_sim_time)
+        self.stats = stats
+        self.goals = goals
+        self.monotonic = monotonic  # the receive / publish clock (tests step it by hand)
+        self._lock = threading.Lock()
+        self._latest: dict[str, tuple[Any, float]] = {}  # bus topic -> (value, monotonic time published)
+        self._versions: dict[str, int] = {}  # bus topic -> values seen
+        self._sent: dict[str, int] = {}  # bus topic -> version last published
+        self._offset: float | None = None  # monotonic - runner time
+        self._prev = (0.0, 0.0)
+        self._last_tick: float | None = None
+        self._last_map = -np.inf
+        self._last_diag = -np.inf
+        self.published: dict[str, int] = {}
+        self.goal_inputs = {"accepted": 0, "rejected": 0, "last_rejection": None}
+        self.last_cmd = VelocityCommand(0.0, 0.0, 0.0, "not started")
+        self._stop = threading.Event()
+        self._thread: threading.Thread | None = None
+        self._pubs = self._publishers()
+        if use_sim_time:
+            self.binding.node.subscribe(
+                "/clock",
+                self.binding.types["rosgraph_msgs/msg/Clock"],
+                self.binding.qos.SENSOR,
+                self.clock.on_clock,
+            )
+        if self.io.goal_input and goals is not None:
+            self.binding.node.subscribe(
+                self.io.goal_input_topic,
+                self.binding.types["geometry_msgs/msg/PoseStamped"],
+                self.binding.qos.RELIABLE,
+                self._on_goal,
+            )
+
+    def _publishers(self) -> dict[str, Any]:
+        io, ty, q, node = self.io, self.binding.types, self.binding.qos, self.binding.node
+        twist = "geometry_msgs/msg/TwistStamped" if io.cmd_vel_stamped else "geometry_msgs/msg/Twist"
+        grid, path = ty["nav_msgs/msg/OccupancyGrid"], ty["nav_msgs/msg/Path"]
+        return {
+            "cmd": node.publisher(io.cmd_vel_topic, ty[twist], q.COMMAND),
+            "local_costmap": node.publisher(io.local_costmap_topic, grid, q.LATCHED),
+            "global_costmap": node.publisher(io.global_costmap_topic, grid, q.LATCHED),
+            "global_plan": node.publisher(io.global_plan_topic, path, q.RELIABLE),
+            "local_plan": node.publisher(io.local_plan_topic, path, q.RELIABLE),
+            "goal": node.publisher(io.goal_topic, ty["geometry_msgs/msg/PoseStamped"], q.LATCHED),
+            "diagnostics": node.publisher(
+                io.diagnostics_topic, ty["diagnostic_msgs/msg/DiagnosticArray"], q.RELIABLE
+            ),
+        }
+
+    # -- observer ---------------------------------------------------------------------------------
+    def on_publish(self, topic: str, value: Any, t: float) -> None:
+        if topic in ("cmd", "map", "global_plan", "local_plan", "goal", "health") and value is not None:
+            mono = self.monotonic()
+            with self._lock:
+                self._latest[topic] = (value, mono)
+                self._versions[topic] = self._versions.get(topic, 0) + 1
+                self._offset = mono - t
+
+    def _take(self, topic: str) -> tuple[Any, float] | None:
+        with self._lock:
+            return self._latest.get(topic)
+
+    def robot_time(self, t: float) -> float:
+        """Header stamp (robot clock, s) of a value the runner published at runner time ``t``."""
+        offset = self._offset
+        stamp = self.clock.at(t + offset) if offset is not None else self.clock.now()
+        return max(0.0, stamp) if stamp is not None else 0.0
+
+    # -- publishing -------------------------------------------------------------------------------
+    def _publish(self, name: str, rosbags_msg: Any) -> None:
+        self._pubs[name].publish(to_idl(rosbags_msg, self.binding.types))
+        self.published[name] = self.published.get(name, 0) + 1
+
+    def command(self, now: float) -> VelocityCommand:
+        """The command to publish at monotonic ``now``: the gate's newest, zero when there is none or it is
+        older than ``cmd_timeout_s``, clamped to the robot's velocity and acceleration limits."""
+        from stack.runtime.stages.command import clamp_to_robot
+
+        latest = self._take("cmd")
+        dt = 1.0 / self.io.cmd_rate_hz if self._last_tick is None else max(0.0, now - self._last_tick)
+        self._last_tick = now
+        if latest is None:
+            v, omega, reason = 0.0, 0.0, "no_command"
+        elif now - latest[1] > self.io.cmd_timeout_s:
+            v, omega, reason = 0.0, 0.0, "command_timeout"
+        else:
+            cmd = latest[0]
+            v, omega, reason = float(cmd.v), float(cmd.omega), cmd.reason
+        if not (np.isfinite(v) and np.isfinite(omega)):
+            v, omega, reason = 0.0, 0.0, "non_finite_command"
+        v, omega = clamp_to_robot(v, omega, self.robot.robot)
+        v, omega = limit_acceleration(v, omega, self._prev, dt, self.robot.robot)
+        self._prev = (v, omega)
+        return VelocityCommand(now, v, omega, reason)
+
+    def publish_command(self, now: float | None = None) -> VelocityCommand:
+        """Publish one cmd_vel (see :meth:`command`)."""
+        now = self.monotonic() if now is None else now
+        cmd = self.command(now)
+        twist = encode_command(cmd)[0][2]
+        if self.io.cmd_vel_stamped:
+            stamp = self.clock.at(now)
+            twist = T["geometry_msgs/msg/TwistStamped"](
+                header=header(max(0.0, stamp or 0.0), self.robot.base_frame), twist=twist
+            )
+        self._publish("cmd", twist)
+        self.last_cmd = cmd
+        return cmd
+
+    def _fresh(self, topic: str) -> Any:
+        """The newest value of ``topic`` when it was not published yet (None otherwise)."""
+        with self._lock:
+            item, version = self._latest.get(topic), self._versions.get(topic, 0)
+        if item is None or self._sent.get(topic) == version:
+            return None
+        self._sent[topic] = version
+        return item[0]
+
+    def publish_others(self, now: float | None = None) -> None:
+        """Publish what changed: costmaps (at most ``map_rate_hz``), plans, goal; diagnostics at its rate."""
+        now = self.monotonic() if now is None else now
+        if now - self._last_map >= 1.0 / self.io.map_rate_hz:
+            snap = self._fresh("map")
+            if snap is not None:
+                self._last_map = now
+                for name, cm in (("local_costmap", snap.local_inflated), ("global_costmap", snap.global_)):
+                    if cm is not None:
+                        self._publish(name, encode_costmap(replace(cm, t=self.robot_time(cm.t)))[0][2])
+        for name in ("global_plan", "local_plan"):
+            plan = self._fresh(name)
+            if plan is not None:
+                self._publish(name, encode_path(replace(plan, t=self.robot_time(plan.t)))[0][2])
+        goal = self._fresh("goal")
+        if goal is not None:
+            self._publish("goal", encode_goal(goal, t=self.robot_time(goal.t_start))[0][2])
+        if now - self._last_diag >= 1.0 / self.io.diagnostics_rate_hz:
+            self._last_diag = now
+            diag = self.diagnostics()
+            if diag is not None:
+                self._publish("diagnostics", diag)
+
+    def diagnostics(self) -> Any | None:
+        """DiagnosticArray (rosbags class) of every stage: rate, latency and state from the runner's
+        summaries, else the states of the newest ``health`` snapshot (None when neither is known)."""
+        stamp = self.clock.now() or 0.0
+        if self.stats is not None:
+            stages = {
+                name: SimpleNamespace(**{k: s[k] for k in DIAGNOSTIC_KEYS if k in s})
+                for name, s in self.stats().items()
+            }
+            return encode_stage_status(stages, t=max(0.0, stamp))[0][2]
+        health = self._take("health")
+        if health is None:
+            return None
+        return encode_stage_status(health[0].stages, t=max(0.0, stamp))[0][2]
+
+    def tick(self, now: float | None = None) -> None:
+        """One period of the output thread: the command, then whatever else is due."""
+        now = self.monotonic() if now is None else now
+        self.publish_command(now)
+        try:
+            self.publish_others(now)
+        except Exception as e:  # noqa: BLE001 - a value that does not encode must not stop cmd_vel
+            log.warning("ros2 outputs: publishing failed: %r", e)
+
+    # -- goal input -------------------------------------------------------------------------------
+    def _on_goal(self, msg: Any, mono: float) -> None:  # noqa: ARG002 - the callback contract
+        frame = str(msg.header.frame_id).lstrip("/") or self.robot.odom_frame
+        p = msg.pose.position
+        try:
+            if frame not in (self.robot.odom_frame, self.robot.map_frame):
+                raise ValueError(
+                    f"frame_id: {frame!r} is neither {self.robot.odom_frame!r} nor {self.robot.map_frame!r}"
+                )
+            kind = "map" if frame == self.robot.map_frame else "odom"
+            gid = self.goals(float(p.x), float(p.y), kind)
+        except ValueError as e:  # GoalRejected is a ValueError naming the field
+            self.goal_inputs["rejected"] += 1
+            self.goal_inputs["last_rejection"] = str(e)
+            log.warning("ros2: goal on %s refused: %s", self.io.goal_input_topic, e)
+            return
+        self.goal_inputs["accepted"] += 1
+        log.info("ros2: goal %s (%.2f, %.2f) in %s from %s", gid, p.x, p.y, frame, self.io.goal_input_topic)
+
+    # -- thread -----------------------------------------------------------------------------------
+    def start(self) -> None:
+        """Start publishing (a daemon thread at ``cmd_rate_hz``)."""
+        if self._thread is not None:
+            return
+        self._stop.clear()
+        self._thread = threading.Thread(target=self._run, name="ros2-outputs", daemon=True)
+        self._thread.start()
+
+    def _run(self) -> None:
+        period = 1.0 / self.io.cmd_rate_hz
+        next_t = time.monotonic()
+        while not self._stop.is_set():
+            try:
+                self.tick()
+            except Exception as e:  # noqa: BLE001 - keep publishing: the next tick may succeed
+                log.error("ros2 outputs: cmd_vel not published: %r", e)
+            next_t += period
+            delay = next_t - time.monotonic()
+            if delay < -period:  # fell behind (a suspended process): restart the grid
+                next_t, delay = time.monotonic(), 0.0
+            self._stop.wait(max(0.0, delay))
+
+    def stop(self) -> None:
+        """Stop the thread after publishing one last zero command."""
+        self._stop.set()
+        if self._thread is not None:
+            self._thread.join(timeout=2.0)
+            self._thread = None
+        with self._lock:
+            self._latest.pop("cmd", None)
+        try:
+            self.publish_command()
+        except Exception as e:  # noqa: BLE001 - shutting down: the robot's own timeout is the last line
+            log.warning("ros2 outputs: final zero cmd_vel not published: %r", e)
+
+    def close(self) -> None:
+        """Stop and leave the DDS domain (when this object created the node)."""
+        self.stop()
+        if self._own_binding:
+            self.binding.node.close()
+
+    def info(self) -> dict[str, Any]:
+        """What was published, the last command and the goal input's counts (plain data)."""
+        c = self.last_cmd
+        return {
+            "published": dict(self.published),
+            "cmd": {"v": c.v, "omega": c.omega, "reason": c.reason},
+            "goal_input": dict(self.goal_inputs) if self.io.goal_input else None,
+        }
