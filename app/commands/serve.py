@@ -80,8 +80,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--source",
         default="sim",
-        metavar="sim|replay:PATH",
-        help="sim (default) or replay:PATH, a ROS 1 / ROS 2 bag or MCAP played open loop",
+        metavar="sim|replay:PATH|ros2",
+        help="sim (default), replay:PATH (a ROS 1 / ROS 2 bag or MCAP played open loop) or ros2 (a live "
+        "ROS 2 robot over DDS, closed loop; needs --robot)",
     )
     p.add_argument("--rate", type=float, default=1.0, help="replay speed (1 = the recording's rate)")
     p.add_argument("--loop", action="store_true", help="replay: start over at the end of the recording")
@@ -99,9 +100,19 @@ def _source(args: argparse.Namespace, config, world):
 
     if args.source == "sim":
         return config, world
+    if args.source == "ros2":
+        from stack.runtime.stages.ros2_source import ros2_config
+
+        if args.robot is None:
+            raise UsageError("--source ros2 needs --robot settings/robots/NAME.yaml (topics, frames, DDS)")
+        try:
+            config = ros2_config(config, args.robot)
+        except (RobotFileError, ValueError) as err:
+            raise UsageError(f"--source ros2: {err}") from None
+        return config, "ros2"
     kind, _, path = args.source.partition(":")
     if kind != "replay" or not path:
-        raise UsageError(f"--source {args.source!r}: expected sim or replay:PATH")
+        raise UsageError(f"--source {args.source!r}: expected sim, replay:PATH or ros2")
     if not Path(path).exists():
         raise UsageError(f"--source {args.source}: no such recording")
     try:
@@ -122,6 +133,23 @@ def _recording(args: argparse.Namespace, nav):
     obs = RecordingObserver(args.record, static=mount_transforms(robot.extrinsics(), robot.base_frame))
     nav.runner.add_observer(obs)
     return obs
+
+
+def _ros2_outputs(args: argparse.Namespace, nav):
+    """The ROS 2 outputs (cmd_vel, costmaps, plans, goal, diagnostics) on ``nav``'s runner for ``--source
+    ros2`` (None otherwise); started with the service."""
+    if args.source != "ros2":
+        return None
+    from stack.core.robot_file import load_robot_file
+    from stack.ros2.outputs import Ros2Outputs
+
+    outputs = Ros2Outputs(
+        load_robot_file(args.robot),
+        stats=nav.runner.stats,
+        goals=lambda x, y, frame: nav.set_goal(x, y, frame=frame),
+    )
+    nav.runner.add_observer(outputs)
+    return outputs
 
 
 def _check_tls(cert: str | None, key: str | None) -> None:
@@ -202,6 +230,7 @@ def run(args: argparse.Namespace) -> int:
     config, world_ref = _source(args, config, world)
     nav = NavStack(config, world=world_ref, seed=args.seed)
     recording = _recording(args, nav)
+    outputs = _ros2_outputs(args, nav)
     service = Service(nav, settings)
     stop = threading.Event()
 
@@ -212,10 +241,14 @@ def run(args: argparse.Namespace) -> int:
     previous = {s: signal.signal(s, _on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
     try:
         service.start()
+        if outputs is not None:
+            outputs.start()
         _announce(service, settings, nav, world.name, args.seed)
         while not stop.wait(0.5):
             pass
     finally:
+        if outputs is not None:
+            outputs.close()  # its last word is a zero cmd_vel
         service.stop()
         if recording is not None:
             recording.close()

@@ -522,3 +522,13 @@ class Ros2Source(Stage):
             "type_mismatches": self.type_mismatches(),
             "published": dict(self.published),
         }
+
+
+def ros2_config(config: StackConfig, robot: str) -> StackConfig:
+    """``config`` with ``source.kind = ros2`` on robot file ``robot`` and the file's body as
+    ``config.robot`` (planner limits lowered to it). Raises :class:`stack.core.robot_file.RobotFileError` or
+    pydantic's ``ValidationError``."""
+    from stack.core.source_config import SourceConfig
+    from stack.runtime.stages.replay_source import robot_source_config
+
+    return robot_source_config(config, SourceConfig(kind="ros2", robot=str(robot)))
