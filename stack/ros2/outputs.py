@@ -29,11 +29,10 @@ logged and counted, never raised into DDS.
 
 from __future__ import annotations
 
-import dataclasses
 import logging
 import threading
 import time
-from collections.abc import Callable, Mapping
+from collections.abc import Callable
 from dataclasses import replace
 from types import SimpleNamespace
 from typing import Any
@@ -52,35 +51,13 @@ from stack.recording.navigation import (
 from stack.recording.schemas import T, header
 from stack.ros2.binding import Ros2Binding
 from stack.ros2.clock import RobotClock
+from stack.ros2.convert import to_idl
 from stack.runtime.observer import RunnerObserver
 
 log = logging.getLogger(__name__)
 
 #: Diagnostics values taken from a stage's runner summary (scalars; the stage's own info is left out).
 DIAGNOSTIC_KEYS = ("state", "hz", "rate_hz", "latency_ms", "latency_p95_ms", "timing", "errors", "last_error")
-
-
-def to_idl(msg: Any, types: Mapping[str, type]) -> Any:
-    """A rosbags message (``__msgtype__`` = ``pkg/msg/Type``) as the class ``types`` holds for its type,
-    field by field (nested messages and sequences too). uint8 / int8 arrays stay numpy (the DDS types'
-    fast path); other arrays become lists."""
-    cls = types[msg.__msgtype__]
-    kwargs = {}
-    for f in dataclasses.fields(cls):
-        if not f.init or f.name.startswith("__") or f.name.isupper():
-            continue
-        kwargs[f.name] = _value(getattr(msg, f.name), types)
-    return cls(**kwargs)
-
-
-def _value(v: Any, types: Mapping[str, type]) -> Any:
-    if hasattr(v, "__msgtype__"):
-        return to_idl(v, types)
-    if isinstance(v, np.ndarray):
-        return v if v.dtype in (np.uint8, np.int8) else v.tolist()
-    if isinstance(v, list | tuple):
-        return [_value(x, types) for x in v]
-    return v
 
 
 def limit_acceleration(

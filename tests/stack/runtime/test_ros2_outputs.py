@@ -13,7 +13,8 @@ from stack.core import Costmap, VelocityCommand
 from stack.core.robot_file import SIM_ROBOT_FILE, load_robot_file
 from stack.recording.navigation import NAV2_OCCUPANCY
 from stack.recording.schemas import T, header
-from stack.ros2.outputs import Ros2Outputs, limit_acceleration, to_idl
+from stack.ros2.convert import to_idl
+from stack.ros2.outputs import Ros2Outputs, limit_acceleration
 from stack.runtime.goal_validation import GoalRejected
 from stack.runtime.snapshots import GlobalPlanSnapshot, MapSnapshot
 from tests.stack.runtime.ros2_fakes import M, fake_binding
