@@ -64,8 +64,10 @@ def _headings(xy: np.ndarray) -> np.ndarray:
 
 
 def path_msg(t: float, frame: str, poses: np.ndarray | None) -> object:
-    """nav_msgs/Path of (N, 2) x, y (headings along the path) or (N, 3) x, y, yaw; None -> empty path."""
-    arr = np.zeros((0, 3)) if poses is None else np.asarray(poses, dtype=float).reshape(len(poses), -1)
+    """nav_msgs/Path of (N, 2) x, y (headings along the path) or (N, 3) x, y, yaw; None or no points ->
+    empty path."""
+    empty = poses is None or len(poses) == 0
+    arr = np.zeros((0, 3)) if empty else np.asarray(poses, dtype=float).reshape(len(poses), -1)
     yaw = arr[:, 2] if arr.shape[1] >= 3 else _headings(arr[:, :2])
     PS = T["geometry_msgs/msg/PoseStamped"]
     items = [

@@ -56,6 +56,9 @@ from stack.runtime.observer import RunnerObserver
 
 log = logging.getLogger(__name__)
 
+#: Seconds between two log lines of the same failing output.
+FAILURE_LOG_INTERVAL_S = 10.0
+
 #: Diagnostics values taken from a stage's runner summary (scalars; the stage's own info is left out).
 DIAGNOSTIC_KEYS = ("state", "hz", "rate_hz", "latency_ms", "latency_p95_ms", "timing", "errors", "last_error")
 
@@ -114,6 +117,8 @@ class Ros2Outputs(RunnerObserver):
         self._last_map = -np.inf
         self._last_diag = -np.inf
         self.published: dict[str, int] = {}
+        self.failures: dict[str, int] = {}
+        self._failure_logged: dict[str, float] = {}
         self.goal_inputs = {"accepted": 0, "rejected": 0, "last_rejection": None}
         self.last_cmd = VelocityCommand(0.0, 0.0, 0.0, "not started")
         self._stop = threading.Event()
@@ -220,7 +225,8 @@ class Ros2Outputs(RunnerObserver):
         return item[0]
 
     def publish_others(self, now: float | None = None) -> None:
-        """Publish what changed: costmaps (at most ``map_rate_hz``), plans, goal; diagnostics at its rate."""
+        """Publish what changed: costmaps (at most ``map_rate_hz``), plans, goal; diagnostics at its rate. A
+        value that does not encode is logged (rate-limited) and counted per output; the others still go."""
         now = self.monotonic() if now is None else now
         if now - self._last_map >= 1.0 / self.io.map_rate_hz:
             snap = self._fresh("map")
@@ -228,19 +234,32 @@ class Ros2Outputs(RunnerObserver):
                 self._last_map = now
                 for name, cm in (("local_costmap", snap.local_inflated), ("global_costmap", snap.global_)):
                     if cm is not None:
-                        self._publish(name, encode_costmap(replace(cm, t=self.robot_time(cm.t)))[0][2])
+                        self._guarded(
+                            name, lambda cm=cm: encode_costmap(replace(cm, t=self.robot_time(cm.t)))[0][2]
+                        )
         for name in ("global_plan", "local_plan"):
             plan = self._fresh(name)
             if plan is not None:
-                self._publish(name, encode_path(replace(plan, t=self.robot_time(plan.t)))[0][2])
+                self._guarded(name, lambda p=plan: encode_path(replace(p, t=self.robot_time(p.t)))[0][2])
         goal = self._fresh("goal")
         if goal is not None:
-            self._publish("goal", encode_goal(goal, t=self.robot_time(goal.t_start))[0][2])
+            self._guarded("goal", lambda: encode_goal(goal, t=self.robot_time(goal.t_start))[0][2])
         if now - self._last_diag >= 1.0 / self.io.diagnostics_rate_hz:
             self._last_diag = now
-            diag = self.diagnostics()
-            if diag is not None:
-                self._publish("diagnostics", diag)
+            self._guarded("diagnostics", self.diagnostics)
+
+    def _guarded(self, name: str, build: Callable[[], Any]) -> None:
+        """Build and publish one output; a failure is counted in ``failures`` and logged once per interval."""
+        try:
+            msg = build()
+            if msg is not None:
+                self._publish(name, msg)
+        except Exception as e:  # noqa: BLE001 - one bad value must not stop the other outputs or cmd_vel
+            n = self.failures[name] = self.failures.get(name, 0) + 1
+            now = time.monotonic()
+            if now - self._failure_logged.get(name, -np.inf) >= FAILURE_LOG_INTERVAL_S:
+                self._failure_logged[name] = now
+                log.warning("ros2 outputs: %s not published (%d failures so far): %r", name, n, e)
 
     def diagnostics(self) -> Any | None:
         """DiagnosticArray (rosbags class) of every stage: rate, latency and state from the runner's
@@ -261,10 +280,7 @@ class Ros2Outputs(RunnerObserver):
         """One period of the output thread: the command, then whatever else is due."""
         now = self.monotonic() if now is None else now
         self.publish_command(now)
-        try:
-            self.publish_others(now)
-        except Exception as e:  # noqa: BLE001 - a value that does not encode must not stop cmd_vel
-            log.warning("ros2 outputs: publishing failed: %r", e)
+        self.publish_others(now)
 
     # -- goal input -------------------------------------------------------------------------------
     def _on_goal(self, msg: Any, mono: float) -> None:  # noqa: ARG002 - the callback contract
@@ -332,6 +348,7 @@ class Ros2Outputs(RunnerObserver):
         c = self.last_cmd
         return {
             "published": dict(self.published),
+            "failures": dict(self.failures),
             "cmd": {"v": c.v, "omega": c.omega, "reason": c.reason},
             "goal_input": dict(self.goal_inputs) if self.io.goal_input else None,
         }

@@ -183,6 +183,7 @@ class RobotSim:
     def run(self, duration_s: float | None = None) -> None:
         """Step in real time at ``physics_hz`` until :meth:`stop` (or ``duration_s`` of simulated time)."""
         period = 1.0 / self.physics_hz
+        self._t0_wall = time.time() - self.sim.t  # stamps follow the wall clock from here
         next_t = time.monotonic()
         end = None if duration_s is None else self.sim.t + duration_s
         while not self._stop.is_set() and (end is None or self.sim.t < end - 1e-9):
@@ -217,3 +218,33 @@ class RobotSim:
         """(x, y, yaw) of the simulated robot."""
         p = self.sim.state.pose
         return np.array([p.x, p.y, p.yaw])
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``python -m stack.ros2.robot_sim --robot FILE [--world easy] [--seconds S]``: play the simulator as
+    the robot file's ROS 2 robot in real time (Ctrl-C stops)."""
+    import argparse
+
+    from stack.core.robot_file import load_robot_file
+
+    p = argparse.ArgumentParser(prog="python -m stack.ros2.robot_sim", description=main.__doc__)
+    p.add_argument("--robot", required=True, help="robot file (topics, frames, dds)")
+    p.add_argument("--world", default="easy", help="built-in world name or world file")
+    p.add_argument("--seed", type=int, default=0, help="simulator seed")
+    p.add_argument("--camera", action="store_true", help="publish camera images too")
+    p.add_argument("--seconds", type=float, default=None, help="stop after this much simulated time")
+    args = p.parse_args(argv)
+    logging.basicConfig(level=logging.INFO, format="%(asctime)s %(name)s: %(message)s")
+    sim = RobotSim(args.world, load_robot_file(args.robot), seed=args.seed, camera=args.camera)
+    log.info("robot_sim: playing %s in %s on DDS domain %d", args.robot, args.world, sim.robot.dds.domain_id)
+    try:
+        sim.run(args.seconds)
+    except KeyboardInterrupt:
+        pass
+    finally:
+        sim.close()
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -14,7 +14,7 @@ import yaml
 
 from stack.bench.protocol import stack_config
 from stack.core import VelocityCommand
-from stack.core.robot_file import SIM_ROBOT_FILE, load_robot_file
+from stack.core.robot_file import SIM_ROBOT_FILE, MeasurementSensor, load_robot_file
 from stack.recording.navigation import NAV2_OCCUPANCY
 from stack.ros2 import COMMAND, LATCHED, Ros2Node, msgs
 from stack.ros2.outputs import Ros2Outputs
@@ -135,3 +135,48 @@ def test_sim_robot_over_dds_to_costmap_and_cmd_vel(robot_path, dds_config):
         outputs.close()
         source.close()
         sim.close()
+
+
+def test_bad_input_over_the_wire_is_dropped_and_a_foreign_type_is_reported(robot_path, dds_config):
+    from stack.core import LidarScan
+    from stack.localization.measurements import ImuMeasurement
+    from stack.recording.sensors import encode_imu, encode_scan
+    from stack.ros2 import SENSOR
+    from stack.ros2.convert import to_idl
+
+    robot = load_robot_file(robot_path)
+    robot = robot.model_copy(update={"imu": MeasurementSensor(topic="/imu/data", frame="imu")})
+    config = ros2_config(stack_config("lidar-real-params", "easy"), str(robot_path))
+    source = Ros2Source(config, robot)
+    node = Ros2Node(dds_config, name="bad_robot")
+    try:
+        source.setup()
+        clouds = node.publisher("/lidar/points", msgs.PointCloud2, SENSOR)
+        imus = node.publisher("/imu/data", msgs.Imu, SENSOR)
+        node.publisher("/ground_truth/odom", msgs.Image, SENSOR)  # the right topic under another type
+        _wait(lambda: clouds.matched() > 0 and imus.matched() > 0, what="the source's readers")
+        pts = np.ones((40, 3), np.float32)
+        cloud = to_idl(encode_scan(LidarScan(1.0, "lidar", pts))[0][2], msgs.MESSAGE_TYPES)
+        cloud.point_step = 64  # 40 points of 12 bytes do not hold 64-byte points
+        clouds.publish(cloud)
+        nan = ImuMeasurement(1.0, None, np.array([np.nan, 0.0, 0.0]), np.zeros(3), frame="imu")
+        imus.publish(to_idl(encode_imu(nan)[0][2], msgs.MESSAGE_TYPES))
+        subs = source.subscriptions
+        _wait(lambda: subs["/lidar/points"].inbox.received and subs["/imu/data"].inbox.received)
+        from stack.runtime.stage import Inputs
+
+        assert not source.step(Inputs({}, 1.0, frozenset()), 1.0)
+        topics = source.info()["topics"]
+        assert topics["/lidar/points"]["dropped"] == {"bad_message": 1}
+        assert topics["/imu/data"]["dropped"] == {"bad_message": 1}
+        _wait(lambda: source.info()["type_mismatches"], what="discovery of the foreign type")
+        assert source.info()["type_mismatches"] == [
+            {
+                "topic": "/ground_truth/odom",
+                "ours": "nav_msgs/msg/Odometry",
+                "theirs": "sensor_msgs/msg/Image",
+            }
+        ]
+    finally:
+        node.close()
+        source.close()

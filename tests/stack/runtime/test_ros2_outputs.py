@@ -238,3 +238,19 @@ def test_to_idl_copies_nested_fields_and_keeps_byte_arrays_numpy():
         M,
     )
     assert isinstance(grid.data, np.ndarray) and grid.data.dtype == np.int8
+
+
+def test_an_empty_band_is_an_empty_path_and_a_bad_value_does_not_stop_the_others():
+    from types import SimpleNamespace
+
+    from stack.runtime.snapshots import LocalPlanSnapshot
+
+    out, node = _outputs(stats=lambda: {"command": {"state": "running"}})
+    band = SimpleNamespace(trajectory=np.zeros((0, 3)))
+    out.on_publish("local_plan", LocalPlanSnapshot(1.0, "g1", band), 1.0)
+    out.on_publish("map", MapSnapshot(1.0, _Output(object()), {}, 1), 1.0)  # not a costmap
+    out.publish_others()
+    (path,) = node.sent("/local_plan")
+    assert path.poses == []
+    assert node.sent("/local_costmap/costmap") == [] and out.info()["failures"]["local_costmap"] == 1
+    assert len(node.sent("/diagnostics")) == 1
