@@ -116,6 +116,7 @@ class Ros2Outputs(RunnerObserver):
         self._last_tick: float | None = None
         self._last_map = -np.inf
         self._last_diag = -np.inf
+        self._goal_key: tuple | None = None
         self.published: dict[str, int] = {}
         self.failures: dict[str, int] = {}
         self._failure_logged: dict[str, float] = {}
@@ -242,7 +243,9 @@ class Ros2Outputs(RunnerObserver):
             if plan is not None:
                 self._guarded(name, lambda p=plan: encode_path(replace(p, t=self.robot_time(p.t)))[0][2])
         goal = self._fresh("goal")
-        if goal is not None:
+        key = None if goal is None else (goal.id, goal.x, goal.y, goal.frame)
+        if goal is not None and key != self._goal_key:  # the goal itself, not its progress, is news
+            self._goal_key = key
             self._guarded("goal", lambda: encode_goal(goal, t=self.robot_time(goal.t_start))[0][2])
         if now - self._last_diag >= 1.0 / self.io.diagnostics_rate_hz:
             self._last_diag = now
@@ -267,7 +270,7 @@ class Ros2Outputs(RunnerObserver):
         stamp = self.clock.now() or 0.0
         if self.stats is not None:
             stages = {
-                name: SimpleNamespace(**{k: s[k] for k in DIAGNOSTIC_KEYS if k in s})
+                name: SimpleNamespace(**{k: s[k] for k in DIAGNOSTIC_KEYS if s.get(k) is not None})
                 for name, s in self.stats().items()
             }
             return encode_stage_status(stages, t=max(0.0, stamp))[0][2]

@@ -356,7 +356,8 @@ def replay_config(
 def robot_source_config(config: StackConfig, source: Any) -> StackConfig:
     """``config`` on ``source`` (a recording or a live robot) with its robot file's body (the simulator's
     robot by default) as ``config.robot``; planner limits above the robot's are lowered to its limits
-    (logged), as the robot's platform would clamp them. Raises
+    (logged), as the robot's platform would clamp them; a live robot's (``ros2``) robot-state timeout lowers
+    ``safety.state_timeout_s`` to it. Raises
     :class:`stack.core.robot_file.RobotFileError` or pydantic's ``ValidationError``."""
     from stack.config import planner_limits
     from stack.core.robot_file import SIM_ROBOT_FILE, load_robot_file
@@ -371,6 +372,12 @@ def robot_source_config(config: StackConfig, source: Any) -> StackConfig:
                 "%s: planning.teb.%s %s -> %s (the robot's %s)", source.kind, key, teb[key], value, limit
             )
             teb[key] = value
+    safety, state_s = data["safety"], robot_file.timeouts.state_s
+    if source.kind == "ros2" and safety["state_timeout_s"] > state_s:  # a live robot's own staleness limit
+        log.info(
+            "ros2: safety.state_timeout_s %s -> %s (the robot file's)", safety["state_timeout_s"], state_s
+        )
+        safety["state_timeout_s"] = state_s
     return StackConfig.model_validate(data)
 
 

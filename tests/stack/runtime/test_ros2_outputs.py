@@ -254,3 +254,21 @@ def test_an_empty_band_is_an_empty_path_and_a_bad_value_does_not_stop_the_others
     assert path.poses == []
     assert node.sent("/local_costmap/costmap") == [] and out.info()["failures"]["local_costmap"] == 1
     assert len(node.sent("/diagnostics")) == 1
+
+
+def test_the_goal_is_published_when_it_changes_not_with_its_progress():
+    from stack.runtime.snapshots import GoalStatus
+
+    out, node = _outputs()
+    for d in (5.0, 4.0, 3.0):
+        out.on_publish(
+            "goal", GoalStatus("g1", 6.0, 1.0, "map", 1.0, "active", 2.0, distance_remaining=d), 2.5
+        )
+        out.publish_others()
+    out.on_publish("goal", GoalStatus("g2", -3.0, 0.5, "odom", 1.0, "active", 4.0), 4.0)
+    out.publish_others()
+    sent = node.sent("/offroad_nav/goal")
+    assert [(m.header.frame_id, m.pose.position.x, m.pose.position.y) for m in sent] == [
+        ("map", 6.0, 1.0),
+        ("odom", -3.0, 0.5),
+    ]

@@ -199,3 +199,23 @@ def test_sim_time_clock_gives_header_delays():
     _step(src)
     assert src.info()["topics"]["/ground_truth/odom"]["delay_s"] == pytest.approx(0.25, abs=0.01)
     assert src.info()["robot_time"] == pytest.approx(105.0)
+
+
+def test_ros2_config_takes_the_robot_files_body_and_state_timeout(tmp_path):
+    import yaml
+
+    from stack.runtime.stages.ros2_source import ros2_config
+
+    data = ROBOT.model_dump(mode="json")
+    data["robot"]["max_vel_forward"] = 0.7
+    data["timeouts"]["state_s"] = 0.2
+    path = tmp_path / "robot.yaml"
+    path.write_text(yaml.safe_dump(data))
+    config = ros2_config(stack_config("lidar-real-params", "easy"), str(path))
+    assert config.source.kind == "ros2" and config.source.robot == str(path)
+    assert config.robot.max_vel_forward == 0.7 and config.planning.teb.max_vel_x <= 0.7
+    assert config.safety.state_timeout_s == 0.2
+    with pytest.raises(ValueError, match="needs source.robot"):
+        from stack.core.source_config import SourceConfig
+
+        SourceConfig(kind="ros2")
