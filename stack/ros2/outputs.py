@@ -84,7 +84,8 @@ class Ros2Outputs(RunnerObserver):
 
     ``stats``: the runner's per-stage summaries (``ThreadedRunner.stats``) for the diagnostics (default:
     the ``health`` topic's states); ``goals``: ``goals(x, y, frame)`` submits a goal (the goal input is
-    subscribed only when the robot file enables it and this is given)."""
+    subscribed only when the robot file enables it and this is given); ``goal_gate()``: None when a ROS goal
+    may be accepted now, else the reason it is refused (e.g. the robot is not armed)."""
 
     def __init__(
         self,
@@ -94,6 +95,7 @@ class Ros2Outputs(RunnerObserver):
         use_sim_time: bool | None = None,
         stats: Callable[[], dict[str, dict[str, Any]]] | None = None,
         goals: Callable[[float, float, str], Any] | None = None,
+        goal_gate: Callable[[], str | None] | None = None,
         monotonic: Callable[[], float] = time.monotonic,
     ) -> None:
         from stack.ros2.binding import ros2_binding
@@ -106,6 +108,7 @@ class Ros2Outputs(RunnerObserver):
         self.clock = RobotClock(use_sim_time)
         self.stats = stats
         self.goals = goals
+        self.goal_gate = goal_gate
         self.monotonic = monotonic  # the receive / publish clock (tests step it by hand)
         self._lock = threading.Lock()
         self._latest: dict[str, tuple[Any, float]] = {}  # bus topic -> (value, monotonic time published)
@@ -294,6 +297,9 @@ class Ros2Outputs(RunnerObserver):
                 raise ValueError(
                     f"frame_id: {frame!r} is neither {self.robot.odom_frame!r} nor {self.robot.map_frame!r}"
                 )
+            refusal = self.goal_gate() if self.goal_gate is not None else None
+            if refusal is not None:
+                raise ValueError(refusal)
             kind = "map" if frame == self.robot.map_frame else "odom"
             gid = self.goals(float(p.x), float(p.y), kind)
         except ValueError as e:  # GoalRejected is a ValueError naming the field

@@ -182,6 +182,9 @@ def test_goal_input_goes_through_the_goal_callable_and_counts_refusals():
     assert calls == [(5.0, 2.0, "map")]
     assert out.info()["goal_input"]["accepted"] == 1 and out.info()["goal_input"]["rejected"] == 2
     assert "base_link" in out.info()["goal_input"]["last_rejection"]
+    out.goal_gate = lambda: "not armed"
+    node.deliver("/goal_pose", goal(5.0))
+    assert len(calls) == 1 and out.info()["goal_input"]["last_rejection"] == "not armed"
 
 
 def test_thread_publishes_at_the_fixed_rate_and_ends_on_zero():
