@@ -245,7 +245,7 @@ def test_serve_source_errors_are_one_line_exit_2(tmp_path, capsys):
     interval = sys.getswitchinterval()
     try:
         assert main(["serve", "--source", "bogus", "--no-viewer"]) == 2
-        assert "expected sim or replay:PATH" in capsys.readouterr().err
+        assert "expected sim, replay:PATH or ros2" in capsys.readouterr().err
         assert main(["serve", "--source", f"replay:{tmp_path / 'none.mcap'}", "--no-viewer"]) == 2
         assert "no such recording" in capsys.readouterr().err
         rec = tmp_path / "r.mcap"
@@ -253,6 +253,10 @@ def test_serve_source_errors_are_one_line_exit_2(tmp_path, capsys):
         bad = tmp_path / "robot.yaml"
         bad.write_text("name: x\nlidar: {topic: /p}\n")
         assert main(["serve", "--source", f"replay:{rec}", "--robot", str(bad), "--no-viewer"]) == 2
+        assert "lidar.frame" in capsys.readouterr().err
+        assert main(["serve", "--source", "ros2", "--no-viewer"]) == 2
+        assert "--source ros2 needs --robot" in capsys.readouterr().err
+        assert main(["serve", "--source", "ros2", "--robot", str(bad), "--no-viewer"]) == 2
         assert "lidar.frame" in capsys.readouterr().err
     finally:
         sys.setswitchinterval(interval)
