@@ -3,7 +3,8 @@ sensors on the robot file's topics, as a real robot's drivers would, so the stac
 through DDS alone (``source.kind: ros2``) and tests and benchmarks can measure the wire.
 
 Published: the robot state as ``nav_msgs/Odometry`` on ``state_topic`` (when the file names one) and as tf
-``odom -> base_link``, the sensor mounts on ``tf_static`` (latched), LiDAR clouds (``PointCloud2``) and, with
+``odom -> base_link``, the noisy IMU / wheel odometry / GNSS of :mod:`stack.sim.sensors` on the topics the
+file names for them, the sensor mounts on ``tf_static`` (latched), LiDAR clouds (``PointCloud2``) and, with
 ``camera=True``, images with their ``CameraInfo`` (and the true depth when the file names a depth topic).
 Header stamps are the robot's clock: the wall clock at the simulated instant, or simulated time published
 on ``/clock`` when the DDS configuration says ``use_sim_time``. A ``cmd_vel`` older than ``base_timeout_s``
@@ -24,7 +25,15 @@ from stack.core import RobotState
 from stack.core.robot_file import RobotFile
 from stack.recording.observer import mount_transforms
 from stack.recording.schemas import T, time_msg
-from stack.recording.sensors import encode_frame, encode_odometry, encode_scan, state_transform, transform_msg
+from stack.recording.sensors import (
+    encode_frame,
+    encode_gnss,
+    encode_imu,
+    encode_odometry,
+    encode_scan,
+    state_transform,
+    transform_msg,
+)
 from stack.ros2.binding import Ros2Binding
 from stack.ros2.convert import to_idl
 
@@ -49,6 +58,7 @@ class RobotSim:
     ) -> None:
         from stack.ros2.binding import ros2_binding
         from stack.sim import Simulator
+        from stack.sim.sensors import SimulatedSensors
         from stack.worlds import load_world
 
         self.robot = robot
@@ -64,6 +74,7 @@ class RobotSim:
         self.physics_hz = physics_hz
         self.base_timeout_s = base_timeout_s
         self.camera = camera and robot.camera is not None
+        self.sensors = SimulatedSensors(seed=seed)  # IMU, wheel odometry, GNSS (the topics the file names)
         self._t0_wall = time.time()
         self._lock = threading.Lock()
         self._cmd: tuple[float, float, float] | None = None  # v, omega, monotonic receive time
@@ -99,6 +110,13 @@ class RobotSim:
                 )
             if cam.depth_topic:
                 pubs[cam.depth_topic] = node.publisher(cam.depth_topic, image, q.SENSOR)
+        for part, msg_type in (
+            (r.imu, "sensor_msgs/msg/Imu"),
+            (r.odometry, "nav_msgs/msg/Odometry"),
+            (r.gnss, "sensor_msgs/msg/NavSatFix"),
+        ):
+            if part is not None and part.topic not in pubs:
+                pubs[part.topic] = node.publisher(part.topic, ty[msg_type], q.SENSOR)
         if self.use_sim_time:
             pubs["/clock"] = node.publisher("/clock", ty["rosgraph_msgs/msg/Clock"], q.SENSOR)
         return pubs
@@ -149,6 +167,23 @@ class RobotSim:
         tf = state_transform(stamped, r.base_frame)
         self._publish("/tf", T["tf2_msgs/msg/TFMessage"](transforms=[transform_msg(tf)]))
 
+    def publish_measurements(self, state: RobotState) -> None:
+        """The IMU, wheel odometry and GNSS measurements due now, on the topics the robot file names."""
+        r, now = self.robot, self.stamp()
+        parts = {
+            "imu": (r.imu, encode_imu),
+            "odom": (r.odometry, encode_odometry),
+            "gnss": (r.gnss, encode_gnss),
+        }
+        for kind, m in self.sensors.observe(state):
+            part, encode = parts[kind]
+            if part is None:
+                continue
+            fields = {"t": now, "frame": part.frame}
+            if kind == "odom":
+                fields.update(frame=r.odom_frame, child_frame=r.base_frame)
+            self._publish(part.topic, encode(replace(m, **fields))[0][2])
+
     def publish_scan(self) -> None:
         """One LiDAR cloud at the current pose."""
         scan = self.sim.lidar_scan()
@@ -170,6 +205,7 @@ class RobotSim:
         v, omega = self.command()
         state = self.sim.step(v, omega, dt)
         self.publish_state(state)
+        self.publish_measurements(state)
         sc = self.sim.config
         if self.robot.lidar is not None and self.sim.t + 1e-9 >= self._due["lidar"]:
             self._due["lidar"] = self.sim.t + 1.0 / sc.lidar.rate_hz
