@@ -78,6 +78,8 @@ ROLES = (
 TF_QUEUE = 200
 #: How long (s) a topic's drop reason is not logged again (the count still grows).
 LOG_INTERVAL_S = 5.0
+#: Depth images kept for the frames of their stamps (a depth image may arrive before its frame).
+DEPTH_KEPT = 5
 #: How often (s) discovery is asked for type mismatches (info() is read by every /status).
 MISMATCH_INTERVAL_S = 1.0
 
@@ -321,7 +323,9 @@ class Ros2Source(Stage):
         elif role == "depth":
             d = decode_image(msg, topic)
             if isinstance(d, DepthImage):
-                self._depth = {**dict(list(self._depth.items())[-4:]), d.t: d.depth}
+                self._depth[d.t] = d.depth  # until the frame of the same stamp arrives
+                while len(self._depth) > DEPTH_KEPT:
+                    self._depth.pop(next(iter(self._depth)))
         elif role == "scan":
             cloud = decode_pointcloud2(msg, topic)
             pose = self._sensor_pose(cloud.scan.frame, cloud.scan.t, topic)
@@ -517,7 +521,7 @@ class Ros2Source(Stage):
             "robot_time": self.clock.now(),
             "topics": topics,
             "stale": sorted(t for t, row in topics.items() if row["stale"]),
-            "dropped": sum(sum(d.values()) for d in self.dropped.values()),
+            "dropped": sum(sum(list(d.values())) for d in list(self.dropped.values())),  # a step may add
             "last_drop": self.last_drop,
             "type_mismatches": self.type_mismatches(),
             "published": dict(self.published),

@@ -219,3 +219,20 @@ def test_ros2_config_takes_the_robot_files_body_and_state_timeout(tmp_path):
         from stack.core.source_config import SourceConfig
 
         SourceConfig(kind="ros2")
+
+
+def test_a_depth_image_of_the_same_stamp_is_attached_to_the_frame():
+    src, node = _source()
+    node.deliver("/ground_truth/odom", _odom())
+    img, info = _frame(t=5.0, w=64, h=48)
+    depth = np.full((48, 64), 7.5, np.float32)
+    depth[0, 0] = np.inf  # sky: no depth on the wire
+    intr = CameraIntrinsics(64, 48, 50.0, 50.0, 32, 24)
+    frame = CameraFrame(5.0, "camera_optical", np.zeros((48, 64, 3), np.uint8), intr, depth=depth)
+    depth_msg = dict((s, m) for s, _, m in encode_frame(frame))["/depth"]
+    node.deliver("/camera/image/depth", depth_msg)
+    node.deliver("/camera/image/camera_info", info)
+    node.deliver("/camera/image", img)
+    out = _step(src)["frame"]
+    assert out.depth is not None and out.depth[1, 1] == pytest.approx(7.5) and np.isinf(out.depth[0, 0])
+    np.testing.assert_array_equal(out.rgb, np.full((48, 64, 3), 90, np.uint8))
