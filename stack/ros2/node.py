@@ -1,113 +1,47 @@
 """A small ROS 2 participant over Cyclone DDS: publishers, subscriptions with callbacks, and what discovery
 sees (endpoints, and publishers of a subscribed topic under another type, which DDS never matches).
 
-ROS 2's wire conventions: a topic ``/cmd_vel`` is the DDS topic ``rt/cmd_vel``; a type
-``geometry_msgs/msg/Twist`` is ``geometry_msgs::msg::dds_::Twist_`` (the message classes carry it).
-Subscriptions are served by one reader thread the node owns; callbacks get ``(msg, receive_monotonic_s)``
-and an exception in one is logged (rate-limited) and counted, never fatal.
+ROS 2's wire conventions (:mod:`stack.ros2.names`): a topic ``/cmd_vel`` is the DDS topic ``rt/cmd_vel``; a
+type ``geometry_msgs/msg/Twist`` is ``geometry_msgs::msg::dds_::Twist_`` (the message classes carry it).
+The node announces itself on ``ros_discovery_info`` as ROS 2 participants do. Subscriptions are served by
+one reader thread the node owns; callbacks get ``(msg, receive_monotonic_s)`` and an exception in one is
+logged (rate-limited) and counted, never fatal.
 """
 
 from __future__ import annotations
 
 import logging
 import re
+import socket
 import threading
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Literal, NamedTuple
 
 from cyclonedds.builtin import BuiltinDataReader, BuiltinTopicDcpsPublication, BuiltinTopicDcpsSubscription
-from cyclonedds.core import (
-    GuardCondition,
-    InstanceState,
-    Policy,
-    ReadCondition,
-    SampleState,
-    ViewState,
-    WaitSet,
-)
-from cyclonedds.domain import Domain, DomainParticipant
+from cyclonedds.core import GuardCondition, InstanceState, ReadCondition, SampleState, ViewState, WaitSet
+from cyclonedds.domain import DomainParticipant
 from cyclonedds.idl import IdlStruct
 from cyclonedds.pub import DataWriter
 from cyclonedds.sub import DataReader
 from cyclonedds.topic import Topic
 
-from stack.ros2.config import DdsConfig, cyclone_xml
-from stack.ros2.msgs import Clock, Time
-from stack.ros2.qos import Durability, History, Qos, Reliability
+from stack.ros2.config import DdsConfig, cyclone_xml, interface_is_address
+from stack.ros2.discovery import Endpoint, TypeMismatch, endpoint_from_dcps
+from stack.ros2.domains import DOMAINS, delete_entity
+from stack.ros2.msgs import Clock, Gid, NodeEntitiesInfo, ParticipantEntitiesInfo
+from stack.ros2.names import dds_topic, ros_topic, ros_type, stamp, to_seconds
+from stack.ros2.qos import LATCHED, Qos
 
 log = logging.getLogger(__name__)
 
-#: ROS 2 prefixes DDS topics of ROS topics with ``rt/``.
-TOPIC_PREFIX = "rt/"
-_ROS_NAME = re.compile(r"/?[A-Za-z_][A-Za-z0-9_]*(/[A-Za-z_][A-Za-z0-9_]*)*")
+_NODE_NAME = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")
+#: where ROS 2 participants announce their nodes and the nodes' readers and writers (no ``rt/`` prefix)
+GRAPH_TOPIC = "ros_discovery_info"
 #: seconds between repeated logs of a failing callback
 _LOG_EVERY_S = 10.0
-#: samples taken per reader and wake-up
+#: samples taken from one reader before the others get their turn
 _TAKE_MAX = 64
-
-
-def dds_topic(topic: str) -> str:
-    """``/cmd_vel`` (or ``cmd_vel``) -> ``rt/cmd_vel``; ValueError naming the topic if it is no ROS name."""
-    if not _ROS_NAME.fullmatch(topic):
-        raise ValueError(f"topic {topic!r}: not a ROS 2 topic name (e.g. /points or /camera/image_raw)")
-    return TOPIC_PREFIX + topic.lstrip("/")
-
-
-def ros_topic(dds_name: str) -> str:
-    """``rt/cmd_vel`` -> ``/cmd_vel``; other DDS topics unchanged."""
-    return "/" + dds_name[len(TOPIC_PREFIX) :] if dds_name.startswith(TOPIC_PREFIX) else dds_name
-
-
-def ros_type(dds_type: str) -> str:
-    """``geometry_msgs::msg::dds_::Twist_`` -> ``geometry_msgs/msg/Twist``; other names unchanged."""
-    parts = dds_type.split("::")
-    if len(parts) == 4 and parts[2] == "dds_" and parts[3].endswith("_"):
-        return f"{parts[0]}/{parts[1]}/{parts[3][:-1]}"
-    return dds_type
-
-
-def stamp(t: float) -> Time:
-    """Seconds (wall or sim clock) -> ``builtin_interfaces/Time`` (floor to the nanosecond)."""
-    ns = round(t * 1e9)
-    sec, nanosec = divmod(ns, 1_000_000_000)
-    return Time(sec=sec, nanosec=nanosec)
-
-
-def to_seconds(t: Time) -> float:
-    """``builtin_interfaces/Time`` -> seconds."""
-    return t.sec + t.nanosec * 1e-9
-
-
-@dataclass(frozen=True)
-class Endpoint:
-    """A reader or writer as DDS discovery reports it (ours included)."""
-
-    topic: str  #: DDS topic name, ``rt/...`` for ROS topics
-    type_name: str  #: DDS type name, ``pkg::msg::dds_::Type_`` for ROS types
-    kind: Literal["pub", "sub"]
-    reliability: Reliability
-    durability: Durability | Literal["transient", "persistent"]
-    history: History | None  #: None when the remote did not announce it
-    depth: int | None  #: keep_last depth
-    local: bool  #: created by this node's participant
-
-    @property
-    def ros_topic(self) -> str:
-        return ros_topic(self.topic)
-
-    @property
-    def ros_type(self) -> str:
-        return ros_type(self.type_name)
-
-
-class TypeMismatch(NamedTuple):
-    """A publisher on one of our subscribed topics under another type (DDS never delivers its samples)."""
-
-    topic: str  #: ROS topic name
-    our_type: str  #: ROS type name we subscribe with
-    their_type: str  #: the type name the publisher announced (ROS form where it follows the convention)
 
 
 @dataclass
@@ -122,6 +56,7 @@ class Subscription:
     condition: ReadCondition
     received: int = 0  #: samples delivered to the callback
     callback_errors: int = 0  #: callbacks that raised
+    decode_errors: int = 0  #: samples that arrived but did not decode (dropped)
     _last_log: float = field(default=-1e9, repr=False)
 
     def matched(self) -> int:
@@ -132,15 +67,20 @@ class Subscription:
 class Publisher:
     """One writer: ``publish(msg)`` serialises and sends a message of its type."""
 
-    def __init__(self, topic: str, msg_type: type[IdlStruct], qos: Qos, writer: DataWriter) -> None:
+    def __init__(
+        self, topic: str, msg_type: type[IdlStruct], qos: Qos, writer: DataWriter, node: Ros2Node
+    ) -> None:
         self.topic, self.msg_type, self.qos = topic, msg_type, qos
-        self._writer = writer
+        self._writer, self._node = writer, node
         self.published = 0
 
     def publish(self, msg: IdlStruct) -> None:
-        """Send ``msg`` (TypeError if it is not of this publisher's type)."""
+        """Send ``msg`` (TypeError if it is not of this publisher's type, RuntimeError once the node is
+        closed)."""
         if not isinstance(msg, self.msg_type):
             raise TypeError(f"{self.topic}: publishes {self.msg_type.__name__}, got {type(msg).__name__}")
+        if self._node.closed:
+            raise RuntimeError(f"{self.topic}: node {self._node.name} is closed")
         self._writer.write(msg)
         self.published += 1
 
@@ -149,72 +89,60 @@ class Publisher:
         return len(self._writer.get_matched_subscriptions())
 
 
-class _Domains:
-    """One Cyclone domain per domain id and process, shared by the nodes configured identically."""
-
-    def __init__(self) -> None:
-        self._lock = threading.Lock()
-        self._open: dict[int, tuple[str, Domain, int]] = {}
-
-    def acquire(self, domain_id: int, xml: str) -> None:
-        with self._lock:
-            if domain_id in self._open:
-                have, dom, n = self._open[domain_id]
-                if have != xml:
-                    raise ValueError(
-                        f"DDS domain {domain_id} is already open in this process with another configuration"
-                    )
-                self._open[domain_id] = (have, dom, n + 1)
-            else:
-                self._open[domain_id] = (xml, Domain(domain_id, xml), 1)
-
-    def release(self, domain_id: int) -> None:
-        with self._lock:
-            xml, dom, n = self._open[domain_id]
-            if n > 1:
-                self._open[domain_id] = (xml, dom, n - 1)
-            else:
-                del self._open[domain_id]
-                _delete(dom)
+def _check_interface(interface: str | None) -> None:
+    """A named interface must exist on this host (ValueError listing those that do)."""
+    if interface is None or interface_is_address(interface):
+        return
+    names = [n for _, n in socket.if_nameindex()]
+    if interface not in names:
+        raise ValueError(f"dds.interface {interface!r}: no such network interface here ({', '.join(names)})")
 
 
-_DOMAINS = _Domains()
-
-
-def _delete(entity: object) -> None:
-    """Delete a Cyclone entity now (and its children); idempotent, as its finaliser is."""
-    entity.__del__()
+def _gid(guid) -> Gid:
+    """A DDS GUID (16 bytes) as ROS 2 Humble's 24-byte gid."""
+    return Gid(data=guid.bytes + bytes(8))
 
 
 class Ros2Node:
     """A DDS participant speaking ROS 2: ``subscribe``, ``publisher``, ``endpoints``, ``type_mismatches``."""
 
     def __init__(self, config: DdsConfig, name: str = "offroad_nav") -> None:
+        if not _NODE_NAME.fullmatch(name):
+            raise ValueError(f"node name {name!r}: letters, digits and _, not starting with a digit")
+        _check_interface(config.interface)
         self.config, self.name = config, name
         self._domain_id = config.domain_id
-        _DOMAINS.acquire(config.domain_id, cyclone_xml(config))
+        DOMAINS.acquire(config.domain_id, cyclone_xml(config))
         try:
             self._participant = DomainParticipant(config.domain_id)
         except Exception:
-            _DOMAINS.release(config.domain_id)
+            DOMAINS.release(config.domain_id)
             raise
         self._lock = threading.Lock()
         self._closed = False
         self._topics: dict[str, Topic] = {}
         self._subs: list[Subscription] = []
         self._pubs: list[Publisher] = []
-        alive = SampleState.Any | ViewState.Any | InstanceState.Alive
-        self._discovery = {
-            kind: (reader, ReadCondition(reader, alive))
-            for kind, reader in (
-                ("pub", BuiltinDataReader(self._participant, BuiltinTopicDcpsPublication)),
-                ("sub", BuiltinDataReader(self._participant, BuiltinTopicDcpsSubscription)),
-            )
-        }
-        self._waitset = WaitSet(self._participant)
-        self._wake = GuardCondition(self._participant)
-        self._waitset.attach(self._wake)
         self._sim_time: float = 0.0
+        try:
+            alive = SampleState.Any | ViewState.Any | InstanceState.Alive
+            self._discovery = {
+                kind: (reader, ReadCondition(reader, alive))
+                for kind, reader in (
+                    ("pub", BuiltinDataReader(self._participant, BuiltinTopicDcpsPublication)),
+                    ("sub", BuiltinDataReader(self._participant, BuiltinTopicDcpsSubscription)),
+                )
+            }
+            self._waitset = WaitSet(self._participant)
+            self._wake = GuardCondition(self._participant)
+            self._waitset.attach(self._wake)
+            graph = Topic(self._participant, GRAPH_TOPIC, ParticipantEntitiesInfo)
+            self._graph = DataWriter(self._participant, graph, qos=LATCHED.to_cyclone())
+            self._announce()
+        except Exception:
+            delete_entity(self._participant)
+            DOMAINS.release(config.domain_id)
+            raise
         self._thread = threading.Thread(target=self._serve, name=f"ros2-{name}", daemon=True)
         self._thread.start()
         if config.use_sim_time:
@@ -252,43 +180,63 @@ class Ros2Node:
         with self._lock:
             self._subs.append(sub)
         self._waitset.attach(cond)
+        self._announce()
         return sub
 
     def publisher(self, topic: str, msg_type: type[IdlStruct], qos: Qos) -> Publisher:
         """A writer of ``msg_type`` on ``topic`` with ``qos``."""
         t = self._topic(topic, msg_type)
-        pub = Publisher(topic, msg_type, qos, DataWriter(self._participant, t, qos=qos.to_cyclone()))
+        pub = Publisher(topic, msg_type, qos, DataWriter(self._participant, t, qos=qos.to_cyclone()), self)
         with self._lock:
             self._pubs.append(pub)
+        self._announce()
         return pub
+
+    def _announce(self) -> None:
+        """Tell the ROS 2 graph this participant holds node ``name`` with these readers and writers."""
+        with self._lock:
+            readers = [_gid(s.reader.guid) for s in self._subs]
+            writers = [_gid(p._writer.guid) for p in self._pubs]
+        node = NodeEntitiesInfo(
+            node_namespace="/", node_name=self.name, reader_gid_seq=readers, writer_gid_seq=writers
+        )
+        info = ParticipantEntitiesInfo(gid=_gid(self._participant.guid), node_entities_info_seq=[node])
+        self._graph.write(info)
 
     # -- the reader thread -------------------------------------------------------------------------------
 
     def _serve(self) -> None:
         while True:
             self._waitset.wait(1_000_000_000)
+            self._wake.set(False)
             with self._lock:
                 if self._closed:
                     return
                 subs = list(self._subs)
-            self._wake.set(False)
             for sub in subs:
                 self._drain(sub)
+                if self._closed:  # closed from a callback: the readers are gone
+                    return
 
     def _drain(self, sub: Subscription) -> None:
-        try:
-            samples = sub.reader.take(N=_TAKE_MAX, condition=sub.condition)
-        except Exception:  # a sample that does not decode: Cyclone has already dropped it from the reader
-            sub.callback_errors += 1
-            self._log_failure(sub, "a sample did not decode")
-            return
-        now = time.monotonic()
-        for msg in samples:
+        # one sample per take, so a sample that does not decode costs only itself
+        for _ in range(_TAKE_MAX):
+            try:
+                samples = sub.reader.take(N=1, condition=sub.condition)
+            except Exception:  # already taken off the reader: count it and go on
+                if self._closed:
+                    return
+                sub.decode_errors += 1
+                self._log_failure(sub, "a sample did not decode")
+                continue
+            if not samples:
+                return
+            msg = samples[0]
             if not isinstance(msg, sub.msg_type):  # dispose / unregister notifications carry no data
                 continue
             sub.received += 1
             try:
-                sub.callback(msg, now)
+                sub.callback(msg, time.monotonic())
             except Exception:
                 sub.callback_errors += 1
                 self._log_failure(sub, "its callback raised")
@@ -297,7 +245,8 @@ class Ros2Node:
         now = time.monotonic()
         if now - sub._last_log >= _LOG_EVERY_S:
             sub._last_log = now
-            log.exception("%s: %s (%d failures so far)", sub.topic, what, sub.callback_errors)
+            failures = sub.callback_errors + sub.decode_errors
+            log.exception("%s: %s (%d failures so far)", sub.topic, what, failures)
 
     def _on_clock(self, msg: Clock, _rx: float) -> None:
         self._sim_time = to_seconds(msg.clock)
@@ -317,7 +266,7 @@ class Ros2Node:
         for kind, (reader, cond) in self._discovery.items():
             for ep in reader.read(N=100_000, condition=cond):
                 if not ep.topic_name.startswith("DCPS"):
-                    out.append(_endpoint(ep, kind, ep.participant_key == me))
+                    out.append(endpoint_from_dcps(ep, kind, ep.participant_key == me))
         return out
 
     def type_mismatches(self) -> list[TypeMismatch]:
@@ -333,6 +282,10 @@ class Ros2Node:
 
     # -- shutdown ----------------------------------------------------------------------------------------
 
+    @property
+    def closed(self) -> bool:
+        return self._closed
+
     def close(self) -> None:
         """Stop the reader thread and delete the participant (and every reader and writer)."""
         with self._lock:
@@ -340,9 +293,10 @@ class Ros2Node:
                 return
             self._closed = True
         self._wake.set(True)
-        self._thread.join(timeout=5.0)
-        _delete(self._participant)
-        _DOMAINS.release(self._domain_id)
+        if threading.current_thread() is not self._thread:  # close() from a callback: the thread ends itself
+            self._thread.join(timeout=5.0)
+        delete_entity(self._participant)
+        DOMAINS.release(self._domain_id)
 
     def __enter__(self) -> Ros2Node:
         return self
@@ -351,28 +305,16 @@ class Ros2Node:
         self.close()
 
 
-def _endpoint(ep, kind: Literal["pub", "sub"], local: bool) -> Endpoint:
-    qos = ep.qos
-    rel = qos[Policy.Reliability] if Policy.Reliability in qos else None
-    dur = qos[Policy.Durability] if Policy.Durability in qos else None
-    hist = qos[Policy.History] if Policy.History in qos else None
-    # DDS defaults when a policy is not announced: readers best effort, writers reliable, volatile
-    reliability = (
-        ("reliable" if kind == "pub" else "best_effort")
-        if rel is None
-        else ("best_effort" if rel == Policy.Reliability.BestEffort else "reliable")
-    )
-    durability = {
-        None: "volatile",
-        Policy.Durability.Volatile: "volatile",
-        Policy.Durability.TransientLocal: "transient_local",
-        Policy.Durability.Transient: "transient",
-        Policy.Durability.Persistent: "persistent",
-    }[dur]
-    if hist is None:
-        history, depth = None, None
-    elif hist == Policy.History.KeepAll:
-        history, depth = "keep_all", None
-    else:
-        history, depth = "keep_last", hist.depth
-    return Endpoint(ep.topic_name, ep.type_name, kind, reliability, durability, history, depth, local)
+__all__ = [
+    "GRAPH_TOPIC",
+    "Endpoint",
+    "Publisher",
+    "Ros2Node",
+    "Subscription",
+    "TypeMismatch",
+    "dds_topic",
+    "ros_topic",
+    "ros_type",
+    "stamp",
+    "to_seconds",
+]
