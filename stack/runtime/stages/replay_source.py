@@ -25,7 +25,7 @@ from typing import Any
 import numpy as np
 
 from stack.config import StackConfig
-from stack.core import CameraFrame, CameraIntrinsics, Pose3D, RobotState
+from stack.core import CameraFrame, Pose3D, RobotState
 from stack.core.robot_file import RobotFile
 from stack.localization.measurements import GnssFix, ImuMeasurement, OdometryMeasurement
 from stack.replay import (
@@ -38,6 +38,7 @@ from stack.replay import (
     TransformError,
 )
 from stack.runtime.stage import Inputs, ResetStage, Stage
+from stack.runtime.stages.robot_poses import NoSensorPose, fallback_intrinsics, sensor_pose, state_from_tf
 
 log = logging.getLogger(__name__)
 
@@ -219,19 +220,12 @@ class ReplaySource(Stage):
         if not any(tf.child == r.base_frame for tf in batch.transforms):
             return
         try:
-            T = self.playback.tf.lookup(r.odom_frame, r.base_frame, batch.t)
+            self._state = state_from_tf(
+                self.playback.tf, r, batch.t, rt=rt, prev=self._state, prev_stamp=self._state_stamp
+            )
         except TransformError as e:
             self.playback.issue("missing_transform", "/tf", batch.t, e.reason)
             return
-        prev, prev_stamp = self._state, self._state_stamp
-        pose = Pose3D.from_matrix(T)
-        v = omega = 0.0
-        if prev is not None and prev_stamp is not None and batch.t > prev_stamp:
-            dt = batch.t - prev_stamp
-            c, s = np.cos(prev.pose.yaw), np.sin(prev.pose.yaw)
-            v = ((pose.x - prev.pose.x) * c + (pose.y - prev.pose.y) * s) / dt
-            omega = float(np.angle(np.exp(1j * (pose.yaw - prev.pose.yaw)))) / dt
-        self._state = RobotState(rt, pose, float(v), float(omega), r.odom_frame)
         self._state_stamp = batch.t
         out["truth_state"] = self._state
 
@@ -249,44 +243,24 @@ class ReplaySource(Stage):
             except RecordingError as e:
                 self.playback.issue(e.kind, topic, e.stamp, e.reason)
                 return frame
-        cam = self.robot.camera
-        if cam is None or cam.intrinsics is None:
-            return frame
-        k = cam.intrinsics
-        h, w = frame.rgb.shape[:2]
-        sx, sy = w / k.width, h / k.height
-        return replace(
-            frame,
-            intrinsics=CameraIntrinsics(
-                fx=k.fx * sx, fy=k.fy * sy, cx=k.cx * sx, cy=k.cy * sy, width=w, height=h
-            ),
-        )
+        return fallback_intrinsics(frame, self.robot)
 
     def _sensor_pose(self, frame: str, stamp: float, topic: str) -> Pose3D | None:
         """The sensor in odom at ``stamp``: the recorded tree, else state x extrinsic; None (reported)."""
-        r, tf = self.robot, self.playback.tf
         try:
-            return Pose3D.from_matrix(tf.lookup(r.odom_frame, frame, stamp))
-        except TransformError as e:
-            reason = e.reason
-        if self._state is None:
-            self.playback.issue("missing_transform", topic, stamp, f"no robot state yet ({reason})")
-            self._skip("no_pose")
-            return None
-        try:
-            T_base = tf.lookup(r.base_frame, frame, stamp)
-        except TransformError:
-            T_base = self._extrinsics.get(frame)
-        if T_base is None:
-            self.playback.issue(
-                "missing_transform",
-                topic,
+            return sensor_pose(
+                self.playback.tf,
+                self.robot,
+                frame,
                 stamp,
-                f"frame {frame!r} is neither in the recording's tf nor in robot file {r.name!r} ({reason})",
+                state=self._state,
+                extrinsics=self._extrinsics,
+                tree_name="the recording's tf",
             )
+        except NoSensorPose as e:
+            self.playback.issue("missing_transform", topic, stamp, e.reason)
             self._skip("no_pose")
             return None
-        return Pose3D.from_matrix(self._state.pose.matrix() @ T_base)
 
     # -- status -----------------------------------------------------------------------------------
     @staticmethod

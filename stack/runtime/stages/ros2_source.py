@@ -29,7 +29,7 @@ from typing import Any
 import numpy as np
 
 from stack.config import StackConfig
-from stack.core import CameraFrame, CameraIntrinsics, Pose3D, RobotState
+from stack.core import CameraFrame, Pose3D, RobotState
 from stack.core.robot_file import RobotFile
 from stack.localization.measurements import OdometryMeasurement
 from stack.replay import (
@@ -54,6 +54,7 @@ from stack.ros2.binding import Ros2Binding
 from stack.ros2.clock import RobotClock
 from stack.runtime.inbox import TopicInbox
 from stack.runtime.stage import Inputs, Stage
+from stack.runtime.stages.robot_poses import NoSensorPose, fallback_intrinsics, sensor_pose, state_from_tf
 
 log = logging.getLogger(__name__)
 
@@ -376,18 +377,12 @@ class Ros2Source(Stage):
         if not any(tf.child == r.base_frame for tf in batch.transforms):
             return
         try:
-            pose = Pose3D.from_matrix(self.tf.lookup(r.odom_frame, r.base_frame, batch.t))
+            self._state = state_from_tf(
+                self.tf, r, batch.t, rt=rt, prev=self._state, prev_stamp=self._state_stamp
+            )
         except TransformError as e:
             self.drop("/tf", "missing_transform", e.reason)
             return
-        prev, prev_stamp = self._state, self._state_stamp
-        v = omega = 0.0
-        if prev is not None and prev_stamp is not None and batch.t > prev_stamp:
-            dt = batch.t - prev_stamp
-            c, s = np.cos(prev.pose.yaw), np.sin(prev.pose.yaw)
-            v = ((pose.x - prev.pose.x) * c + (pose.y - prev.pose.y) * s) / dt
-            omega = float(np.angle(np.exp(1j * (pose.yaw - prev.pose.yaw)))) / dt
-        self._state = RobotState(rt, pose, float(v), float(omega), r.odom_frame)
         self._state_stamp = batch.t
         out["truth_state"] = self._state
 
@@ -418,7 +413,7 @@ class Ros2Source(Stage):
         if model is not None:
             img = self.undistorter.undistort(img, model, topic)  # checks a compressed image's size too
         else:
-            img = self._fallback_intrinsics(img)
+            img = fallback_intrinsics(img, self.robot)
         pose = self._sensor_pose(img.frame, img.t, topic)
         if pose is None:
             return None
@@ -429,43 +424,16 @@ class Ros2Source(Stage):
             depth=np.where(np.isnan(depth), np.inf, depth) if depth is not None else None,
         )
 
-    def _fallback_intrinsics(self, frame: CameraFrame) -> CameraFrame:
-        cam = self.robot.camera
-        if cam is None or cam.intrinsics is None:
-            return frame
-        k = cam.intrinsics
-        h, w = frame.rgb.shape[:2]
-        sx, sy = w / k.width, h / k.height
-        return replace(
-            frame,
-            intrinsics=CameraIntrinsics(
-                fx=k.fx * sx, fy=k.fy * sy, cx=k.cx * sx, cy=k.cy * sy, width=w, height=h
-            ),
-        )
-
     def _sensor_pose(self, frame: str, stamp: float, topic: str) -> Pose3D | None:
         """The sensor in odom at ``stamp``: tf odom -> sensor, else the robot state times base -> sensor (tf,
         else the robot file's mount); None (the message dropped as ``missing_transform``) otherwise."""
-        r = self.robot
         try:
-            return Pose3D.from_matrix(self.tf.lookup(r.odom_frame, frame, stamp))
-        except TransformError as e:
-            reason = e.reason
-        if self._state is None:
-            self.drop(topic, "missing_transform", f"no robot state yet ({reason})")
-            return None
-        try:
-            T_base = self.tf.lookup(r.base_frame, frame, stamp)
-        except TransformError:
-            T_base = self._extrinsics.get(frame)
-        if T_base is None:
-            self.drop(
-                topic,
-                "missing_transform",
-                f"frame {frame!r} is neither in tf nor in robot file {r.name!r} ({reason})",
+            return sensor_pose(
+                self.tf, self.robot, frame, stamp, state=self._state, extrinsics=self._extrinsics
             )
+        except NoSensorPose as e:
+            self.drop(topic, "missing_transform", e.reason)
             return None
-        return Pose3D.from_matrix(self._state.pose.matrix() @ T_base)
 
     # -- status -----------------------------------------------------------------------------------
     def type_mismatches(self) -> list[dict[str, str]]:

@@ -1,0 +1,89 @@
+"""Poses a source derives from a robot's tf tree and robot file (shared by the replay and the live ROS 2
+sources): the robot state from tf ``odom -> base_link``, a sensor's pose in odom, and a camera's fallback
+intrinsics."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+
+from stack.core import CameraFrame, CameraIntrinsics, Pose3D, RobotState
+from stack.core.robot_file import RobotFile
+from stack.replay import TransformError, TransformTree
+
+
+class NoSensorPose(LookupError):
+    """Neither the tf tree nor the robot state and mount give a sensor's pose: ``reason`` says why."""
+
+    def __init__(self, reason: str) -> None:
+        self.reason = reason
+        super().__init__(reason)
+
+
+def state_from_tf(
+    tf: TransformTree,
+    robot: RobotFile,
+    stamp: float,
+    *,
+    rt: float,
+    prev: RobotState | None,
+    prev_stamp: float | None,
+) -> RobotState:
+    """The robot state at tf time ``stamp`` (published at runner time ``rt``): the pose from tf odom ->
+    base_link, forward speed and yaw rate from the previous state (stamped ``prev_stamp``). Raises
+    :class:`TransformError`."""
+    pose = Pose3D.from_matrix(tf.lookup(robot.odom_frame, robot.base_frame, stamp))
+    v = omega = 0.0
+    if prev is not None and prev_stamp is not None and stamp > prev_stamp:
+        dt = stamp - prev_stamp
+        c, s = np.cos(prev.pose.yaw), np.sin(prev.pose.yaw)
+        v = ((pose.x - prev.pose.x) * c + (pose.y - prev.pose.y) * s) / dt
+        omega = float(np.angle(np.exp(1j * (pose.yaw - prev.pose.yaw)))) / dt
+    return RobotState(rt, pose, float(v), float(omega), robot.odom_frame)
+
+
+def sensor_pose(
+    tf: TransformTree,
+    robot: RobotFile,
+    frame: str,
+    stamp: float,
+    *,
+    state: RobotState | None,
+    extrinsics: dict[str, np.ndarray],
+    tree_name: str = "tf",
+) -> Pose3D:
+    """Sensor ``frame`` in odom at ``stamp``: tf odom -> frame, else the robot state times base_link ->
+    frame (tf, else ``extrinsics``, the robot file's mounts). Raises :class:`NoSensorPose`; ``tree_name``
+    names the tree in its reason."""
+    try:
+        return Pose3D.from_matrix(tf.lookup(robot.odom_frame, frame, stamp))
+    except TransformError as e:
+        reason = e.reason
+    if state is None:
+        raise NoSensorPose(f"no robot state yet ({reason})")
+    try:
+        T_base = tf.lookup(robot.base_frame, frame, stamp)
+    except TransformError:
+        T_base = extrinsics.get(frame)
+    if T_base is None:
+        raise NoSensorPose(
+            f"frame {frame!r} is neither in {tree_name} nor in robot file {robot.name!r} ({reason})"
+        )
+    return Pose3D.from_matrix(state.pose.matrix() @ T_base)
+
+
+def fallback_intrinsics(frame: CameraFrame, robot: RobotFile) -> CameraFrame:
+    """``frame`` with the robot file's camera intrinsics scaled to its size (unchanged without them)."""
+    cam = robot.camera
+    if cam is None or cam.intrinsics is None:
+        return frame
+    k = cam.intrinsics
+    h, w = frame.rgb.shape[:2]
+    sx, sy = w / k.width, h / k.height
+    return replace(
+        frame,
+        intrinsics=CameraIntrinsics(
+            fx=k.fx * sx, fy=k.fy * sy, cx=k.cx * sx, cy=k.cy * sy, width=w, height=h
+        ),
+    )
