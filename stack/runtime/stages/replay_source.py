@@ -27,7 +27,6 @@ import numpy as np
 from stack.config import StackConfig
 from stack.core import (
     CameraFrame,
-    CameraIntrinsics,
     Pose3D,
     RobotState,
     SparseDepthPoints,
@@ -47,6 +46,7 @@ from stack.replay import (
     TransformError,
 )
 from stack.runtime.stage import Inputs, ResetStage, Stage
+from stack.runtime.stages.robot_poses import NoSensorPose, fallback_intrinsics, sensor_pose, state_from_tf
 
 log = logging.getLogger(__name__)
 
@@ -259,19 +259,12 @@ class ReplaySource(Stage):
         if not any(tf.child == r.base_frame for tf in batch.transforms):
             return
         try:
-            T = self.playback.tf.lookup(r.odom_frame, r.base_frame, batch.t)
+            self._state = state_from_tf(
+                self.playback.tf, r, batch.t, rt=rt, prev=self._state, prev_stamp=self._state_stamp
+            )
         except TransformError as e:
             self.playback.issue("missing_transform", "/tf", batch.t, e.reason)
             return
-        prev, prev_stamp = self._state, self._state_stamp
-        pose = Pose3D.from_matrix(T)
-        v = omega = 0.0
-        if prev is not None and prev_stamp is not None and batch.t > prev_stamp:
-            dt = batch.t - prev_stamp
-            c, s = np.cos(prev.pose.yaw), np.sin(prev.pose.yaw)
-            v = ((pose.x - prev.pose.x) * c + (pose.y - prev.pose.y) * s) / dt
-            omega = float(np.angle(np.exp(1j * (pose.yaw - prev.pose.yaw)))) / dt
-        self._state = RobotState(rt, pose, float(v), float(omega), r.odom_frame)
         self._state_stamp = batch.t
         out["truth_state"] = self._state
 
@@ -289,44 +282,24 @@ class ReplaySource(Stage):
             except RecordingError as e:
                 self.playback.issue(e.kind, topic, e.stamp, e.reason)
                 return frame
-        cam = self.robot.camera
-        if cam is None or cam.intrinsics is None:
-            return frame
-        k = cam.intrinsics
-        h, w = frame.rgb.shape[:2]
-        sx, sy = w / k.width, h / k.height
-        return replace(
-            frame,
-            intrinsics=CameraIntrinsics(
-                fx=k.fx * sx, fy=k.fy * sy, cx=k.cx * sx, cy=k.cy * sy, width=w, height=h
-            ),
-        )
+        return fallback_intrinsics(frame, self.robot)
 
     def _sensor_pose(self, frame: str, stamp: float, topic: str) -> Pose3D | None:
         """The sensor in odom at ``stamp``: the recorded tree, else state x extrinsic; None (reported)."""
-        r, tf = self.robot, self.playback.tf
         try:
-            return Pose3D.from_matrix(tf.lookup(r.odom_frame, frame, stamp))
-        except TransformError as e:
-            reason = e.reason
-        if self._state is None:
-            self.playback.issue("missing_transform", topic, stamp, f"no robot state yet ({reason})")
-            self._skip("no_pose")
-            return None
-        try:
-            T_base = tf.lookup(r.base_frame, frame, stamp)
-        except TransformError:
-            T_base = self._extrinsics.get(frame)
-        if T_base is None:
-            self.playback.issue(
-                "missing_transform",
-                topic,
+            return sensor_pose(
+                self.playback.tf,
+                self.robot,
+                frame,
                 stamp,
-                f"frame {frame!r} is neither in the recording's tf nor in robot file {r.name!r} ({reason})",
+                state=self._state,
+                extrinsics=self._extrinsics,
+                tree_name="the recording's tf",
             )
+        except NoSensorPose as e:
+            self.playback.issue("missing_transform", topic, stamp, e.reason)
             self._skip("no_pose")
             return None
-        return Pose3D.from_matrix(self._state.pose.matrix() @ T_base)
 
     # -- status -----------------------------------------------------------------------------------
     @staticmethod
@@ -383,29 +356,48 @@ def replay_config(
     loop: bool = False,
     robot: str | None = None,
 ) -> StackConfig:
-    """``config`` with ``source.kind = replay`` on ``path`` and the robot file's body as ``config.robot``;
-    planner limits above the replayed robot's are lowered to its limits (logged), as the robot's platform
-    would clamp them. Raises :class:`stack.core.robot_file.RobotFileError` or pydantic's
+    """``config`` with ``source.kind = replay`` on ``path`` and the robot file's body as ``config.robot``
+    (see :func:`robot_source_config`). Raises :class:`stack.core.robot_file.RobotFileError` or pydantic's
     ``ValidationError``."""
-    from stack.config import planner_limits
-    from stack.core.robot_file import SIM_ROBOT_FILE, load_robot_file
     from stack.core.source_config import SourceConfig
 
-    robot_file = load_robot_file(robot or SIM_ROBOT_FILE)
-    source = SourceConfig(kind="replay", path=str(path), rate=rate, loop=loop, robot=robot)
+    return robot_source_config(
+        config, SourceConfig(kind="replay", path=str(path), rate=rate, loop=loop, robot=robot)
+    )
+
+
+def robot_source_config(config: StackConfig, source: Any) -> StackConfig:
+    """``config`` on ``source`` (a recording or a live robot) with its robot file's body (the simulator's
+    robot by default) as ``config.robot``; planner limits above the robot's are lowered to its limits
+    (logged), as the robot's platform would clamp them; a live robot's (``ros2``) robot-state timeout lowers
+    ``safety.state_timeout_s`` to it. Raises
+    :class:`stack.core.robot_file.RobotFileError` or pydantic's ``ValidationError``."""
+    from stack.config import planner_limits
+    from stack.core.robot_file import SIM_ROBOT_FILE, load_robot_file
+
+    robot_file = load_robot_file(source.robot or SIM_ROBOT_FILE)
     data = config.model_dump()
     data["robot"], data["source"] = robot_file.robot.model_dump(), source.model_dump()
     teb = data["planning"]["teb"]
     for key, limit, value in planner_limits(config.model_copy(update={"robot": robot_file.robot})):
         if teb[key] > value:
-            log.info("replay: planning.teb.%s %s -> %s (the robot's %s)", key, teb[key], value, limit)
+            log.info(
+                "%s: planning.teb.%s %s -> %s (the robot's %s)", source.kind, key, teb[key], value, limit
+            )
             teb[key] = value
+    safety, state_s = data["safety"], robot_file.timeouts.state_s
+    if source.kind == "ros2" and safety["state_timeout_s"] > state_s:  # a live robot's own staleness limit
+        log.info(
+            "ros2: safety.state_timeout_s %s -> %s (the robot file's)", safety["state_timeout_s"], state_s
+        )
+        safety["state_timeout_s"] = state_s
     return StackConfig.model_validate(data)
 
 
 def keep_source(config: StackConfig, source: Any) -> StackConfig:
-    """``config`` (a new preset, a restored state) on the run's ``source``: a replay keeps its recording and
-    its robot file's body (planner limits lowered to it, as :func:`replay_config` does)."""
-    if source.kind == "replay":
-        return replay_config(config, source.path, rate=source.rate, loop=source.loop, robot=source.robot)
+    """``config`` (a new preset, a restored state) on the run's ``source``: a replay or a live robot keeps
+    its recording / robot file and the file's body (planner limits lowered to it, as
+    :func:`robot_source_config` does)."""
+    if source.kind in ("replay", "ros2"):
+        return robot_source_config(config, source)
     return config.model_copy(update={"source": source})
