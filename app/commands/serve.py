@@ -154,6 +154,7 @@ def _ros2_outputs(args: argparse.Namespace, nav):
         load_robot_file(args.robot),
         stats=nav.runner.stats,
         goals=lambda x, y, frame: nav.set_goal(x, y, frame=frame),
+        goal_gate=lambda: None if nav.drive_status()["armed"] else "goal_pose refused: robot not armed",
     )
     nav.runner.add_observer(outputs)
     return outputs
