@@ -30,12 +30,9 @@ from stack.core import (
     Pose3D,
     RobotState,
     SparseDepthPoints,
-    invert_transform,
-    transform_points,
 )
 from stack.core.robot_file import RobotFile
 from stack.localization.measurements import GnssFix, ImuMeasurement, OdometryMeasurement
-from stack.perception.mono.sparse import project_points
 from stack.replay import (
     DecodedCloud,
     DepthImage,
@@ -46,7 +43,13 @@ from stack.replay import (
     TransformError,
 )
 from stack.runtime.stage import Inputs, ResetStage, Stage
-from stack.runtime.stages.robot_poses import NoSensorPose, fallback_intrinsics, sensor_pose, state_from_tf
+from stack.runtime.stages.robot_poses import (
+    NoSensorPose,
+    fallback_intrinsics,
+    map_points_in_frame,
+    sensor_pose,
+    state_from_tf,
+)
 
 log = logging.getLogger(__name__)
 
@@ -228,31 +231,28 @@ class ReplaySource(Stage):
         self._companions.clear()
 
     def _sparse_for(self, frame: CameraFrame, stamp: float) -> SparseDepthPoints | None:
-        """The newest SLAM map points projected into ``frame`` (recorded at ``stamp``): moved into the
-        camera's optical frame through the recording's tf tree at the image's stamp (points in ``odom`` go
-        through the frame's own pose). None when the robot file names no map points topic, none has
-        arrived, they are older than ``map_points_max_age_s`` or no transform reaches them (reported)."""
+        """The newest SLAM map points projected into ``frame`` (recorded at ``stamp``; see
+        :func:`map_points_in_frame`). None when the robot file names no map points topic, none has arrived,
+        they are older than ``map_points_max_age_s`` or no transform reaches them (reported)."""
         cam = self.robot.camera
         if cam is None or cam.map_points_topic is None or self._map_points is None:
             return None
-        points_stamp, points_frame, xyz = self._map_points
-        if stamp - points_stamp > cam.map_points_max_age_s:
+        if stamp - self._map_points[0] > cam.map_points_max_age_s:
             self._skip("stale_map_points")
             return None
-        if points_frame == frame.frame:
-            T = np.eye(4)
-        else:
-            try:
-                T = self.playback.tf.lookup(frame.frame, points_frame, stamp)
-            except TransformError as e:
-                if points_frame != self.robot.odom_frame or frame.sensor_pose is None:
-                    self.playback.issue("missing_transform", cam.map_points_topic, stamp, e.reason)
-                    self._skip("no_map_points_pose")
-                    return None
-                T = invert_transform(frame.sensor_pose.matrix())
-        pts = transform_points(T, xyz)
-        max_depth = self.config.perception.mono.max_depth
-        return project_points(frame.t, pts, frame.intrinsics, max_depth=max_depth, source="slam")
+        try:
+            return map_points_in_frame(
+                self.playback.tf,
+                self.robot,
+                frame,
+                self._map_points,
+                stamp=stamp,
+                max_depth=self.config.perception.mono.max_depth,
+            )
+        except NoSensorPose as e:
+            self.playback.issue("missing_transform", cam.map_points_topic, stamp, e.reason)
+            self._skip("no_map_points_pose")
+            return None
 
     def _state_from_tf(self, batch: TransformBatch, rt: float, out: dict[str, Any]) -> None:
         r = self.robot

@@ -1,6 +1,6 @@
 """Poses a source derives from a robot's tf tree and robot file (shared by the replay and the live ROS 2
-sources): the robot state from tf ``odom -> base_link``, a sensor's pose in odom, and a camera's fallback
-intrinsics."""
+sources): the robot state from tf ``odom -> base_link``, a sensor's pose in odom, a camera's fallback
+intrinsics, and a SLAM's map points projected into an image."""
 
 from __future__ import annotations
 
@@ -8,8 +8,17 @@ from dataclasses import replace
 
 import numpy as np
 
-from stack.core import CameraFrame, CameraIntrinsics, Pose3D, RobotState
+from stack.core import (
+    CameraFrame,
+    CameraIntrinsics,
+    Pose3D,
+    RobotState,
+    SparseDepthPoints,
+    invert_transform,
+    transform_points,
+)
 from stack.core.robot_file import RobotFile
+from stack.perception.mono.sparse import project_points
 from stack.replay import TransformError, TransformTree
 
 
@@ -87,3 +96,30 @@ def fallback_intrinsics(frame: CameraFrame, robot: RobotFile) -> CameraFrame:
             fx=k.fx * sx, fy=k.fy * sy, cx=k.cx * sx, cy=k.cy * sy, width=w, height=h
         ),
     )
+
+
+def map_points_in_frame(
+    tf: TransformTree,
+    robot: RobotFile,
+    frame: CameraFrame,
+    points: tuple[float, str, np.ndarray],
+    *,
+    stamp: float,
+    max_depth: float,
+) -> SparseDepthPoints:
+    """A SLAM's map points ``(stamp, frame_id, xyz (N, 3))`` projected into camera ``frame`` (whose
+    ``sensor_pose`` is set): moved into the optical frame through ``tf`` at the image's ``stamp`` (tf
+    time), points in ``odom`` through the frame's own pose when the tree does not connect them. Raises
+    :class:`NoSensorPose` when no transform reaches them."""
+    _, points_frame, xyz = points
+    if points_frame == frame.frame:
+        T = np.eye(4)
+    else:
+        try:
+            T = tf.lookup(frame.frame, points_frame, stamp)
+        except TransformError as e:
+            if points_frame != robot.odom_frame or frame.sensor_pose is None:
+                raise NoSensorPose(e.reason) from None
+            T = invert_transform(frame.sensor_pose.matrix())
+    pts = transform_points(T, xyz)
+    return project_points(frame.t, pts, frame.intrinsics, max_depth=max_depth, source="slam")

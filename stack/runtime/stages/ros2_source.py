@@ -1,6 +1,7 @@
 """A live ROS 2 robot as the pipeline's source, over DDS: the same ``truth_state`` (the robot's own state
 estimate: its Odometry, else tf odom -> base_link), ``scan``, ``frame``, ``imu``, ``odom`` and ``gnss``
-topics as the replay source, plus ``slam_pose`` / ``map_points`` when the robot file names a SLAM system.
+topics as the replay source, plus ``slam_pose`` when the robot file names a SLAM system; a SLAM's map
+points are projected into each camera frame (``CameraFrame.sparse``, mono's external sparse depth).
 
 DDS readers run on DDS threads; each subscribed topic hands its messages to the stage through a
 :class:`stack.runtime.inbox.TopicInbox` (the newest message; tf keeps a short queue, every message may carry
@@ -29,7 +30,7 @@ from typing import Any
 import numpy as np
 
 from stack.config import StackConfig
-from stack.core import CameraFrame, Pose3D, RobotState
+from stack.core import CameraFrame, Pose3D, RobotState, SparseDepthPoints
 from stack.core.robot_file import RobotFile
 from stack.localization.measurements import OdometryMeasurement
 from stack.replay import (
@@ -54,7 +55,13 @@ from stack.ros2.binding import Ros2Binding
 from stack.ros2.clock import RobotClock
 from stack.runtime.inbox import TopicInbox
 from stack.runtime.stage import Inputs, Stage
-from stack.runtime.stages.robot_poses import NoSensorPose, fallback_intrinsics, sensor_pose, state_from_tf
+from stack.runtime.stages.robot_poses import (
+    NoSensorPose,
+    fallback_intrinsics,
+    map_points_in_frame,
+    sensor_pose,
+    state_from_tf,
+)
 
 log = logging.getLogger(__name__)
 
@@ -72,8 +79,8 @@ ROLES = (
     "gnss",
     "depth",
     "scan",
-    "image",
     "map_points",
+    "image",
 )
 #: tf messages kept between two steps (a step at 50 Hz sees a few per broadcaster).
 TF_QUEUE = 200
@@ -178,7 +185,7 @@ class Ros2Source(Stage):
 
     name = "source"
     inputs = ()
-    outputs = ("truth_state", "scan", "frame", "imu", "odom", "gnss", "slam_pose", "map_points")
+    outputs = ("truth_state", "scan", "frame", "imu", "odom", "gnss", "slam_pose")
 
     def __init__(
         self,
@@ -206,6 +213,7 @@ class Ros2Source(Stage):
         self._state: RobotState | None = None
         self._state_stamp: float | None = None
         self._depth: dict[float, np.ndarray] = {}
+        self._map_points: tuple[float, str, np.ndarray] | None = None  # newest SLAM points: stamp, frame, xyz
         self._delay: dict[str, float] = {}
         self._mismatches: list[tuple[str, str, str]] = []
         self._mismatch_checked = -np.inf
@@ -334,11 +342,35 @@ class Ros2Source(Stage):
                 out["scan"] = replace(cloud.scan, t=rt, sensor_pose=pose)
         elif role == "map_points":
             cloud = decode_pointcloud2(msg, topic)
-            out["map_points"] = replace(cloud.scan, t=rt)
+            self._map_points = (cloud.scan.t, cloud.scan.frame, np.asarray(cloud.scan.points, np.float64))
         elif role == "image":
             frame = self._frame(topic, msg)
             if frame is not None:
-                out["frame"] = replace(frame, t=rt)
+                live = replace(frame, t=rt)
+                out["frame"] = replace(live, sparse=self._sparse_for(live, frame.t))
+
+    def _sparse_for(self, frame: CameraFrame, stamp: float) -> SparseDepthPoints | None:
+        """The newest SLAM map points projected into ``frame`` (header stamp ``stamp``); None without any,
+        when they are older than the robot file's ``map_points_max_age_s`` or no transform reaches them
+        (counted as a drop of the map points topic)."""
+        cam = self.robot.camera
+        if cam is None or cam.map_points_topic is None or self._map_points is None:
+            return None
+        if stamp - self._map_points[0] > cam.map_points_max_age_s:
+            self.drop(cam.map_points_topic, "stale", f"points {stamp - self._map_points[0]:.2f} s old")
+            return None
+        try:
+            return map_points_in_frame(
+                self.tf,
+                self.robot,
+                frame,
+                self._map_points,
+                stamp=stamp,
+                max_depth=self.config.perception.mono.max_depth,
+            )
+        except NoSensorPose as e:
+            self.drop(cam.map_points_topic, "missing_transform", e.reason)
+            return None
 
     def _note_delay(self, topic: str, msg: Any, mono: float) -> None:
         """How far the message's header stamp lies behind the robot clock at its receipt."""

@@ -236,3 +236,25 @@ def test_a_depth_image_of_the_same_stamp_is_attached_to_the_frame():
     out = _step(src)["frame"]
     assert out.depth is not None and out.depth[1, 1] == pytest.approx(7.5) and np.isinf(out.depth[0, 0])
     np.testing.assert_array_equal(out.rgb, np.full((48, 64, 3), 90, np.uint8))
+
+
+def test_slam_map_points_are_projected_into_the_frame_and_stale_ones_dropped():
+    """Map points in the optical frame project with the frame's CameraInfo; points older than the robot
+    file's map_points_max_age_s at the image's stamp are not used (a drop of the map points topic)."""
+    cam = ROBOT.camera.model_copy(update={"map_points_topic": "/slam/points"})
+    src, node = _source(ROBOT.model_copy(update={"camera": cam}))
+    node.deliver("/ground_truth/odom", _odom())
+    pts = np.array([[0.0, 0.0, 4.0], [1.0, -0.5, 2.0], [0.0, 0.0, -1.0], [50.0, 0.0, 1.0]], np.float32)
+    cloud = encode_scan(LidarScan(4.8, "camera_optical", pts))[0][2]
+    node.deliver("/slam/points", cloud)
+    img, info = _frame(t=5.0, w=64, h=48)
+    node.deliver("/camera/image/camera_info", info)
+    node.deliver("/camera/image", img)
+    sparse = _step(src)["frame"].sparse
+    # behind the camera and outside the image: left out; the rest at u = fx x / z + cx, depth z
+    np.testing.assert_allclose(sparse.depth, [4.0, 2.0])
+    np.testing.assert_allclose(sparse.uv, [[32.0, 24.0], [32.0 + 50.0 * 0.5, 24.0 - 50.0 * 0.25]])
+    late, _ = _frame(t=6.0, w=64, h=48)
+    node.deliver("/camera/image", late)
+    assert _step(src, t=11.0)["frame"].sparse is None
+    assert src.dropped["/slam/points"]["stale"] == 1
