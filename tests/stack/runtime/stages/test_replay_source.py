@@ -320,3 +320,43 @@ def test_mono_with_external_sparse_depth_fits_on_the_frames_slam_points():
     depth = np.full((48, 64), 2.0, np.float32)  # a simulator's true depth: external must not read it
     assert stage._sparse(CameraFrame(1.0, "cam", rgb, k, depth=depth, sparse=pts)) is pts
     assert stage._sparse(CameraFrame(1.0, "cam", rgb, k, depth=depth)) is None
+
+
+def test_a_threaded_recording_replays_to_the_same_goal_outcome(tmp_path):
+    """``serve --record``: the threaded runner (which scan each stage took depends on timing) records a drive
+    to a goal; replayed open loop with the same goal, the mission ends the same way, at the recorded pose."""
+    import time
+
+    from stack.runtime import NavStack
+    from stack.sim import SimConfig
+    from stack.sim.config import LidarConfig
+
+    path, goal = tmp_path / "served.mcap", (6.0, 0.0)
+    config = _config()
+    sim = SimConfig(threads=1, lidar=LidarConfig(channels=32, columns=256))
+    nav = NavStack(config, world="easy", seed=2, sim_config=sim)
+    rec = RecordingObserver(path, static=mount_transforms(load_robot_file(SIM_ROBOT_FILE).extrinsics()))
+    nav.runner.add_observer(rec)
+    nav.start()
+    try:
+        nav.set_goal(*goal)
+        deadline = time.monotonic() + 120.0
+        while time.monotonic() < deadline:
+            live = nav.latest("goal")
+            if live is not None and live.state != "active":
+                break
+            time.sleep(0.2)
+        time.sleep(0.5)  # the last states after the outcome reach the recording too
+    finally:
+        nav.stop()
+        rec.close()
+    assert live is not None and live.state == "succeeded", live
+
+    stages = build_stages(replay_config(config, str(path), rate=0.0), seed=2)
+    runner = SteppedRunner(stages, stages[0].config)
+    runner.submit("mission", SetGoal("g", *goal))
+    runner.run_until(lambda r: stages[0].ended, t_max=300.0)
+    replayed = runner.bus.latest("goal")
+    assert replayed is not None and replayed.state == live.state
+    final = runner.bus.latest("state").pose
+    assert np.hypot(final.x - goal[0], final.y - goal[1]) <= replayed.tolerance + 0.5
