@@ -12,6 +12,7 @@ from __future__ import annotations
 import copy
 import json
 import logging
+import math
 import types
 import typing
 from dataclasses import dataclass
@@ -183,33 +184,61 @@ class StackConfig(_Section):
 
     @model_validator(mode="after")
     def _planner_within_robot_limits(self) -> StackConfig:
-        """Refuse a planner limit above the robot's (the command gate would clamp what it plans)."""
+        """Refuse a local planner's limit above the robot's (the command gate would clamp what it plans):
+        every registered planner's section, so a later switch of ``planning.local.kind`` cannot exceed it."""
         errors = [
             InitErrorDetails(
                 type=PydanticCustomError(
-                    "robot_limit", "above the robot's {limit} ({value})", {"limit": r, "value": v}
+                    "robot_limit",
+                    "above the robot's {limit} ({value})",
+                    {"limit": lim.robot_field, "value": lim.robot_value},
                 ),
-                loc=("planning", "teb", key),
-                input=getattr(self.planning.teb, key),
+                loc=(*lim.section.split("."), lim.key),
+                input=lim.value,
             )
-            for key, r, v in planner_limits(self)
-            if getattr(self.planning.teb, key) > v
+            for lim in planner_limits(self)
+            if lim.exceeded
         ]
         if errors:
             raise ValidationError.from_exception_data(type(self).__name__, errors)
         return self
 
 
-def planner_limits(config: StackConfig) -> list[tuple[str, str, float]]:
-    """(TEB key, robot field, robot value) pairs: the planner's limit may not exceed the robot's."""
-    r = config.robot
-    return [
-        ("max_vel_x", "max_vel_forward", r.max_vel_forward),
-        ("max_vel_x_backwards", "max_vel_backward", r.max_vel_backward),
-        ("max_vel_theta", "max_yaw_rate", r.max_yaw_rate),
-        ("acc_lim_x", "max_acc_linear", r.max_acc_linear),
-        ("acc_lim_theta", "max_acc_angular", r.max_acc_angular),
-    ]
+@dataclass(frozen=True)
+class PlannerLimit:
+    """One local-planner limit against the robot's: ``section`` (dotted) ``key`` holds ``value``, whose
+    magnitude may not exceed the robot's ``robot_field`` = ``robot_value``."""
+
+    section: str
+    key: str
+    value: float
+    robot_field: str
+    robot_value: float
+
+    @property
+    def exceeded(self) -> bool:
+        return abs(self.value) > self.robot_value
+
+    @property
+    def clamped(self) -> float:
+        """The value lowered to the robot's limit, its sign kept."""
+        return self.value if not self.exceeded else math.copysign(self.robot_value, self.value)
+
+
+def planner_limits(config: StackConfig) -> list[PlannerLimit]:
+    """Every registered local planner's limits against ``config.robot``'s (see ``register_local_planner``)."""
+    from stack.planning.local.registry import registered_planners
+
+    out = []
+    for entry in registered_planners():
+        section: Any = config
+        for part in entry.config_section.split("."):
+            section = getattr(section, part)
+        for key, field in entry.limits:
+            robot_value = float(getattr(config.robot, field))
+            value = float(getattr(section, key))
+            out.append(PlannerLimit(entry.config_section, key, value, field, robot_value))
+    return out
 
 
 #: Leaves outside ``robot`` / ``source`` that are fixed for a run: a live change could let the robot move

@@ -36,6 +36,9 @@ class PlannerEntry:
     factory: PlannerFactory
     config_section: str
     costmap: CostmapKind = "raw"
+    #: (section key, robot field): the key's magnitude may not exceed the robot's limit (a negative reverse
+    #: speed or deceleration is compared by its magnitude)
+    limits: tuple[tuple[str, str], ...] = ()
 
     def build(self, config: Any, robot: RobotModel, inflation: InflationLaw | None = None) -> LocalPlanner:
         factory = self.factory
@@ -61,15 +64,27 @@ _REGISTRY: dict[str, PlannerEntry] = {}
 
 
 def register_local_planner(
-    kind: str, factory: PlannerFactory, config_section: str, *, costmap: CostmapKind = "raw"
+    kind: str,
+    factory: PlannerFactory,
+    config_section: str,
+    *,
+    costmap: CostmapKind = "raw",
+    limits: tuple[tuple[str, str], ...] = (),
 ) -> None:
     """Make ``kind`` selectable as ``planning.local.kind``. ``factory(section_config, robot=RobotModel)``
     (and ``inflation=InflationLaw`` with ``costmap="inflated"``) ``-> LocalPlanner``;
     ``config_section``: the dotted path of the planner's config in ``StackConfig`` (e.g. ``planning.teb``),
-    handed to the factory and to ``set_config`` when it changes. Registering a kind again replaces it."""
+    handed to the factory and to ``set_config`` when it changes; ``limits``: (section key, RobotModel
+    field) pairs that ``StackConfig`` keeps within the robot's limits. Registering a kind again replaces
+    it."""
     if not kind or not config_section:
         raise ValueError("a local planner needs a kind and a config section")
-    _REGISTRY[kind] = PlannerEntry(kind, factory, config_section, costmap)
+    _REGISTRY[kind] = PlannerEntry(kind, factory, config_section, costmap, tuple(limits))
+
+
+def registered_planners() -> tuple[PlannerEntry, ...]:
+    """Every registered entry, by kind."""
+    return tuple(_REGISTRY[k] for k in local_planner_kinds())
 
 
 def unregister_local_planner(kind: str) -> None:
@@ -111,5 +126,29 @@ def build_local_planner(stack_config: Any) -> RecoveringPlanner:
     return RecoveringPlanner(inner, stack_config.planning.local.recovery, robot=robot)
 
 
-register_local_planner("teb", "stack.planning.teb:TEBPlanner", "planning.teb")
-register_local_planner("mppi", "stack.planning.mppi:MPPIPlanner", "planning.mppi", costmap="inflated")
+register_local_planner(
+    "teb",
+    "stack.planning.teb:TEBPlanner",
+    "planning.teb",
+    limits=(
+        ("max_vel_x", "max_vel_forward"),
+        ("max_vel_x_backwards", "max_vel_backward"),
+        ("max_vel_theta", "max_yaw_rate"),
+        ("acc_lim_x", "max_acc_linear"),
+        ("acc_lim_theta", "max_acc_angular"),
+    ),
+)
+register_local_planner(
+    "mppi",
+    "stack.planning.mppi:MPPIPlanner",
+    "planning.mppi",
+    costmap="inflated",
+    limits=(
+        ("vx_max", "max_vel_forward"),
+        ("vx_min", "max_vel_backward"),
+        ("wz_max", "max_yaw_rate"),
+        ("ax_max", "max_acc_linear"),
+        ("ax_min", "max_acc_linear"),
+        ("az_max", "max_acc_angular"),
+    ),
+)

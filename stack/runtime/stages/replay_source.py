@@ -378,13 +378,21 @@ def robot_source_config(config: StackConfig, source: Any) -> StackConfig:
     robot_file = load_robot_file(source.robot or SIM_ROBOT_FILE)
     data = config.model_dump()
     data["robot"], data["source"] = robot_file.robot.model_dump(), source.model_dump()
-    teb = data["planning"]["teb"]
-    for key, limit, value in planner_limits(config.model_copy(update={"robot": robot_file.robot})):
-        if teb[key] > value:
+    for lim in planner_limits(config.model_copy(update={"robot": robot_file.robot})):
+        if lim.exceeded:
             log.info(
-                "%s: planning.teb.%s %s -> %s (the robot's %s)", source.kind, key, teb[key], value, limit
+                "%s: %s.%s %s -> %s (the robot's %s)",
+                source.kind,
+                lim.section,
+                lim.key,
+                lim.value,
+                lim.clamped,
+                lim.robot_field,
             )
-            teb[key] = value
+            section = data
+            for part in lim.section.split("."):
+                section = section[part]
+            section[lim.key] = lim.clamped
     safety, state_s = data["safety"], robot_file.timeouts.state_s
     if source.kind == "ros2" and safety["state_timeout_s"] > state_s:  # a live robot's own staleness limit
         log.info(

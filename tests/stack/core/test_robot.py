@@ -119,21 +119,30 @@ def test_presets_fit_the_default_robot() -> None:
         ("planning.teb.max_vel_theta", "max_yaw_rate"),
         ("planning.teb.acc_lim_x", "max_acc_linear"),
         ("planning.teb.acc_lim_theta", "max_acc_angular"),
+        ("planning.mppi.vx_max", "max_vel_forward"),
+        ("planning.mppi.vx_min", "max_vel_backward"),
+        ("planning.mppi.wz_max", "max_yaw_rate"),
+        ("planning.mppi.ax_max", "max_acc_linear"),
+        ("planning.mppi.ax_min", "max_acc_linear"),
+        ("planning.mppi.az_max", "max_acc_angular"),
     ],
 )
 def test_planner_limits_above_the_robots_are_refused_naming_the_key(key: str, robot_field: str) -> None:
+    """Every registered local planner's limits, a negative reverse speed or deceleration by magnitude."""
     cfg = StackConfig()
-    limit = getattr(cfg.robot, robot_field)
+    sign = -1.0 if key.endswith(("vx_min", "ax_min")) else 1.0
+    limit = sign * getattr(cfg.robot, robot_field)
     assert apply_params(cfg, {key: limit}).planning.teb is not None  # equal is fine
     with pytest.raises(ParamError) as err:
-        apply_params(cfg, {key: limit + 0.1})
+        apply_params(cfg, {key: limit + sign * 0.1})
     assert err.value.key == key and robot_field in str(err.value)
 
 
 def test_a_slower_robot_refuses_the_default_planner() -> None:
     with pytest.raises(pydantic.ValidationError) as err:
         StackConfig(robot=RobotModel(max_vel_forward=1.0))
-    assert err.value.errors()[0]["loc"] == ("planning", "teb", "max_vel_x")
+    locs = {e["loc"] for e in err.value.errors()}
+    assert ("planning", "teb", "max_vel_x") in locs and ("planning", "mppi", "vx_max") in locs
 
 
 def test_the_robot_is_not_a_live_tunable() -> None:
