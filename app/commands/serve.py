@@ -31,6 +31,15 @@ def register(sub: argparse._SubParsersAction) -> None:
         default=None,
         help="monocular depth network (default: the preset's perception.mono.depth_model)",
     )
+    _access_arguments(p)
+    _state_arguments(p)
+    _source_arguments(p)
+    p.add_argument("--switch-interval", type=float, default=0.001, help="Python GIL switch interval (s)")
+    p.set_defaults(func=run)
+
+
+def _access_arguments(p: argparse.ArgumentParser) -> None:
+    """Who may reach the console and how: origins, read protection, TLS, body limit, the front process."""
     p.add_argument("--cors-origin", action="append", default=None, help="extra allowed origin (repeatable)")
     reads = p.add_mutually_exclusive_group()
     reads.add_argument(
@@ -56,6 +65,10 @@ def register(sub: argparse._SubParsersAction) -> None:
         action="store_true",
         help="serve /status and the costmap stream from the stack's own process (no front process)",
     )
+
+
+def _state_arguments(p: argparse.ArgumentParser) -> None:
+    """Where live state, user presets and loadable worlds live."""
     p.add_argument(
         "--state-file",
         type=Path,
@@ -77,6 +90,10 @@ def register(sub: argparse._SubParsersAction) -> None:
         default=[],
         help="folder whose world files POST /sim/reset may load (repeatable; default: built-in worlds only)",
     )
+
+
+def _source_arguments(p: argparse.ArgumentParser) -> None:
+    """Where the data comes from (simulator, recording, live robot), recording, arming."""
     p.add_argument(
         "--source",
         default="sim",
@@ -95,8 +112,6 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="the robot moves only once armed (safety.require_arm; default: the source decides, required "
         "for a live robot, not for sim / replay)",
     )
-    p.add_argument("--switch-interval", type=float, default=0.001, help="Python GIL switch interval (s)")
-    p.set_defaults(func=run)
 
 
 def _source(args: argparse.Namespace, config, world):
