@@ -13,10 +13,13 @@ is not applied (the base controller's own command timeout): the robot stops.
 
 from __future__ import annotations
 
+import json
 import logging
+import os
 import threading
 import time
 from dataclasses import replace
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -227,11 +230,16 @@ class RobotSim:
             next_t += period
             self._stop.wait(max(0.0, next_t - time.monotonic()))
 
-    def start(self) -> None:
-        """Run in a daemon thread."""
+    def start(self, duration_s: float | None = None) -> None:
+        """Run in a daemon thread (for ``duration_s`` of simulated time; None: until :meth:`stop`)."""
         self._stop.clear()
-        self._thread = threading.Thread(target=self.run, name="robot-sim", daemon=True)
+        self._thread = threading.Thread(target=self.run, args=(duration_s,), name="robot-sim", daemon=True)
         self._thread.start()
+
+    @property
+    def running(self) -> bool:
+        """Whether the real-time thread of :meth:`start` is still stepping."""
+        return self._thread is not None and self._thread.is_alive()
 
     def stop(self) -> None:
         self._stop.set()
@@ -255,11 +263,45 @@ class RobotSim:
         p = self.sim.state.pose
         return np.array([p.x, p.y, p.yaw])
 
+    def status(self) -> dict[str, Any]:
+        """The simulator's ground truth as plain data: simulated time, true pose and speed, the collision
+        (obstacle id, time, position; None without one) and the commands received, so a process that only
+        talks DDS to the robot can still score the drive as the benchmark does."""
+        st, hit = self.sim.state, self.sim.collision
+        collision = None
+        if hit is not None:
+            collision = {
+                "obstacle_id": hit.obstacle_id,
+                "t": float(hit.t),
+                "position": list(map(float, hit.position)),
+            }
+        return {
+            "t": float(self.sim.t),
+            "pose": [float(v) for v in self.pose],
+            "v": float(st.v),
+            "collision": collision,
+            "commands_received": self.commands_received,
+            "published": dict(self.published),
+        }
+
+
+def write_status(sim: RobotSim, path: Path) -> None:
+    """:meth:`RobotSim.status` as JSON in ``path``, replaced atomically (a reader never sees half a file)."""
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text(json.dumps(sim.status()))
+    os.replace(tmp, path)
+
+
+def _lidar_size(text: str) -> tuple[int, int]:
+    rows, _, cols = text.lower().partition("x")
+    return int(rows), int(cols)
+
 
 def main(argv: list[str] | None = None) -> int:
-    """``python -m stack.ros2.robot_sim --robot FILE [--world easy] [--seconds S]``: play the simulator as
-    the robot file's ROS 2 robot in real time (Ctrl-C stops)."""
+    """``python -m stack.ros2.robot_sim --robot FILE [--world easy] [--seconds S] [--status FILE]``: play
+    the simulator as the robot file's ROS 2 robot in real time (Ctrl-C or SIGTERM stops)."""
     import argparse
+    import signal
 
     from stack.core.robot_file import load_robot_file
 
@@ -269,16 +311,52 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--seed", type=int, default=0, help="simulator seed")
     p.add_argument("--camera", action="store_true", help="publish camera images too")
     p.add_argument("--seconds", type=float, default=None, help="stop after this much simulated time")
+    p.add_argument(
+        "--lidar", default=None, metavar="ROWSxCOLUMNS", help="LiDAR size (default: the simulator's 128x512)"
+    )
+    p.add_argument("--lidar-hz", type=float, default=None, help="LiDAR scan rate (default: the simulator's)")
+    p.add_argument(
+        "--status",
+        type=Path,
+        default=None,
+        metavar="FILE.json",
+        help="keep the ground truth (true pose, collision, commands received) in this file, rewritten every "
+        "--status-interval s and at exit",
+    )
+    p.add_argument("--status-interval", type=float, default=0.2, help="seconds between two status writes")
     args = p.parse_args(argv)
     logging.basicConfig(level=logging.INFO, format="%(asctime)s %(name)s: %(message)s")
-    sim = RobotSim(args.world, load_robot_file(args.robot), seed=args.seed, camera=args.camera)
+    sim_config = None
+    if args.lidar is not None or args.lidar_hz is not None:
+        from stack.sim import SimConfig
+
+        lidar = SimConfig().lidar
+        if args.lidar is not None:
+            try:
+                rows, cols = _lidar_size(args.lidar)
+            except ValueError:
+                p.error(f"--lidar: expected ROWSxCOLUMNS (e.g. 64x512), got {args.lidar!r}")
+            lidar = lidar.model_copy(update={"channels": rows, "columns": cols})
+        if args.lidar_hz is not None:
+            lidar = lidar.model_copy(update={"rate_hz": args.lidar_hz})
+        sim_config = SimConfig(lidar=lidar)
+    sim = RobotSim(
+        args.world, load_robot_file(args.robot), sim_config=sim_config, seed=args.seed, camera=args.camera
+    )
     log.info("robot_sim: playing %s in %s on DDS domain %d", args.robot, args.world, sim.robot.dds.domain_id)
+    stop = threading.Event()
+    signal.signal(signal.SIGTERM, lambda *_: stop.set())
+    sim.start(args.seconds)
     try:
-        sim.run(args.seconds)
+        while sim.running and not stop.wait(args.status_interval):
+            if args.status is not None:
+                write_status(sim, args.status)
     except KeyboardInterrupt:
         pass
     finally:
         sim.close()
+        if args.status is not None:
+            write_status(sim, args.status)
     return 0
 
 
