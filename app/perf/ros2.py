@@ -10,11 +10,13 @@ receives the local costmap and ``cmd_vel`` as RViz or a base controller would.
 Latency phase (``--seconds`` at ``--hz``; the robot is armed and drives to the easy world's 20 m goal, so
 the planners and the gate do their real work):
 
-- scan -> costmap: a costmap's header stamp is the service's receive time of the cloud it was built from
-  (the source stamps every input on arrival), so it belongs to the newest cloud published before that stamp
-  (unambiguous while delivery takes less than a scan period; a costmap whose cloud is older than a period
-  is left out). Latency: the costmap's receipt by the watcher minus the cloud's publish time. The robot
-  file's ``map_rate_hz`` is raised to 20 so that every map is published.
+- scan -> costmap: a map's time is the service's receive time of the cloud it was built from (the source
+  stamps every input on arrival; the runner's observer hook sees each map reach the bus), so it belongs to
+  the newest cloud published before that time (unambiguous while delivery takes less than a scan period; a
+  map whose cloud is older than a period is left out). Its costmap is the OccupancyGrid whose header stamp
+  (that same time on the robot's clock) comes first at or after it. Latency: the costmap's receipt by the
+  watcher minus the cloud's publish time; also reported: to the service's receipt and to the map on the
+  bus. The robot file's ``map_rate_hz`` is raised to 20 so that every map is published.
 - scan -> cmd_vel: from the runner's observer hook, the first local plan published on the bus after that
   scan's map, the first gate command after that plan, then the first ``cmd_vel`` twist the watcher receives
   after that command (twists carry no stamp; they go out at ``cmd_rate_hz``, so this includes up to one
@@ -24,9 +26,13 @@ Rate sweep (``--sweep`` rates, ``--sweep-count`` clouds each; the robot disarmed
 publisher replays clouds it rendered once instead of ray casting each): clouds sent, clouds the service's
 source received (its subscription's count), and the rate actually achieved by the publisher.
 
-JSON: ``{"lidar": [rows, columns], "cloud_bytes", "latency": {"hz", "seconds", "scans", "costmaps",
-"scan_to_costmap_ms": {"median", "p99", "n"}, "scan_to_cmd_vel_ms": {"median", "p99", "n"}, "targets"},
-"sweep": [{"hz", "achieved_hz", "sent", "received"}], "max_rate_without_drops_hz", "domain_id"}``.
+The largest rate without drops is the largest rate the publisher *achieved* (it may fall behind the one
+asked for on a loaded machine) at which the source received every cloud sent.
+
+JSON: ``{"lidar": [rows, columns], "cloud_bytes", "latency": {"hz", "seconds", "scans", "cloud_bytes",
+"costmaps", "scan_to_{receipt,map,costmap,cmd_vel}_ms": {"median", "p99", "n"}, "targets", "stages": {name:
+{"hz", "latency_ms", "latency_p95_ms"}}}, "sweep": [{"hz", "achieved_hz", "sent", "received"}],
+"max_rate_without_drops_hz", "domain_id"}``.
 """
 
 from __future__ import annotations
@@ -282,34 +288,40 @@ def latencies(
     period: float,
     wall_minus_mono: float,
     wall_of_runner: float,
-) -> tuple[list[float], list[float], list[float]]:
-    """(scan -> the service's receipt, scan -> costmap, scan -> cmd_vel) in ms per matched scan (see the
-    module docstring). ``clouds``: (stamp, publish wall); ``costmaps``: (header stamp, receipt wall, receipt
-    mono); ``maps``: (costmap runner time, bus mono); ``plans`` / ``cmds`` / ``twists``: sorted mono times;
-    ``wall_minus_mono``: wall - monotonic clock; ``wall_of_runner``: wall time at runner time 0."""
+) -> dict[str, list[float]]:
+    """Milliseconds from each matched scan's publication to: ``receipt`` (the service's DDS reader),
+    ``map`` (its map on the runner's bus), ``costmap`` (the watcher's receipt) and ``cmd_vel`` (see the
+    module docstring).
+
+    ``clouds``: (stamp, publish wall); ``maps``: (costmap runner time = the cloud's receipt, bus mono);
+    ``costmaps``: (header stamp, receipt wall, receipt mono); ``plans`` / ``cmds`` / ``twists``: sorted mono
+    times; ``wall_minus_mono``: wall - monotonic clock; ``wall_of_runner``: wall time at runner time 0.
+    A map's cloud is the newest published before the map's receipt time (none when that is over a period
+    earlier); its costmap is the first whose header stamp lies at or after that receipt time and before
+    the next map's (the outputs stamp a little late, never early)."""
     pub = sorted(w for _, w in clouds)
-    to_receipt, to_costmap, to_cmd = [], [], []
-    map_stamps = [(wall_of_runner + t, mono) for t, mono in maps]
-    used: set[int] = set()
-    for stamp, wall, _mono in costmaps:
-        i = bisect.bisect_right(pub, stamp) - 1  # the newest cloud published before the service had it
-        if i < 0 or i in used or stamp - pub[i] > period:
+    out: dict[str, list[float]] = {"receipt": [], "map": [], "costmap": [], "cmd_vel": []}
+    received = sorted((wall_of_runner + t, mono) for t, mono in maps)
+    stamps = sorted(costmaps)
+    for k, (rx, bus) in enumerate(received):
+        i = bisect.bisect_right(pub, rx) - 1
+        if i < 0 or rx - pub[i] > period:
             continue
-        used.add(i)
-        to_receipt.append((stamp - pub[i]) * 1000.0)
-        to_costmap.append((wall - pub[i]) * 1000.0)
-        near = min(map_stamps, key=lambda m: abs(m[0] - stamp), default=None)
-        if near is None or abs(near[0] - stamp) > 0.25 * period:
-            continue
-        nxt = [m for s, m in map_stamps if s > near[0] + 1e-6]
-        plan = _after(plans, near[1])
-        if plan is None or (nxt and plan > min(nxt)):
+        nxt = received[k + 1] if k + 1 < len(received) else (np.inf, np.inf)
+        j = bisect.bisect_left(stamps, (rx - 1e-3,))
+        if j == len(stamps) or stamps[j][0] >= nxt[0]:
+            continue  # not published (the outputs' map rate) or not received
+        out["receipt"].append((rx - pub[i]) * 1000.0)
+        out["map"].append((bus + wall_minus_mono - pub[i]) * 1000.0)
+        out["costmap"].append((stamps[j][1] - pub[i]) * 1000.0)
+        plan = _after(plans, bus)
+        if plan is None or plan > nxt[1]:
             continue  # the next map came first: this scan's map drove no plan of its own
         cmd = _after(cmds, plan)
         twist = None if cmd is None else _after(twists, cmd)
         if twist is not None:
-            to_cmd.append((twist + wall_minus_mono - pub[i]) * 1000.0)
-    return to_receipt, to_costmap, to_cmd
+            out["cmd_vel"].append((twist + wall_minus_mono - pub[i]) * 1000.0)
+    return out
 
 
 def _robot_file(tmp: Path, domain: int) -> Path:
@@ -392,6 +404,7 @@ class _Rig:
         args, nav = self.args, self.nav
         proc, out = self._robot("latency", args.hz, args.seconds, cached=False)
         beats = threading.Event()
+        stages: dict[str, dict[str, Any]] = {}
         try:
             _wait(lambda: nav.latest("map") is not None or proc.poll() is not None, 60.0, "a first costmap")
             if proc.poll() is not None:
@@ -400,7 +413,10 @@ class _Rig:
             threading.Thread(target=_heartbeat, args=(nav, beats), name="perf-heartbeat", daemon=True).start()
             g = load_world(GOAL[0]).spec.goals[GOAL[1]]
             nav.set_goal(float(g.x), float(g.y))
-            proc.wait(timeout=args.seconds + 90.0)
+            end = time.monotonic() + args.seconds + 90.0
+            while proc.poll() is None and time.monotonic() < end:
+                stages = nav.runner.stats()  # the stages' windowed rates, while the clouds still come
+                time.sleep(0.5)
         finally:
             beats.set()
             _end(proc)
@@ -413,7 +429,7 @@ class _Rig:
         with chain.lock, watcher.lock:
             maps, plans, cmds = list(chain.maps), sorted(chain.plans), sorted(chain.cmds)
             costmaps, twists = list(watcher.costmaps), sorted(watcher.twists)
-        to_receipt, to_costmap, to_cmd = latencies(
+        lat = latencies(
             clouds, costmaps, maps=maps, plans=plans, cmds=cmds, twists=twists, period=1.0 / args.hz,
             wall_minus_mono=time.time() - time.monotonic(), wall_of_runner=time.time() - nav.runner.now(),
         )  # fmt: skip
@@ -423,13 +439,11 @@ class _Rig:
             "scans": len(clouds),
             "cloud_bytes": _cloud_bytes(out),
             "costmaps": len(costmaps),
-            "scan_to_receipt_ms": _stats(to_receipt),
-            "scan_to_costmap_ms": _stats(to_costmap),
-            "scan_to_cmd_vel_ms": _stats(to_cmd),
+            **{f"scan_to_{k}_ms": _stats(v) for k, v in lat.items()},
             "targets": {"scan_to_costmap_median_ms": TARGET_SCAN_TO_COSTMAP_MS},
             "stages": {
                 name: {k: st.get(k) for k in ("hz", "latency_ms", "latency_p95_ms")}
-                for name, st in nav.runner.stats().items()
+                for name, st in stages.items()
             },
         }
 
@@ -467,7 +481,7 @@ def run(args: argparse.Namespace) -> dict:
             sweep = rig.sweep_phase()
         finally:
             rig.close()
-    clean = [r["hz"] for r in sweep if r["sent"] > 0 and r["received"] >= r["sent"]]
+    clean = [r["achieved_hz"] for r in sweep if r["sent"] > 1 and r["received"] >= r["sent"]]
     rows, cols = rig.lidar
     return {
         "domain_id": args.domain,
@@ -475,20 +489,23 @@ def run(args: argparse.Namespace) -> dict:
         "cloud_bytes": latency["cloud_bytes"],
         "latency": latency,
         "sweep": sweep,
-        "max_rate_without_drops_hz": max(clean) if clean else None,
+        "max_rate_without_drops_hz": round(max(clean), 1) if clean else None,
     }
 
 
 def format_text(result: dict) -> str:
     lat = result["latency"]
     rows, cols = result["lidar"]
-    r, c, m = lat["scan_to_receipt_ms"], lat["scan_to_costmap_ms"], lat["scan_to_cmd_vel_ms"]
+    r, bus = lat["scan_to_receipt_ms"], lat["scan_to_map_ms"]
+    c, m = lat["scan_to_costmap_ms"], lat["scan_to_cmd_vel_ms"]
     target = lat["targets"]["scan_to_costmap_median_ms"]
     lines = [
         f"ROS 2 loop on loopback DDS, {rows} x {cols} scans ({result['cloud_bytes'] / 1e6:.2f} MB clouds), "
         f"{lat['hz']:g} Hz for {lat['seconds']:g} s: {lat['scans']} scans, {lat['costmaps']} costmaps",
         f"  scan -> receipt  median {r['median']:7.1f} ms  p99 {r['p99']:7.1f} ms  (n={r['n']})"
         "   (the service's DDS reader)",
+        f"  scan -> map      median {bus['median']:7.1f} ms  p99 {bus['p99']:7.1f} ms  (n={bus['n']})"
+        "   (the map on the runner's bus)",
         f"  scan -> costmap  median {c['median']:7.1f} ms  p99 {c['p99']:7.1f} ms  (n={c['n']})"
         f"   target median <= {target:g} ms: {'met' if c['median'] <= target else 'NOT met'}",
         f"  scan -> cmd_vel  median {m['median']:7.1f} ms  p99 {m['p99']:7.1f} ms  (n={m['n']})",
@@ -505,7 +522,8 @@ def format_text(result: dict) -> str:
             lines.append(
                 f"  {r['hz']:5.1f} Hz (achieved {r['achieved_hz']:5.1f}): {r['received']} of {r['sent']} "
                 f"received{'' if r['received'] >= r['sent'] else '  DROPS'}"
+                f"{'  (the publisher fell behind)' if r['achieved_hz'] < 0.95 * r['hz'] else ''}"
             )
         best = result["max_rate_without_drops_hz"]
-        lines.append(f"  largest rate without drops: {'none' if best is None else f'{best:g} Hz'}")
+        lines.append(f"  largest rate without drops (achieved): {'none' if best is None else f'{best:g} Hz'}")
     return "\n".join(lines)

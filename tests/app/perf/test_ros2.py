@@ -14,30 +14,38 @@ from tests.stack.ros2.conftest import SESSION_DOMAIN
 def test_latencies_follow_each_scan_to_its_costmap_and_the_first_twist_after_its_plan():
     # wall = mono + 1000; the runner started at wall 1000 (runner time 0)
     clouds = [(5.0, 1000.0), (5.1, 1000.1), (5.2, 1000.2)]  # (stamp, publish wall)
-    costmaps = [  # (header stamp = the service's receipt, watcher receipt wall, mono)
-        (1000.010, 1000.040, 0.040),
+    costmaps = [  # (header stamp = the service's receipt, a little late; watcher receipt wall, mono)
+        (1000.012, 1000.040, 0.040),
         (1000.115, 1000.150, 0.150),
-        (1000.350, 1000.380, 0.380),  # 150 ms after the newest cloud: longer than a period, left out
+        (1000.350, 1000.380, 0.380),
     ]
-    maps = [(0.010, 0.030), (0.115, 0.140)]  # (costmap runner time, bus mono)
+    # (costmap runner time = the cloud's receipt, bus mono); the third map's newest cloud is 150 ms old
+    maps = [(0.010, 0.030), (0.115, 0.140), (0.350, 0.360)]
     plans = [0.050, 0.145, 0.160]  # the second map's first plan is at 0.145
     cmds = [0.055, 0.170]
     twists = [0.050, 0.060, 0.100, 0.175]
-    receipt, to_costmap, to_cmd = ros2.latencies(
+    lat = ros2.latencies(
         clouds, costmaps, maps=maps, plans=plans, cmds=cmds, twists=twists,
         period=0.1, wall_minus_mono=1000.0, wall_of_runner=1000.0,
     )  # fmt: skip
-    assert receipt == pytest.approx([10.0, 15.0])
-    assert to_costmap == pytest.approx([40.0, 50.0])
+    assert lat["receipt"] == pytest.approx([10.0, 15.0])
+    assert lat["map"] == pytest.approx([30.0, 40.0])
+    assert lat["costmap"] == pytest.approx([40.0, 50.0])
     # scan 0: plan 0.050 -> cmd 0.055 -> twist 0.060; scan 1: plan 0.145 -> cmd 0.170 -> twist 0.175
-    assert to_cmd == pytest.approx([60.0, 75.0])
+    assert lat["cmd_vel"] == pytest.approx([60.0, 75.0])
 
-    # a map that the next map overtakes before any plan drove nothing of its own
-    receipt, _, to_cmd = ros2.latencies(
-        clouds, costmaps[:2], maps=maps, plans=[0.145], cmds=cmds, twists=twists,
+    # a map that the next map overtakes before any plan drove nothing of its own; a map whose costmap
+    # never arrived (only the second map's did) has no latency
+    lat = ros2.latencies(
+        clouds, costmaps[1:2], maps=maps, plans=[0.145], cmds=cmds, twists=twists,
         period=0.1, wall_minus_mono=1000.0, wall_of_runner=1000.0,
     )  # fmt: skip
-    assert len(receipt) == 2 and to_cmd == pytest.approx([75.0])
+    assert lat["costmap"] == pytest.approx([50.0]) and lat["cmd_vel"] == pytest.approx([75.0])
+    lat = ros2.latencies(
+        clouds, costmaps, maps=maps, plans=[0.145], cmds=cmds, twists=twists,
+        period=0.1, wall_minus_mono=1000.0, wall_of_runner=1000.0,
+    )  # fmt: skip
+    assert len(lat["costmap"]) == 2 and lat["cmd_vel"] == pytest.approx([75.0])
 
 
 @pytest.mark.slow
