@@ -79,6 +79,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument("--domain", type=int, default=203, help="DDS domain id (loopback only)")
     parser.add_argument(
+        "--switch-interval", type=float, default=0.001, help="Python GIL switch interval (s), serve's default"
+    )
+    parser.add_argument(
         "--preset", default="lidar-sim-tuned", help="benchmark configuration of the service's pipeline"
     )
 
@@ -413,9 +416,10 @@ class _Rig:
             threading.Thread(target=_heartbeat, args=(nav, beats), name="perf-heartbeat", daemon=True).start()
             g = load_world(GOAL[0]).spec.goals[GOAL[1]]
             nav.set_goal(float(g.x), float(g.y))
-            end = time.monotonic() + args.seconds + 90.0
-            while proc.poll() is None and time.monotonic() < end:
-                stages = nav.runner.stats()  # the stages' windowed rates, while the clouds still come
+            t0 = time.monotonic()
+            while proc.poll() is None and time.monotonic() < t0 + args.seconds + 90.0:
+                if time.monotonic() < t0 + 0.8 * args.seconds:  # windowed rates, while the clouds come
+                    stages = nav.runner.stats()
                 time.sleep(0.5)
         finally:
             beats.set()
@@ -473,6 +477,8 @@ def _end(proc: subprocess.Popen) -> None:
 
 
 def run(args: argparse.Namespace) -> dict:
+    switch = sys.getswitchinterval()
+    sys.setswitchinterval(args.switch_interval)  # as serve sets it for its stage threads
     with tempfile.TemporaryDirectory(prefix="perf-ros2-") as d:
         rig = _Rig(args, Path(d))
         try:
@@ -481,6 +487,7 @@ def run(args: argparse.Namespace) -> dict:
             sweep = rig.sweep_phase()
         finally:
             rig.close()
+            sys.setswitchinterval(switch)
     clean = [r["achieved_hz"] for r in sweep if r["sent"] > 1 and r["received"] >= r["sent"]]
     rows, cols = rig.lidar
     return {
