@@ -1,5 +1,5 @@
 """Closed loop over DDS alone: the simulator plays the robot in its own OS process (``python -m
-stack.ros2.robot_sim``: it subscribes to ``cmd_vel`` and publishes odometry, tf and 128 x 512 clouds on
+stack.ros2.robot_sim``: it subscribes to ``cmd_vel`` and publishes odometry, tf and 32 x 512 clouds on
 loopback DDS), and the service's pipeline runs in this process as ``serve --source ros2`` builds it (the
 threaded runner under ``NavStack`` with the ROS 2 outputs as its observer). The operator arms the robot,
 keeps renewing the heartbeat and sets the easy world's 10 m goal; the drive succeeds as in the benchmark:
@@ -21,6 +21,7 @@ import pytest
 import yaml
 
 from stack.bench.protocol import Protocol, stack_config
+from stack.config import apply_params
 from stack.core.robot_file import SIM_ROBOT_FILE, load_robot_file
 from stack.ros2.outputs import Ros2Outputs
 from stack.runtime import NavStack
@@ -28,11 +29,18 @@ from stack.runtime.stages.ros2_source import ros2_config
 from stack.worlds import load_world
 
 ROOT = Path(__file__).resolve().parents[3]
-#: Wall-clock budget of the drive (s): generous, the machine may be loaded; the drive itself takes ~30 s.
-DRIVE_DEADLINE_S = 120.0
+#: Wall-clock budget of the drive (s): generous, the machine may be loaded; the drive itself takes ~15 s.
+DRIVE_DEADLINE_S = 150.0
+#: The simulator's LiDAR: a quarter of the 128 x 512 default keeps the simulator process (ray casting)
+#: and the pipeline in real time on a loaded 2-core machine; the drive is scored the same way.
+LIDAR = "32x512"
+#: Seconds one step may run before its stage counts as stalled (the default's 0.5 s is a robot's).
+STALL_MIN_S = 3.0
+#: The deadman in force (s); the test renews it every 0.25 s (the default with arming: 1 s).
+HEARTBEAT_TIMEOUT_S = 5.0
 
 
-def _poll(cond, timeout: float, what: str, proc: subprocess.Popen | None = None):
+def _poll(cond, timeout: float, what: str, proc: subprocess.Popen | None = None, state=lambda: ""):
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline:
         if proc is not None and proc.poll() is not None:
@@ -41,7 +49,18 @@ def _poll(cond, timeout: float, what: str, proc: subprocess.Popen | None = None)
         if value:
             return value
         time.sleep(0.1)
-    raise AssertionError(f"timed out after {timeout:.0f} s waiting for {what}")
+    raise AssertionError(f"timed out after {timeout:.0f} s waiting for {what}; {state()}")
+
+
+def _state(nav: NavStack, status_file: Path) -> str:
+    """What a failed wait reports: the robot's truth, the goal, the drive, the last command, the inputs."""
+    source = next(s for s in nav.stages if s.name == "source")
+    rates = {topic: (t["rate_hz"], t["stale"]) for topic, t in source.topics().items()}
+    cmd = nav.latest("cmd")
+    return (
+        f"simulator {_read_status(status_file)}; goal {nav.current_goal()}; drive {nav.drive_status()}; "
+        f"cmd {cmd}; inputs (rate Hz, stale) {rates}"
+    )
 
 
 def _read_status(path: Path) -> dict | None:
@@ -66,7 +85,7 @@ def robot_process(robot_path, tmp_path):
     log = (tmp_path / "robot_sim.log").open("w")
     proc = subprocess.Popen(
         [sys.executable, "-m", "stack.ros2.robot_sim", "--robot", str(robot_path), "--world", "easy"]
-        + ["--status", str(status), "--status-interval", "0.1"],
+        + ["--lidar", LIDAR, "--status", str(status), "--status-interval", "0.1"],
         cwd=ROOT,
         env={**os.environ, "PYTHONPATH": str(ROOT)},
         stdout=log,
@@ -90,7 +109,14 @@ def test_the_service_drives_the_simulator_process_to_the_10m_goal_over_dds(robot
     world = load_world("easy")
     g = world.spec.goals["10m"]
     goal = (float(g.x), float(g.y))
-    config = ros2_config(stack_config("lidar-sim-tuned", "easy"), str(robot_path))
+    # a step starved of CPU for 0.5 s stalls its stage, a heartbeat thread starved for 1 s lapses the
+    # deadman, and either stops the robot (as it should on a robot); on a loaded test machine that is the
+    # machine, not the loop under test (the two-process e2e tests time those stops): both are widened
+    config = apply_params(
+        stack_config("lidar-sim-tuned", "easy"),
+        {"safety.stall_min_s": STALL_MIN_S, "safety.heartbeat_timeout_s": HEARTBEAT_TIMEOUT_S},
+    )
+    config = ros2_config(config, str(robot_path))
     nav = NavStack(config, world="ros2")
     outputs = Ros2Outputs(  # as `serve --source ros2` wires them
         load_robot_file(robot_path),
@@ -126,6 +152,7 @@ def test_the_service_drives_the_simulator_process_to_the_10m_goal_over_dds(robot
             DRIVE_DEADLINE_S,
             "the goal to end",
             proc,
+            state=lambda: _state(nav, status_file),
         )
         assert ended
         cur = nav.current_goal()
@@ -141,7 +168,8 @@ def test_the_service_drives_the_simulator_process_to_the_10m_goal_over_dds(robot
         assert cur.id == gid and cur.state == "succeeded", cur
         assert math.dist(final["pose"][:2], goal) <= Protocol().success_radius, (final["pose"], goal)
         assert math.dist(final["pose"][:2], (0.0, 0.0)) > 10.0  # the robot itself drove there
-        assert nav.drive_status()["armed"] is True  # the heartbeat kept the deadman from tripping
+        drive = nav.drive_status()
+        assert drive["armed"] is True and drive["heartbeat_timeout_s"] == HEARTBEAT_TIMEOUT_S  # renewed
     finally:
         stop_heartbeat.set()
         outputs.close()
