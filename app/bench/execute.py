@@ -1,4 +1,5 @@
-"""Running a list of episodes, in this process or in ``jobs`` single-threaded worker processes.
+"""Running a list of episodes, in this process, in ``jobs`` single-threaded worker processes, or as tasks
+of a Ray cluster (:mod:`app.bench.cluster`).
 
 Workers use the ``spawn`` start method and one thread each for every numerical library (OpenMP, MKL,
 OpenBLAS, torch, the simulator's ray casting), so ``--jobs 2`` on a 2-core machine neither oversubscribes
@@ -13,6 +14,7 @@ import os
 import traceback
 from collections.abc import Callable, Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from stack.bench import (
     EpisodeHooks,
@@ -24,6 +26,9 @@ from stack.bench import (
     run_episode,
 )
 from stack.worlds import World, load_world
+
+if TYPE_CHECKING:
+    from app.bench.cluster import ClusterReport
 
 log = logging.getLogger(__name__)
 
@@ -89,7 +94,8 @@ def limit_openblas_threads(n: int = 1) -> int:
     return done
 
 
-def _single_thread() -> None:
+def single_thread() -> None:
+    """One thread for every numerical library of this process (what each ``--jobs`` worker runs with)."""
     for var in THREAD_VARS:
         os.environ[var] = "1"
     limit_openblas_threads(1)
@@ -103,13 +109,14 @@ def _single_thread() -> None:
 
 
 def _init_worker(log_level: int) -> None:
-    _single_thread()
+    single_thread()
     logging.basicConfig(
         level=log_level, format="%(asctime)s %(levelname)s %(name)s[%(process)d]: %(message)s"
     )
 
 
-def _error_result(spec: EpisodeSpec, ref: OraclePath, exc: BaseException) -> EpisodeResult:
+def error_result(spec: EpisodeSpec, ref: OraclePath, exc: BaseException | str) -> EpisodeResult:
+    """The record of a run that raised ``exc`` (or whose worker died: ``exc`` then says so)."""
     g = _world(spec.world).spec.goals[spec.goal]
     s = _world(spec.world).spec.start
     return EpisodeResult(
@@ -123,7 +130,7 @@ def _error_result(spec: EpisodeSpec, ref: OraclePath, exc: BaseException) -> Epi
         start=(s.x, s.y, s.yaw),
         outcome="error",
         success=False,
-        reason=f"{type(exc).__name__}: {exc}"[:300],
+        reason=(exc if isinstance(exc, str) else f"{type(exc).__name__}: {exc}")[:300],
         obstacle_id=None,
         path_length=0.0,
         reference_length=round(ref.length, 4),
@@ -142,14 +149,15 @@ def _error_result(spec: EpisodeSpec, ref: OraclePath, exc: BaseException) -> Epi
 Task = tuple[int, EpisodeSpec, OraclePath, Protocol, EpisodeHooks | None]
 
 
-def _run_one(task: Task) -> tuple[int, EpisodeResult]:
+def run_task(task: Task) -> tuple[int, EpisodeResult]:
+    """Run one task; an exception becomes an ``error`` record (one broken run never stops the others)."""
     index, spec, ref, protocol, hooks = task
     try:
         world = _world(spec.world)
         return index, run_episode(spec, protocol=protocol, world=world, reference=ref, hooks=hooks)
     except Exception as exc:  # noqa: BLE001 - one broken run must not stop the benchmark
         log.error("run %s failed: %s\n%s", spec, exc, traceback.format_exc())
-        return index, _error_result(spec, ref, exc)
+        return index, error_result(spec, ref, exc)
 
 
 def _cost_estimate(spec: EpisodeSpec, ref: OraclePath) -> float:
@@ -164,14 +172,25 @@ def run_specs(
     jobs: int = 1,
     on_result: Callable[[int, EpisodeResult], None] | None = None,
     partial_path: Path | None = None,
-    hooks: EpisodeHooks | None = None,
+    hooks: EpisodeHooks | Sequence[EpisodeHooks | None] | None = None,
+    ray: str | None = None,
+    cluster: ClusterReport | None = None,
 ) -> list[EpisodeResult]:
     """Run every spec; ``on_result(done_count, result)`` after each; ``partial_path`` receives the lines as
     they finish (in finishing order) so an interrupted benchmark keeps what it did. ``hooks`` (picklable for
-    ``jobs > 1``) go to every episode (tests)."""
+    ``jobs > 1`` and Ray) go to every episode, or one per spec (a sweep's point parameters).
+
+    ``ray``: run each episode as a task of a Ray cluster instead (``local``, ``auto`` or the head's
+    address, :func:`app.bench.cluster.run_tasks_on_ray`); ``cluster`` then receives its nodes and retries."""
     protocol = protocol or Protocol()
     refs = references(specs)
-    tasks: list[Task] = [(k, s, refs[(s.world, s.goal)], protocol, hooks) for k, s in enumerate(specs)]
+    per_spec = list(hooks) if isinstance(hooks, Sequence) else [hooks] * len(specs)
+    if len(per_spec) != len(specs):
+        raise ValueError(f"{len(per_spec)} hooks for {len(specs)} specs")
+    tasks: list[Task] = [
+        (k, s, refs[(s.world, s.goal)], protocol, h)
+        for k, (s, h) in enumerate(zip(specs, per_spec, strict=True))
+    ]
     order = sorted(tasks, key=lambda t: -_cost_estimate(t[1], t[2]))
     results: list[EpisodeResult | None] = [None] * len(tasks)
     partial = partial_path.open("w") if partial_path is not None else None
@@ -185,10 +204,14 @@ def run_specs(
             on_result(done, result)
 
     try:
-        if jobs <= 1:
-            _single_thread()
+        if ray is not None:
+            from app.bench.cluster import run_tasks_on_ray
+
+            run_tasks_on_ray(order, address=ray, cpus=jobs, accept=accept, report=cluster)
+        elif jobs <= 1:
+            single_thread()
             for done, task in enumerate(order, 1):
-                accept(done, *_run_one(task))
+                accept(done, *run_task(task))
         else:
             saved = {v: os.environ.get(v) for v in THREAD_VARS}
             for v in THREAD_VARS:
@@ -197,7 +220,7 @@ def run_specs(
                 ctx = mp.get_context("spawn")
                 level = logging.getLogger().getEffectiveLevel()
                 with ctx.Pool(jobs, initializer=_init_worker, initargs=(level,), maxtasksperchild=20) as pool:
-                    for done, (index, result) in enumerate(pool.imap_unordered(_run_one, order), 1):
+                    for done, (index, result) in enumerate(pool.imap_unordered(run_task, order), 1):
                         accept(done, index, result)
             finally:
                 for v, old in saved.items():

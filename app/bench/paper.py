@@ -2,6 +2,22 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
+from stack.worlds import World
+from stack.worlds.loader import WORLDS_DIR
+
+#: The paper's three worlds (the built-in world files of these names).
+PAPER_WORLDS = ("easy", "medium", "hard")
+
+
+def is_paper_world(world: World) -> bool:
+    """Whether ``world`` is one of the paper's built-in worlds (a user's file named ``easy`` is not)."""
+    if world.name not in PAPER_WORLDS or world.path is None:
+        return False
+    return Path(world.path).resolve() == (WORLDS_DIR / f"{world.name}.yaml").resolve()
+
+
 #: Table I, averages over the three worlds: (configuration, goal) -> (SR, SPL, DR).
 TABLE_I_AVERAGE: dict[tuple[str, str], tuple[float, float, float]] = {
     ("lidar-sim-tuned", "10m"): (0.80, 0.58, 0.92),

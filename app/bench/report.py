@@ -6,11 +6,12 @@ from __future__ import annotations
 import math
 from collections import Counter, defaultdict
 from collections.abc import Sequence
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from app.bench.paper import REFERENCE_LENGTHS, TABLE_I_AVERAGE, TABLE_IV_SPL
+from app.bench.paper import REFERENCE_LENGTHS, TABLE_I_AVERAGE, TABLE_IV_SPL, is_paper_world
 from app.bench.suite import family_sections
 from stack.bench import EpisodeResult, OraclePath
 from stack.core import RobotModel, polyline_length
@@ -32,13 +33,34 @@ def _paper_triple(config: str, goal: str) -> str:
     return "–" if p is None else " / ".join(f"{v:.2f}" for v in p)
 
 
+def world_names(worlds: dict[str, World]) -> dict[str, str]:
+    """What each world (by the name or path the benchmark was given) is called in the tables: its ``name``,
+    with the file's stem beside it when two worlds share a name."""
+    count = Counter(w.name for w in worlds.values())
+    return {
+        key: w.name if count[w.name] == 1 else f"{w.name} ({Path(key).stem})" for key, w in worlds.items()
+    }
+
+
+def paper_comparable(worlds: dict[str, World]) -> bool:
+    """Whether the paper's columns mean something: every world is one of the paper's."""
+    return bool(worlds) and all(is_paper_world(w) for w in worlds.values())
+
+
 def reference_table(
-    worlds: dict[str, World], refs: dict[tuple[str, str], OraclePath], goals: Sequence[str]
+    worlds: dict[str, World],
+    refs: dict[tuple[str, str], OraclePath],
+    goals: Sequence[str],
+    *,
+    paper: bool = True,
 ) -> list[str]:
-    """Oracle l* beside the straight-line distance and the world file's hand-drawn polyline."""
+    """Oracle l* beside the straight-line distance, the world file's hand-drawn polyline and (``paper``)
+    the paper's l*."""
+    names = world_names(worlds)
+    head = "| world | goal | oracle ℓ* (m) | straight line (m) | hand-drawn polyline (m) |"
     lines = [
-        "| world | goal | oracle ℓ* (m) | straight line (m) | hand-drawn polyline (m) | paper's ℓ* (m) |",
-        "|---|---|---|---|---|---|",
+        head + (" paper's ℓ* (m) |" if paper else ""),
+        "|---|---|---|---|---|" + ("---|" if paper else ""),
     ]
     for (world, goal), ref in sorted(refs.items(), key=lambda kv: (list(worlds).index(kv[0][0]), kv[0][1])):
         if goal not in goals:
@@ -53,28 +75,28 @@ def reference_table(
             hand_s = f"{polyline_length(np.asarray(hand.points)):.2f}" + (
                 "" if hand.reliable else " (unreliable)"
             )
-        paper = REFERENCE_LENGTHS.get((w.name, goal))
-        lines.append(f"| {world} | {goal} | {ref.length:.2f} | {straight:.2f} | {hand_s} | {_fmt(paper)} |")
+        row = f"| {names[world]} | {goal} | {ref.length:.2f} | {straight:.2f} | {hand_s} |"
+        lines.append(row + (f" {_fmt(REFERENCE_LENGTHS.get((w.name, goal)))} |" if paper else ""))
     return lines
 
 
-def table_i(summary: dict[str, Any]) -> list[str]:
-    """Rows: goal x configuration; columns: each world, our average, the paper's average (SR / SPL / DR)."""
+def table_i(summary: dict[str, Any], *, names: dict[str, str] | None = None, paper: bool = True) -> list[str]:
+    """Rows: goal x configuration; columns: each world (``names``: how to call them), our average and
+    (``paper``) the paper's average (SR / SPL / DR)."""
     worlds, goals = summary["worlds"], summary["goals"]
     cells = {(c["label"], c["world"], c["goal"]): c for c in summary["cells"]}
     avg = {(c["label"], c["goal"]): c for c in summary["by_goal"]}
-    head = "| goal | configuration | " + " | ".join(worlds) + " | average (ours) | average (paper) |"
-    lines = [head, "|---|---|" + "---|" * (len(worlds) + 2)]
+    shown = [(names or {}).get(w, w) for w in worlds]
+    head = "| goal | configuration | " + " | ".join(shown) + " | average (ours) |"
+    head += " average (paper) |" if paper else ""
+    lines = [head, "|---|---|" + "---|" * (len(worlds) + 1 + int(paper))]
     for goal in goals:
         for label in summary["labels"]:
             if (label, goal) not in avg:
                 continue
             row = [_triple(cells.get((label, w, goal))) for w in worlds]
-            lines.append(
-                f"| {goal} | {label} | "
-                + " | ".join(row)
-                + f" | **{_triple(avg[(label, goal)])}** | {_paper_triple(label, goal)} |"
-            )
+            line = f"| {goal} | {label} | " + " | ".join(row) + f" | **{_triple(avg[(label, goal)])}** |"
+            lines.append(line + (f" {_paper_triple(label, goal)} |" if paper else ""))
     return lines
 
 
@@ -92,8 +114,11 @@ def spl_standard_table(summary: dict[str, Any]) -> list[str]:
     return lines
 
 
-def table_iv(results: Sequence[EpisodeResult], summary: dict[str, Any]) -> list[str] | None:
-    """Edge mask x smoothing, average SPL (mono), when all four variants ran."""
+def table_iv(
+    results: Sequence[EpisodeResult], summary: dict[str, Any], *, paper: bool = True
+) -> list[str] | None:
+    """Edge mask x smoothing, average SPL (mono), when all four variants ran; ``paper``: the paper's SPL
+    beside."""
     by_label = {c["label"]: c for c in summary["by_label"]}
     variants: dict[tuple[bool, bool], str] = {}
     for r in results:
@@ -102,16 +127,17 @@ def table_iv(results: Sequence[EpisodeResult], summary: dict[str, Any]) -> list[
     if len(variants) < 4:
         return None
     lines = [
-        "| edge mask | smoothing | SPL (ours) | SR (ours) | standard SPL (ours) | SPL (paper) |",
-        "|---|---|---|---|---|---|",
+        "| edge mask | smoothing | SPL (ours) | SR (ours) | standard SPL (ours) |"
+        + (" SPL (paper) |" * paper),
+        "|---|---|---|---|---|" + "---|" * paper,
     ]
     for key in ((False, False), (False, True), (True, False), (True, True)):
         c = by_label[variants[key]]
-        lines.append(
+        line = (
             f"| {'on' if key[0] else 'off'} | {'on' if key[1] else 'off'} "
-            f"| {_fmt(c['spl'])} | {_fmt(c['sr'])} "
-            f"| {_fmt(c['spl_standard'])} | {TABLE_IV_SPL[key]:.2f} |"
+            f"| {_fmt(c['spl'])} | {_fmt(c['sr'])} | {_fmt(c['spl_standard'])} |"
         )
+        lines.append(line + (f" {TABLE_IV_SPL[key]:.2f} |" if paper else ""))
     return lines
 
 
@@ -136,7 +162,8 @@ def failure_classes(results: Sequence[EpisodeResult]) -> list[str]:
     return lines if len(lines) > 2 else ["No failures."]
 
 
-def failure_list(results: Sequence[EpisodeResult]) -> list[str]:
+def failure_list(results: Sequence[EpisodeResult], names: dict[str, str] | None = None) -> list[str]:
+    """Every failed run (``names``: how to call the worlds)."""
     rows = [r for r in results if not r.success]
     if not rows:
         return ["No failures."]
@@ -146,8 +173,9 @@ def failure_list(results: Sequence[EpisodeResult]) -> list[str]:
     ]
     for r in sorted(rows, key=lambda x: (x.label, x.world, x.goal, x.run)):
         reason = r.reason.replace("|", "/")
+        world = (names or {}).get(r.world, r.world)
         lines.append(
-            f"| {r.label} | {r.world} | {r.goal} | {r.run} | {r.seed} | {r.outcome} | {reason} "
+            f"| {r.label} | {world} | {r.goal} | {r.run} | {r.seed} | {r.outcome} | {reason} "
             f"| {_fmt(r.final_distance)} | {_fmt(r.dr)} |"
         )
     return lines
@@ -191,7 +219,10 @@ def write_report(
     figures: Sequence[str] = (),
     header: Sequence[str] = (),
 ) -> str:
-    """The whole report as markdown text."""
+    """The whole report as markdown text. Worlds are called by their ``name``; the paper's columns appear
+    only when every world is one of the paper's (elsewhere they compare nothing)."""
+    names = world_names({w: worlds[w] for w in summary["worlds"]})
+    paper = paper_comparable({w: worlds[w] for w in summary["worlds"]})
     out = ["# Benchmark report", ""]
     out += list(header)
     out += [
@@ -207,18 +238,20 @@ def write_report(
         "## Table I: SR / SPL / DR",
         "",
     ]
-    out += table_i(summary)
+    out += table_i(summary, names=names, paper=paper)
     out += ["", "Standard SPL (ℓ*/max(ℓ̂, ℓ*)), average over worlds:", ""]
     out += spl_standard_table(summary)
     families = family_sections(results, worlds)
     if families:
         out += ["", "## Table I per family of generated worlds (SR / SPL / DR)"] + families
-    t4 = table_iv(results, summary)
+    t4 = table_iv(results, summary, paper=paper)
     if t4:
         out += ["", "## Table IV: mono ablation (average SPL over every world and goal)", ""] + t4
-    out += ["", "## Reference paths", ""] + reference_table(worlds, refs, summary["goals"])
+    out += ["", "## Reference paths", ""] + reference_table(
+        {w: worlds[w] for w in summary["worlds"]}, refs, summary["goals"], paper=paper
+    )
     out += ["", "## Failures", "", "By class:", ""] + failure_classes(results)
-    out += ["", "Every failed run:", ""] + failure_list(results)
+    out += ["", "Every failed run:", ""] + failure_list(results, names)
     timing = timing_table(results)
     if timing:
         out += [

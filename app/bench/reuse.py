@@ -56,21 +56,27 @@ def run_key(
     return (config, world, goal, int(seed), *_variant(config, world, edge_mask, smoothing))
 
 
+def check_meta(d: Path, *, commit: str, protocol: Protocol) -> None:
+    """``ValueError`` unless the runs in folder ``d`` come from ``commit`` and ``protocol`` (its
+    ``run_meta.json``)."""
+    meta = read_meta(d)
+    if meta is None:
+        raise ValueError(f"--reuse {d}: no {META_FILE} there (not a benchmark folder, or an older one)")
+    if meta.get("commit") != commit or commit == "unknown":
+        raise ValueError(f"--reuse {d}: its runs come from commit {meta.get('commit')}, this is {commit}")
+    want = dataclasses.asdict(protocol)
+    if meta.get("protocol") != want:
+        raise ValueError(f"--reuse {d}: its protocol {meta.get('protocol')} differs from this one {want}")
+    if meta.get("dirty"):
+        log.warning("--reuse %s: its runs were made with uncommitted changes on %s", d, commit)
+
+
 def load_reusable(dirs: Sequence[Path], *, commit: str, protocol: Protocol) -> dict[RunKey, EpisodeResult]:
     """The finished runs of ``dirs`` by key; raises ``ValueError`` when a folder's runs come from another
     commit or protocol, or it has no ``run_meta.json``."""
     pool: dict[RunKey, EpisodeResult] = {}
-    want = dataclasses.asdict(protocol)
     for d in dirs:
-        meta = read_meta(Path(d))
-        if meta is None:
-            raise ValueError(f"--reuse {d}: no {META_FILE} there (not a benchmark folder, or an older one)")
-        if meta.get("commit") != commit or commit == "unknown":
-            raise ValueError(f"--reuse {d}: its runs come from commit {meta.get('commit')}, this is {commit}")
-        if meta.get("protocol") != want:
-            raise ValueError(f"--reuse {d}: its protocol {meta.get('protocol')} differs from this one {want}")
-        if meta.get("dirty"):
-            log.warning("--reuse %s: its runs were made with uncommitted changes on %s", d, commit)
+        check_meta(Path(d), commit=commit, protocol=protocol)
         for name in RESULT_FILES:
             path = Path(d) / name
             if path.exists():

@@ -9,6 +9,7 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from app.bench.cluster import ClusterReport
 from app.bench.execute import _world, references, run_specs
 from app.bench.progress import ProgressBar
 from app.bench.report import write_report
@@ -48,6 +49,7 @@ class BenchOptions:
     progress: bool = True
     reuse: list[Path] = field(default_factory=list)  # folders whose finished runs are taken as they are
     record: Path | None = None  # one MCAP recording per episode in this folder
+    ray: str | None = None  # run the episodes on Ray: "local", "auto" or the head's address
 
 
 def config_list(opts: BenchOptions) -> list[tuple[str, bool | None, bool | None]]:
@@ -183,7 +185,9 @@ def run_benchmark(opts: BenchOptions, *, command: str = "") -> dict:
         (out / "runs.reused.jsonl").write_text("".join(r.to_json() + "\n" for r in reused.values()))
     write_meta(out, commit=commit, dirty=_git_dirty(), protocol=protocol)
     bar = ProgressBar(len(specs), enabled=opts.progress, already=len(reused))
-    bar.update(len(reused), f"{len(specs)} runs ({len(reused)} reused), {opts.jobs} job(s)")
+    engine = f"{opts.jobs} job(s)" if opts.ray is None else f"Ray {opts.ray}"
+    bar.update(len(reused), f"{len(specs)} runs ({len(reused)} reused), {engine}")
+    cluster = ClusterReport()
     t0 = time.perf_counter()
     fresh = run_specs(
         [specs[k] for k in todo],
@@ -192,8 +196,12 @@ def run_benchmark(opts: BenchOptions, *, command: str = "") -> dict:
         on_result=lambda done, r: on_result(done + len(reused), r),
         partial_path=out / "runs.partial.jsonl",
         hooks=None if opts.record is None else EpisodeHooks(record_dir=opts.record),
+        ray=opts.ray,
+        cluster=cluster,
     )
     wall_s = time.perf_counter() - t0
+    if opts.ray is not None:
+        notes += cluster.notes()
     by_index = dict(reused) | dict(zip(todo, fresh, strict=True))
     results = [by_index[k] for k in sorted(by_index)]
     (out / RUNS_FILE).write_text("".join(r.to_json() + "\n" for r in results))

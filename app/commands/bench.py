@@ -77,7 +77,20 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--record", type=Path, default=None, metavar="DIR", help="write one MCAP recording per episode here"
     )
+    add_ray_option(p)
     p.set_defaults(func=_run)
+
+
+def add_ray_option(p: argparse.ArgumentParser) -> None:
+    """``--ray local|auto|ADDRESS`` (shared by ``bench`` and ``sweep``)."""
+    p.add_argument(
+        "--ray",
+        default=None,
+        metavar="local|auto|ADDRESS",
+        help="run each episode as a Ray task: local starts a Ray here (--jobs CPUs, all cores when 1), auto "
+        "joins this machine's cluster, HOST:PORT the cluster whose head is there (pip install "
+        "'offroad-nav[cluster]' on every node)",
+    )
 
 
 def _run(args: argparse.Namespace) -> int:
@@ -109,6 +122,7 @@ def _run(args: argparse.Namespace) -> int:
         progress=not args.no_progress,
         reuse=args.reuse,
         record=args.record,
+        ray=args.ray,
     )
     if args.quick:
         opts.worlds, opts.goals, opts.runs = ["easy"], ["10m"], 1

@@ -43,8 +43,11 @@ def resolve_preset(name: str, folder: Path | None) -> str | Path:
     raise FileNotFoundError(f"no preset {name!r} (known: {', '.join(all_presets(folder))})")
 
 
-def save_preset(name: str, config: StackConfig, folder: Path) -> Path:
-    """Write ``config`` (every section, nested as the built-in presets are) as user preset ``name``.
+def save_preset(
+    name: str, config: StackConfig, folder: Path, *, note: str = "saved from live params"
+) -> Path:
+    """Write ``config`` (every section, nested as the built-in presets are) as user preset ``name``;
+    ``note`` goes in the file's first comment line (where the values come from).
 
     ``ValueError`` for a name that is not letters, digits, ``-``, ``_`` or that a built-in preset has.
     """
@@ -54,7 +57,5 @@ def save_preset(name: str, config: StackConfig, folder: Path) -> Path:
         raise ValueError(f"preset name {name!r} is a built-in preset")
     data = config.model_dump(mode="json", exclude={"name", "source"})  # the source is chosen at start
     path = folder / f"{name}.yaml"
-    write_atomic(
-        path, f"# offroad-nav user preset {name!r} (saved from live params)\n" + yaml.safe_dump(data)
-    )
+    write_atomic(path, f"# offroad-nav user preset {name!r} ({note})\n" + yaml.safe_dump(data))
     return path
