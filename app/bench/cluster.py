@@ -52,8 +52,8 @@ class ClusterReport:
         lines = [f"Ray (`--ray {self.address}`), {len(self.nodes)} node(s): {nodes or 'none'}.  "]
         if len(self.nodes) > 1 and len({n.cpu for n in self.nodes.values()}) > 1:
             lines.append(
-                "The nodes' CPU models differ: vectorised code paths may change the last bits of a run, so "
-                "runs on different nodes can differ from each other's machine's runs.  "
+                "The nodes' CPU models differ: their vectorised code paths may change the last bits of a "
+                "run, so a run need not match the same run on another model.  "
             )
         if self.retried:
             lines.append(f"Retried once after their worker died: {'; '.join(self.retried)}.  ")
@@ -85,7 +85,7 @@ def _episode(task: Task) -> tuple[int, EpisodeResult, dict[str, str]]:
 def _init(ray: Any, address: str, cpus: int) -> None:
     env = {v: "1" for v in THREAD_VARS}
     pythonpath = os.environ.get("PYTHONPATH")
-    if pythonpath:
+    if address == "local" and pythonpath:
         env["PYTHONPATH"] = pythonpath  # the same checkout in the local workers as in the driver
     common: dict[str, Any] = {
         "runtime_env": {"env_vars": env},

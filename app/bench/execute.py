@@ -175,13 +175,15 @@ def run_specs(
     hooks: EpisodeHooks | Sequence[EpisodeHooks | None] | None = None,
     ray: str | None = None,
     cluster: ClusterReport | None = None,
+    on_spec_result: Callable[[int, EpisodeResult], None] | None = None,
 ) -> list[EpisodeResult]:
     """Run every spec; ``on_result(done_count, result)`` after each; ``partial_path`` receives the lines as
     they finish (in finishing order) so an interrupted benchmark keeps what it did. ``hooks`` (picklable for
     ``jobs > 1`` and Ray) go to every episode, or one per spec (a sweep's point parameters).
 
     ``ray``: run each episode as a task of a Ray cluster instead (``local``, ``auto`` or the head's
-    address, :func:`app.bench.cluster.run_tasks_on_ray`); ``cluster`` then receives its nodes and retries."""
+    address, :func:`app.bench.cluster.run_tasks_on_ray`); ``cluster`` then receives its nodes and retries.
+    ``on_spec_result(index into specs, result)`` after each, before ``on_result``."""
     protocol = protocol or Protocol()
     refs = references(specs)
     per_spec = list(hooks) if isinstance(hooks, Sequence) else [hooks] * len(specs)
@@ -197,6 +199,8 @@ def run_specs(
 
     def accept(done: int, index: int, result: EpisodeResult) -> None:
         results[index] = result
+        if on_spec_result is not None:
+            on_spec_result(index, result)
         if partial is not None:
             partial.write(result.to_json() + "\n")
             partial.flush()

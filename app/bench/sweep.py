@@ -138,10 +138,11 @@ def run_sweep(opts: SweepOptions, *, command: str = "") -> dict[str, Any]:
             todo.append(j)
         else:
             done_runs[j] = SweepRun(k, p, dataclasses.replace(r, run=s.run))
+    n_reused = len(done_runs)
     write_meta(out, commit=commit, dirty=_git_dirty(), protocol=protocol)
-    bar = ProgressBar(len(jobs), enabled=opts.progress, already=len(done_runs))
+    bar = ProgressBar(len(jobs), enabled=opts.progress, already=n_reused)
     engine = f"{opts.jobs} job(s)" if opts.ray is None else f"Ray {opts.ray}"
-    bar.update(len(done_runs), f"{len(points)} points x {len(base)} runs ({len(done_runs)} reused), {engine}")
+    bar.update(n_reused, f"{len(points)} points x {len(base)} runs ({n_reused} reused), {engine}")
     partial = (out / PARTIAL_FILE).open("w")
     for r in done_runs.values():
         partial.write(r.to_json() + "\n")
@@ -149,23 +150,27 @@ def run_sweep(opts: SweepOptions, *, command: str = "") -> dict[str, Any]:
 
     def on_result(done: int, r: EpisodeResult) -> None:
         verdict = "ok" if r.success else f"FAIL {r.outcome}"
-        bar.update(done + len(done_runs), f"{r.label} {r.world} {r.goal} #{r.run}: {verdict}")
+        bar.update(done + n_reused, f"{r.label} {r.world} {r.goal} #{r.run}: {verdict}")
+
+    def on_spec_result(index: int, r: EpisodeResult) -> None:
+        j = todo[index]
+        done_runs[j] = SweepRun(jobs[j][0], jobs[j][1], r)
+        partial.write(done_runs[j].to_json() + "\n")  # as they finish: an interrupted sweep keeps them
+        partial.flush()
 
     cluster = ClusterReport()
     t0 = time.perf_counter()
     try:
-        fresh = run_specs(
+        run_specs(
             [jobs[j][2] for j in todo],
             protocol=protocol,
             jobs=opts.jobs,
             on_result=on_result,
+            on_spec_result=on_spec_result,
             hooks=[EpisodeHooks(params=dict(jobs[j][1])) for j in todo],
             ray=opts.ray,
             cluster=cluster,
         )
-        for j, r in zip(todo, fresh, strict=True):
-            done_runs[j] = SweepRun(jobs[j][0], jobs[j][1], r)
-            partial.write(done_runs[j].to_json() + "\n")
     finally:
         partial.close()
     wall_s = time.perf_counter() - t0
@@ -175,10 +180,7 @@ def run_sweep(opts: SweepOptions, *, command: str = "") -> dict[str, Any]:
     rows = best_rows(score_rows(runs, points))
     preset = write_best_preset(rows[0], opts, out) if rows else None
     notes = (
-        [
-            f"{len(done_runs) - len(todo)} of the {len(jobs)} runs were reused from "
-            f"{', '.join(map(str, opts.reuse))}."
-        ]
+        [f"{n_reused} of the {len(jobs)} runs were reused from {', '.join(map(str, opts.reuse))}."]
         if len(todo) < len(jobs)
         else []
     )

@@ -142,7 +142,7 @@ def _preset_name(opts: SweepOptions) -> str:
     if opts.preset_name:
         return opts.preset_name
     stem = re.sub(r"[^A-Za-z0-9_-]", "-", Path(opts.out).resolve().name).strip("-_") or "best"
-    return f"sweep-{stem}"[:64]
+    return (stem if stem.startswith("sweep") else f"sweep-{stem}")[:64]
 
 
 def write_best_preset(best: Row, opts: SweepOptions, out: Path) -> dict[str, str]:
