@@ -117,6 +117,21 @@ def _reusable(dirs: list[Path], *, commit: str, protocol: Protocol) -> dict[tupl
     return pool
 
 
+def _split_reused(
+    jobs: list[tuple[int, Point, EpisodeSpec]], pool: dict[tuple, EpisodeResult]
+) -> tuple[dict[int, SweepRun], list[int]]:
+    """``({job index: reused run}, [job indices still to run])``."""
+    done: dict[int, SweepRun] = {}
+    todo: list[int] = []
+    for j, (k, p, s) in enumerate(jobs):
+        r = pool.get(_sweep_key(p, s))
+        if r is None:
+            todo.append(j)
+        else:
+            done[j] = SweepRun(k, p, dataclasses.replace(r, run=s.run))
+    return done, todo
+
+
 def run_sweep(opts: SweepOptions, *, command: str = "") -> dict[str, Any]:
     """Run the sweep and write its outputs under ``opts.out``; returns ``{"rows", "best", "preset", ...}``."""
     points = sweep_points(opts)
@@ -129,15 +144,7 @@ def run_sweep(opts: SweepOptions, *, command: str = "") -> dict[str, Any]:
     references(base)
     jobs = [(k, p, s) for k, p in enumerate(points) for s in base]
     commit = _git_commit()
-    pool = _reusable(opts.reuse, commit=commit, protocol=protocol)
-    done_runs: dict[int, SweepRun] = {}
-    todo: list[int] = []
-    for j, (k, p, s) in enumerate(jobs):
-        r = pool.get(_sweep_key(p, s))
-        if r is None:
-            todo.append(j)
-        else:
-            done_runs[j] = SweepRun(k, p, dataclasses.replace(r, run=s.run))
+    done_runs, todo = _split_reused(jobs, _reusable(opts.reuse, commit=commit, protocol=protocol))
     n_reused = len(done_runs)
     write_meta(out, commit=commit, dirty=_git_dirty(), protocol=protocol)
     bar = ProgressBar(len(jobs), enabled=opts.progress, already=n_reused)
@@ -179,25 +186,12 @@ def run_sweep(opts: SweepOptions, *, command: str = "") -> dict[str, Any]:
     (out / PARTIAL_FILE).unlink(missing_ok=True)
     rows = best_rows(score_rows(runs, points))
     preset = write_best_preset(rows[0], opts, out) if rows else None
-    notes = (
-        [f"{n_reused} of the {len(jobs)} runs were reused from {', '.join(map(str, opts.reuse))}."]
-        if len(todo) < len(jobs)
-        else []
-    )
-    if opts.ray is not None:
-        notes += cluster.notes()
+    notes = [f"{n_reused} of the {len(jobs)} runs were reused from {', '.join(map(str, opts.reuse))}."]
+    notes = (notes if n_reused else []) + (cluster.notes() if opts.ray is not None else [])
     write_sweep_report(
-        runs,
-        rows,
-        opts,
-        out,
-        points=points,
-        preset=preset,
-        command=command,
-        commit=commit,
-        wall_s=wall_s,
+        runs, rows, opts, out, points=points, preset=preset, command=command, commit=commit, wall_s=wall_s,
         notes=notes,
-    )
+    )  # fmt: skip
     return {
         "rows": rows,
         "best": rows[0] if rows else None,

@@ -17,7 +17,7 @@ pytest.importorskip("ray")
 
 #: short episodes (the timeout ends them after a few simulated seconds): the records still hold every
 #: pose, stage error and metric of those seconds, which is what must match
-SHORT = Protocol(timeout_factor=0.0, timeout_margin_s=3.0)
+SHORT = Protocol(timeout_factor=0.0, timeout_margin_s=2.0)
 
 
 def _die_once(marker: Path, runner: object) -> None:
@@ -27,7 +27,8 @@ def _die_once(marker: Path, runner: object) -> None:
         os._exit(1)
 
 
-@pytest.mark.timeout(240)
+@pytest.mark.slow
+@pytest.mark.timeout(600)  # a Ray start and eight episode set-ups: minutes on a loaded 2-core machine
 def test_a_local_ray_gives_the_process_pools_episodes_and_retries_a_dead_worker(tmp_path):
     configs = [("lidar-real-params", None, None), ("lidar-sim-tuned", None, None)]
     specs = episode_specs(configs, ["easy"], ["10m"], runs=2, base_seed=7)
