@@ -157,6 +157,7 @@ def _ros2_outputs(args: argparse.Namespace, nav):
         goal_gate=lambda: None if nav.drive_status()["armed"] else "goal_pose refused: robot not armed",
     )
     nav.runner.add_observer(outputs)
+    nav.add_status_section("ros2", lambda: {"outputs": outputs.info()})
     return outputs
 
 

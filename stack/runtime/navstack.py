@@ -37,6 +37,12 @@ _WATCHED = {
     "local_plan": "cmd_timeout_s",
 }
 
+#: The keys :meth:`NavStack.status` always has (an added section may not take one).
+_STATUS_KEYS = frozenset(
+    {"t", "world", "seed", "mode", "preset", "config_version", "depth_model", "stages", "robot", "command"}
+    | {"goal", "inputs", "health", "collision", "drive", "service"}
+)
+
 
 def plain(obj: Any) -> Any:
     """A dataclass / numpy-free copy of ``obj`` for JSON (arrays become lists)."""
@@ -89,6 +95,7 @@ class NavStack:
         self._pending_goal: GoalStatus | None = None
         self._pending_missions: dict[str, MissionStatus] = {}
         self._config_listeners: list[Callable[[StackConfig], None]] = []
+        self._status_sections: dict[str, Callable[[], dict[str, Any]]] = {}
 
     # -- lifecycle --------------------------------------------------------------------------------
     def start(self, *, timeout: float = 60.0) -> None:
@@ -370,8 +377,16 @@ class NavStack:
             "stop_reason": cmd.reason if stopped else None,
         }
 
+    def add_status_section(self, name: str, provider: Callable[[], dict[str, Any]]) -> None:
+        """Show ``provider()`` under ``name`` in every :meth:`status` (what runs beside the stages, e.g. the
+        ROS 2 outputs). ``provider`` must be cheap and thread-safe: every ``/status`` calls it."""
+        if name in self._status_sections or name in _STATUS_KEYS:
+            raise ValueError(f"status section {name!r} exists already")
+        self._status_sections[name] = provider
+
     def status(self) -> dict[str, Any]:
-        """Plain-data status: stages (measured Hz, latency, health), robot, command, goal, inputs."""
+        """Plain-data status: stages (measured Hz, latency, health), robot, command, goal, inputs, and the
+        sections added with :meth:`add_status_section`."""
         now = self.now()
         cfg = self._config
         stages = self.runner.stats()
@@ -421,5 +436,6 @@ class NavStack:
                 "health": health,
                 "collision": collision,
                 "drive": self.drive_status(),
+                **{name: provider() for name, provider in self._status_sections.items()},
             }
         )
