@@ -4,8 +4,9 @@
 without touching a stage) with its own thread, for two reasons: ``cmd_vel`` must be published at a fixed
 rate whatever the command stage does (a reliable, keep-last-1 writer, as ros2_control's reader expects),
 and it must fall to zero when the gate's command is late (a crashed or stalled command stage publishes
-nothing, so a publisher driven by its outputs would fall silent instead of stopping the robot). Encoding
-costmaps and paths on that thread also keeps the work off the stages' threads.
+nothing, so a publisher driven by its outputs would fall silent instead of stopping the robot); a zero
+command that arrives while the robot moves is published at once, without waiting for the next period.
+Encoding costmaps and paths on that thread also keeps the work off the stages' threads.
 
 Published (topic names from the robot file's ``ros2`` section, Nav2's names by default):
 
@@ -126,6 +127,7 @@ class Ros2Outputs(RunnerObserver):
         self.goal_inputs = {"accepted": 0, "rejected": 0, "last_rejection": None}
         self.last_cmd = VelocityCommand(0.0, 0.0, 0.0, "not started")
         self._stop = threading.Event()
+        self._wake = threading.Event()  # set by a zero command while moving, and by stop()
         self._thread: threading.Thread | None = None
         self._pubs = self._publishers()
         if use_sim_time:
@@ -167,6 +169,8 @@ class Ros2Outputs(RunnerObserver):
                 self._latest[topic] = (value, mono)
                 self._versions[topic] = self._versions.get(topic, 0) + 1
                 self._offset = mono - t
+            if topic == "cmd" and value.v == 0.0 and value.omega == 0.0 and self._prev != (0.0, 0.0):
+                self._wake.set()  # a stop while the robot moves goes out now, not on the next period
 
     def _take(self, topic: str) -> tuple[Any, float] | None:
         with self._lock:
@@ -312,10 +316,12 @@ class Ros2Outputs(RunnerObserver):
 
     # -- thread -----------------------------------------------------------------------------------
     def start(self) -> None:
-        """Start publishing (a daemon thread at ``cmd_rate_hz``)."""
+        """Start publishing (a daemon thread at ``cmd_rate_hz``; a zero command while the robot moves is
+        published as soon as it arrives)."""
         if self._thread is not None:
             return
         self._stop.clear()
+        self._wake.clear()
         self._thread = threading.Thread(target=self._run, name="ros2-outputs", daemon=True)
         self._thread.start()
 
@@ -331,11 +337,14 @@ class Ros2Outputs(RunnerObserver):
             delay = next_t - time.monotonic()
             if delay < -period:  # fell behind (a suspended process): restart the grid
                 next_t, delay = time.monotonic(), 0.0
-            self._stop.wait(max(0.0, delay))
+            if self._wake.wait(max(0.0, delay)):
+                self._wake.clear()
+                next_t = time.monotonic()  # the stop now, then the fixed rate again from it
 
     def stop(self) -> None:
         """Stop the thread after publishing one last zero command."""
         self._stop.set()
+        self._wake.set()
         if self._thread is not None:
             self._thread.join(timeout=2.0)
             self._thread = None

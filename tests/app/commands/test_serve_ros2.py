@@ -141,6 +141,11 @@ class Drive:
         assert r.status_code < 300, (path, r.status_code, r.text)
         return r
 
+    def reason_shows(self, reason: str) -> None:
+        """Wait for ``/status`` to give ``reason`` for the zero command (a stage stalled for a moment on a
+        loaded machine names itself instead while it lasts)."""
+        poll(lambda: self.status()["command"]["reason"] == reason, timeout=15)
+
     def moving_since(self, t: float, timeout: float = 30.0) -> None:
         """Wait for a non-zero twist received after monotonic ``t``."""
         poll(lambda: any(_moving(m) for _, m in self.twists.since(t)), timeout=timeout)
@@ -317,7 +322,7 @@ def test_drive_over_dds_arm_stop_stale_scans_heartbeat_and_costmaps(drive):
     poll(lambda: d.status()["stages"]["local_planner"]["steps"] > 0, timeout=30)
     poll(lambda: len(d.twists.since(t_goal)) >= 20, timeout=10)
     assert not any(_moving(m) for _, m in d.twists.since(t_goal - 5.0))
-    assert d.status()["command"]["reason"] == "disarmed"
+    d.reason_shows("disarmed")
 
     # armed, heartbeat renewed: non-zero twists
     t_arm = time.monotonic()
@@ -342,7 +347,7 @@ def test_drive_over_dds_arm_stop_stale_scans_heartbeat_and_costmaps(drive):
     event = d.robot.last_scan + timeout
     d.latencies["stale_scans"] = d.stop_latency(event)
     assert any(_moving(m) for t, m in d.twists.since(t_pause) if t < event)  # it drove until then
-    assert d.status()["command"]["reason"] == "stale_perception"
+    d.reason_shows("stale_perception")
 
     # no cloud, no new map: the latched grids received are the service's newest costmaps
     body, grid, diff = d.pick_costmap(d.global_, "global")

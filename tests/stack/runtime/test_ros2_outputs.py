@@ -204,6 +204,34 @@ def test_thread_publishes_at_the_fixed_rate_and_ends_on_zero():
     assert any(m.linear.x > 0 for m in sent)
 
 
+def test_a_stop_while_moving_is_published_at_once_not_on_the_next_period():
+    slow = ROBOT.model_copy(update={"ros2": ROBOT.ros2.model_copy(update={"cmd_rate_hz": 5.0})})
+    out, node = _outputs(slow)
+    period = 1.0 / slow.ros2.cmd_rate_hz
+    out.start()
+    try:
+        deadline = time.monotonic() + 10.0
+        while not any(m.linear.x > 0 for m in node.sent("/cmd_vel")):
+            assert time.monotonic() < deadline, "no moving command published"
+            _cmd(out, 0.3, 0.0)
+            time.sleep(0.01)
+        sent_moving = len(node.sent("/cmd_vel"))
+        t_stop = time.monotonic()
+        _cmd(out, 0.0, 0.0, "disarmed")
+        while node.sent("/cmd_vel")[-1].linear.x != 0.0:
+            assert time.monotonic() < deadline, "no zero published"
+            time.sleep(0.002)
+        waited = time.monotonic() - t_stop
+        sent = node.sent("/cmd_vel")
+        _cmd(out, 0.0, 0.0, "disarmed")  # a zero while stopped waits for its period as usual
+        time.sleep(period / 4)
+        assert len(node.sent("/cmd_vel")) == len(sent)
+    finally:
+        out.stop()
+    assert waited < period / 2, waited
+    assert sent[sent_moving:] and all(m.linear.x == 0.0 for m in sent[sent_moving:])
+
+
 def test_to_idl_copies_nested_fields_and_keeps_byte_arrays_numpy():
     odom = T["nav_msgs/msg/Odometry"](
         header=header(1.5, "odom"),
