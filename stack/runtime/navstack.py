@@ -296,7 +296,7 @@ class NavStack:
         does), and the gate, disarmed before its next tick, keeps it zero until the robot is armed again."""
         self._submit("command", Disarm(reason))
         now = self.now()
-        self.bus["cmd"].put(VelocityCommand(now, 0.0, 0.0, "disarmed"), now)
+        self.runner.publish("cmd", VelocityCommand(now, 0.0, 0.0, "disarmed"), now)
 
     def heartbeat(self) -> None:
         """Renew the operator's deadman (cheap: one mailbox put)."""

@@ -16,7 +16,10 @@ exception they raise propagates to the runner. Subclass :class:`RunnerObserver` 
 
 from __future__ import annotations
 
-from typing import Any
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from stack.runtime.mailbox import Bus
 
 
 class RunnerObserver:
@@ -33,6 +36,7 @@ class Observable:
     """The observer registry both runners share."""
 
     _observers: tuple[RunnerObserver, ...] = ()
+    bus: Bus
 
     def add_observer(self, observer: RunnerObserver) -> None:
         """Call ``observer`` on every step and publication from now on."""
@@ -49,3 +53,10 @@ class Observable:
     def _notify_publish(self, topic: str, value: Any, t: float) -> None:
         for o in self._observers:
             o.on_publish(topic, value, t)
+
+    def publish(self, topic: str, value: Any, t: float) -> None:
+        """Put ``value`` on mailbox ``topic`` at runner time ``t`` and tell the observers: a value published
+        outside a stage's step (the operator's stop, the watchdog's zero for a stalled gate) reaches them as
+        a stage's output does."""
+        self.bus[topic].put(value, t)
+        self._notify_publish(topic, value, t)

@@ -161,7 +161,7 @@ class ThreadedRunner(RunnerCommands, Observable):
                 level = logging.WARNING if "stalled" in (before, timing) else logging.INFO
                 log.log(level, "stage %s: %s -> %s", slot.name, before, timing)
             if timing == "stalled" and "cmd" in slot.stage.outputs:
-                self.bus["cmd"].put(VelocityCommand(now, 0.0, 0.0, f"stage_stalled:{slot.name}"), now)
+                self.publish("cmd", VelocityCommand(now, 0.0, 0.0, f"stage_stalled:{slot.name}"), now)
         if changed:
             self._publish_health()
         return timings

@@ -5,7 +5,8 @@ be paused), a goal is set over REST, the robot is armed and its deadman renewed.
 What the robot receives on ``cmd_vel``: only zero twists while disarmed, non-zero ones once armed, and zero
 twists within 200 ms (measured here, on the receive side, from the event to the first twist of the zero run
 that follows it) of ``POST /drive/stop``, of its clouds going stale, and of its heartbeat lapsing. The
-latched OccupancyGrid costmaps equal the service's own ``GET /costmap`` cell for cell (Nav2's values).
+latched global OccupancyGrid equals the service's own ``GET /costmap`` cell for cell (Nav2's values); the
+local one, Nav2's inflated grid, is the REST layer's raw costmap with inflation's costs added.
 A goal on ``goal_pose`` is refused while disarmed and starts navigation while armed; ``/status`` shows the
 ROS 2 outputs (``ros2.outputs``) and a publisher on a subscribed topic under another type.
 """
@@ -151,13 +152,14 @@ class Drive:
         poll(lambda: any(_moving(m) for _, m in self.twists.since(t)), timeout=timeout)
 
     def stop_latency(self, event: float, *, timeout: float = 15.0) -> float:
-        """Seconds from monotonic ``event`` to the first twist of the zero run that follows it and lasts at
-        least ``SETTLE_S`` (a non-zero twist in the run fails the test)."""
+        """Seconds from monotonic ``event`` to the first twist received after it from which on every twist
+        is zero, once that zero run has lasted ``SETTLE_S`` (a robot already stopped for another reason at
+        the event counts from the first twist after it)."""
 
         def settled() -> float | None:
-            got = self.twists.since(event - 1.0)
+            got = self.twists.since(event)
             moving = [m for m, msg in got if _moving(msg)]
-            start = max(moving, default=-np.inf)
+            start = max(moving, default=event)
             zeros = [m for m, _ in got if m > start]
             if not zeros or zeros[-1] - zeros[0] < SETTLE_S:
                 return None
@@ -166,35 +168,29 @@ class Drive:
         first = poll(lambda: (lat := settled()) is not None and (lat,), timeout=timeout)[0]
         return float(first)
 
-    def pick_costmap(self, received: Received, layer: str) -> tuple[dict[str, Any], Any, float]:
-        """(REST raw costmap of ``layer``, the OccupancyGrid received with the same stamp, the REST stamp
-        converted to the DDS header's clock minus that header's stamp) once the map stopped changing."""
+    def final_costmap(self, received: Received, layer: str) -> tuple[dict[str, Any], Any, float]:
+        """(REST raw costmap of ``layer``, the OccupancyGrid received last, REST stamp minus header stamp
+        on one clock) while no new map is made (clouds paused): once the newest map is older than the
+        outputs' costmap period and a grid arrived after it was made, that grid is the newest map's."""
+        period = 1.0 / self.robot.robot.ros2.map_rate_hz
 
-        def matched() -> tuple | None:
-            rest = self.client.get("/costmap", params={"layer": layer, "format": "raw"})
-            if rest.status_code != 200:
-                return None
-            body = rest.json()
-            last = received.last()
-            if last is None:
-                return None
-            # the service's runner clock is monotonic from its start: find that start from /status
+        def final() -> tuple | None:
+            body = self.client.get("/costmap", params={"layer": layer, "format": "raw"}).json()
+            # the service's runner clock is monotonic since its start: find that start from /status
             before = time.monotonic()
             runner_now = self.status()["t"]
             after = time.monotonic()
-            t0 = (before + after) / 2 - runner_now
-            wall_minus_mono = time.time() - time.monotonic()
-            grid = last[1]
-            stamp = grid.header.stamp.sec + grid.header.stamp.nanosec * 1e-9
-            diff = (body["stamp"] + t0 + wall_minus_mono) - stamp
-            if abs(diff) > 0.1 + (after - before):
+            made = body["stamp"] + (before + after) / 2 - runner_now  # monotonic, this process's clock
+            last = received.last()
+            if last is None or last[0] < made or time.monotonic() < made + period + 0.5:
                 return None
             again = self.client.get("/costmap", params={"layer": layer, "format": "raw"}).json()
-            if again["stamp"] != body["stamp"]:
-                return None
-            return body, grid, diff
+            assert again["stamp"] == body["stamp"], "a new map while the clouds are paused"
+            grid = last[1]
+            header = grid.header.stamp.sec + grid.header.stamp.nanosec * 1e-9
+            return body, grid, made + (time.time() - time.monotonic()) - header
 
-        return poll(matched, timeout=15.0, every=0.2)
+        return poll(final, timeout=15.0, every=0.2)
 
 
 def _moving(twist: Any) -> bool:
@@ -350,12 +346,14 @@ def test_drive_over_dds_arm_stop_stale_scans_heartbeat_and_costmaps(drive):
     d.reason_shows("stale_perception")
 
     # no cloud, no new map: the latched grids received are the service's newest costmaps
-    body, grid, diff = d.pick_costmap(d.global_, "global")
+    body, grid, diff = d.final_costmap(d.global_, "global")
     _same_geometry(body, grid)
+    assert abs(diff) < 0.25  # the same instant, give or take a step's duration on a loaded machine
     np.testing.assert_array_equal(grid.data, NAV2_OCCUPANCY[_cells(body)].reshape(-1))
     d.latencies["global_costmap_stamp_offset"] = diff
-    body, grid, diff = d.pick_costmap(d.local, "local")
+    body, grid, diff = d.final_costmap(d.local, "local")
     _same_geometry(body, grid)
+    assert abs(diff) < 0.25
     # the REST layer is the raw local costmap, the topic Nav2's inflated one: inflation only raises a cost
     raw, sent = _cells(body), grid.data.reshape(body["height"], body["width"])
     known = raw != 255
@@ -377,7 +375,7 @@ def test_drive_over_dds_arm_stop_stale_scans_heartbeat_and_costmaps(drive):
 
     print(f"stop latencies (s, receive side): {d.latencies}")  # the measurement, shown with -s
     for what in ("stop", "stale_scans", "heartbeat_lapse"):
-        assert 0.0 <= d.latencies[what] <= STOP_BOUND_S, (what, d.latencies)
+        assert d.latencies[what] <= STOP_BOUND_S, (what, d.latencies)
 
     outputs = d.status()["ros2"]["outputs"]
     assert outputs["published"]["cmd"] > 50 and outputs["published"]["global_costmap"] >= 1
@@ -389,6 +387,7 @@ def test_goal_pose_starts_navigation_while_armed(drive):
     t_arm = time.monotonic()
     d.post("/drive/arm")
     d.deadman.start()
+    poll(lambda: d.status()["drive"]["armed"], timeout=10)  # the gate applies the arm on its next tick
     before = d.status()["ros2"]["outputs"]["goal_input"]
     msg = msgs.PoseStamped(
         header=msgs.Header(frame_id="odom"), pose=msgs.Pose(position=msgs.Point(x=15.0, y=2.0))
@@ -396,6 +395,7 @@ def test_goal_pose_starts_navigation_while_armed(drive):
     d.goal_pose.publish(msg)
     poll(_goal_active(d, 15.0, 2.0), timeout=10)
     after = d.status()["ros2"]["outputs"]["goal_input"]
+    assert after["rejected"] == before["rejected"], after
     assert after["accepted"] == before["accepted"] + 1
     d.moving_since(t_arm)
     d.post("/drive/stop")

@@ -85,3 +85,18 @@ def test_threaded_observer_sees_steps_and_publications() -> None:
     published = {p[0] for p in rec.published}
     assert {"count", "echo"} <= published
     assert all(s[3] >= 0.0 for s in rec.steps)
+
+
+def test_the_operators_stop_reaches_the_observers_as_a_zero_command():
+    from stack.config import load_preset
+    from stack.runtime import NavStack
+    from tests.app.fakes import fake_stages
+
+    config = load_preset("sim-tuned")
+    nav = NavStack(config, stages=fake_stages(config), runner="stepped")
+    rec = Recorder()
+    nav.runner.add_observer(rec)
+    nav.stop_robot()
+    cmds = [v for topic, v, _ in rec.published if topic == "cmd"]
+    assert len(cmds) == 1 and (cmds[0].v, cmds[0].omega, cmds[0].reason) == (0.0, 0.0, "disarmed")
+    assert nav.latest("cmd") is cmds[0]
