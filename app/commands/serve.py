@@ -155,6 +155,7 @@ def _ros2_outputs(args: argparse.Namespace, nav):
         stats=nav.runner.stats,
         goals=lambda x, y, frame: nav.set_goal(x, y, frame=frame),
         goal_gate=lambda: None if nav.drive_status()["armed"] else "goal_pose refused: robot not armed",
+        runner_clock=nav.now,
     )
     nav.runner.add_observer(outputs)
     nav.add_status_section("ros2", lambda: {"outputs": outputs.info()})

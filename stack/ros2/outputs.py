@@ -86,7 +86,9 @@ class Ros2Outputs(RunnerObserver):
     ``stats``: the runner's per-stage summaries (``ThreadedRunner.stats``) for the diagnostics (default:
     the ``health`` topic's states); ``goals``: ``goals(x, y, frame)`` submits a goal (the goal input is
     subscribed only when the robot file enables it and this is given); ``goal_gate()``: None when a ROS goal
-    may be accepted now, else the reason it is refused (e.g. the robot is not armed)."""
+    may be accepted now, else the reason it is refused (e.g. the robot is not armed); ``runner_clock()``:
+    the runner's time now (``ThreadedRunner.now``), which places a value's runner time on the monotonic
+    clock exactly (without it, the offset is taken when a value arrives, late by its step's duration)."""
 
     def __init__(
         self,
@@ -97,6 +99,7 @@ class Ros2Outputs(RunnerObserver):
         stats: Callable[[], dict[str, dict[str, Any]]] | None = None,
         goals: Callable[[float, float, str], Any] | None = None,
         goal_gate: Callable[[], str | None] | None = None,
+        runner_clock: Callable[[], float] | None = None,
         monotonic: Callable[[], float] = time.monotonic,
     ) -> None:
         from stack.ros2.binding import ros2_binding
@@ -111,6 +114,7 @@ class Ros2Outputs(RunnerObserver):
         self.goals = goals
         self.goal_gate = goal_gate
         self.monotonic = monotonic  # the receive / publish clock (tests step it by hand)
+        self.runner_clock = runner_clock
         self._lock = threading.Lock()
         self._latest: dict[str, tuple[Any, float]] = {}  # bus topic -> (value, monotonic time published)
         self._versions: dict[str, int] = {}  # bus topic -> values seen
@@ -178,7 +182,7 @@ class Ros2Outputs(RunnerObserver):
 
     def robot_time(self, t: float) -> float:
         """Header stamp (robot clock, s) of a value the runner published at runner time ``t``."""
-        offset = self._offset
+        offset = self._offset if self.runner_clock is None else self.monotonic() - self.runner_clock()
         stamp = self.clock.at(t + offset) if offset is not None else self.clock.now()
         return max(0.0, stamp) if stamp is not None else 0.0
 

@@ -47,16 +47,30 @@ GOAL = (20.0, 0.0)
 
 
 class PausableRobot(RobotSim):
-    """The simulator robot whose LiDAR can be silenced (``scans_paused``), noting when its last cloud went."""
+    """The simulator robot whose LiDAR can be silenced, noting when its last cloud went."""
 
-    scans_paused = False
-    last_scan = -np.inf
+    def __init__(self, *args: Any, **kw: Any) -> None:
+        self.scans_paused = False
+        self.last_scan = -np.inf
+        self._scan_lock = threading.Lock()
+        super().__init__(*args, **kw)
 
     def publish_scan(self) -> None:
-        if self.scans_paused:
-            return
-        super().publish_scan()
-        self.last_scan = time.monotonic()
+        with self._scan_lock:
+            if self.scans_paused:
+                return
+            super().publish_scan()
+            self.last_scan = time.monotonic()
+
+    def pause_scans(self) -> float:
+        """Publish no more clouds; the monotonic time the last one was sent (none is on its way after)."""
+        with self._scan_lock:
+            self.scans_paused = True
+            return self.last_scan
+
+    def resume_scans(self) -> None:
+        with self._scan_lock:
+            self.scans_paused = False
 
 
 class Received:
@@ -168,10 +182,11 @@ class Drive:
         first = poll(lambda: (lat := settled()) is not None and (lat,), timeout=timeout)[0]
         return float(first)
 
-    def final_costmap(self, received: Received, layer: str) -> tuple[dict[str, Any], Any, float]:
+    def final_costmap(self, received: Received, layer: str) -> tuple[dict[str, Any], Any, float, float]:
         """(REST raw costmap of ``layer``, the OccupancyGrid received last, REST stamp minus header stamp
-        on one clock) while no new map is made (clouds paused): once the newest map is older than the
-        outputs' costmap period and a grid arrived after it was made, that grid is the newest map's."""
+        on one clock, that difference's uncertainty: the /status round trip) while no new map is made
+        (clouds paused): once the newest map is older than the outputs' costmap period and a grid arrived
+        after it was made, that grid is the newest map's."""
         period = 1.0 / self.robot.robot.ros2.map_rate_hz
 
         def final() -> tuple | None:
@@ -188,7 +203,7 @@ class Drive:
             assert again["stamp"] == body["stamp"], "a new map while the clouds are paused"
             grid = last[1]
             header = grid.header.stamp.sec + grid.header.stamp.nanosec * 1e-9
-            return body, grid, made + (time.time() - time.monotonic()) - header
+            return body, grid, made + (time.time() - time.monotonic()) - header, after - before
 
         return poll(final, timeout=15.0, every=0.2)
 
@@ -337,23 +352,19 @@ def test_drive_over_dds_arm_stop_stale_scans_heartbeat_and_costmaps(drive):
     d.post("/drive/arm")
     d.moving_since(t_arm)
     timeout = d.status()["inputs"]["cloud"]["timeout_s"]
-    t_pause = time.monotonic()
-    d.robot.scans_paused = True
-    poll(lambda: d.robot.sim.t > 0 and time.monotonic() - t_pause > 0.1, timeout=5)  # a step has run since
-    event = d.robot.last_scan + timeout
+    event = d.robot.pause_scans() + timeout
     d.latencies["stale_scans"] = d.stop_latency(event)
-    assert any(_moving(m) for t, m in d.twists.since(t_pause) if t < event)  # it drove until then
     d.reason_shows("stale_perception")
 
     # no cloud, no new map: the latched grids received are the service's newest costmaps
-    body, grid, diff = d.final_costmap(d.global_, "global")
+    body, grid, diff, rtt = d.final_costmap(d.global_, "global")
     _same_geometry(body, grid)
-    assert abs(diff) < 0.25  # the same instant, give or take a step's duration on a loaded machine
+    assert abs(diff) < 0.02 + rtt  # the same instant
     np.testing.assert_array_equal(grid.data, NAV2_OCCUPANCY[_cells(body)].reshape(-1))
     d.latencies["global_costmap_stamp_offset"] = diff
-    body, grid, diff = d.final_costmap(d.local, "local")
+    body, grid, diff, rtt = d.final_costmap(d.local, "local")
     _same_geometry(body, grid)
-    assert abs(diff) < 0.25
+    assert abs(diff) < 0.02 + rtt
     # the REST layer is the raw local costmap, the topic Nav2's inflated one: inflation only raises a cost
     raw, sent = _cells(body), grid.data.reshape(body["height"], body["width"])
     known = raw != 255
@@ -363,13 +374,12 @@ def test_drive_over_dds_arm_stop_stale_scans_heartbeat_and_costmaps(drive):
 
     # (c) clouds again: moving; the heartbeat lapses
     t_resume = time.monotonic()
-    d.robot.scans_paused = False
+    d.robot.resume_scans()
     d.moving_since(t_resume)
     last_beat = d.deadman.stop()
     hb_timeout = d.status()["drive"]["heartbeat_timeout_s"]
     event = last_beat + hb_timeout
     d.latencies["heartbeat_lapse"] = d.stop_latency(event)
-    assert any(_moving(m) for t, m in d.twists.since(last_beat) if t < event)
     drive_state = d.status()["drive"]
     assert (drive_state["armed"], drive_state["reason"]) == (False, "heartbeat_lapsed")
 

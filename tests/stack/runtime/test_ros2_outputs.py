@@ -303,3 +303,14 @@ def test_the_goal_is_published_when_it_changes_not_with_its_progress():
         ("map", 6.0, 1.0),
         ("odom", -3.0, 0.5),
     ]
+
+
+def test_stamps_follow_the_runner_clock_not_the_arrival_of_a_late_value():
+    clock = _Clock()
+    exact, _ = _outputs(runner_clock=lambda: clock.t - 995.0, monotonic=clock)  # runner t0 = 995 (mono)
+    guessed, _ = _outputs(monotonic=clock)
+    clock.t += 0.3  # a value of runner time 5.0 arrives 0.3 s after it was made
+    for out in (exact, guessed):
+        _cmd(out, 0.1, 0.0, t=5.0)
+    assert exact.robot_time(5.0) == pytest.approx(exact.clock.at(1000.0), abs=1e-3)
+    assert guessed.robot_time(5.0) == pytest.approx(guessed.clock.at(1000.3), abs=1e-3)
