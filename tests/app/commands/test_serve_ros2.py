@@ -182,20 +182,26 @@ class Drive:
         first = poll(lambda: (lat := settled()) is not None and (lat,), timeout=timeout)[0]
         return float(first)
 
-    def final_costmap(self, received: Received, layer: str) -> tuple[dict[str, Any], Any, float, float]:
+    def runner_start(self, samples: int = 5) -> float:
+        """The monotonic instant the service's runner clock started (its time is monotonic since then), at
+        most late by the freshest of ``samples`` ``/status`` snapshots' age (the front serves a snapshot)."""
+        starts = []
+        for _ in range(samples):
+            runner_now = self.status()["t"]
+            starts.append(time.monotonic() - runner_now)  # >= the start: the snapshot is older than now
+            time.sleep(0.03)
+        return min(starts)
+
+    def final_costmap(self, received: Received, layer: str) -> tuple[dict[str, Any], Any, float]:
         """(REST raw costmap of ``layer``, the OccupancyGrid received last, REST stamp minus header stamp
-        on one clock, that difference's uncertainty: the /status round trip) while no new map is made
+        on one clock: :meth:`runner_start`'s error) while no new map is made
         (clouds paused): once the newest map is older than the outputs' costmap period and a grid arrived
         after it was made, that grid is the newest map's."""
         period = 1.0 / self.robot.robot.ros2.map_rate_hz
 
         def final() -> tuple | None:
             body = self.client.get("/costmap", params={"layer": layer, "format": "raw"}).json()
-            # the service's runner clock is monotonic since its start: find that start from /status
-            before = time.monotonic()
-            runner_now = self.status()["t"]
-            after = time.monotonic()
-            made = body["stamp"] + (before + after) / 2 - runner_now  # monotonic, this process's clock
+            made = body["stamp"] + self.runner_start()  # monotonic, this process's clock
             last = received.last()
             if last is None or last[0] < made or time.monotonic() < made + period + 0.5:
                 return None
@@ -203,7 +209,7 @@ class Drive:
             assert again["stamp"] == body["stamp"], "a new map while the clouds are paused"
             grid = last[1]
             header = grid.header.stamp.sec + grid.header.stamp.nanosec * 1e-9
-            return body, grid, made + (time.time() - time.monotonic()) - header, after - before
+            return body, grid, made + (time.time() - time.monotonic()) - header
 
         return poll(final, timeout=15.0, every=0.2)
 
@@ -357,14 +363,14 @@ def test_drive_over_dds_arm_stop_stale_scans_heartbeat_and_costmaps(drive):
     d.reason_shows("stale_perception")
 
     # no cloud, no new map: the latched grids received are the service's newest costmaps
-    body, grid, diff, rtt = d.final_costmap(d.global_, "global")
+    body, grid, diff = d.final_costmap(d.global_, "global")
     _same_geometry(body, grid)
-    assert abs(diff) < 0.02 + rtt  # the same instant
+    assert -0.02 < diff < 0.25  # the same instant (+ the freshest /status snapshot's age)
     np.testing.assert_array_equal(grid.data, NAV2_OCCUPANCY[_cells(body)].reshape(-1))
     d.latencies["global_costmap_stamp_offset"] = diff
-    body, grid, diff, rtt = d.final_costmap(d.local, "local")
+    body, grid, diff = d.final_costmap(d.local, "local")
     _same_geometry(body, grid)
-    assert abs(diff) < 0.02 + rtt
+    assert -0.02 < diff < 0.25
     # the REST layer is the raw local costmap, the topic Nav2's inflated one: inflation only raises a cost
     raw, sent = _cells(body), grid.data.reshape(body["height"], body["width"])
     known = raw != 255
