@@ -369,8 +369,8 @@ def replay_config(
 def robot_source_config(config: StackConfig, source: Any) -> StackConfig:
     """``config`` on ``source`` (a recording or a live robot) with its robot file's body (the simulator's
     robot by default) as ``config.robot``; planner limits above the robot's are lowered to its limits
-    (logged), as the robot's platform would clamp them; a live robot's (``ros2``) robot-state timeout lowers
-    ``safety.state_timeout_s`` to it. Raises
+    (logged), as the robot's platform would clamp them; a live robot's (``ros2``) robot-state and sensor
+    timeouts lower ``safety.state_timeout_s`` and ``safety.perception_timeout_s`` to them. Raises
     :class:`stack.core.robot_file.RobotFileError` or pydantic's ``ValidationError``."""
     from stack.config import planner_limits
     from stack.core.robot_file import SIM_ROBOT_FILE, load_robot_file
@@ -393,12 +393,16 @@ def robot_source_config(config: StackConfig, source: Any) -> StackConfig:
             for part in lim.section.split("."):
                 section = section[part]
             section[lim.key] = lim.clamped
-    safety, state_s = data["safety"], robot_file.timeouts.state_s
-    if source.kind == "ros2" and safety["state_timeout_s"] > state_s:  # a live robot's own staleness limit
-        log.info(
-            "ros2: safety.state_timeout_s %s -> %s (the robot file's)", safety["state_timeout_s"], state_s
-        )
-        safety["state_timeout_s"] = state_s
+    if source.kind == "ros2":  # a live robot's own staleness limits
+        t = robot_file.timeouts
+        sensors = [s for s, part in ((t.lidar_s, robot_file.lidar), (t.camera_s, robot_file.camera)) if part]
+        limits = {"state_timeout_s": t.state_s}
+        if sensors:  # the perception input is stale once the slower of the robot's 3D sensors is
+            limits["perception_timeout_s"] = max(sensors)
+        for key, value in limits.items():
+            if data["safety"][key] > value:
+                log.info("ros2: safety.%s %s -> %s (the robot file's)", key, data["safety"][key], value)
+                data["safety"][key] = value
     return StackConfig.model_validate(data)
 
 

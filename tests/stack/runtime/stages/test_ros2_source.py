@@ -201,20 +201,22 @@ def test_sim_time_clock_gives_header_delays():
     assert src.info()["robot_time"] == pytest.approx(105.0)
 
 
-def test_ros2_config_takes_the_robot_files_body_and_state_timeout(tmp_path):
+def test_ros2_config_takes_the_robot_files_body_and_timeouts(tmp_path):
     import yaml
 
     from stack.runtime.stages.ros2_source import ros2_config
 
     data = ROBOT.model_dump(mode="json")
     data["robot"]["max_vel_forward"] = 0.7
-    data["timeouts"]["state_s"] = 0.2
+    data["timeouts"].update(state_s=0.2, lidar_s=0.3, camera_s=0.4)
     path = tmp_path / "robot.yaml"
     path.write_text(yaml.safe_dump(data))
     config = ros2_config(stack_config("lidar-real-params", "easy"), str(path))
     assert config.source.kind == "ros2" and config.source.robot == str(path)
     assert config.robot.max_vel_forward == 0.7 and config.planning.teb.max_vel_x <= 0.7
     assert config.safety.state_timeout_s == 0.2
+    assert config.safety.perception_timeout_s == 0.4  # the slower of the LiDAR and the camera
+    assert config.planning.mppi.vx_max <= 0.7  # every planner's limits follow the robot's
     with pytest.raises(ValueError, match="needs source.robot"):
         from stack.core.source_config import SourceConfig
 
