@@ -4,7 +4,9 @@ Configurations: ``lidar-sim-tuned`` (the sim-tuned preset with its per-world ove
 ``lidar-real-params`` and ``mono-stcd`` (the real-params preset, monocular perception with STCD sparse points)
 are the paper's; ``lidar-real-params-ekf`` is real-params with the EKF in the loop (``localization.kind:
 ekf``: the stages drive on the estimate, the run is scored on the true pose) and ``lidar-real-params-mppi``
-real-params with the MPPI local planner instead of TEB.
+real-params with the MPPI local planner instead of TEB; ``lidar-real-params-manoeuvre`` real-params with the
+tight-spot manoeuvres on (rotation in place and short reversing as a recovery, ``planning.local.manoeuvre``),
+beside ``lidar-real-params`` as the paper ran it (forward only).
 Mono variants toggle the edge mask and the scale/shift smoothing (the paper's Table IV).
 """
 
@@ -20,13 +22,19 @@ import numpy as np
 from stack.config import StackConfig, apply_params, load_preset
 
 ConfigName = Literal[
-    "lidar-sim-tuned", "lidar-real-params", "lidar-real-params-ekf", "lidar-real-params-mppi", "mono-stcd"
+    "lidar-sim-tuned",
+    "lidar-real-params",
+    "lidar-real-params-ekf",
+    "lidar-real-params-mppi",
+    "lidar-real-params-manoeuvre",
+    "mono-stcd",
 ]
 CONFIG_NAMES: tuple[ConfigName, ...] = (
     "lidar-sim-tuned",
     "lidar-real-params",
     "lidar-real-params-ekf",
     "lidar-real-params-mppi",
+    "lidar-real-params-manoeuvre",
     "mono-stcd",
 )
 
@@ -37,12 +45,14 @@ _PRESETS: dict[str, tuple[str, Literal["lidar", "mono"]]] = {
     "lidar-real-params-ekf": ("real-params", "lidar"),
     "mono-stcd": ("real-params", "mono"),
     "lidar-real-params-mppi": ("real-params", "lidar"),
+    "lidar-real-params-manoeuvre": ("real-params", "lidar"),
 }
 
 #: configuration -> dotted parameters applied on top of its preset
 _OVERLAYS: dict[str, dict[str, object]] = {
     "lidar-real-params-ekf": {"localization.kind": "ekf"},
     "lidar-real-params-mppi": {"planning.local.kind": "mppi"},
+    "lidar-real-params-manoeuvre": {"planning.local.manoeuvre.enabled": True},
 }
 
 #: The paper's four ablation variants (Table IV): (edge mask, smoothing).

@@ -1,6 +1,6 @@
 """The local planner interface: one :class:`LocalPlan` every planner returns, the :class:`LocalPlanner`
 protocol, the registry ``planning.local.kind`` selects from, the one :class:`GoalChecker` the planner stage
-and the mission manager share, and the recoveries applied around any planner."""
+and the mission manager share, and the recoveries and tight-spot manoeuvres applied around any planner."""
 
 from stack.planning.local.base import (
     MAKING_PROGRESS,
@@ -11,8 +11,15 @@ from stack.planning.local.base import (
     LocalPlanStatus,
     RecoveryStage,
 )
-from stack.planning.local.config import LocalPlannerConfig, RecoveryConfig
+from stack.planning.local.config import LocalPlannerConfig, ManoeuvreConfig, RecoveryConfig
 from stack.planning.local.goal_checker import GoalChecker, goal_checker, goal_reached_plan
+from stack.planning.local.manoeuvres import (
+    Manoeuvre,
+    ManoeuvreRunner,
+    choose_manoeuvre,
+    reverse_arc,
+    rotation_clear,
+)
 from stack.planning.local.recoveries import (
     OscillationDetector,
     RecoveringPlanner,
@@ -40,6 +47,9 @@ __all__ = [
     "LocalPlanStatus",
     "LocalPlanner",
     "LocalPlannerConfig",
+    "Manoeuvre",
+    "ManoeuvreConfig",
+    "ManoeuvreRunner",
     "OscillationDetector",
     "RecoveringPlanner",
     "RecoveryConfig",
@@ -47,6 +57,7 @@ __all__ = [
     "RecoverySequence",
     "backup_command",
     "build_local_planner",
+    "choose_manoeuvre",
     "goal_checker",
     "goal_reached_plan",
     "inflation_law",
@@ -55,6 +66,8 @@ __all__ = [
     "planner_config",
     "planner_entry",
     "register_local_planner",
+    "reverse_arc",
     "rotate_command",
+    "rotation_clear",
     "unregister_local_planner",
 ]

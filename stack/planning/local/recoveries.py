@@ -4,7 +4,10 @@
 ``after_failures`` failed cycles it shortens the horizon (the global path handed on is cut at
 ``lookahead``), then rotates in place towards the path, backs up, re-seeds the planner (``reset``) and
 retries with the short horizon; a failure there aborts. Each motion is checked against the local costmap
-with the robot's footprint first, so a recovery never drives into a lethal cell.
+with the robot's footprint first, so a recovery never drives into a lethal cell. With
+``planning.local.manoeuvre`` enabled it also starts the manoeuvres of
+:mod:`stack.planning.local.manoeuvres` (rotation in place, short reversing) when the planner keeps failing
+or the robot makes no progress facing away from its path.
 """
 
 from __future__ import annotations
@@ -23,7 +26,8 @@ from stack.core.robot import RobotModel
 from stack.core.transforms import wrap_angle
 from stack.planning.costmaps import footprint_collides
 from stack.planning.local.base import LocalPlan, LocalPlanner, LocalPlanStatus, RecoveryStage
-from stack.planning.local.config import RecoveryConfig
+from stack.planning.local.config import ManoeuvreConfig, RecoveryConfig
+from stack.planning.local.manoeuvres import ManoeuvreRunner, choose_manoeuvre
 
 log = logging.getLogger(__name__)
 
@@ -155,15 +159,32 @@ def backup_command(
 class RecoveringPlanner:
     """Any local planner with the shared recovery sequence around it (a :class:`LocalPlanner` itself).
 
-    ``robot``: whose footprint the motions' clearance check uses.
+    ``robot``: whose footprint the motions' clearance check uses; ``manoeuvre``: the tight-spot manoeuvres
+    (default: off). ``manoeuvres``: how many were started since construction.
     """
 
-    def __init__(self, planner: LocalPlanner, config: RecoveryConfig, *, robot: RobotModel) -> None:
+    def __init__(
+        self,
+        planner: LocalPlanner,
+        config: RecoveryConfig,
+        *,
+        robot: RobotModel,
+        manoeuvre: ManoeuvreConfig | None = None,
+    ) -> None:
         self.planner = planner
         self.config = config
         self.sequence = RecoverySequence()
         self._samples = robot.footprint_samples(0.1)
         self._backup_start: np.ndarray | None = None
+        self._radius = robot.circumscribed_radius
+        self.manoeuvre_config = manoeuvre if manoeuvre is not None else ManoeuvreConfig()
+        self.manoeuvres = 0
+        self._active: ManoeuvreRunner | None = None
+        self._fails = 0  # consecutive cycles that did not make progress (manoeuvre trigger)
+        self._poses: deque[np.ndarray] = deque(maxlen=self.manoeuvre_config.stall_cycles)
+        self._in_a_row = 0  # manoeuvres since the robot last drove stall_dist away from one's end
+        self._last_end: np.ndarray | None = None
+        self._why = ""  # the failure reason that started the manoeuvre under way
 
     def set_config(self, config: Any) -> None:
         """A new config of the wrapped planner's section."""
@@ -173,15 +194,104 @@ class RecoveringPlanner:
         """New recovery settings; the sequence keeps its place."""
         self.config = config
 
+    def set_manoeuvre_config(self, config: ManoeuvreConfig) -> None:
+        """New manoeuvre settings (a manoeuvre under way finishes with the old ones)."""
+        if config.stall_cycles != self.manoeuvre_config.stall_cycles:
+            self._poses = deque(self._poses, maxlen=config.stall_cycles)
+        self.manoeuvre_config = config
+
     def reset(self) -> None:
-        """Reset the wrapped planner and the recovery sequence (a new goal, the goal reached)."""
+        """Reset the wrapped planner, the recovery sequence and any manoeuvre (a new goal, the goal
+        reached)."""
         self.planner.reset()
         self.sequence.reset()
+        self._active, self._last_end = None, None
+        self._fails = self._in_a_row = 0
+        self._poses.clear()
 
     def step(
         self, state: RobotState, global_path: np.ndarray, local_costmap: Costmap, *, t: float
     ) -> LocalPlan:
-        """One cycle: the current recovery motion, or the wrapped planner (on a path cut at ``lookahead``
+        """One cycle: a manoeuvre under way, else the recoveries around the wrapped planner (:meth:`_plan`),
+        after which a manoeuvre may start."""
+        if not self.manoeuvre_config.enabled:
+            return self._plan(state, global_path, local_costmap, t=t)
+        pose = np.array([state.pose.x, state.pose.y, state.pose.yaw])
+        if self._active is not None:
+            out = self._drive_manoeuvre(pose, local_costmap, t)
+            if out is not None:
+                return out
+        plan = self._plan(state, global_path, local_costmap, t=t)
+        started = self._maybe_start(pose, global_path, local_costmap, plan, t)
+        return started if started is not None else plan
+
+    def _maybe_start(
+        self, pose: np.ndarray, global_path: np.ndarray, costmap: Costmap, plan: LocalPlan, t: float
+    ) -> LocalPlan | None:
+        """Start a manoeuvre after ``after_failures`` failed cycles, or after ``stall_cycles`` without
+        progress while the path ahead is ``min_heading_error`` or more off the heading; its first cycle, or
+        None (none started, or none the footprint can do)."""
+        cfg = self.manoeuvre_config
+        self._fails = self._fails + 1 if plan.status in ("failed", "recovering") else 0
+        self._poses.append(pose)
+        if self._last_end is not None and math.hypot(*(pose[:2] - self._last_end[:2])) >= cfg.stall_dist:
+            self._in_a_row, self._last_end = 0, None
+        path = np.asarray(global_path, dtype=float).reshape(-1, 2)
+        if plan.status in ("aborted", "goal_reached") or not len(path) or self._in_a_row >= cfg.max_in_a_row:
+            return None
+        target = path_ahead(path, pose[:2], cfg.lookahead)[-1]
+        err = abs(wrap_angle(math.atan2(target[1] - pose[1], target[0] - pose[0]) - pose[2]))
+        stuck = False
+        if len(self._poses) == self._poses.maxlen and err >= cfg.min_heading_error:
+            p = np.asarray(self._poses)
+            moved = float(np.max(np.hypot(p[:, 0] - p[0, 0], p[:, 1] - p[0, 1])))
+            turned = float(np.max(np.abs(wrap_angle(p[:, 2] - p[0, 2]))))
+            stuck = moved < cfg.stall_dist and turned < cfg.stall_yaw
+        if not (stuck or self._fails >= cfg.after_failures):
+            return None
+        m = choose_manoeuvre(
+            pose, target, costmap, self._samples, circumscribed_radius=self._radius, cfg=cfg
+        )
+        if m is None:
+            return None
+        log.debug("local planner: manoeuvre %s (stuck %s, %d failed cycles)", m, stuck, self._fails)
+        self._active = ManoeuvreRunner(m, cfg, self._samples, self._radius)
+        self._in_a_row += 1
+        self.manoeuvres += 1
+        self._why = plan.reason or "stalled"
+        return self._drive_manoeuvre(pose, costmap, t)
+
+    def _drive_manoeuvre(self, pose: np.ndarray, costmap: Costmap, t: float) -> LocalPlan | None:
+        """This cycle of the manoeuvre under way; None when it has ended (the planner is re-seeded and the
+        failure history forgotten, so it plans afresh from the new pose)."""
+        assert self._active is not None
+        t0 = time.perf_counter()
+        v, w = self._active.command(pose, costmap)
+        phase = self._active.phase
+        if phase == "done" and v == 0.0 and w == 0.0:
+            self._active, self._last_end = None, pose.copy()
+            self.planner.reset()
+            self.sequence.reset()
+            self._fails = 0
+            self._poses.clear()
+            return None
+        stage: RecoveryStage = "rotate" if phase == "rotate" else "back_up"
+        return LocalPlan(
+            t,
+            VelocityCommand(t, v, w, f"manoeuvre_{phase}"),
+            pose[None, :],
+            np.zeros(0),
+            status="recovering",
+            reason=self._why,
+            local_goal=pose.copy(),
+            planning_time=time.perf_counter() - t0,
+            recovery=stage,
+        )
+
+    def _plan(
+        self, state: RobotState, global_path: np.ndarray, local_costmap: Costmap, *, t: float
+    ) -> LocalPlan:
+        """The current recovery motion, or the wrapped planner (on a path cut at ``lookahead``
         while the horizon is shortened) with its failures counted into the sequence."""
         seq = self.sequence
         if seq.stage == "aborted":

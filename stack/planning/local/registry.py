@@ -102,13 +102,15 @@ def planner_config(stack_config: Any) -> Any:
 
 def build_local_planner(stack_config: Any) -> RecoveringPlanner:
     """The planner ``planning.local.kind`` names, built from its section and wrapped in the recoveries
-    (``planning.local.recovery``), whose motions are checked with the robot's footprint."""
+    (``planning.local.recovery``) and the manoeuvres (``planning.local.manoeuvre``), whose motions are
+    checked with the robot's footprint."""
     from stack.planning.local.recoveries import RecoveringPlanner
 
     robot = stack_config.robot
     entry = planner_entry(stack_config.planning.local.kind)
     inner = entry.build(planner_config(stack_config), robot, inflation_law(stack_config))
-    return RecoveringPlanner(inner, stack_config.planning.local.recovery, robot=robot)
+    local = stack_config.planning.local
+    return RecoveringPlanner(inner, local.recovery, robot=robot, manoeuvre=local.manoeuvre)
 
 
 register_local_planner("teb", "stack.planning.teb:TEBPlanner", "planning.teb")

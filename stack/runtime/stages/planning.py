@@ -203,6 +203,7 @@ class LocalPlannerStage(Stage):
         if planner_config(new) != planner_config(old):
             self.planner.set_config(planner_config(new))
         self.planner.set_recovery_config(new.planning.local.recovery)
+        self.planner.set_manoeuvre_config(new.planning.local.manoeuvre)
         self.goal_checker = goal_checker(new.planning.local)
 
     def on_reset(self, command: ResetStage) -> None:
