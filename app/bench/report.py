@@ -12,7 +12,7 @@ import numpy as np
 
 from app.bench.paper import REFERENCE_LENGTHS, TABLE_I_AVERAGE, TABLE_IV_SPL
 from app.bench.suite import family_sections
-from stack.bench import EpisodeResult, OraclePath
+from stack.bench import Diagnosis, EpisodeResult, OraclePath, diagnose
 from stack.core import RobotModel, polyline_length
 from stack.worlds import World
 
@@ -136,19 +136,37 @@ def failure_classes(results: Sequence[EpisodeResult]) -> list[str]:
     return lines if len(lines) > 2 else ["No failures."]
 
 
+def cause_table(results: Sequence[EpisodeResult]) -> list[str]:
+    """Counts of failure causes in user terms per configuration (:func:`stack.bench.diagnose`), with what
+    to try."""
+    counts: Counter = Counter()
+    for r in results:
+        if not r.success:
+            counts[(r.label, diagnose(r).cause)] += 1
+    if not counts:
+        return ["No failures."]
+    lines = ["| configuration | cause | runs | what to try |", "|---|---|---|---|"]
+    for (label, cause), n in sorted(counts.items(), key=lambda kv: (kv[0][0], -kv[1], kv[0][1])):
+        advice = Diagnosis(cause).advice
+        lines.append(f"| {label} | {cause.replace('_', ' ')} | {n} | {advice or '–'} |")
+    return lines
+
+
 def failure_list(results: Sequence[EpisodeResult]) -> list[str]:
     rows = [r for r in results if not r.success]
     if not rows:
         return ["No failures."]
     lines = [
-        "| configuration | world | goal | run | seed | outcome | reason | final distance (m) | DR |",
-        "|---|---|---|---|---|---|---|---|---|",
+        "| configuration | world | goal | run | seed | outcome | reason | cause | final distance (m) | DR |",
+        "|---|---|---|---|---|---|---|---|---|---|",
     ]
     for r in sorted(rows, key=lambda x: (x.label, x.world, x.goal, x.run)):
         reason = r.reason.replace("|", "/")
+        d = diagnose(r)
+        cause = d.cause.replace("_", " ") + (f" ({d.detail})" if d.detail and d.detail != r.reason else "")
         lines.append(
             f"| {r.label} | {r.world} | {r.goal} | {r.run} | {r.seed} | {r.outcome} | {reason} "
-            f"| {_fmt(r.final_distance)} | {_fmt(r.dr)} |"
+            f"| {cause.replace('|', '/')} | {_fmt(r.final_distance)} | {_fmt(r.dr)} |"
         )
     return lines
 
@@ -218,6 +236,7 @@ def write_report(
         out += ["", "## Table IV: mono ablation (average SPL over every world and goal)", ""] + t4
     out += ["", "## Reference paths", ""] + reference_table(worlds, refs, summary["goals"])
     out += ["", "## Failures", "", "By class:", ""] + failure_classes(results)
+    out += ["", "By cause (what the episode records say, and what to try):", ""] + cause_table(results)
     out += ["", "Every failed run:", ""] + failure_list(results)
     timing = timing_table(results)
     if timing:

@@ -1,7 +1,9 @@
-"""The paper's benchmark: metrics (SR, SPL, DR), oracle reference paths, the episode protocol, records."""
+"""The paper's benchmark: metrics (SR, SPL, DR), oracle reference paths, the episode protocol, records and
+the diagnosis of a failed run."""
 
 from __future__ import annotations
 
+from stack.bench.diagnosis import Cause, Diagnosis, diagnose
 from stack.bench.episode import EpisodeHooks, jittered_world, run_episode
 from stack.bench.metrics import (
     CellMetrics,
@@ -41,8 +43,10 @@ from stack.bench.results import EpisodeResult, Outcome, deterministic_line, read
 __all__ = [
     "ABLATION_VARIANTS",
     "CONFIG_NAMES",
+    "Cause",
     "CellMetrics",
     "ConfigName",
+    "Diagnosis",
     "EpisodeHooks",
     "EpisodeResult",
     "EpisodeSpec",
@@ -57,6 +61,7 @@ __all__ = [
     "compute_oracle_path",
     "config_label",
     "deterministic_line",
+    "diagnose",
     "distance_ratio",
     "episode_specs",
     "is_success",

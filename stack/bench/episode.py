@@ -25,6 +25,7 @@ from stack.bench.metrics import distance_ratio, is_success, spl_term
 from stack.bench.oracle import OracleConfig, OraclePath, oracle_path
 from stack.bench.protocol import EpisodeSpec, Protocol, stack_config, start_jitter
 from stack.bench.results import EpisodeResult
+from stack.bench.signals import EpisodeSignals, stationary_times
 from stack.core.geometry import polyline_length
 from stack.runtime.observer import RunnerObserver
 from stack.worlds import World, load_world
@@ -93,9 +94,10 @@ def _default_sim_config() -> Any:
 
 def _build_runner(
     spec: EpisodeSpec, cfg: Any, run_world: World, *, protocol: Protocol, hooks: EpisodeHooks, timeout: float
-) -> tuple[Any, _StepCPU, _EstimateError]:
+) -> tuple[Any, _StepCPU, _EstimateError, EpisodeSignals]:
     """The stepped runner of an episode's stack, with the episode's parameters and hooks applied, the
-    observer that sums each stage's CPU time and the one that measures the estimate's error."""
+    observer that sums each stage's CPU time, the one that measures the estimate's error and the one that
+    collects the signals explaining a failure."""
     from stack.config import apply_params
     from stack.runtime import SteppedRunner, build_stages
 
@@ -119,9 +121,11 @@ def _build_runner(
     runner.add_observer(cpu)
     est_error = _EstimateError(runner.bus)
     runner.add_observer(est_error)
+    signals = EpisodeSignals(runner.bus, cfg.robot.footprint_samples(0.1), cfg.robot.circumscribed_radius)
+    runner.add_observer(signals)
     if hooks.on_runner is not None:
         hooks.on_runner(runner)
-    return runner, cpu, est_error
+    return runner, cpu, est_error, signals
 
 
 def _drive(runner: Any, protocol: Protocol, timeout: float) -> tuple[Any, str, str, str | None]:
@@ -200,7 +204,7 @@ def run_episode(
     timeout = protocol.timeout_s(ref.length)
     run_world, start = jittered_world(base, spec.seed, protocol)
 
-    runner, cpu, est_error = _build_runner(
+    runner, cpu, est_error, signals = _build_runner(
         spec, cfg, run_world, protocol=protocol, hooks=hooks, timeout=timeout
     )
     recording = None
@@ -215,6 +219,7 @@ def run_episode(
     if recording is not None:
         recording.close()
     traj, final, xy = _driven(runner, start)
+    stationary_s, stationary_end_s = stationary_times(traj, protocol.stop_speed)
     driven = polyline_length(xy)
     success = outcome != "collision" and is_success(final, goal_xy, protocol.success_radius)
     errors = [f"{t:.2f}s {stage}: {msg}" for t, stage, msg in result.errors]
@@ -245,6 +250,9 @@ def run_episode(
         edge_mask=spec.edge_mask,
         smoothing=spec.smoothing,
         ekf_rms_m=est_error.rms(),
+        **signals.record(runner.t),
+        stationary_s=stationary_s,
+        stationary_end_s=stationary_end_s,
         stage_errors=errors[:20],
         trajectory=[[round(r[0], 3), round(r[1], 3), round(r[2], 3)] for r in traj],
         wall={

@@ -32,6 +32,15 @@ class EpisodeResult:
     ``reference_length``: l* of the oracle path; ``spl`` / ``spl_standard`` / ``dr``: this run's terms (all
     from the simulator's true pose); ``ekf_rms_m``: with the EKF in the loop, the RMS (m) of the map-frame
     estimate's horizontal position against the true pose over the run (None without it).
+
+    What explains a failure (:mod:`stack.bench.signals`; None / empty in records written before they
+    existed): ``start_footprint_lethal`` / ``start_surround_lethal``: fraction of the footprint, and of the
+    known cells within the circumscribed disc + 1 m, that were lethal on the first local map;
+    ``footprint_lethal_max``: the largest footprint fraction over the run; ``local_lethal_median``: the
+    median fraction of the local map's known cells that were lethal; ``no_path_s``: seconds the global
+    planner had no path; ``local_failures``: the local planner's failed cycles by reason; ``manoeuvres``:
+    tight-spot manoeuvres started; ``stationary_s`` / ``stationary_end_s``: seconds the robot's centre stood
+    still (below the protocol's stop speed), in all and at the end of the run.
     """
 
     config: str
@@ -58,6 +67,15 @@ class EpisodeResult:
     edge_mask: bool | None = None
     smoothing: bool | None = None
     ekf_rms_m: float | None = None
+    start_footprint_lethal: float | None = None
+    start_surround_lethal: float | None = None
+    footprint_lethal_max: float | None = None
+    local_lethal_median: float | None = None
+    no_path_s: float | None = None
+    local_failures: dict[str, int] = field(default_factory=dict)
+    manoeuvres: int = 0
+    stationary_s: float | None = None
+    stationary_end_s: float | None = None
     stage_errors: list[str] = field(default_factory=list)
     trajectory: list[list[float]] = field(default_factory=list)
     wall: dict[str, float] = field(default_factory=dict)

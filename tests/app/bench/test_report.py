@@ -101,6 +101,8 @@ def test_report_and_figures(tmp_path):
     text = write_report(recs, summarize(recs), {"easy": world}, refs, figures=[f.name for f in figs])
     assert "## Table I" in text and "Table IV" not in text
     assert "collision: collision with cube" in text  # failure class
+    assert "| lidar-real-params | collision | 1 | the footprint touched" in text  # cause, in user terms
+    assert "| lidar-real-params | other | 1 | – |" in text
     assert "| 13.94 |" in text  # the paper's hand-drawn easy 10 m length beside ours
     assert "fig_easy_lidar-real-params.png" in text
 
