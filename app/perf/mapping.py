@@ -30,6 +30,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--scans", type=int, default=10, help="scans along the drive (cycled)")
     parser.add_argument("--source", choices=["auto", "sim", "synthetic"], default="auto")
     parser.add_argument("--world", default="medium", help="simulator world for --source sim/auto")
+    parser.add_argument(
+        "--slope-cost",
+        action="store_true",
+        help="with the costmap's slope term on (mapping.costmap.slope_cost)",
+    )
 
 
 def _sim_scans(world: str, count: int) -> list[tuple[PointCloud, Pose3D]]:
@@ -119,10 +124,10 @@ def _stand_in_filter(points: np.ndarray, config: object, *, warm_start: object =
     return _R(h, h < 0.05)
 
 
-def _pipeline(preset: str) -> tuple[MappingPipeline, str]:
+def _pipeline(preset: str, *, slope_cost: bool = False) -> tuple[MappingPipeline, str]:
     cfg = yaml.safe_load((PRESETS / f"{preset}.yaml").read_text())
     elevation = ElevationMapConfig(**cfg["mapping"]["elevation"])
-    costmap = CostmapConfig(**cfg["mapping"]["costmap"])
+    costmap = CostmapConfig(**{**cfg["mapping"]["costmap"], **({"slope_cost": True} if slope_cost else {})})
     try:
         from stack.ground import CSFConfig
     except ImportError:
@@ -138,9 +143,10 @@ def run(args: argparse.Namespace) -> dict:
         "source": scans.source,
         "points_per_scan": int(median([len(c.points) for c, _ in scans.frames])),
         "repeats": args.repeats,
+        "slope_cost": bool(args.slope_cost),
     }
     for res, preset in CASES.items():
-        pipe, ground = _pipeline(preset)
+        pipe, ground = _pipeline(preset, slope_cost=args.slope_cost)
         timings: list[dict[str, float]] = []
         for k in range(args.repeats + 2):
             cloud, pose = scans.frames[k % len(scans.frames)]

@@ -1,4 +1,5 @@
-"""Robot-centric elevation map (circular buffer), Nav2-convention costmaps and the mapping stage."""
+"""Robot-centric elevation map (circular buffer), Nav2-convention costmaps (obstacle heights, optionally the
+terrain's slope) and the mapping stage."""
 
 from stack.mapping.config import CostmapConfig, ElevationMapConfig
 from stack.mapping.costmap import (
@@ -12,6 +13,7 @@ from stack.mapping.costmap import (
 from stack.mapping.elevation import LAYERS, ElevationMap, LayerName
 from stack.mapping.global_map import GlobalHeightMap, MergeMode
 from stack.mapping.pipeline import GroundFilter, MappingOutput, MappingPipeline
+from stack.mapping.slope import slope_costs, slope_deg
 from stack.mapping.visibility import DepthView, clear_seen_through, contradicted, ground_hidden
 
 __all__ = [
@@ -35,4 +37,6 @@ __all__ = [
     "lethal_distance_cells",
     "level_costs",
     "obstacle_costs",
+    "slope_costs",
+    "slope_deg",
 ]

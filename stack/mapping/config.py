@@ -101,6 +101,15 @@ class CostmapConfig(BaseModel):
     cost_scaling_factor: float = Field(
         3.0, ge=0.0, le=100.0, description="Nav2 exponential decay rate beyond the inscribed radius (1/m)"
     )
+    slope_cost: bool = Field(
+        False,
+        description="add the terrain's slope (from the ground-height layer's gradient): steeper than the "
+        "robot's max_slope_deg lethal (in the global costmap too), gentler slopes cost slope_max_cost x "
+        "slope / max_slope_deg in the local costmap",
+    )
+    slope_max_cost: int = Field(
+        200, ge=0, le=252, description="cost of a slope at the robot's max_slope_deg (see slope_cost)"
+    )
     inflate_unknown: bool = Field(
         False,
         description="Nav2 inflate_unknown: decay costs (> 0) also overwrite unknown cells, not only 253",

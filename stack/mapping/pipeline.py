@@ -17,6 +17,7 @@ from stack.mapping.config import CostmapConfig, ElevationMapConfig
 from stack.mapping.costmap import finalize_unknown, inflate, obstacle_costs
 from stack.mapping.elevation import ElevationMap
 from stack.mapping.global_map import GlobalHeightMap
+from stack.mapping.slope import slope_costs, slope_deg, with_slope_costs, with_steep_as_obstacles
 from stack.mapping.visibility import clear_seen_through, ground_hidden
 
 if TYPE_CHECKING:
@@ -225,10 +226,18 @@ class MappingPipeline:
         t1 = time.perf_counter()
         heights = self._fuse(cloud, pts, above, robot_pose)
         ground = emap.layer("ground_height")
-        gmap.merge(heights, emap.window_index, ccfg.global_merge, emap.layer("view_range"))
+        slope = slope_deg(ground, res) if ccfg.slope_cost else None
+        merged = heights
+        if slope is not None:
+            with np.errstate(invalid="ignore"):
+                steep = slope > self.robot.max_slope_deg
+            merged = with_steep_as_obstacles(heights, steep, ccfg.thresholds[-1])
+        gmap.merge(merged, emap.window_index, ccfg.global_merge, emap.layer("view_range"))
         t2 = time.perf_counter()
 
         raw = obstacle_costs(heights, ccfg.thresholds)
+        if slope is not None:
+            raw = with_slope_costs(raw, slope_costs(slope, self.robot.max_slope_deg, ccfg.slope_max_cost))
         local_inflated = finalize_unknown(inflate(raw, res, ccfg, self._inscribed), ccfg.unknown_cost)
         global_inflated = finalize_unknown(gmap.inflated_costs(ccfg, self._inscribed), ccfg.unknown_cost)
         t3 = time.perf_counter()
