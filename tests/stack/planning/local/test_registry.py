@@ -62,6 +62,23 @@ def test_teb_is_the_default_and_comes_wrapped_in_the_recoveries() -> None:
     assert isinstance(planner, RecoveringPlanner) and isinstance(planner.planner, TEBPlanner)
 
 
+def test_the_manoeuvres_are_off_by_default_and_switched_on_live() -> None:
+    old = load_preset("real-params")
+    stage = LocalPlannerStage(old)
+    stage.setup()
+    assert not stage.planner.manoeuvre_config.enabled
+    new = apply_params(
+        old, {"planning.local.manoeuvre.enabled": True, "planning.local.manoeuvre.reverse_dist": 0.8}
+    )
+    stage.config = new
+    stage.configure(old, new)
+    assert stage.planner.manoeuvre_config == new.planning.local.manoeuvre
+    assert isinstance(stage.planner.planner, TEBPlanner)
+    with pytest.raises(ParamError) as err:
+        apply_params(old, {"planning.local.manoeuvre.reverse_dist": -1.0})
+    assert err.value.key == "planning.local.manoeuvre.reverse_dist"
+
+
 def test_an_unknown_kind_is_refused_naming_the_key() -> None:
     with pytest.raises(ParamError) as err:
         apply_params(load_preset("sim-tuned"), {"planning.local.kind": "nope"})
