@@ -47,8 +47,8 @@ START_FOOTPRINT_LETHAL = 0.2
 START_SURROUND_LETHAL = 0.5
 #: Lethal fraction of the footprint at any time of the run (no collision: the robot stands on it).
 FOOTPRINT_LETHAL = 0.5
-#: Median lethal fraction of the local map's known cells.
-LOCAL_MAP_LETHAL = 0.5
+#: Median lethal fraction of the local map's known cells (a dense forest driven well stays near 0.35).
+LOCAL_MAP_LETHAL = 0.7
 #: Share of the run's time without a global path.
 NO_PATH_SHARE = 0.25
 #: Share of the failed local-planner cycles with one reason that makes it the run's.
