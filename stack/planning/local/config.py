@@ -48,7 +48,8 @@ class ManoeuvreConfig(BaseModel):
         ge=2,
         le=1000,
         description="cycles in which the robot moved less than stall_dist and turned less than stall_yaw "
-        "(whatever the planner reported) that start a manoeuvre",
+        "that start a manoeuvre when the path ahead is min_heading_error off the heading or after_failures "
+        "of them failed (whatever the planner reported in the others)",
     )
     stall_dist: float = Field(0.15, ge=0.0, le=5.0, description="m; see stall_cycles")
     stall_yaw: float = Field(0.2, ge=0.0, le=3.2, description="rad; see stall_cycles")

@@ -182,6 +182,7 @@ class RecoveringPlanner:
         self._active: ManoeuvreRunner | None = None
         self._fails = 0  # consecutive cycles that did not make progress (manoeuvre trigger)
         self._poses: deque[np.ndarray] = deque(maxlen=self.manoeuvre_config.stall_cycles)
+        self._failed_window: deque[bool] = deque(maxlen=self.manoeuvre_config.stall_cycles)
         self._in_a_row = 0  # manoeuvres since the robot last drove stall_dist away from one's end
         self._last_end: np.ndarray | None = None
         self._why = ""  # the failure reason that started the manoeuvre under way
@@ -198,6 +199,7 @@ class RecoveringPlanner:
         """New manoeuvre settings (a manoeuvre under way finishes with the old ones)."""
         if config.stall_cycles != self.manoeuvre_config.stall_cycles:
             self._poses = deque(self._poses, maxlen=config.stall_cycles)
+            self._failed_window = deque(self._failed_window, maxlen=config.stall_cycles)
         self.manoeuvre_config = config
 
     def reset(self) -> None:
@@ -208,6 +210,7 @@ class RecoveringPlanner:
         self._active, self._last_end = None, None
         self._fails = self._in_a_row = 0
         self._poses.clear()
+        self._failed_window.clear()
 
     def step(
         self, state: RobotState, global_path: np.ndarray, local_costmap: Costmap, *, t: float
@@ -228,11 +231,14 @@ class RecoveringPlanner:
     def _maybe_start(
         self, pose: np.ndarray, global_path: np.ndarray, costmap: Costmap, plan: LocalPlan, t: float
     ) -> LocalPlan | None:
-        """Start a manoeuvre after ``after_failures`` failed cycles, or after ``stall_cycles`` without
-        progress while the path ahead is ``min_heading_error`` or more off the heading; its first cycle, or
-        None (none started, or none the footprint can do)."""
+        """Start a manoeuvre after ``after_failures`` consecutive failed cycles, or after ``stall_cycles``
+        without progress while the path ahead is ``min_heading_error`` or more off the heading or while
+        ``after_failures`` of those cycles failed (failures between 'ok' cycles, e.g. oscillations); its
+        first cycle, or None (none started, or none the footprint can do)."""
         cfg = self.manoeuvre_config
-        self._fails = self._fails + 1 if plan.status in ("failed", "recovering") else 0
+        failed = plan.status in ("failed", "recovering")
+        self._fails = self._fails + 1 if failed else 0
+        self._failed_window.append(failed)
         self._poses.append(pose)
         if self._last_end is not None and math.hypot(*(pose[:2] - self._last_end[:2])) >= cfg.stall_dist:
             self._in_a_row, self._last_end = 0, None
@@ -242,7 +248,8 @@ class RecoveringPlanner:
         target = path_ahead(path, pose[:2], cfg.lookahead)[-1]
         err = abs(wrap_angle(math.atan2(target[1] - pose[1], target[0] - pose[0]) - pose[2]))
         stuck = False
-        if len(self._poses) == self._poses.maxlen and err >= cfg.min_heading_error:
+        failing = sum(self._failed_window) >= cfg.after_failures
+        if len(self._poses) == self._poses.maxlen and (err >= cfg.min_heading_error or failing):
             p = np.asarray(self._poses)
             moved = float(np.max(np.hypot(p[:, 0] - p[0, 0], p[:, 1] - p[0, 1])))
             turned = float(np.max(np.abs(wrap_angle(p[:, 2] - p[0, 2]))))
@@ -274,6 +281,7 @@ class RecoveringPlanner:
             self.sequence.reset()
             self._fails = 0
             self._poses.clear()
+            self._failed_window.clear()
             return None
         stage: RecoveryStage = "rotate" if phase == "rotate" else "back_up"
         return LocalPlan(

@@ -9,10 +9,11 @@ import math
 import numpy as np
 
 from stack.config import load_preset
-from stack.core import LETHAL, Costmap, Pose3D, RobotModel, RobotState
+from stack.core import LETHAL, Costmap, Pose3D, RobotModel, RobotState, VelocityCommand
 from stack.planning import TEBPlanner
 from stack.planning.costmaps import footprint_collides
 from stack.planning.local import (
+    LocalPlan,
     Manoeuvre,
     ManoeuvreConfig,
     ManoeuvreRunner,
@@ -132,3 +133,37 @@ def test_teb_gets_out_of_a_dead_end_it_cannot_turn_in_only_with_the_manoeuvres()
     assert pose[0] < -4.0, pose  # out of the dead end, heading back along the path
     assert abs(math.cos(pose[2]) + 1.0) < 0.2
     assert not hit and on.manoeuvres >= 1 and "recovering" in statuses and "ok" in statuses
+
+
+class _Stalling:
+    """A planner stand-in commanding zero velocity; every ``fail_every``-th cycle fails (0: never)."""
+
+    def __init__(self, fail_every: int) -> None:
+        self.fail_every, self.cycles, self.resets = fail_every, 0, 0
+
+    def step(self, state, global_path, local_costmap, *, t):  # noqa: ANN001, ANN201
+        self.cycles += 1
+        failed = self.fail_every and self.cycles % self.fail_every == 0
+        status, reason = ("failed", "oscillating") if failed else ("ok", "")
+        pose = np.array([[state.pose.x, state.pose.y, state.pose.yaw]])
+        cmd = VelocityCommand(t, 0.0, 0.0, reason)
+        return LocalPlan(t, cmd, pose, np.zeros(0), status=status, reason=reason)
+
+    def reset(self) -> None:
+        self.resets += 1
+
+    def set_config(self, config) -> None:  # noqa: ANN001
+        pass
+
+
+def test_a_stall_facing_the_path_starts_a_manoeuvre_only_when_cycles_keep_failing_between_ok_ones() -> None:
+    ahead = np.stack([np.linspace(0.0, 9.0, 91), np.zeros(91)], axis=1)
+    state = RobotState(t=0.0, pose=Pose3D(x=0.0, y=0.0, yaw=0.0))
+    quiet = RecoveringPlanner(_Stalling(0), RecoveryConfig(), robot=MODEL, manoeuvre=CFG)
+    outs = [quiet.step(state, ahead, grid(), t=0.0) for _ in range(2 * CFG.stall_cycles)]
+    assert quiet.manoeuvres == 0 and {o.status for o in outs} == {"ok"}  # facing the path: the planner's
+    flaky = RecoveringPlanner(_Stalling(2), RecoveryConfig(), robot=MODEL, manoeuvre=CFG)
+    outs = [flaky.step(state, ahead, grid(), t=0.0) for _ in range(CFG.stall_cycles)]
+    assert flaky.manoeuvres == 1 and outs[-1].status == "recovering"  # never 2 failures in a row, yet stuck
+    assert outs[-1].cmd.v == -CFG.reverse_vel and outs[-1].cmd.reason == "manoeuvre_reverse"
+    assert all(o.status != "recovering" for o in outs[:-1])
