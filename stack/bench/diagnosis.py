@@ -13,7 +13,7 @@ The causes, checked in this order (the first that fits names the run):
 - ``boxed_in``: the run ended with the robot standing, most failed cycles finding no feasible trajectory
   (the footprint cannot turn or drive out of the spot);
 - ``timeout_stuck`` / ``timeout_moving``: the timeout came with the robot standing for the last
-  :data:`STUCK_S` s or more, or while it was still driving;
+  :data:`STUCK_S` s or more or for most of the run (inching between stops), or while it was driving;
 - ``other``: none of these (the record's own reason stands).
 
 A record written before the signals existed has them None: those checks are skipped (the standing time
@@ -57,6 +57,8 @@ FAILURE_SHARE = 0.5
 STUCK_S = 10.0
 #: s standing at the end of an abort that make it boxed in.
 BOXED_S = 3.0
+#: Share of the run's time standing (however it was broken up) that makes it stuck.
+STANDING_SHARE = 0.5
 
 #: What to try, per cause.
 ADVICE: dict[Cause, str] = {
@@ -126,16 +128,18 @@ def diagnose(r: EpisodeResult) -> Diagnosis:
     if oscillating:
         return Diagnosis("oscillating", f"{n_osc} oscillating cycles")
     boxed, n_box = _dominant(r, ("no_feasible_trajectory", "goal_unreachable"))
-    standing = r.stationary_end_s
-    if standing is None:
-        standing = stationary_times(r.trajectory, Protocol().stop_speed)[1]
-    if boxed and standing >= (BOXED_S if r.outcome == "abort" else STUCK_S):
+    total, standing = r.stationary_s, r.stationary_end_s
+    if total is None or standing is None:
+        total, standing = stationary_times(r.trajectory, Protocol().stop_speed)
+    mostly = r.t_end > 0 and total >= STANDING_SHARE * r.t_end
+    if boxed and (standing >= (BOXED_S if r.outcome == "abort" else STUCK_S) or mostly):
         return Diagnosis(
             "boxed_in", f"{n_box} cycles without a feasible trajectory, standing the last {standing:.0f} s"
         )
     if r.outcome == "timeout":
-        if standing >= STUCK_S:
-            return Diagnosis("timeout_stuck", f"standing the last {standing:.0f} s")
+        if standing >= STUCK_S or mostly:
+            detail = f"standing {total:.0f} of {r.t_end:.0f} s, the last {standing:.0f} s"
+            return Diagnosis("timeout_stuck", detail)
         driven = f"driven {r.path_length:.0f} m against a reference of {r.reference_length:.0f} m"
         return Diagnosis("timeout_moving", driven)
     return Diagnosis("other", r.reason)

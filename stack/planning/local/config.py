@@ -47,9 +47,9 @@ class ManoeuvreConfig(BaseModel):
         36,
         ge=2,
         le=1000,
-        description="cycles in which the robot moved less than stall_dist and turned less than stall_yaw "
-        "that start a manoeuvre when the path ahead is min_heading_error off the heading or after_failures "
-        "of them failed (whatever the planner reported in the others)",
+        description="cycles without progress that start a manoeuvre: the robot moved less than stall_dist "
+        "and turned less than stall_yaw while the path ahead is min_heading_error off the heading, or moved "
+        "less than stall_dist (however it turned) while after_failures of them failed",
     )
     stall_dist: float = Field(0.15, ge=0.0, le=5.0, description="m; see stall_cycles")
     stall_yaw: float = Field(0.2, ge=0.0, le=3.2, description="rad; see stall_cycles")

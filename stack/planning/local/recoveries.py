@@ -232,9 +232,10 @@ class RecoveringPlanner:
         self, pose: np.ndarray, global_path: np.ndarray, costmap: Costmap, plan: LocalPlan, t: float
     ) -> LocalPlan | None:
         """Start a manoeuvre after ``after_failures`` consecutive failed cycles, or after ``stall_cycles``
-        without progress while the path ahead is ``min_heading_error`` or more off the heading or while
-        ``after_failures`` of those cycles failed (failures between 'ok' cycles, e.g. oscillations); its
-        first cycle, or None (none started, or none the footprint can do)."""
+        without progress: the robot within ``stall_dist`` and ``stall_yaw`` while the path ahead is
+        ``min_heading_error`` or more off the heading, or within ``stall_dist`` (however it turned) while
+        ``after_failures`` of those cycles failed (failures between 'ok' cycles, e.g. oscillations). Returns
+        its first cycle, or None (none started, or none the footprint can do)."""
         cfg = self.manoeuvre_config
         failed = plan.status in ("failed", "recovering")
         self._fails = self._fails + 1 if failed else 0
@@ -253,7 +254,8 @@ class RecoveringPlanner:
             p = np.asarray(self._poses)
             moved = float(np.max(np.hypot(p[:, 0] - p[0, 0], p[:, 1] - p[0, 1])))
             turned = float(np.max(np.abs(wrap_angle(p[:, 2] - p[0, 2]))))
-            stuck = moved < cfg.stall_dist and turned < cfg.stall_yaw
+            # failing cycles while turning to and fro on the spot are no progress either
+            stuck = moved < cfg.stall_dist and (failing or turned < cfg.stall_yaw)
         if not (stuck or self._fails >= cfg.after_failures):
             return None
         m = choose_manoeuvre(

@@ -115,6 +115,8 @@ def test_boxed_in_needs_infeasible_cycles_and_a_standing_robot() -> None:
 def test_timeout_while_stuck_and_while_moving() -> None:
     stuck = diagnose(_failed("timeout", "no goal after 90 s", t_end=90.0, stationary_end_s=STUCK_S + 5))
     assert stuck.cause == "timeout_stuck" and "15 s" in stuck.detail
+    inching = diagnose(_failed("timeout", "", t_end=90.0, stationary_s=60.0, stationary_end_s=1.0))
+    assert inching.cause == "timeout_stuck" and "standing 60 of 90 s" in inching.detail
     moving = diagnose(_failed("timeout", "no goal after 90 s", t_end=90.0, stationary_end_s=1.0))
     assert moving.cause == "timeout_moving" and "15 m against a reference of 20 m" in moving.detail
 

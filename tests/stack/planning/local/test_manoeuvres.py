@@ -167,3 +167,12 @@ def test_a_stall_facing_the_path_starts_a_manoeuvre_only_when_cycles_keep_failin
     assert flaky.manoeuvres == 1 and outs[-1].status == "recovering"  # never 2 failures in a row, yet stuck
     assert outs[-1].cmd.v == -CFG.reverse_vel and outs[-1].cmd.reason == "manoeuvre_reverse"
     assert all(o.status != "recovering" for o in outs[:-1])
+
+
+def test_failing_cycles_while_rocking_on_the_spot_are_a_stall_too() -> None:
+    ahead = np.stack([np.linspace(0.0, 9.0, 91), np.zeros(91)], axis=1)
+    flaky = RecoveringPlanner(_Stalling(2), RecoveryConfig(), robot=MODEL, manoeuvre=CFG)
+    for k in range(CFG.stall_cycles):
+        rocking = RobotState(t=0.0, pose=Pose3D(x=0.0, y=0.0, yaw=0.3 * (-1) ** k))  # turning to and fro
+        out = flaky.step(rocking, ahead, grid(), t=0.0)
+    assert flaky.manoeuvres == 1 and out.status == "recovering"
