@@ -53,6 +53,9 @@ LOCAL_MAP_LETHAL = 0.7
 NO_PATH_SHARE = 0.25
 #: Share of the failed local-planner cycles with one reason that makes it the run's.
 FAILURE_SHARE = 0.5
+#: Fewest failed cycles with a reason that make it the run's (about a second of the planner's cycles; a
+#: handful in a long run is noise).
+MIN_FAILED_CYCLES = 12
 #: s standing at the end of the run that make it stuck.
 STUCK_S = 10.0
 #: s standing at the end of an abort that make it boxed in.
@@ -94,11 +97,11 @@ class Diagnosis:
 
 
 def _dominant(r: EpisodeResult, reasons: tuple[str, ...]) -> tuple[bool, int]:
-    """Whether ``reasons`` make up at least :data:`FAILURE_SHARE` of the run's failed cycles, and their
-    count."""
+    """Whether ``reasons`` make up at least :data:`FAILURE_SHARE` of the run's failed cycles and
+    :data:`MIN_FAILED_CYCLES` or more of them, and their count."""
     total = sum(r.local_failures.values())
     n = sum(r.local_failures.get(k, 0) for k in reasons)
-    return total > 0 and n >= FAILURE_SHARE * total, n
+    return n >= MIN_FAILED_CYCLES and n >= FAILURE_SHARE * total, n
 
 
 def _ground(r: EpisodeResult) -> str:

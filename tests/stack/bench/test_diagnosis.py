@@ -98,8 +98,11 @@ def test_no_path_at_the_required_clearance() -> None:
 
 
 def test_oscillating() -> None:
-    d = diagnose(_failed(local_failures={"oscillating": 8, "no_feasible_trajectory": 3}))
-    assert d.cause == "oscillating" and d.detail == "8 oscillating cycles"
+    d = diagnose(_failed(local_failures={"oscillating": 18, "no_feasible_trajectory": 3}))
+    assert d.cause == "oscillating" and d.detail == "18 oscillating cycles"
+    # a handful of oscillating cycles in a run that mostly stood with the planner 'ok': stuck, not oscillating
+    few = _failed("timeout", "", t_end=167.0, local_failures={"oscillating": 4}, stationary_s=95.0)
+    assert diagnose(few).cause == "timeout_stuck"
 
 
 def test_boxed_in_needs_infeasible_cycles_and_a_standing_robot() -> None:
