@@ -13,7 +13,7 @@ import numpy as np
 
 from app.bench.paper import REFERENCE_LENGTHS, TABLE_I_AVERAGE, TABLE_IV_SPL, is_paper_world
 from app.bench.suite import family_sections
-from stack.bench import EpisodeResult, OraclePath
+from stack.bench import Diagnosis, EpisodeResult, OraclePath, diagnose
 from stack.core import RobotModel, polyline_length
 from stack.worlds import World
 
@@ -162,21 +162,39 @@ def failure_classes(results: Sequence[EpisodeResult]) -> list[str]:
     return lines if len(lines) > 2 else ["No failures."]
 
 
+def cause_table(results: Sequence[EpisodeResult]) -> list[str]:
+    """Counts of failure causes in user terms per configuration (:func:`stack.bench.diagnose`), with what
+    to try."""
+    counts: Counter = Counter()
+    for r in results:
+        if not r.success:
+            counts[(r.label, diagnose(r).cause)] += 1
+    if not counts:
+        return ["No failures."]
+    lines = ["| configuration | cause | runs | what to try |", "|---|---|---|---|"]
+    for (label, cause), n in sorted(counts.items(), key=lambda kv: (kv[0][0], -kv[1], kv[0][1])):
+        advice = Diagnosis(cause).advice
+        lines.append(f"| {label} | {cause.replace('_', ' ')} | {n} | {advice or '–'} |")
+    return lines
+
+
 def failure_list(results: Sequence[EpisodeResult], names: dict[str, str] | None = None) -> list[str]:
-    """Every failed run (``names``: how to call the worlds)."""
+    """Every failed run with its cause in user terms (``names``: how to call the worlds)."""
     rows = [r for r in results if not r.success]
     if not rows:
         return ["No failures."]
     lines = [
-        "| configuration | world | goal | run | seed | outcome | reason | final distance (m) | DR |",
-        "|---|---|---|---|---|---|---|---|---|",
+        "| configuration | world | goal | run | seed | outcome | reason | cause | final distance (m) | DR |",
+        "|---|---|---|---|---|---|---|---|---|---|",
     ]
     for r in sorted(rows, key=lambda x: (x.label, x.world, x.goal, x.run)):
         reason = r.reason.replace("|", "/")
         world = (names or {}).get(r.world, r.world)
+        d = diagnose(r)
+        cause = d.cause.replace("_", " ") + (f" ({d.detail})" if d.detail and d.detail != r.reason else "")
         lines.append(
             f"| {r.label} | {world} | {r.goal} | {r.run} | {r.seed} | {r.outcome} | {reason} "
-            f"| {_fmt(r.final_distance)} | {_fmt(r.dr)} |"
+            f"| {cause.replace('|', '/')} | {_fmt(r.final_distance)} | {_fmt(r.dr)} |"
         )
     return lines
 
@@ -251,6 +269,7 @@ def write_report(
         {w: worlds[w] for w in summary["worlds"]}, refs, summary["goals"], paper=paper
     )
     out += ["", "## Failures", "", "By class:", ""] + failure_classes(results)
+    out += ["", "By cause (what the episode records say, and what to try):", ""] + cause_table(results)
     out += ["", "Every failed run:", ""] + failure_list(results, names)
     timing = timing_table(results)
     if timing:

@@ -17,6 +17,7 @@ from app.bench.reuse import load_reusable, read_meta, split_reused, write_meta
 from stack.bench import (
     ABLATION_VARIANTS,
     CONFIG_NAMES,
+    DEFAULT_CONFIGS,
     EpisodeHooks,
     EpisodeResult,
     EpisodeSpec,
@@ -33,7 +34,7 @@ RUNS_FILE = "runs.jsonl"
 class BenchOptions:
     """What to run (the CLI's options)."""
 
-    configs: list[str] = field(default_factory=lambda: list(CONFIG_NAMES))
+    configs: list[str] = field(default_factory=lambda: list(DEFAULT_CONFIGS))
     edge_mask: bool | None = None
     smoothing: bool | None = None
     ablation: bool = False

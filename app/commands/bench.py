@@ -27,7 +27,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         type=_csv,
         default=None,
         help="comma-separated: lidar-sim-tuned,lidar-real-params,lidar-real-params-ekf,"
-        "lidar-real-params-mppi,mono-stcd (default: all five)",
+        "lidar-real-params-mppi,lidar-real-params-manoeuvre,mono-stcd (default: all six)",
     )
     p.add_argument("--edge-mask", type=_on_off, default=None, help="mono: edge mask on|off (default: preset)")
     p.add_argument("--smoothing", type=_on_off, default=None, help="mono: scale/shift EMA on|off")
@@ -96,7 +96,7 @@ def add_ray_option(p: argparse.ArgumentParser) -> None:
 def _run(args: argparse.Namespace) -> int:
     from app.bench import BenchOptions, run_benchmark
     from app.bench.session import report_from
-    from stack.bench import CONFIG_NAMES
+    from stack.bench import DEFAULT_CONFIGS
 
     if args.report_only is not None:
         if not any((args.report_only / n).is_file() for n in ("runs.jsonl", "runs.partial.jsonl")):
@@ -106,7 +106,7 @@ def _run(args: argparse.Namespace) -> int:
         return 0
 
     opts = BenchOptions(
-        configs=args.configs or list(CONFIG_NAMES),
+        configs=args.configs or list(DEFAULT_CONFIGS),
         edge_mask=args.edge_mask,
         smoothing=args.smoothing,
         ablation=args.ablation,
