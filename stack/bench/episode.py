@@ -195,10 +195,7 @@ def run_episode(
     hooks = hooks or EpisodeHooks()
     w0, c0 = time.perf_counter(), time.process_time()
     base = world if world is not None else load_world(spec.world)
-    if spec.goal not in base.spec.goals:
-        raise ValueError(f"world {base.name!r} has no goal {spec.goal!r} (goals: {list(base.spec.goals)})")
-    g = base.spec.goals[spec.goal]
-    goal_xy = (float(g.x), float(g.y))
+    goal_xy = _goal_of(base, spec.goal)
     cfg = stack_config(spec.config, base.name, edge_mask=spec.edge_mask, smoothing=spec.smoothing)
     ref = reference or oracle_path(base, goal_xy, config=oracle_config, robot=cfg.robot)
     timeout = protocol.timeout_s(ref.length)
@@ -255,11 +252,27 @@ def run_episode(
         stationary_end_s=stationary_end_s,
         stage_errors=errors[:20],
         trajectory=[[round(r[0], 3), round(r[1], 3), round(r[2], 3)] for r in traj],
-        wall={
-            "setup_s": round(w_setup, 3),
-            "total_s": round(wall_total, 3),
-            "cpu_s": round(cpu_total, 3),
-            "sim_per_wall": round(runner.t / max(wall_total, 1e-9), 3),
-            **{f"{name}_s": round(v, 3) for name, v in cpu.busy.items()},
-        },
+        wall=_cost_record(w_setup, wall_total, cpu_total, runner.t, cpu.busy),
     )
+
+
+def _goal_of(world: World, goal: str) -> tuple[float, float]:
+    """The (x, y) of ``world``'s goal named ``goal``; ``ValueError`` naming the goals it has."""
+    if goal not in world.spec.goals:
+        raise ValueError(f"world {world.name!r} has no goal {goal!r} (goals: {list(world.spec.goals)})")
+    g = world.spec.goals[goal]
+    return float(g.x), float(g.y)
+
+
+def _cost_record(
+    setup_s: float, wall_s: float, cpu_s: float, sim_t: float, busy: dict[str, float]
+) -> dict[str, float]:
+    """The episode's ``wall`` record: setup, wall and process CPU seconds, simulated seconds per wall second
+    and each stage's busy CPU seconds."""
+    return {
+        "setup_s": round(setup_s, 3),
+        "total_s": round(wall_s, 3),
+        "cpu_s": round(cpu_s, 3),
+        "sim_per_wall": round(sim_t / max(wall_s, 1e-9), 3),
+        **{f"{name}_s": round(v, 3) for name, v in busy.items()},
+    }

@@ -158,14 +158,14 @@ def _udp_sockets_of_this_process() -> list[tuple[str, int]]:
     return out
 
 
-def test_loopback_config_keeps_everything_on_127_0_0_1(dds_config: DdsConfig, tmp_path):
+def test_loopback_config_keeps_everything_on_127_0_0_1(private_dds_config: DdsConfig, tmp_path):
     """Cyclone binds its receive sockets to the wildcard address (it has no option to bind them to an
     interface) and its one transmit socket to the selected interface's address; every address it puts in
     its locators or sends discovery to is 127.0.0.1."""
-    assert "<AllowMulticast>false</AllowMulticast>" in cyclone_xml(dds_config)
+    assert "<AllowMulticast>false</AllowMulticast>" in cyclone_xml(private_dds_config)
     before = set(_udp_sockets_of_this_process())
     trace = tmp_path / "cyclone.log"
-    cfg = dds_config.model_copy(update={"trace_file": str(trace)})
+    cfg = private_dds_config.model_copy(update={"trace_file": str(trace)})
     with Ros2Node(cfg) as node:
         node.publisher("/ros2wire_test/twist", Twist, COMMAND)
         sockets = set(_udp_sockets_of_this_process()) - before
