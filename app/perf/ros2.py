@@ -209,9 +209,10 @@ def _clouds(out: Path) -> list[tuple[float, float]]:
 
 
 def _cloud_bytes(out: Path) -> float:
-    """Median bytes of the ``data`` of the clouds a robot process published."""
-    sizes = json.loads(out.read_text())["bytes"]
-    return float(np.median(sizes)) if sizes else float("nan")
+    """Median bytes of the ``data`` of the clouds a robot process published (the lower median: one cloud's
+    size, whole points, since the clouds' sizes vary with the returns)."""
+    sizes = sorted(json.loads(out.read_text())["bytes"])
+    return float(sizes[(len(sizes) - 1) // 2]) if sizes else float("nan")
 
 
 # -- the service side -----------------------------------------------------------------------------------

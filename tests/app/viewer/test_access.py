@@ -3,6 +3,8 @@
 
 from __future__ import annotations
 
+import time
+
 import pytest
 
 from app.viewer import Viewer
@@ -77,7 +79,11 @@ def test_a_session_from_an_allowed_origin_commands(nav):
         assert nav.param("ground.csf.rigidness") == 6 and nav.current_goal() is None
         # the session: the same messages command the robot
         viser_client.send(url, _commands(viewer), headers=cookie, origin="http://ok")
-        assert nav.param("ground.csf.rigidness") == 2 and nav.mode == "mono"
+        # the callbacks run on viser's thread pool: wait for them (a loaded machine is slow to run them)
+        deadline = time.monotonic() + 10.0
+        while not (nav.param("ground.csf.rigidness") == 2 and nav.mode == "mono" and nav.current_goal()):
+            assert time.monotonic() < deadline, (nav.param("ground.csf.rigidness"), nav.mode)
+            time.sleep(0.05)
         goal = nav.current_goal()
         assert goal is not None and (goal.x, goal.y) == (-9.0, -2.0)
         viser_client.send(url, [viser_client.gui_update(_cancel_button(viewer), True)], headers=cookie)
