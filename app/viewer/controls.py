@@ -5,6 +5,7 @@ when the client that made it may command (``allowed``); a refused change is put 
 from __future__ import annotations
 
 import logging
+import threading
 from collections.abc import Callable
 from typing import Any
 
@@ -104,7 +105,9 @@ class ParamPanel:
         self.nav = nav
         self.allowed = allowed
         self.handles: dict[str, Any] = {}
-        self._syncing = False
+        # the thread moving the controls in sync(): only its own echoes are ignored, a client's edit that
+        # arrives on viser's thread pool meanwhile is applied
+        self._sync_thread: int | None = None
         self.error = gui.add_markdown("")
         items = [t for t in tunables(nav.config) if t.key.split(".")[0] in SECTIONS]
         by_key = {t.key: t for t in items}
@@ -127,7 +130,7 @@ class ParamPanel:
             self.handles[t.key] = handle
 
     def _from_client(self, key: str, value: Any, client_id: int | None) -> None:
-        if self._syncing:
+        if self._sync_thread == threading.get_ident():
             return
         if not self.allowed(client_id):
             self.sync()  # viser already moved the control: put it back to the stack's value
@@ -135,7 +138,7 @@ class ParamPanel:
         self._changed(key, value)
 
     def _changed(self, key: str, value: Any) -> None:
-        if self._syncing:
+        if self._sync_thread == threading.get_ident():
             return
         try:
             if get_param(self.nav.config, key) == value:
@@ -151,7 +154,7 @@ class ParamPanel:
     def sync(self) -> None:
         """Reflect changes made elsewhere (REST, presets) in the controls."""
         values = {t.key: t.value for t in tunables(self.nav.config)}
-        self._syncing = True
+        self._sync_thread = threading.get_ident()
         try:
             for key, handle in self.handles.items():
                 v = values.get(key)
@@ -164,4 +167,4 @@ class ParamPanel:
                 if handle.value != v:
                     handle.value = v
         finally:
-            self._syncing = False
+            self._sync_thread = None
