@@ -37,6 +37,11 @@ def _status(client: TestClient) -> dict:
     return client.get("/status").json()
 
 
+def _renew(client: TestClient) -> bool:
+    """One heartbeat, as the console sends it; True when the service took it."""
+    return client.post("/drive/heartbeat", headers=AUTH).status_code == 204
+
+
 def test_drive_commands_need_the_token(client):
     for path in ("/drive/arm", "/drive/stop", "/drive/heartbeat"):
         assert client.post(path).status_code == 401
@@ -87,10 +92,11 @@ def test_arm_moves_stop_zeroes_and_a_lapsed_heartbeat_disarms(armed_client):
     assert s["robot"]["v"] == 0.0 and s["command"]["reason"] == "disarmed"
     r = c.post("/drive/arm", json={}, headers=AUTH)
     assert r.status_code == 202 and r.json()["armed"] is True
-    poll(lambda: _status(c)["robot"]["v"] > 0.5)
+    # a console renews the deadman while the robot speeds up (that can take longer than 0.6 s when loaded)
+    poll(lambda: _renew(c) and _status(c)["robot"]["v"] > 0.5)
     # renewed in time, the robot keeps driving past the deadman's timeout
     for _ in range(8):
-        assert c.post("/drive/heartbeat", headers=AUTH).status_code == 204
+        assert _renew(c)
         time.sleep(0.1)
     s = _status(c)
     # still moving (v > 0.2: a slow stage on a loaded machine halves the speed, it does not stop the robot)
@@ -105,7 +111,7 @@ def test_arm_moves_stop_zeroes_and_a_lapsed_heartbeat_disarms(armed_client):
     time.sleep(0.2)
     assert _status(c)["robot"]["v"] == 0.0  # a heartbeat does not re-arm
     c.post("/drive/arm", headers=AUTH)
-    poll(lambda: _status(c)["robot"]["v"] > 0.5)
+    poll(lambda: _renew(c) and _status(c)["robot"]["v"] > 0.5)
     # no more heartbeats: the deadman lapses, the robot stops and is disarmed
     s = poll(lambda: (j := _status(c))["drive"]["reason"] == "heartbeat_lapsed" and j, timeout=5.0)
     assert not s["drive"]["armed"] and s["drive"]["heartbeat_age_s"] > 0.6

@@ -137,8 +137,13 @@ def test_the_service_drives_the_simulator_process_to_the_10m_goal_over_dds(robot
         outputs.start()
         _poll(lambda: nav.latest("map") is not None, 60, "a costmap from the robot's clouds", proc)
         assert nav.drive_status()["armed"] is False  # a live robot waits for the operator
-        start = _read_status(status_file)
-        assert start is not None and start["commands_received"] > 0  # zero twists while disarmed
+        # zero twists while disarmed (the status file is rewritten every 0.1 s: wait for one that has them)
+        start = _poll(
+            lambda: (s := _read_status(status_file)) is not None and s["commands_received"] > 0 and s,
+            20,
+            "the simulator to report the zero twists it received",
+            proc,
+        )
         assert math.dist(start["pose"][:2], (0.0, 0.0)) < 0.05  # and it has not moved
 
         nav.arm()
