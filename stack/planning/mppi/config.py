@@ -140,6 +140,16 @@ class MPPIConfig(BaseModel):
         description="m added outwards to the footprint's vertices on x and y for the cost critic (Nav2's "
         "footprint_padding)",
     )
+    cell_padding: float = Field(
+        0.5,
+        ge=0.0,
+        le=3.0,
+        description="CostCritic: local costmap cells added outwards to the footprint (on x and y, after "
+        "footprint_padding): a lethal cell only says that an obstacle point fell in it, the obstacle's edge "
+        "can reach into the free cell beside it, so an outline that merely stops short of lethal cells can "
+        "still touch the obstacle (a whole cell makes the samples stall before obstacles they could pass); "
+        "0: Nav2's check of the bare outline",
+    )
     unknown_cost: int = Field(
         0,
         ge=0,

@@ -68,9 +68,10 @@ class MPPIPlanner:
 
     ``robot``: whose footprint polygon is planned for; ``footprint``: a (V, 2) polygon in base_link instead
     (default: the default robot's rectangle), padded by the config's
-    ``footprint_padding`` for the cost critic; ``limits``: the robot's
+    ``footprint_padding`` (and, for the cost critic, ``cell_padding`` costmap cells); ``limits``: the robot's
     kinematic limits (default: those in ``config``); ``inflation``: the local costmap's inflation (its cost
-    at the circumscribed radius decides where the footprint is checked; None: everywhere).
+    at the checked footprint's circumscribed radius decides where the footprint is checked; None:
+    everywhere).
     """
 
     def __init__(
@@ -93,8 +94,7 @@ class MPPIPlanner:
         self._limits = limits
         self._config_limits = KinematicLimits.from_config(self.config)
         self.inflation = inflation
-        self.circumscribed = circumscribed_cost(self.footprint, inflation)
-        self._outline: tuple[float, np.ndarray, np.ndarray] | None = None
+        self._outline: tuple[tuple[float, float], np.ndarray, np.ndarray, int] | None = None
         self._inflated = True  # whether the last costmap carried an inflation
         self._warned_raw = False
         self.footprint_checks = 0  # poses whose footprint was checked in the last cycle
@@ -230,7 +230,7 @@ class MPPIPlanner:
 
     def _score(self, r: Rollouts, ctx: cr.PathContext, cm: Costmap) -> CostScore:
         cfg = self.config
-        outline, circles = self._outline_for(cm.resolution)
+        outline, circles, circumscribed = self._outline_for(cm.resolution)
         return score_costmap(
             r.x,
             r.y,
@@ -238,7 +238,7 @@ class MPPIPlanner:
             cm,
             outline,
             circles if self._inflated else circles[:0],
-            circumscribed=self.circumscribed if self._inflated else 0,
+            circumscribed=circumscribed if self._inflated else 0,
             consider_footprint=cfg.consider_footprint,
             unknown_cost=cfg.unknown_cost,
             critical_cost=cfg.critical_cost,
@@ -255,16 +255,25 @@ class MPPIPlanner:
         seq = self.sequence
         return rollout(seq[None, :, 0], seq[None, :, 1], pose, v0, w0, self.limits, self.config.model_dt)
 
-    def _outline_for(self, resolution: float) -> tuple[np.ndarray, np.ndarray]:
-        """The footprint outline sampled every half cell (so no cell the outline crosses is skipped) and its
-        covering circles (cached per resolution)."""
-        if self._outline is None or self._outline[0] != resolution:
+    def checked_footprint(self, resolution: float) -> np.ndarray:
+        """(V, 2) the footprint the cost critic checks on a costmap of ``resolution`` m: the padded
+        footprint grown by ``cell_padding`` cells on x and y (a lethal cell locates an obstacle point only
+        to within a cell, and the obstacle's edge can lie in the free cell beside it)."""
+        return self.footprint + np.sign(self.footprint) * self.config.cell_padding * resolution
+
+    def _outline_for(self, resolution: float) -> tuple[np.ndarray, np.ndarray, int]:
+        """The checked footprint's outline sampled every half cell (so no cell the outline crosses is
+        skipped), its covering circles and its circumscribed cost (cached per resolution and padding)."""
+        key = (resolution, self.config.cell_padding)
+        if self._outline is None or self._outline[0] != key:
+            fp = self.checked_footprint(resolution)
             self._outline = (
-                resolution,
-                footprint_outline(self.footprint, 0.5 * resolution),
-                covering_circles(self.footprint, self.inflation, resolution),
+                key,
+                footprint_outline(fp, 0.5 * resolution),
+                covering_circles(fp, self.inflation, resolution),
+                circumscribed_cost(fp, self.inflation),
             )
-        return self._outline[1], self._outline[2]
+        return self._outline[1], self._outline[2], self._outline[3]
 
     def _fail(
         self, t: float, t0: float, robot: np.ndarray, reason: str, *, goal: np.ndarray | None = None

@@ -24,6 +24,8 @@ from stack.planning.mppi import (
     score_costmap,
     weighted_update,
 )
+from stack.planning.mppi.critics import path_context
+from stack.planning.mppi.dynamics import Rollouts
 
 RES = 0.1
 ORIGIN = (-10.0, -10.0)
@@ -276,3 +278,29 @@ def test_raw_costmap_without_inflation_still_checks_the_footprint() -> None:
     poses, _ = drive(MPPIPlanner(MPPIConfig(batch_size=1000), inflation=INFLATION), cm, straight(), 100)
     assert not footprint_collides(cm, poses, RobotModel().footprint_samples(RES / 2)).any()
     assert poses[-1, 0] > 5.0
+
+
+def test_a_coarse_lethal_cell_keeps_the_footprint_a_cell_away() -> None:
+    # 0.5 m cells: the lethal column starts 0.05 m beyond the footprint's front, and the obstacle it marks
+    # may reach into the free cell before it, so the pose counts as a collision (the default half cell)
+    res, n = 0.5, 40
+    occ = np.zeros((n, n), dtype=bool)
+    occ[:, int((1.0 - ORIGIN[0]) / res)] = True  # cells x in [1.0, 1.5)
+    cm = inflated_costmap(
+        occ,
+        res,
+        (-10.0, -10.0),
+        inscribed_radius=INFLATION.inscribed_radius,
+        inflation_radius=INFLATION.inflation_radius,
+        cost_scaling_factor=INFLATION.cost_scaling_factor,
+    )
+    zero = np.zeros((1, 2))
+    r = Rollouts(zero, zero.copy(), zero.copy(), zero.copy(), zero.copy(), zero.copy(), zero.copy())
+    for cells, collides in ((0.5, True), (0.0, False)):
+        planner = MPPIPlanner(small(cell_padding=cells), inflation=INFLATION)
+        ctx = path_context(straight(), np.zeros(3), cm, planner.config)
+        assert bool(planner._score(r, ctx, cm).collides[0]) is collides
+    # a pose more than half a cell away is free
+    far = Rollouts(zero - 0.3, zero.copy(), zero.copy(), zero.copy(), zero.copy(), zero.copy(), zero.copy())
+    ctx = path_context(straight(), np.zeros(3), cm, planner.config)
+    assert not MPPIPlanner(small(), inflation=INFLATION)._score(far, ctx, cm).collides[0]
