@@ -139,7 +139,8 @@ class MPPIPlanner:
         if self._seq_t is not None and cfg.shift_control_sequence:
             self.sequence = shift(self.sequence, int(round((t - self._seq_t) / cfg.model_dt)))
         if cfg.clear_footprint:
-            costmap = clear_footprint(costmap, robot, self.footprint)
+            # the checked footprint: a robot within its padding of an obstacle must still be able to leave
+            costmap = clear_footprint(costmap, robot, self.checked_footprint(costmap.resolution))
         self._inflated = looks_inflated(costmap)
         if not self._inflated and not self._warned_raw:
             log.warning("MPPI: the local costmap has no inflation; checking the footprint at every pose")

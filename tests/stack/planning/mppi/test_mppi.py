@@ -304,3 +304,4 @@ def test_a_coarse_lethal_cell_keeps_the_footprint_a_cell_away() -> None:
     far = Rollouts(zero - 0.3, zero.copy(), zero.copy(), zero.copy(), zero.copy(), zero.copy(), zero.copy())
     ctx = path_context(straight(), np.zeros(3), cm, planner.config)
     assert not MPPIPlanner(small(), inflation=INFLATION)._score(far, ctx, cm).collides[0]
+
