@@ -133,6 +133,12 @@ class MPPIConfig(BaseModel):
         "as inscribed for the cycle (the robot stands there: artefacts and coarse cells shared with an "
         "obstacle beside it would otherwise hold it); cells it does not cover yet are still checked",
     )
+    escape_guard: bool = Field(
+        True,
+        description="with clear_footprint: a trajectory that takes a cleared lethal cell deeper into the "
+        "footprint than it lies now is a collision (the robot may back out, turn away or slide along the "
+        "obstacle, never creep into it); off: Nav2's clearing alone",
+    )
     footprint_padding: float = Field(
         0.0,
         ge=0.0,

@@ -79,28 +79,42 @@ def footprint_outline(footprint: np.ndarray, spacing: float) -> np.ndarray:
     return np.vstack(pts)
 
 
-def clear_footprint(costmap: Costmap, pose: np.ndarray, footprint: np.ndarray) -> Costmap:
-    """A copy of ``costmap`` whose lethal cells under the footprint at ``pose`` (x, y, yaw) are inscribed
-    (Nav2's footprint clearing): the robot stands there, so they are sensing artefacts or coarse cells it
-    shares with an obstacle beside it; trajectories may then leave them, while every cell the footprint
-    does not cover yet is still checked."""
-    res = costmap.resolution
+def footprint_inside(footprint: np.ndarray, spacing: float) -> np.ndarray:
+    """(K, 2) grid points ``spacing`` apart inside the closed polygon ``footprint`` (V, 2), base_link."""
     lo, hi = footprint.min(axis=0), footprint.max(axis=0)
-    gx, gy = np.meshgrid(np.arange(lo[0], hi[0] + 1e-9, 0.5 * res), np.arange(lo[1], hi[1] + 1e-9, 0.5 * res))
+    gx, gy = np.meshgrid(np.arange(lo[0], hi[0] + 1e-9, spacing), np.arange(lo[1], hi[1] + 1e-9, spacing))
     local = np.stack([gx.ravel(), gy.ravel()], axis=1)
-    local = np.vstack([local[_inside(local, footprint)], footprint_outline(footprint, 0.5 * res)])
+    return local[_inside(local, footprint)]
+
+
+def cells_under(costmap: Costmap, pose: np.ndarray, footprint: np.ndarray) -> np.ndarray:
+    """(N, 2) int row / column indices of the distinct in-bounds cells ``footprint`` covers at ``pose``
+    (x, y, yaw): its interior sampled every half cell, and its outline."""
+    res = costmap.resolution
+    local = np.vstack([footprint_inside(footprint, 0.5 * res), footprint_outline(footprint, 0.5 * res)])
     c, s = math.cos(pose[2]), math.sin(pose[2])
     world = np.stack(
         [pose[0] + c * local[:, 0] - s * local[:, 1], pose[1] + s * local[:, 0] + c * local[:, 1]], axis=1
     )
     ij = costmap.world_to_cell(world)
-    ij = ij[costmap.in_bounds(ij)]
+    return np.unique(ij[costmap.in_bounds(ij)], axis=0)
+
+
+def clear_footprint(costmap: Costmap, pose: np.ndarray, footprint: np.ndarray) -> Costmap:
+    """A copy of ``costmap`` whose lethal cells under the footprint at ``pose`` (x, y, yaw) are inscribed
+    (Nav2's footprint clearing): the robot stands there, so they are sensing artefacts or coarse cells it
+    shares with an obstacle beside it; trajectories may then leave them, while every cell the footprint
+    does not cover yet is still checked (and :mod:`stack.planning.mppi.escape` keeps them from going
+    deeper)."""
+    ij = cells_under(costmap, pose, footprint)
     lethal = costmap.data[ij[:, 0], ij[:, 1]] == LETHAL
     if not lethal.any():
         return costmap
     data = costmap.data.copy()
     data[ij[lethal, 0], ij[lethal, 1]] = INSCRIBED
-    return Costmap(t=costmap.t, frame=costmap.frame, data=data, resolution=res, origin=costmap.origin)
+    return Costmap(
+        t=costmap.t, frame=costmap.frame, data=data, resolution=costmap.resolution, origin=costmap.origin
+    )
 
 
 def _inside(points: np.ndarray, polygon: np.ndarray) -> np.ndarray:
@@ -147,12 +161,14 @@ def score_costmap(  # noqa: PLR0917
     weight: float,
     power: int,
     point_step: int,
+    blocked: np.ndarray | None = None,
 ) -> CostScore:
     """Score trajectories x, y, yaw (B, T) on ``costmap`` (see the module docstring); ``outline`` (K, 2)
     from :func:`footprint_outline`, ``circles`` (C, 3) from :func:`covering_circles` (an empty (0, 3)
-    array: always check the outline); ``near_goal``: the graded costs do not repel."""
+    array: always check the outline); ``near_goal``: the graded costs do not repel; ``blocked`` (B,) bool:
+    trajectories already known to collide (scored as collisions without being walked)."""
     raw = np.zeros(x.shape[0])
-    collides = np.zeros(x.shape[0], dtype=np.bool_)
+    collides = np.zeros(x.shape[0], dtype=np.bool_) if blocked is None else blocked.astype(np.bool_)
     checks = _score(
         np.ascontiguousarray(x, dtype=np.float64),
         np.ascontiguousarray(y, dtype=np.float64),
@@ -192,6 +208,8 @@ def _score(  # noqa: PLR0917
 ):
     checks = 0
     for b in range(x.shape[0]):
+        if collides[b]:
+            continue
         acc = 0.0
         for k in range(0, x.shape[1], step):
             c = _cell(data, ox, oy, res, x[b, k], y[b, k])

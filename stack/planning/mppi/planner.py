@@ -27,6 +27,7 @@ from stack.planning.mppi.cost_critic import (
     score_costmap,
 )
 from stack.planning.mppi.dynamics import KinematicLimits, Rollouts, rollout
+from stack.planning.mppi.escape import Overlap, goes_deeper, overlap_at
 from stack.planning.mppi.update import savitzky_golay, shift, weighted_update
 
 log = logging.getLogger(__name__)
@@ -98,6 +99,7 @@ class MPPIPlanner:
         self._inflated = True  # whether the last costmap carried an inflation
         self._warned_raw = False
         self.footprint_checks = 0  # poses whose footprint was checked in the last cycle
+        self._overlap: Overlap | None = None  # the lethal cells cleared under the footprint this cycle
         self.reset()
 
     @property
@@ -138,9 +140,16 @@ class MPPIPlanner:
             return self._fail(t, t0, robot, "no_costmap")
         if self._seq_t is not None and cfg.shift_control_sequence:
             self.sequence = shift(self.sequence, int(round((t - self._seq_t) / cfg.model_dt)))
+        self._overlap = None
         if cfg.clear_footprint:
-            # the checked footprint: a robot within its padding of an obstacle must still be able to leave
-            costmap = clear_footprint(costmap, robot, self.checked_footprint(costmap.resolution))
+            # the checked footprint: a robot within its padding of an obstacle must still be able to leave,
+            # but no trajectory may take a cleared cell deeper into it (the escape guard)
+            checked = self.checked_footprint(costmap.resolution)
+            if cfg.escape_guard:
+                # guarded: cells within the cell padding and one cell more of the footprint's edge
+                band = float(np.max(np.abs(checked - self.footprint))) + costmap.resolution
+                self._overlap = overlap_at(costmap, robot, checked, band)
+            costmap = clear_footprint(costmap, robot, checked)
         self._inflated = looks_inflated(costmap)
         if not self._inflated and not self._warned_raw:
             log.warning("MPPI: the local costmap has no inflation; checking the footprint at every pose")
@@ -232,6 +241,11 @@ class MPPIPlanner:
     def _score(self, r: Rollouts, ctx: cr.PathContext, cm: Costmap) -> CostScore:
         cfg = self.config
         outline, circles, circumscribed = self._outline_for(cm.resolution)
+        blocked = None
+        if self._overlap is not None:
+            blocked = goes_deeper(
+                self._overlap, r.x, r.y, r.yaw, point_step=cfg.cost_trajectory_point_step, tolerance=1e-3
+            )
         return score_costmap(
             r.x,
             r.y,
@@ -248,6 +262,7 @@ class MPPIPlanner:
             weight=cfg.cost_weight,
             power=cfg.cost_power,
             point_step=cfg.cost_trajectory_point_step,
+            blocked=blocked,
         )
 
     def _rollout_sequence(self, robot: np.ndarray, v0: float, w0: float) -> Rollouts:

@@ -256,7 +256,8 @@ def test_nan_costmap_cells_are_unknown_not_nan() -> None:
 
 
 def test_lethal_cells_under_the_robot_are_cleared_cells_ahead_are_not() -> None:
-    cm = world((0.0, 0.0, 0.25), (0.95, 0.55, 0.1))  # phantoms under the robot's centre and its corner
+    # a phantom under the robot's centre (one at its edge is guarded, see the escape guard's tests)
+    cm = world((0.0, 0.0, 0.25))
     planner = MPPIPlanner(small(), inflation=INFLATION)
     out = planner.step(state(), straight(), cm, t=0.0)
     assert out.status == "ok" and out.cmd.v > 0.0
@@ -305,3 +306,60 @@ def test_a_coarse_lethal_cell_keeps_the_footprint_a_cell_away() -> None:
     ctx = path_context(straight(), np.zeros(3), cm, planner.config)
     assert not MPPIPlanner(small(), inflation=INFLATION)._score(far, ctx, cm).collides[0]
 
+
+def test_the_escape_guard_blocks_trajectories_that_take_a_cleared_cell_deeper() -> None:
+    from stack.planning.mppi.escape import goes_deeper, overlap_at
+
+    fp = rectangle_footprint(0.95, 0.6)
+    n = int(20 / RES)
+    data = np.zeros((n, n), dtype=np.uint8)
+    data[100, 109] = LETHAL  # the cell centred (0.95, 0.05): inside the front edge, 0.05 m deep at yaw 0
+    cm = Costmap(0.0, "odom", data, RES, ORIGIN)
+    ov = overlap_at(cm, np.zeros(3), fp, band=0.15)
+    assert ov is not None and len(ov.cells) == 1 and ov.depth[0] == pytest.approx(0.0, abs=1e-9)
+    ramp = np.linspace(0.0, 0.5, 6)[None, :]
+    zeros = np.zeros_like(ramp)
+    paths = {  # x, y, yaw (1, 6)
+        "forward": (ramp, zeros, zeros),
+        "backward": (-ramp, zeros, zeros),
+        "sideways": (zeros, ramp, zeros),
+        "turning": (zeros, zeros, ramp),  # the front edge's outer half swings into the cell
+    }
+    out = {k: bool(goes_deeper(ov, *xyz, point_step=1, tolerance=1e-3)[0]) for k, xyz in paths.items()}
+    assert out == {"forward": True, "backward": False, "sideways": False, "turning": True}
+    # nothing under the footprint: no overlap to guard
+    assert (
+        overlap_at(Costmap(0.0, "odom", np.zeros((n, n), np.uint8), RES, ORIGIN), np.zeros(3), fp, 0.15)
+        is None
+    )
+    # a cell deep under the robot is an artefact the robot may turn over: not guarded
+    data[:] = 0
+    data[100, 100] = LETHAL
+    assert overlap_at(cm, np.zeros(3), fp, band=0.15) is None
+
+
+def test_a_robot_overlapping_a_small_obstacle_does_not_creep_over_it() -> None:
+    # an obstacle at the footprint's front-left corner, reaching 0.05 m past the padded front edge and
+    # 0.2 m past its left side, the path straight ahead: with clearing alone the robot drives on, and the
+    # obstacle slides 0.15 m deep along its side (nothing ahead is lethal once the cells are cleared)
+    n = int(20 / RES)
+    data = np.zeros((n, n), dtype=np.uint8)
+    data[104:106, 109] = LETHAL  # x in [0.9, 1.0), y in [0.4, 0.6)
+    cm = Costmap(0.0, "odom", data, RES, ORIGIN)
+    cells = np.array([[0.95, 0.45], [0.95, 0.55]])
+
+    def deepest(poses: np.ndarray) -> float:
+        """The cells' greatest depth in the bare footprint over the drive (m; < 0: outside)."""
+        d = []
+        for x, y, yaw in poses:
+            c, s = math.cos(yaw), math.sin(yaw)
+            lx = c * (cells[:, 0] - x) + s * (cells[:, 1] - y)
+            ly = -s * (cells[:, 0] - x) + c * (cells[:, 1] - y)
+            d.append(np.minimum(0.95 - np.abs(lx), 0.6 - np.abs(ly)).max())
+        return max(d)
+
+    start = deepest(np.zeros((1, 3)))
+    creeping, _ = drive(MPPIPlanner(small(escape_guard=False), inflation=None), cm, straight(), 60)
+    guarded, _ = drive(MPPIPlanner(small(), inflation=None), cm, straight(), 60)
+    assert deepest(creeping) > start + 0.1  # the failure the guard prevents
+    assert deepest(guarded) <= start + 0.02
