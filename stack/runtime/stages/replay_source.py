@@ -44,6 +44,7 @@ from stack.replay import (
 )
 from stack.runtime.stage import Inputs, ResetStage, Stage
 from stack.runtime.stages.robot_poses import (
+    MapPointsUnavailable,
     NoSensorPose,
     fallback_intrinsics,
     map_points_in_frame,
@@ -232,14 +233,7 @@ class ReplaySource(Stage):
 
     def _sparse_for(self, frame: CameraFrame, stamp: float) -> SparseDepthPoints | None:
         """The newest SLAM map points projected into ``frame`` (recorded at ``stamp``; see
-        :func:`map_points_in_frame`). None when the robot file names no map points topic, none has arrived,
-        they are older than ``map_points_max_age_s`` or no transform reaches them (reported)."""
-        cam = self.robot.camera
-        if cam is None or cam.map_points_topic is None or self._map_points is None:
-            return None
-        if stamp - self._map_points[0] > cam.map_points_max_age_s:
-            self._skip("stale_map_points")
-            return None
+        :func:`map_points_in_frame`); unusable ones are skipped and reported."""
         try:
             return map_points_in_frame(
                 self.playback.tf,
@@ -249,9 +243,12 @@ class ReplaySource(Stage):
                 stamp=stamp,
                 max_depth=self.config.perception.mono.max_depth,
             )
-        except NoSensorPose as e:
-            self.playback.issue("missing_transform", cam.map_points_topic, stamp, e.reason)
-            self._skip("no_map_points_pose")
+        except MapPointsUnavailable as e:
+            if e.kind == "stale":
+                self._skip("stale_map_points")
+            else:
+                self.playback.issue("missing_transform", self.robot.camera.map_points_topic, stamp, e.reason)
+                self._skip("no_map_points_pose")
             return None
 
     def _state_from_tf(self, batch: TransformBatch, rt: float, out: dict[str, Any]) -> None:

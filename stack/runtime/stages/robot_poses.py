@@ -5,6 +5,7 @@ intrinsics, and a SLAM's map points projected into an image."""
 from __future__ import annotations
 
 from dataclasses import replace
+from typing import Literal
 
 import numpy as np
 
@@ -26,6 +27,17 @@ class NoSensorPose(LookupError):
     """Neither the tf tree nor the robot state and mount give a sensor's pose: ``reason`` says why."""
 
     def __init__(self, reason: str) -> None:
+        self.reason = reason
+        super().__init__(reason)
+
+
+class MapPointsUnavailable(LookupError):
+    """A SLAM's map points cannot be used for a frame: ``kind`` says why (``stale``: older than the robot
+    file's ``map_points_max_age_s``; ``missing_transform``: no transform reaches them), ``reason`` in
+    words."""
+
+    def __init__(self, kind: Literal["stale", "missing_transform"], reason: str) -> None:
+        self.kind = kind
         self.reason = reason
         super().__init__(reason)
 
@@ -102,16 +114,22 @@ def map_points_in_frame(
     tf: TransformTree,
     robot: RobotFile,
     frame: CameraFrame,
-    points: tuple[float, str, np.ndarray],
+    points: tuple[float, str, np.ndarray] | None,
     *,
     stamp: float,
     max_depth: float,
-) -> SparseDepthPoints:
-    """A SLAM's map points ``(stamp, frame_id, xyz (N, 3))`` projected into camera ``frame`` (whose
-    ``sensor_pose`` is set): moved into the optical frame through ``tf`` at the image's ``stamp`` (tf
-    time), points in ``odom`` through the frame's own pose when the tree does not connect them. Raises
-    :class:`NoSensorPose` when no transform reaches them."""
-    _, points_frame, xyz = points
+) -> SparseDepthPoints | None:
+    """A SLAM's newest map points ``(stamp, frame_id, xyz (N, 3))`` projected into camera ``frame``
+    (whose ``sensor_pose`` is set; the image's header stamp ``stamp``): moved into the optical frame
+    through ``tf`` at ``stamp`` (tf time), points in ``odom`` through the frame's own pose when the tree
+    does not connect them. None when the robot file names no map points topic or none have arrived;
+    raises :class:`MapPointsUnavailable` when they are too old or no transform reaches them."""
+    cam = robot.camera
+    if cam is None or cam.map_points_topic is None or points is None:
+        return None
+    points_stamp, points_frame, xyz = points
+    if stamp - points_stamp > cam.map_points_max_age_s:
+        raise MapPointsUnavailable("stale", f"points {stamp - points_stamp:.2f} s old")
     if points_frame == frame.frame:
         T = np.eye(4)
     else:
@@ -119,7 +137,7 @@ def map_points_in_frame(
             T = tf.lookup(frame.frame, points_frame, stamp)
         except TransformError as e:
             if points_frame != robot.odom_frame or frame.sensor_pose is None:
-                raise NoSensorPose(e.reason) from None
+                raise MapPointsUnavailable("missing_transform", e.reason) from None
             T = invert_transform(frame.sensor_pose.matrix())
     pts = transform_points(T, xyz)
     return project_points(frame.t, pts, frame.intrinsics, max_depth=max_depth, source="slam")

@@ -56,6 +56,7 @@ from stack.ros2.clock import RobotClock
 from stack.runtime.inbox import TopicInbox
 from stack.runtime.stage import Inputs, Stage
 from stack.runtime.stages.robot_poses import (
+    MapPointsUnavailable,
     NoSensorPose,
     fallback_intrinsics,
     map_points_in_frame,
@@ -350,15 +351,8 @@ class Ros2Source(Stage):
                 out["frame"] = replace(live, sparse=self._sparse_for(live, frame.t))
 
     def _sparse_for(self, frame: CameraFrame, stamp: float) -> SparseDepthPoints | None:
-        """The newest SLAM map points projected into ``frame`` (header stamp ``stamp``); None without any,
-        when they are older than the robot file's ``map_points_max_age_s`` or no transform reaches them
-        (counted as a drop of the map points topic)."""
-        cam = self.robot.camera
-        if cam is None or cam.map_points_topic is None or self._map_points is None:
-            return None
-        if stamp - self._map_points[0] > cam.map_points_max_age_s:
-            self.drop(cam.map_points_topic, "stale", f"points {stamp - self._map_points[0]:.2f} s old")
-            return None
+        """The newest SLAM map points projected into ``frame`` (header stamp ``stamp``; see
+        :func:`map_points_in_frame`); unusable ones count as a drop of the map points topic."""
         try:
             return map_points_in_frame(
                 self.tf,
@@ -368,8 +362,8 @@ class Ros2Source(Stage):
                 stamp=stamp,
                 max_depth=self.config.perception.mono.max_depth,
             )
-        except NoSensorPose as e:
-            self.drop(cam.map_points_topic, "missing_transform", e.reason)
+        except MapPointsUnavailable as e:
+            self.drop(self.robot.camera.map_points_topic, e.kind, e.reason)
             return None
 
     def _note_delay(self, topic: str, msg: Any, mono: float) -> None:
