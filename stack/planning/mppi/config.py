@@ -156,6 +156,30 @@ class MPPIConfig(BaseModel):
         "still touch the obstacle (a whole cell makes the samples stall before obstacles they could pass); "
         "0: Nav2's check of the bare outline",
     )
+    clearance_fallback: bool = Field(
+        True,
+        description="CostCritic: when no sample is collision-free with the cell padding, the cycle is "
+        "planned again with the bare footprint, which then stays until the robot has driven on "
+        "(clearance_restore_cycles), as the global planner falls back to the plain costmap; off: such a "
+        "cycle fails",
+    )
+    clearance_stall_cycles: int | None = Field(
+        24,
+        ge=2,
+        le=1000,
+        description="CostCritic: planned cycles whose poses all stay within clearance_stall_dist and "
+        "clearance_stall_yaw of the first after which the bare footprint is checked (before a passage the "
+        "padded footprint does not fit, samples that stop short stay free, so nothing fails); None: never",
+    )
+    clearance_stall_dist: float = Field(0.15, ge=0.0, le=5.0, description="m; see clearance_stall_cycles")
+    clearance_stall_yaw: float = Field(0.2, ge=0.0, le=3.2, description="rad; see clearance_stall_cycles")
+    clearance_restore_cycles: int = Field(
+        24,
+        ge=1,
+        le=1000,
+        description="consecutive cycles commanding motion (over a tenth of a speed limit) before the cell "
+        "padding is checked again",
+    )
     unknown_cost: int = Field(
         0,
         ge=0,

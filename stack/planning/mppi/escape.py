@@ -8,7 +8,9 @@ footprint at the current pose is recorded, and a trajectory that takes any of th
 Moving away, turning away or sliding along the obstacle stays free, so the robot can always back out.
 Only cells near the footprint's edge are guarded (within ``band`` m of it, inside): a cell deeper than that
 lies under the robot, where no obstacle the robot has not already driven onto can be, so it is the
-sensing artefact footprint clearing is for, and the robot may turn over it.
+sensing artefact footprint clearing is for, and the robot may turn over it. A padded footprint's margin
+(``margin`` m outside the bare footprint) is free to move in: a cell in the margin may come deeper as long as
+it stays in the margin, so the robot can still turn beside an obstacle it has not touched.
 
 Depth of a point in the (convex) footprint: its distance to the nearest edge, positive inside, negative
 outside; a cleared cell is represented by its centre.
@@ -31,8 +33,8 @@ from stack.planning.mppi.cost_critic import cells_under
 class Overlap:
     """The lethal cells the footprint covers at the current pose and how deep each one lies.
 
-    ``cells`` (C, 2): world centres of the guarded cells; ``depth`` (C,): their penetration depth (m) at
-    the current pose;
+    ``cells`` (C, 2): world centres of the guarded cells; ``depth`` (C,): the depth (m) each may reach:
+    its depth at the current pose, or the margin where that is deeper;
     ``normals`` (E, 2) and ``offsets`` (E,): the convex footprint's edges in base_link as half-planes
     ``normal · p <= offset``.
     """
@@ -50,9 +52,12 @@ def half_planes(footprint: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return np.ascontiguousarray(eq[:, :2]), np.ascontiguousarray(-eq[:, 2])
 
 
-def overlap_at(costmap: Costmap, pose: np.ndarray, footprint: np.ndarray, band: float) -> Overlap | None:
+def overlap_at(
+    costmap: Costmap, pose: np.ndarray, footprint: np.ndarray, band: float, margin: float = 0.0
+) -> Overlap | None:
     """The lethal cells of ``costmap`` under ``footprint`` at ``pose`` within ``band`` m of its edge, with
-    their depths; None when the footprint covers none."""
+    the depth each may reach (``margin``: the padding's width, see the module docstring); None when the
+    footprint covers none."""
     ij = cells_under(costmap, pose, footprint)
     ij = ij[costmap.data[ij[:, 0], ij[:, 1]] == LETHAL]
     if len(ij) == 0:
@@ -67,14 +72,14 @@ def overlap_at(costmap: Costmap, pose: np.ndarray, footprint: np.ndarray, band: 
     near = depth <= band
     if not near.any():
         return None
-    return Overlap(np.ascontiguousarray(cells[near]), depth[near], normals, offsets)
+    return Overlap(np.ascontiguousarray(cells[near]), np.maximum(depth[near], margin), normals, offsets)
 
 
 def goes_deeper(
     overlap: Overlap, x: np.ndarray, y: np.ndarray, yaw: np.ndarray, *, point_step: int, tolerance: float
 ) -> np.ndarray:
-    """(B,) bool: which trajectories x, y, yaw (B, T) take some overlapped cell deeper than it lies now
-    (by more than ``tolerance`` m), at every ``point_step``-th pose."""
+    """(B,) bool: which trajectories x, y, yaw (B, T) take some guarded cell deeper than it may reach (by
+    more than ``tolerance`` m), at every ``point_step``-th pose."""
     out = np.zeros(x.shape[0], dtype=np.bool_)
     _deeper(
         np.ascontiguousarray(x, dtype=np.float64),

@@ -8,9 +8,11 @@ from __future__ import annotations
 import logging
 import math
 import time
+from collections import deque
 
 import numpy as np
 
+from stack.core import wrap_angle
 from stack.core.messages import UNKNOWN, Costmap, RobotState, VelocityCommand
 from stack.core.robot import RobotModel
 from stack.planning.local.base import LocalPlan
@@ -100,6 +102,8 @@ class MPPIPlanner:
         self._warned_raw = False
         self.footprint_checks = 0  # poses whose footprint was checked in the last cycle
         self._overlap: Overlap | None = None  # the lethal cells cleared under the footprint this cycle
+        self._padding = self.config.cell_padding  # the cell padding checked this cycle
+        self.fallback_cycles = 0  # cycles planned with the bare footprint
         self.reset()
 
     @property
@@ -114,12 +118,17 @@ class MPPIPlanner:
         self._config_limits = KinematicLimits.from_config(config)
         if (config.time_steps, config.seed) != (old.time_steps, old.seed):
             self.reset()
+        elif config.clearance_stall_cycles != old.clearance_stall_cycles:
+            self._ok_poses = deque(self._ok_poses, maxlen=config.clearance_stall_cycles or 1)
 
     def reset(self) -> None:
         """Zero the control sequence and re-seed the noise (new goal or new episode)."""
         self.rng = np.random.default_rng(self.config.seed)
         self.sequence = np.zeros((self.config.time_steps, 2))
         self._seq_t: float | None = None
+        self._bare = False  # the padding is relaxed until the robot drives on
+        self._moving = 0  # consecutive cycles commanding motion
+        self._ok_poses: deque[np.ndarray] = deque(maxlen=self.config.clearance_stall_cycles or 1)
 
     # ------------------------------------------------------------------ cycle
     def step(
@@ -141,14 +150,15 @@ class MPPIPlanner:
         if self._seq_t is not None and cfg.shift_control_sequence:
             self.sequence = shift(self.sequence, int(round((t - self._seq_t) / cfg.model_dt)))
         self._overlap = None
+        self._padding = 0.0 if self._bare else cfg.cell_padding
         if cfg.clear_footprint:
             # the checked footprint: a robot within its padding of an obstacle must still be able to leave,
             # but no trajectory may take a cleared cell deeper into it (the escape guard)
             checked = self.checked_footprint(costmap.resolution)
             if cfg.escape_guard:
                 # guarded: cells within the cell padding and one cell more of the footprint's edge
-                band = float(np.max(np.abs(checked - self.footprint))) + costmap.resolution
-                self._overlap = overlap_at(costmap, robot, checked, band)
+                margin = float(np.max(np.abs(checked - self.footprint)))
+                self._overlap = overlap_at(costmap, robot, checked, margin + costmap.resolution, margin)
             costmap = clear_footprint(costmap, robot, checked)
         self._inflated = looks_inflated(costmap)
         if not self._inflated and not self._warned_raw:
@@ -157,6 +167,11 @@ class MPPIPlanner:
         ctx = cr.path_context(plan, robot, costmap, cfg)
         v0, w0 = float(state.v), float(state.omega)
         ok, best = self._optimise_with_retries(robot, v0, w0, ctx, costmap)
+        if not ok and self._padding > 0.0 and cfg.clearance_fallback:
+            # no sample fits with the padding: check the bare footprint (clearing and guard stay as they were)
+            self._relax_padding()
+            ok, best = self._optimise_with_retries(robot, v0, w0, ctx, costmap)
+        self.fallback_cycles += self._padding == 0.0 < cfg.cell_padding
         if not ok:
             return self._fail(t, t0, robot, "no_feasible_trajectory", goal=ctx.goal)
         if cfg.smoothing:
@@ -171,6 +186,7 @@ class MPPIPlanner:
             self.sequence = best
             opt = self._rollout_sequence(robot, v0, w0)
         self._seq_t = t
+        self._note_progress(robot, float(opt.v[0, 0]), float(opt.w[0, 0]))
         band = np.vstack([robot[None, :], np.stack([opt.x[0], opt.y[0], opt.yaw[0]], axis=1)])
         return LocalPlan(
             t,
@@ -271,16 +287,47 @@ class MPPIPlanner:
         seq = self.sequence
         return rollout(seq[None, :, 0], seq[None, :, 1], pose, v0, w0, self.limits, self.config.model_dt)
 
+    def _relax_padding(self) -> None:
+        """Check the bare footprint from now until the robot has driven on (``clearance_restore_cycles``)."""
+        self._padding = 0.0
+        self._bare = True
+        self._moving = 0
+        self._ok_poses.clear()
+
+    def _note_progress(self, robot: np.ndarray, v: float, w: float) -> None:
+        """After a planned cycle: relax the padding when the robot made no progress over the last
+        ``clearance_stall_cycles`` (it stands before a passage only the bare footprint fits, where samples
+        that stop short stay free); restore it after ``clearance_restore_cycles`` cycles of motion."""
+        cfg, lim = self.config, self.limits
+        moving = abs(v) > 0.1 * lim.vx_max or abs(w) > 0.1 * lim.wz_max
+        self._moving = self._moving + 1 if moving else 0
+        if self._bare:
+            if self._moving >= cfg.clearance_restore_cycles:
+                self._bare = False
+                self._ok_poses.clear()
+            return
+        if cfg.clearance_stall_cycles is None or cfg.cell_padding == 0.0:
+            return
+        self._ok_poses.append(robot.copy())
+        if len(self._ok_poses) < cfg.clearance_stall_cycles:
+            return
+        p = np.asarray(self._ok_poses)
+        moved = float(np.max(np.hypot(p[:, 0] - p[0, 0], p[:, 1] - p[0, 1])))
+        turned = float(np.max(np.abs(wrap_angle(p[:, 2] - p[0, 2]))))
+        if moved < cfg.clearance_stall_dist and turned < cfg.clearance_stall_yaw:
+            log.debug("MPPI: no progress over %d cycles, checking the bare footprint", len(p))
+            self._relax_padding()
+
     def checked_footprint(self, resolution: float) -> np.ndarray:
         """(V, 2) the footprint the cost critic checks on a costmap of ``resolution`` m: the padded
         footprint grown by ``cell_padding`` cells on x and y (a lethal cell locates an obstacle point only
         to within a cell, and the obstacle's edge can lie in the free cell beside it)."""
-        return self.footprint + np.sign(self.footprint) * self.config.cell_padding * resolution
+        return self.footprint + np.sign(self.footprint) * self._padding * resolution
 
     def _outline_for(self, resolution: float) -> tuple[np.ndarray, np.ndarray, int]:
         """The checked footprint's outline sampled every half cell (so no cell the outline crosses is
         skipped), its covering circles and its circumscribed cost (cached per resolution and padding)."""
-        key = (resolution, self.config.cell_padding)
+        key = (resolution, self._padding)
         if self._outline is None or self._outline[0] != key:
             fp = self.checked_footprint(resolution)
             self._outline = (

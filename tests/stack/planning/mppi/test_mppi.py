@@ -363,3 +363,26 @@ def test_a_robot_overlapping_a_small_obstacle_does_not_creep_over_it() -> None:
     guarded, _ = drive(MPPIPlanner(small(), inflation=None), cm, straight(), 60)
     assert deepest(creeping) > start + 0.1  # the failure the guard prevents
     assert deepest(guarded) <= start + 0.02
+
+
+def test_a_passage_only_the_bare_footprint_fits_is_driven_after_a_stall() -> None:
+    # walls 1.6 m apart for x in [2, 6]: the 1.2 m-wide footprint fits, padded by 3 cells (0.3 m a side)
+    # it does not
+    n = int(20 / RES)
+    yy, xx = np.mgrid[0:n, 0:n]
+    x, y = ORIGIN[0] + (xx + 0.5) * RES, ORIGIN[1] + (yy + 0.5) * RES
+    data = np.zeros((n, n), dtype=np.uint8)
+    data[(x > 2.0) & (x < 6.0) & (np.abs(y) > 0.8)] = LETHAL
+    cm = Costmap(0.0, "odom", data, RES, ORIGIN)
+    cfg = {"batch_size": 1000, "cell_padding": 3.0}
+    planner = MPPIPlanner(MPPIConfig(**cfg), inflation=None)
+    poses, _ = drive(planner, cm, straight(), 300)
+    assert poses[-1, 0] > 6.5 and planner.fallback_cycles > 0
+    assert not footprint_collides(cm, poses, RobotModel().footprint_samples(RES / 2)).any()
+    held, _ = drive(
+        MPPIPlanner(MPPIConfig(**cfg, clearance_fallback=False, clearance_stall_cycles=None), inflation=None),
+        cm,
+        straight(),
+        150,
+    )
+    assert held[:, 0].max() < 2.0
