@@ -7,6 +7,7 @@ import logging
 import signal
 import sys
 import threading
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -243,7 +244,24 @@ def _announce(service: Any, settings: Any, nav: Any, world: str, seed: int) -> N
     )
 
 
-def run(args: argparse.Namespace) -> int:
+@dataclass
+class Console:
+    """What ``serve`` runs: the stack, the service over it (API, front process, viewer as its settings say),
+    its settings, the simulated world's name, and the optional recorder and ROS 2 outputs. Nothing is
+    started yet."""
+
+    nav: Any
+    service: Any
+    settings: Any
+    world: str
+    recording: Any = None
+    outputs: Any = None
+
+
+def build_console(args: argparse.Namespace) -> Console:
+    """The console ``serve`` starts, built from its parsed arguments (``UsageError`` on bad ones). Also sets
+    the process's GIL switch interval (``--switch-interval``), as ``serve`` does before anything starts; the
+    frequency benchmark builds the live service through here too."""
     from app.service import Service
     from app.service.presets import default_presets_dir, resolve_preset
     from stack.config import apply_params, load_preset
@@ -266,7 +284,13 @@ def run(args: argparse.Namespace) -> int:
     nav = NavStack(config, world=world_ref, seed=args.seed)
     recording = _recording(args, nav)
     outputs = _ros2_outputs(args, nav)
-    service = Service(nav, settings)
+    return Console(nav, Service(nav, settings), settings, world.name, recording, outputs)
+
+
+def run(args: argparse.Namespace) -> int:
+    console = build_console(args)
+    nav, service, settings = console.nav, console.service, console.settings
+    recording, outputs = console.recording, console.outputs
     stop = threading.Event()
 
     def _on_signal(signum, frame) -> None:  # noqa: ARG001
@@ -278,7 +302,7 @@ def run(args: argparse.Namespace) -> int:
         service.start()
         if outputs is not None:
             outputs.start()
-        _announce(service, settings, nav, world.name, args.seed)
+        _announce(service, settings, nav, console.world, args.seed)
         while not stop.wait(0.5):
             pass
     finally:
