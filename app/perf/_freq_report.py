@@ -125,6 +125,14 @@ def _verdict(passed: bool | None) -> str:
     return {True: "pass", False: "FAIL", None: "not measured"}[passed]
 
 
+def _what(mode: dict[str, Any], quote: str = "") -> str:
+    """The preset (and for mono the depth model) a mode ran with."""
+    out = f"preset {quote}{mode['preset']}{quote}"
+    if mode["depth_model"] is not None:
+        out += f", depth model {quote}{mode['depth_model']}{quote}"
+    return out
+
+
 def _chain_line(c: dict[str, Any]) -> str:
     return (
         f"{c['topic']} -> costmap: {_f(c['hz'], 2)} Hz ({c['costmaps']} costmaps; {c['topic']} published at "
@@ -153,8 +161,8 @@ def format_text(result: dict[str, Any]) -> str:
     ]
     for m in result["modes"]:
         lines.append(
-            f"\n{m['mode']} (preset {m['preset']}, depth model {m['depth_model']}), {m['seconds']} s "
-            f"measured after {m['settle_s']} s, goal {m['goal_state']}, robot at {m['robot_xy']}"
+            f"\n{m['mode']} ({_what(m)}), {m['seconds']} s measured after {m['settle_s']} s, "
+            f"goal {m['goal_state']}, robot at {m['robot_xy']}"
         )
         lines.append(
             f"  {'stage':15s} {'Hz':>7s} {'config':>7s} {'paper':>6s} {'step ms':>8s} {'p95':>7s} "
@@ -197,30 +205,32 @@ def format_markdown(result: dict[str, Any]) -> str:
         "Hz: outputs per second over the window; config: the stage's configured tick rate; paper: Table III "
         "on the Jetson AGX Orin; step ms / p95: wall time of the steps that produced an output (median, "
         "95th percentile); cpu ms: that step's CPU time on its thread (the rest of the wall time is waiting "
-        "for a core or the GIL); max Hz: 1 / median step time.",
+        "for a core or the GIL); max Hz: 1 / median step time; timing: the watchdog's verdict at the end "
+        "(`slow`: steps longer than the slow factor times the period, `stalled`: a step that has not "
+        "returned within the stall time).",
     ]
     for m in result["modes"]:
         out += [
             "",
-            f"## {m['mode']} (preset `{m['preset']}`, depth model `{m['depth_model']}`)",
+            f"## {m['mode']} ({_what(m, '`')})",
             "",
             f"{m['seconds']} s measured after {m['settle_s']} s of driving; goal {m['goal_state']}, robot at "
             f"{m['robot_xy']}.",
             "",
-            "| stage | Hz | config Hz | paper Hz | step ms | p95 ms | cpu ms | max Hz |",
-            "|---|---:|---:|---:|---:|---:|---:|---:|",
+            "| stage | Hz | config Hz | paper Hz | step ms | p95 ms | cpu ms | max Hz | timing |",
+            "|---|---:|---:|---:|---:|---:|---:|---:|---|",
         ]
         for name, s in m["stages"].items():
             out.append(
                 f"| {name} | {_f(s['hz'])} | {_f(s['configured_hz'])} | {_f(s['paper_hz'])} | "
                 f"{_f(s['step_ms_median'])} | {_f(s['step_ms_p95'])} | {_f(s['cpu_ms_median'])} | "
-                f"{_f(s['max_hz_from_step'])} |"
+                f"{_f(s['max_hz_from_step'])} | {s['timing']} |"
             )
         out += ["", f"End to end: {_chain_line(m['chain'])}."]
         if m.get("replan_hz") is not None:
             out.append(
-                f"The global planner ticks at its configured rate and replans every 1 / {m['replan_hz']:g} s "
-                "(or at once when a costmap blocks its path)."
+                f"The global planner ticks at its configured rate and replans at {m['replan_hz']:g} Hz "
+                "(`planning.astar.replan_rate_hz`), or at once when a costmap blocks its path."
             )
     out += [
         "",

@@ -20,6 +20,7 @@ DIR`` writes ``frequencies.json`` and a ``README.md`` with the command, commit a
 from __future__ import annotations
 
 import argparse
+import contextlib
 import datetime
 import json
 import logging
@@ -37,6 +38,8 @@ log = logging.getLogger(__name__)
 #: The sensor topic whose samples become costmaps, per perception mode.
 CHAIN_TOPIC = {"lidar": "scan", "mono": "frame"}
 ROOT = Path(__file__).resolve().parents[2]
+#: How long the service may take to start (stack threads, API, front process) on a loaded machine.
+START_TIMEOUT_S = 300.0
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -87,12 +90,13 @@ def measure(mode: str, args: argparse.Namespace) -> dict[str, Any]:
     from stack.worlds import load_world
 
     switch = sys.getswitchinterval()
-    with tempfile.TemporaryDirectory() as tmp:
+    # the viewer's server prints its banner on stdout, which belongs to the report (--json)
+    with tempfile.TemporaryDirectory() as tmp, contextlib.redirect_stdout(sys.stderr):
         console = build_console(_serve_args(args, mode, Path(tmp)))
         nav = console.nav
         recorder = StepRecorder(nav.now)
         nav.runner.add_observer(recorder)
-        console.service.start()
+        console.service.start(timeout=START_TIMEOUT_S)
         try:
             g = load_world(args.world).spec.goals[args.goal]
             nav.set_goal(g.x, g.y)

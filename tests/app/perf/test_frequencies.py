@@ -176,7 +176,8 @@ def test_reports_show_the_table_the_targets_and_the_weights():
     assert "frame -> costmap: 5.50 Hz" in text
     md = format_markdown(r)
     assert "`offroad-nav perf frequencies --seconds 60`" in md and "`abc1234`" in md and "Test CPU" in md
-    assert "| mapping | 8.0 | 10.0 | - | 5.0 | 9.0 | 4.0 | 200.0 |" in md
+    assert "| mapping | 8.0 | 10.0 | - | 5.0 | 9.0 | 4.0 | 200.0 | ok |" in md
+    assert "depth model" not in md.split("## mono")[0]  # LiDAR runs no depth model
     assert "| lidar | mapping | 10 | 8.00 | FAIL |" in md
     assert "| mono | mono end to end: camera frames reaching a costmap | 5 | 5.50 | pass |" in md
 
@@ -209,7 +210,7 @@ def test_bad_modes_are_refused():
 
 @pytest.mark.slow
 def test_a_short_live_run_writes_the_table(tmp_path):
-    args = _args(seconds=2, settle=2, world="easy", goal="10m", modes="lidar", depth_frames=0, out=tmp_path)
+    args = _args(seconds=3, settle=3, world="easy", goal="10m", modes="lidar", depth_frames=0, out=tmp_path)
     result = frequencies.run(args)
     mode = result["modes"][0]
     assert mode["stages"]["perception"]["outputs"] > 0
