@@ -100,11 +100,13 @@ def chain_stats(records: LiveRecords, topic: str, t0: float, t1: float) -> dict[
     whose costmap was published in the window, per second (mapping steps only on a new cloud and perception
     only on a new sample, so each costmap stands for one sample); ``latency_ms_*`` from the sample's
     publication to its costmap's; ``sensor_hz`` the samples published; ``reached`` the fraction of those that
-    became a costmap (the rest were superseded while perception or mapping was busy)."""
+    became a costmap, in the window or after it (the rest were superseded while perception or mapping was
+    busy)."""
     seen = {stamp: when for when, stamp in records.sensor.get(topic, [])}
     published = [stamp for when, stamp in records.sensor.get(topic, []) if t0 <= when < t1]
     maps = [(when, stamp) for when, stamp in records.maps if t0 <= when < t1 and stamp in seen]
     stamps = {stamp for _, stamp in maps}
+    mapped = {stamp for _, stamp in records.maps}  # a sample near t1 may reach its costmap after t1
     latency = [when - seen[stamp] for when, stamp in maps]
     span = max(t1 - t0, 1e-9)
     return {
@@ -112,7 +114,7 @@ def chain_stats(records: LiveRecords, topic: str, t0: float, t1: float) -> dict[
         "hz": round(len(stamps) / span, 2),
         "costmaps": len(maps),
         "sensor_hz": round(len(published) / span, 2),
-        "reached": None if not published else round(len(stamps & set(published)) / len(published), 3),
+        "reached": None if not published else round(len(mapped & set(published)) / len(published), 3),
         "latency_ms_median": _ms(_percentile(latency, 50)),
         "latency_ms_p95": _ms(_percentile(latency, 95)),
     }

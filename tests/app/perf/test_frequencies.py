@@ -41,11 +41,12 @@ def test_chain_matches_each_costmap_to_its_sample_by_stamp():
     rec.sensor["frame"] = [(k / 10 + 0.005, k / 10) for k in range(10)]
     rec.maps = [(k / 10 + 0.125, k / 10) for k in range(0, 10, 2)]
     rec.maps.append((0.9, 123.0))  # a costmap of a sample never seen (another topic): not counted
+    rec.maps.append((1.05, 0.9))  # frame 0.9 reaches its costmap after the window: reached, not in the rate
     c = chain_stats(rec, "frame", 0.0, 1.0)
     assert c["costmaps"] == 5
     assert c["hz"] == pytest.approx(5.0)
     assert c["sensor_hz"] == pytest.approx(10.0)
-    assert c["reached"] == pytest.approx(0.5)
+    assert c["reached"] == pytest.approx(0.6)
     assert c["latency_ms_median"] == pytest.approx(120.0)
     assert chain_stats(rec, "scan", 0.0, 1.0)["costmaps"] == 0
 
