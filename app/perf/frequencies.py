@@ -113,10 +113,10 @@ def measure(mode: str, args: argparse.Namespace) -> dict[str, Any]:
     stages = {}
     for name, v in stats.items():
         stages[name] = stage_stats(recorder.records.steps.get(name, []), t0, t1) | {
-            "configured_hz": v.get("rate_hz"),
+            "configured_hz": v["rate_hz"],
             "paper_hz": PAPER_HZ.get((name, mode)),
-            "errors": v.get("errors", 0),
-            "timing": v.get("timing", "ok"),
+            "errors": v["errors"],
+            "timing": v["timing"],
         }
     return {
         "mode": mode,
@@ -166,6 +166,11 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
     unknown = [m for m in modes if m not in CHAIN_TOPIC]
     if unknown or not modes:
         raise UsageError(f"--modes {args.modes!r}: expected a comma-separated list of lidar, mono")
+    from stack.worlds import load_world
+
+    goals = load_world(args.world).spec.goals
+    if args.goal not in goals:
+        raise UsageError(f"--goal {args.goal!r}: world {args.world} has goals {', '.join(goals)}")
     result: dict[str, Any] = {
         "command": command_line(args),
         "commit": git_commit(ROOT),

@@ -202,11 +202,13 @@ def test_the_service_is_built_from_serves_own_arguments(tmp_path):
     assert not _settings(no_viewer, tmp_path).viewer
 
 
-def test_bad_modes_are_refused():
+def test_bad_modes_and_goals_are_refused_before_anything_starts():
     from app.commands import UsageError
 
     with pytest.raises(UsageError, match="--modes"):
         frequencies.run(_args(modes="lidar,radar"))
+    with pytest.raises(UsageError, match="--goal 'far': world easy has goals"):
+        frequencies.run(_args(world="easy", goal="far"))
 
 
 @pytest.mark.slow
