@@ -1,12 +1,18 @@
 """The stack's outputs on ROS 2: the velocity command, costmaps, plans, goal and diagnostics.
 
 :class:`Ros2Outputs` is a runner observer (``runner.add_observer``: it sees every value the stages publish
-without touching a stage) with its own thread, for two reasons: ``cmd_vel`` must be published at a fixed
-rate whatever the command stage does (a reliable, keep-last-1 writer, as ros2_control's reader expects),
-and it must fall to zero when the gate's command is late (a crashed or stalled command stage publishes
-nothing, so a publisher driven by its outputs would fall silent instead of stopping the robot); a zero
-command that arrives while the robot moves is published at once, without waiting for the next period.
-Encoding costmaps and paths on that thread also keeps the work off the stages' threads.
+without touching a stage) with two threads of its own, so that publishing never runs on a stage's thread
+and ``cmd_vel`` never waits behind the encoding of a costmap or a path:
+
+- the command thread publishes ``cmd_vel`` at a fixed rate whatever the command stage does (a reliable,
+  keep-last-1 writer, as ros2_control's reader expects), and falls to zero when the gate's command is late
+  (a crashed or stalled command stage publishes nothing, so a publisher driven by its outputs would fall
+  silent instead of stopping the robot). A gate command that changes what the robot is asked to do (a new
+  velocity, a stop while it moves) wakes the thread and goes out at once; the fixed rate then resumes from
+  it, so the repeats keep their period and the rate is never below ``cmd_rate_hz``.
+- the map thread sleeps until the observer hook hands it a new costmap, plan or goal (a condition variable,
+  no polling) or the diagnostics are due, and publishes it at once; costmaps are still published at most
+  ``map_rate_hz`` (a map arriving sooner goes out when its slot opens, the newest one then).
 
 Published (topic names from the robot file's ``ros2`` section, Nav2's names by default):
 
@@ -62,6 +68,10 @@ FAILURE_LOG_INTERVAL_S = 10.0
 
 #: Diagnostics values taken from a stage's runner summary (scalars; the stage's own info is left out).
 DIAGNOSTIC_KEYS = ("state", "hz", "rate_hz", "latency_ms", "latency_p95_ms", "timing", "errors", "last_error")
+#: Bus topics the outputs keep the newest value of.
+OBSERVED_TOPICS = ("cmd", "map", "global_plan", "local_plan", "goal", "health")
+#: Bus topics whose new value wakes the map thread (published as soon as it arrives).
+NEWS_TOPICS = ("map", "global_plan", "local_plan", "goal")
 
 
 def limit_acceleration(
@@ -121,6 +131,7 @@ class Ros2Outputs(RunnerObserver):
         self._sent: dict[str, int] = {}  # bus topic -> version last published
         self._offset: float | None = None  # monotonic - runner time
         self._prev = (0.0, 0.0)
+        self._target: tuple[float, float] = (0.0, 0.0)  # the (v, omega) the last cmd_vel was asked for
         self._last_tick: float | None = None
         self._last_map = -np.inf
         self._last_diag = -np.inf
@@ -131,8 +142,9 @@ class Ros2Outputs(RunnerObserver):
         self.goal_inputs = {"accepted": 0, "rejected": 0, "last_rejection": None}
         self.last_cmd = VelocityCommand(0.0, 0.0, 0.0, "not started")
         self._stop = threading.Event()
-        self._wake = threading.Event()  # set by a zero command while moving, and by stop()
-        self._thread: threading.Thread | None = None
+        self._cmd_wake = threading.Event()  # set by a changed gate command, and by stop()
+        self._news = threading.Condition(self._lock)  # notified by a new map / plan / goal, and by stop()
+        self._threads: list[threading.Thread] = []
         self._pubs = self._publishers()
         if use_sim_time:
             self.binding.node.subscribe(
@@ -167,14 +179,18 @@ class Ros2Outputs(RunnerObserver):
 
     # -- observer ---------------------------------------------------------------------------------
     def on_publish(self, topic: str, value: Any, t: float) -> None:
-        if topic in ("cmd", "map", "global_plan", "local_plan", "goal", "health") and value is not None:
-            mono = self.monotonic()
-            with self._lock:
-                self._latest[topic] = (value, mono)
-                self._versions[topic] = self._versions.get(topic, 0) + 1
-                self._offset = mono - t
-            if topic == "cmd" and value.v == 0.0 and value.omega == 0.0 and self._prev != (0.0, 0.0):
-                self._wake.set()  # a stop while the robot moves goes out now, not on the next period
+        """Keep the newest value of an output topic; wake the thread that publishes it when it is news."""
+        if topic not in OBSERVED_TOPICS or value is None:
+            return
+        mono = self.monotonic()
+        with self._lock:
+            self._latest[topic] = (value, mono)
+            self._versions[topic] = self._versions.get(topic, 0) + 1
+            self._offset = mono - t
+            if topic in NEWS_TOPICS:
+                self._news.notify()
+        if topic == "cmd" and (value.v, value.omega) != self._target:
+            self._cmd_wake.set()  # a new velocity or a stop goes out now, not on the next period
 
     def _take(self, topic: str) -> tuple[Any, float] | None:
         with self._lock:
@@ -206,6 +222,7 @@ class Ros2Outputs(RunnerObserver):
         else:
             cmd = latest[0]
             v, omega, reason = float(cmd.v), float(cmd.omega), cmd.reason
+        self._target = (v, omega)
         if not (np.isfinite(v) and np.isfinite(omega)):
             v, omega, reason = 0.0, 0.0, "non_finite_command"
         v, omega = clamp_to_robot(v, omega, self.robot.robot)
@@ -262,6 +279,18 @@ class Ros2Outputs(RunnerObserver):
             self._last_diag = now
             self._guarded("diagnostics", self.diagnostics)
 
+    def _due_in(self, now: float) -> float:
+        """Seconds from monotonic ``now`` until the map thread has something to publish: 0 for an unsent
+        plan or goal, the map slot's opening for an unsent map, else the next diagnostics. Called with
+        ``self._lock`` held."""
+        due = self._last_diag + 1.0 / self.io.diagnostics_rate_hz - now
+        for topic in NEWS_TOPICS:
+            version = self._versions.get(topic, 0)
+            if version and self._sent.get(topic) != version:
+                opens = self._last_map + 1.0 / self.io.map_rate_hz - now if topic == "map" else 0.0
+                due = min(due, opens)
+        return max(0.0, due)
+
     def _guarded(self, name: str, build: Callable[[], Any]) -> None:
         """Build and publish one output; a failure is counted in ``failures`` and logged once per interval."""
         try:
@@ -291,7 +320,7 @@ class Ros2Outputs(RunnerObserver):
         return encode_stage_status(health[0].stages, t=max(0.0, stamp))[0][2]
 
     def tick(self, now: float | None = None) -> None:
-        """One period of the output thread: the command, then whatever else is due."""
+        """The command, then whatever else is due (both threads' work, once, on the caller's thread)."""
         now = self.monotonic() if now is None else now
         self.publish_command(now)
         self.publish_others(now)
@@ -318,40 +347,59 @@ class Ros2Outputs(RunnerObserver):
         self.goal_inputs["accepted"] += 1
         log.info("ros2: goal %s (%.2f, %.2f) in %s from %s", gid, p.x, p.y, frame, self.io.goal_input_topic)
 
-    # -- thread -----------------------------------------------------------------------------------
+    # -- threads ----------------------------------------------------------------------------------
     def start(self) -> None:
-        """Start publishing (a daemon thread at ``cmd_rate_hz``; a zero command while the robot moves is
-        published as soon as it arrives)."""
-        if self._thread is not None:
+        """Start publishing: the command thread (``cmd_rate_hz``, a changed command at once) and the map
+        thread (costmaps, plans, goal as they arrive; diagnostics at their rate)."""
+        if self._threads:
             return
         self._stop.clear()
-        self._wake.clear()
-        self._thread = threading.Thread(target=self._run, name="ros2-outputs", daemon=True)
-        self._thread.start()
+        self._cmd_wake.clear()
+        self._threads = [
+            threading.Thread(target=self._run_commands, name="ros2-cmd-vel", daemon=True),
+            threading.Thread(target=self._run_maps, name="ros2-outputs", daemon=True),
+        ]
+        for th in self._threads:
+            th.start()
 
-    def _run(self) -> None:
+    def _run_commands(self) -> None:
         period = 1.0 / self.io.cmd_rate_hz
         next_t = time.monotonic()
         while not self._stop.is_set():
             try:
-                self.tick()
-            except Exception as e:  # noqa: BLE001 - keep publishing: the next tick may succeed
+                self.publish_command()
+            except Exception as e:  # noqa: BLE001 - keep publishing: the next period may succeed
                 log.error("ros2 outputs: cmd_vel not published: %r", e)
             next_t += period
             delay = next_t - time.monotonic()
             if delay < -period:  # fell behind (a suspended process): restart the grid
                 next_t, delay = time.monotonic(), 0.0
-            if self._wake.wait(max(0.0, delay)):
-                self._wake.clear()
-                next_t = time.monotonic()  # the stop now, then the fixed rate again from it
+            if self._cmd_wake.wait(max(0.0, delay)):
+                self._cmd_wake.clear()
+                next_t = time.monotonic()  # the new command now, then the fixed rate again from it
+
+    def _run_maps(self) -> None:
+        while not self._stop.is_set():
+            try:
+                self.publish_others()
+            except Exception as e:  # noqa: BLE001 - the next value may publish
+                log.error("ros2 outputs: publishing failed: %r", e)
+            with self._news:
+                if self._stop.is_set():
+                    return
+                due = self._due_in(self.monotonic())
+                if due > 0.0:
+                    self._news.wait(due)  # on_publish notifies under this lock: no news is missed
 
     def stop(self) -> None:
-        """Stop the thread after publishing one last zero command."""
+        """Stop both threads, then publish one last zero command."""
         self._stop.set()
-        self._wake.set()
-        if self._thread is not None:
-            self._thread.join(timeout=2.0)
-            self._thread = None
+        self._cmd_wake.set()
+        with self._news:
+            self._news.notify_all()
+        for th in self._threads:
+            th.join(timeout=2.0)
+        self._threads = []
         with self._lock:
             self._latest.pop("cmd", None)
         try:

@@ -4,6 +4,7 @@ occupancy values, paths, goal and diagnostics; the optional goal input through t
 
 from __future__ import annotations
 
+import threading
 import time
 
 import numpy as np
@@ -13,11 +14,12 @@ from stack.core import Costmap, VelocityCommand
 from stack.core.robot_file import SIM_ROBOT_FILE, load_robot_file
 from stack.recording.navigation import NAV2_OCCUPANCY
 from stack.recording.schemas import T, header
+from stack.ros2.binding import Ros2Binding
 from stack.ros2.convert import to_idl
 from stack.ros2.outputs import Ros2Outputs, limit_acceleration
 from stack.runtime.goal_validation import GoalRejected
 from stack.runtime.snapshots import GlobalPlanSnapshot, MapSnapshot
-from tests.stack.runtime.ros2_fakes import M, fake_binding
+from tests.stack.runtime.ros2_fakes import QOS, FakeNode, M, fake_binding
 
 ROBOT = load_robot_file(SIM_ROBOT_FILE)
 
@@ -230,6 +232,73 @@ def test_a_stop_while_moving_is_published_at_once_not_on_the_next_period():
         out.stop()
     assert waited < period / 2, waited
     assert sent[sent_moving:] and all(m.linear.x == 0.0 for m in sent[sent_moving:])
+
+
+def _wait(cond, what, timeout=10.0):
+    deadline = time.monotonic() + timeout
+    while not cond():
+        assert time.monotonic() < deadline, f"timed out waiting for {what}"
+        time.sleep(0.002)
+
+
+def test_a_changed_command_is_published_at_once_and_a_repeat_waits_for_its_period():
+    slow = ROBOT.model_copy(update={"ros2": ROBOT.ros2.model_copy(update={"cmd_rate_hz": 5.0})})
+    out, node = _outputs(slow)
+    period = 1.0 / slow.ros2.cmd_rate_hz
+    out.start()
+    try:
+        _wait(lambda: node.sent("/cmd_vel"), "the first cmd_vel")
+        t_new = time.monotonic()
+        _cmd(out, 0.3, 0.05)  # the gate asks for a new velocity just after a period began
+        _wait(lambda: node.sent("/cmd_vel")[-1].linear.x > 0.0, "the new velocity")
+        waited = time.monotonic() - t_new
+        n = len(node.sent("/cmd_vel"))
+        _cmd(out, 0.3, 0.05)  # the same velocity again is no news: it goes out on the period
+        time.sleep(period / 4)
+        repeats = len(node.sent("/cmd_vel")) - n
+    finally:
+        out.stop()
+    assert waited < period / 2, waited
+    assert repeats == 0
+
+
+class _HeldGrids(FakeNode):
+    """A fake node whose local costmap publisher holds every publish until ``release`` is set."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.entered, self.release = threading.Event(), threading.Event()
+
+    def publisher(self, topic, msg_type, qos):
+        pub = super().publisher(topic, msg_type, qos)
+        if topic == ROBOT.ros2.local_costmap_topic:
+            send = pub.publish
+
+            def held(msg):
+                self.entered.set()
+                self.release.wait(20.0)
+                send(msg)
+
+            pub.publish = held
+        return pub
+
+
+def test_cmd_vel_and_a_stop_go_out_while_a_costmap_is_being_published():
+    node = _HeldGrids()
+    out = Ros2Outputs(ROBOT, binding=Ros2Binding(node, M, QOS), use_sim_time=False)
+    out.start()
+    try:
+        out.on_publish("map", MapSnapshot(2.0, _Output(_costmap()), {}, 1), 2.0)
+        _wait(node.entered.is_set, "the costmap's publish to begin")
+        _cmd(out, 0.3, 0.0)
+        _wait(lambda: node.sent("/cmd_vel")[-1].linear.x > 0.0, "a moving cmd_vel behind the held costmap")
+        _cmd(out, 0.0, 0.0, "disarmed")
+        _wait(lambda: node.sent("/cmd_vel")[-1].linear.x == 0.0, "the stop behind the held costmap")
+        assert node.sent("/local_costmap/costmap") == []  # all of it while the costmap was still held
+    finally:
+        node.release.set()
+        out.stop()
+    assert len(node.sent("/local_costmap/costmap")) == 1
 
 
 def test_to_idl_copies_nested_fields_and_keeps_byte_arrays_numpy():
