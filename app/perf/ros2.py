@@ -21,6 +21,9 @@ the planners and the gate do their real work):
   scan's map, the first gate command after that plan, then the first ``cmd_vel`` twist the watcher receives
   after that command (twists carry no stamp; they go out at ``cmd_rate_hz``, so this includes up to one
   output period). Latency: that twist's receipt minus the cloud's publish time.
+- where the time goes: for the same scans, the times from the cloud's publication to the scan and the
+  perception cloud reaching the bus (the source's and the perception stage's outputs, keyed by the receipt
+  time they carry), and to the local plan and the gate command of the cmd_vel chain.
 
 Rate sweep (``--sweep`` rates, ``--sweep-count`` clouds each; the robot disarmed and at rest, so the
 publisher replays clouds it rendered once instead of ray casting each): clouds sent, clouds the service's
@@ -30,7 +33,8 @@ The largest rate without drops is the largest rate the publisher *achieved* (it 
 asked for on a loaded machine) at which the source received every cloud sent.
 
 JSON: ``{"lidar": [rows, columns], "cloud_bytes", "latency": {"hz", "seconds", "scans", "cloud_bytes",
-"costmaps", "scan_to_{receipt,map,costmap,cmd_vel}_ms": {"median", "p99", "n"}, "targets", "stages": {name:
+"costmaps", "scan_to_{receipt,scan,cloud,map,costmap,plan,cmd,cmd_vel}_ms": {"median", "p99", "n"}, "targets",
+"stages": {name:
 {"hz", "latency_ms", "latency_p95_ms"}}}, "sweep": [{"hz", "achieved_hz", "sent", "received"}],
 "max_rate_without_drops_hz", "domain_id"}``.
 """
@@ -217,14 +221,16 @@ def _cloud_bytes(out: Path) -> float:
 
 # -- the service side -----------------------------------------------------------------------------------
 class _Chain:
-    """Runner observer: when each map, local plan and gate command reached the bus (monotonic s); maps
-    keyed by the costmap's time (runner s)."""
+    """Runner observer: when each scan, perception cloud, map, local plan and gate command reached the bus
+    (monotonic s); scans, clouds and maps keyed by the time they carry (runner s: the cloud's receipt)."""
 
     def __init__(self) -> None:
         from stack.runtime.observer import RunnerObserver
 
         self.lock = threading.Lock()
         self.maps: list[tuple[float, float]] = []  # (costmap runner time, mono published)
+        self.scans: dict[float, float] = {}  # scan runner time -> mono published
+        self.clouds: dict[float, float] = {}  # cloud runner time -> mono published
         self.plans: list[float] = []
         self.cmds: list[float] = []
         chain = self
@@ -233,7 +239,11 @@ class _Chain:
             def on_publish(self, topic: str, value: Any, t: float) -> None:  # noqa: ARG002
                 mono = time.monotonic()
                 with chain.lock:
-                    if topic == "map" and value.output.local_inflated is not None:
+                    if topic == "scan":
+                        chain.scans.setdefault(float(value.t), mono)
+                    elif topic == "cloud":
+                        chain.clouds.setdefault(float(value.t), mono)
+                    elif topic == "map" and value.output.local_inflated is not None:
                         chain.maps.append((float(value.output.local_inflated.t), mono))
                     elif topic == "local_plan":
                         chain.plans.append(mono)
@@ -292,10 +302,14 @@ def latencies(
     period: float,
     wall_minus_mono: float,
     wall_of_runner: float,
+    scans: dict[float, float] | None = None,
+    bus_clouds: dict[float, float] | None = None,
 ) -> dict[str, list[float]]:
     """Milliseconds from each matched scan's publication to: ``receipt`` (the service's DDS reader),
-    ``map`` (its map on the runner's bus), ``costmap`` (the watcher's receipt) and ``cmd_vel`` (see the
-    module docstring).
+    ``scan`` and ``cloud`` (the source's scan and the perception cloud on the runner's bus, for the scans
+    found in ``scans`` / ``bus_clouds``: runner time -> bus mono), ``map`` (its map on the runner's bus),
+    ``costmap`` (the watcher's receipt), and for each scan with a ``cmd_vel`` (see the module docstring)
+    also ``plan`` and ``cmd`` (its local plan and gate command on the bus).
 
     ``clouds``: (stamp, publish wall); ``maps``: (costmap runner time = the cloud's receipt, bus mono);
     ``costmaps``: (header stamp, receipt wall, receipt mono); ``plans`` / ``cmds`` / ``twists``: sorted mono
@@ -304,19 +318,27 @@ def latencies(
     earlier); its costmap is the first whose header stamp lies at or after that receipt time and before
     the next map's (the outputs stamp a little late, never early)."""
     pub = sorted(w for _, w in clouds)
-    out: dict[str, list[float]] = {"receipt": [], "map": [], "costmap": [], "cmd_vel": []}
-    received = sorted((wall_of_runner + t, mono) for t, mono in maps)
+    keys = ("receipt", "scan", "cloud", "map", "costmap", "plan", "cmd", "cmd_vel")
+    out: dict[str, list[float]] = {k: [] for k in keys}
+    received = sorted((wall_of_runner + t, mono, t) for t, mono in maps)
     stamps = sorted(costmaps)
-    for k, (rx, bus) in enumerate(received):
+    for k, (rx, bus, t_map) in enumerate(received):
         i = bisect.bisect_right(pub, rx) - 1
         if i < 0 or rx - pub[i] > period:
             continue
-        nxt = received[k + 1] if k + 1 < len(received) else (np.inf, np.inf)
+        nxt = received[k + 1] if k + 1 < len(received) else (np.inf, np.inf, None)
         j = bisect.bisect_left(stamps, (rx - 1e-3,))
         if j == len(stamps) or stamps[j][0] >= nxt[0]:
             continue  # not published (the outputs' map rate) or not received
+
+        def ms(mono: float, i: int = i) -> float:
+            return (mono + wall_minus_mono - pub[i]) * 1000.0
+
         out["receipt"].append((rx - pub[i]) * 1000.0)
-        out["map"].append((bus + wall_minus_mono - pub[i]) * 1000.0)
+        for key, seen in (("scan", scans), ("cloud", bus_clouds)):
+            if seen is not None and t_map in seen:
+                out[key].append(ms(seen[t_map]))
+        out["map"].append(ms(bus))
         out["costmap"].append((stamps[j][1] - pub[i]) * 1000.0)
         plan = _after(plans, bus)
         if plan is None or plan > nxt[1]:
@@ -324,7 +346,9 @@ def latencies(
         cmd = _after(cmds, plan)
         twist = None if cmd is None else _after(twists, cmd)
         if twist is not None:
-            out["cmd_vel"].append((twist + wall_minus_mono - pub[i]) * 1000.0)
+            out["plan"].append(ms(plan))
+            out["cmd"].append(ms(cmd))
+            out["cmd_vel"].append(ms(twist))
     return out
 
 
@@ -433,10 +457,12 @@ class _Rig:
         chain, watcher = self.chain, self.watcher
         with chain.lock, watcher.lock:
             maps, plans, cmds = list(chain.maps), sorted(chain.plans), sorted(chain.cmds)
+            scans, bus_clouds = dict(chain.scans), dict(chain.clouds)
             costmaps, twists = list(watcher.costmaps), sorted(watcher.twists)
         lat = latencies(
             clouds, costmaps, maps=maps, plans=plans, cmds=cmds, twists=twists, period=1.0 / args.hz,
             wall_minus_mono=time.time() - time.monotonic(), wall_of_runner=time.time() - nav.runner.now(),
+            scans=scans, bus_clouds=bus_clouds,
         )  # fmt: skip
         return {
             "hz": args.hz,
@@ -518,6 +544,14 @@ def format_text(result: dict) -> str:
         f"   target median <= {target:g} ms: {'met' if c['median'] <= target else 'NOT met'}",
         f"  scan -> cmd_vel  median {m['median']:7.1f} ms  p99 {m['p99']:7.1f} ms  (n={m['n']})",
     ]
+    if "scan_to_scan_ms" in lat:  # where the time goes: each step's median, from the scan's publication
+        med = {k: lat[f"scan_to_{k}_ms"]["median"] for k in ("receipt", "scan", "cloud", "map", "costmap")}
+        chain = {k: lat[f"scan_to_{k}_ms"]["median"] for k in ("plan", "cmd", "cmd_vel")}
+        lines.append(
+            "  medians from the scan (ms): " + ", ".join(f"{k} {v:.1f}" for k, v in med.items())
+            + "; " + ", ".join(f"{k} {v:.1f}" for k, v in chain.items())
+            + "  (receipt: DDS reader; scan / cloud / map / plan / cmd: on the runner's bus)"
+        )  # fmt: skip
     stages = ", ".join(
         f"{name} {st['latency_ms']:.0f}"
         for name, st in lat["stages"].items()

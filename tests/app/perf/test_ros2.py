@@ -27,8 +27,12 @@ def test_latencies_follow_each_scan_to_its_costmap_and_the_first_twist_after_its
     lat = ros2.latencies(
         clouds, costmaps, maps=maps, plans=plans, cmds=cmds, twists=twists,
         period=0.1, wall_minus_mono=1000.0, wall_of_runner=1000.0,
+        scans={0.010: 0.015, 0.115: 0.120, 0.350: 0.355}, bus_clouds={0.010: 0.022},
     )  # fmt: skip
     assert lat["receipt"] == pytest.approx([10.0, 15.0])
+    # where the time goes, keyed by the receipt time each value carries (the third map matched no scan)
+    assert lat["scan"] == pytest.approx([15.0, 20.0]) and lat["cloud"] == pytest.approx([22.0])
+    assert lat["plan"] == pytest.approx([50.0, 45.0]) and lat["cmd"] == pytest.approx([55.0, 70.0])
     assert lat["map"] == pytest.approx([30.0, 40.0])
     assert lat["costmap"] == pytest.approx([40.0, 50.0])
     # scan 0: plan 0.050 -> cmd 0.055 -> twist 0.060; scan 1: plan 0.145 -> cmd 0.170 -> twist 0.175
