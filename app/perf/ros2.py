@@ -23,7 +23,8 @@ the planners and the gate do their real work):
   output period). Latency: that twist's receipt minus the cloud's publish time.
 - where the time goes: for the same scans, the times from the cloud's publication to the scan and the
   perception cloud reaching the bus (the source's and the perception stage's outputs, keyed by the receipt
-  time they carry), and to the local plan and the gate command of the cmd_vel chain.
+  time they carry), and to the local plan and the gate command of the cmd_vel chain; the outputs' share
+  (``Ros2Outputs``: map on the bus -> costmap at the watcher, gate command -> its twist) per scan.
 
 Rate sweep (``--sweep`` rates, ``--sweep-count`` clouds each; the robot disarmed and at rest, so the
 publisher replays clouds it rendered once instead of ray casting each): clouds sent, clouds the service's
@@ -33,8 +34,8 @@ The largest rate without drops is the largest rate the publisher *achieved* (it 
 asked for on a loaded machine) at which the source received every cloud sent.
 
 JSON: ``{"lidar": [rows, columns], "cloud_bytes", "latency": {"hz", "seconds", "scans", "cloud_bytes",
-"costmaps", "scan_to_{receipt,scan,cloud,map,costmap,plan,cmd,cmd_vel}_ms": {"median", "p99", "n"}, "targets",
-"stages": {name:
+"costmaps", "scan_to_{receipt,scan,cloud,map,costmap,plan,cmd,cmd_vel}_ms": {"median", "p99", "n"},
+"map_to_costmap_ms", "cmd_to_cmd_vel_ms" (the same), "targets", "stages": {name:
 {"hz", "latency_ms", "latency_p95_ms"}}}, "sweep": [{"hz", "achieved_hz", "sent", "received"}],
 "max_rate_without_drops_hz", "domain_id"}``.
 """
@@ -471,6 +472,10 @@ class _Rig:
             "cloud_bytes": _cloud_bytes(out),
             "costmaps": len(costmaps),
             **{f"scan_to_{k}_ms": _stats(v) for k, v in lat.items()},
+            # the outputs' own share, per scan (the lists are aligned): the map on the bus to its
+            # costmap at the watcher, the gate's command on the bus to the cmd_vel twist after it
+            "map_to_costmap_ms": _stats([c - m for c, m in zip(lat["costmap"], lat["map"], strict=True)]),
+            "cmd_to_cmd_vel_ms": _stats([v - c for v, c in zip(lat["cmd_vel"], lat["cmd"], strict=True)]),
             "targets": {"scan_to_costmap_median_ms": TARGET_SCAN_TO_COSTMAP_MS},
             "stages": {
                 name: {k: st.get(k) for k in ("hz", "latency_ms", "latency_p95_ms")}
@@ -552,6 +557,11 @@ def format_text(result: dict) -> str:
             + "; " + ", ".join(f"{k} {v:.1f}" for k, v in chain.items())
             + "  (receipt: DDS reader; scan / cloud / map / plan / cmd: on the runner's bus)"
         )  # fmt: skip
+        mc, cc = lat["map_to_costmap_ms"], lat["cmd_to_cmd_vel_ms"]
+        lines.append(
+            f"  the outputs' share: map -> costmap median {mc['median']:.1f} ms p99 {mc['p99']:.1f} ms, "
+            f"gate cmd -> cmd_vel median {cc['median']:.1f} ms p99 {cc['p99']:.1f} ms"
+        )
     stages = ", ".join(
         f"{name} {st['latency_ms']:.0f}"
         for name, st in lat["stages"].items()

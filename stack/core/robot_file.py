@@ -134,7 +134,11 @@ class Ros2Interface(_Part):
         False, description="publish geometry_msgs/TwistStamped (frame base_link) instead of Twist"
     )
     cmd_rate_hz: float = Field(
-        20.0, ge=5.0, le=200.0, description="cmd_vel is published at this fixed rate, zero while stopped"
+        20.0,
+        ge=5.0,
+        le=200.0,
+        description="cmd_vel is repeated at this fixed rate, zero while stopped; a changed command goes out "
+        "at once and the repeats resume from it",
     )
     cmd_timeout_s: float = Field(
         0.15,

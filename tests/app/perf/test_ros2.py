@@ -70,3 +70,4 @@ def test_tiny_run_reports_latencies_and_the_sweep():
     assert row["hz"] == 20.0 and row["sent"] == 6 and 0 < row["received"] <= row["sent"], result
     text = ros2.format_text(result)
     assert "scan -> costmap" in text and "target median <= 50 ms" in text and "of 6 received" in text
+    assert lat["map_to_costmap_ms"]["n"] == lat["scan_to_costmap_ms"]["n"] and "outputs' share" in text
