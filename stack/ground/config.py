@@ -77,6 +77,64 @@ class CSFConfig(BaseModel):
         description="a warm-started particle starts this far below the previous cloth, metres, so it rises "
         "onto the new terrain instead of being pinned above it",
     )
+    adaptive: bool = Field(
+        False,
+        description="choose the cloth for each cloud from the terrain it shows (stack.ground.adaptive): the "
+        "values above on flat ground, a soft cloth with slope smoothing (the adaptive_* values) on slopes "
+        "and rolling terrain, where a stiff cloth hangs under the hills and marks them as obstacles",
+    )
+    adaptive_flat_roughness: float = Field(
+        0.05,
+        ge=0.0,
+        le=2.0,
+        description="terrain whose cell heights spread less than this about their plane (robust sigma, "
+        "metres) is flat: the configured cloth is kept",
+    )
+    adaptive_flat_slope_deg: float = Field(
+        1.0,
+        ge=0.0,
+        le=45.0,
+        description="terrain whose plane tilts more than this (degrees) is not flat: over a 30 m map 1 deg "
+        "is 0.5 m of relief, more than a cloth that barely moves (rigid, small time step) can follow",
+    )
+    adaptive_rigidness: int = Field(
+        1, ge=1, le=MAX_RIGIDNESS, description="rigidness of the cloth on terrain that is not flat"
+    )
+    adaptive_time_step: float = Field(
+        0.5,
+        gt=0.0,
+        le=2.0,
+        description="least time step on terrain that is not flat (a larger configured one is kept): with "
+        "the reference's gravity 0.3 moves the cloth 1.6 mm per iteration, below stop_threshold",
+    )
+    adaptive_slope_smooth_step: float = Field(
+        0.15,
+        gt=0.0,
+        le=5.0,
+        description="slope_smooth_step on terrain that is not flat: pins the cloth to slopes but, unlike "
+        "the reference's 0.3 m, not into bushes and rocks whose edges rise more than this per particle",
+    )
+    footprint_check: Literal["off", "flag", "recover"] = Field(
+        "flag",
+        description="sanity check of each cloud's labels: points on the robot's footprint plus "
+        "footprint_margin, at the level of its wheels (within the costmap's lethal height), that stand that "
+        "high above the cloth mean the cloth missed the ground the robot stands on; 'flag' reports it "
+        "(stage status, log), 'recover' also re-segments the cloud with a softer cloth and keeps the result "
+        "that passes",
+    )
+    footprint_margin: float = Field(
+        1.0, ge=0.0, le=10.0, description="metres around the footprint's rectangle that the check covers"
+    )
+    footprint_max_obstacle_fraction: float = Field(
+        0.5,
+        gt=0.0,
+        le=1.0,
+        description="the check fails when more than this fraction of the checked points is lethal (a tree "
+        "or rock beside the robot holds a minority of them)",
+    )
+    footprint_min_points: int = Field(
+        20, ge=1, le=100_000, description="fewer points in the checked area leave the check undecided"
+    )
     max_particles: int = Field(
         20_000_000,
         ge=16,

@@ -35,7 +35,9 @@ class MappingOutput:
     """One mapping update. ``local``: raw (uninflated) robot-centric costmap; ``local_inflated``: the same
     inflated; ``global_``: the inflated global costmap (odom, fixed); ``obstacle_height`` / ``ground_height``:
     unrolled (ny, nx) layers aligned with ``local``; ``points`` / ``ground_mask``: the cropped cloud that was
-    segmented; ``timings``: milliseconds of ``csf``, ``map``, ``costmap`` and ``total``;
+    segmented; ``ground_check``: the adaptive filter's choice and the footprint check
+    (``stack.ground.adaptive.GroundCheck``; None when both are off or the config is not a CSF config);
+    ``timings``: milliseconds of ``csf``, ``map``, ``costmap`` and ``total``;
     ``global_view_range``: aligned with ``global_``, the camera-to-cell distance of each cell's latest camera
     observation, 0 where a LiDAR scan set it, NaN where unknown (the global planner's
     ``camera_trust_range``)."""
@@ -49,6 +51,7 @@ class MappingOutput:
     points: np.ndarray
     ground_mask: np.ndarray
     cloth: Any = None
+    ground_check: Any = None
     timings: dict[str, float] = field(default_factory=dict)
     global_view_range: np.ndarray | None = None
 
@@ -102,6 +105,7 @@ class MappingPipeline:
         self.map: ElevationMap | None = None
         self.global_map: GlobalHeightMap | None = None
         self._cloth = None
+        self._check_state: str | None = None
 
     def set_config(
         self,
@@ -169,17 +173,52 @@ class MappingPipeline:
             if held:
                 log.debug("footprint clearing: %d cells under the robot held an obstacle", held)
 
-    def _segment(self, pts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(height above the cloth (N,) float32, ground mask (N,) bool) of the cropped points; the cloth
-        warm-starts the next cloud's."""
-        if len(pts) >= 3:
+    def _segment(self, pts: np.ndarray, robot_pose: Pose3D) -> tuple[np.ndarray, np.ndarray, Any]:
+        """(height above the cloth (N,) float32, ground mask (N,) bool, ground check or None) of the cropped
+        points; the cloth warm-starts the next cloud's."""
+        if len(pts) < 3:
+            return np.zeros(len(pts), dtype=np.float32), np.ones(len(pts), dtype=bool), None
+        check = None
+        if self._adaptive:
+            result, check = self._segment_adaptive(pts, robot_pose)
+        else:
             result = self._filter(pts, self.csf_cfg, warm_start=self._cloth)
-            self._cloth = result.cloth
-            return (
-                np.asarray(result.height_above_cloth, dtype=np.float32),
-                np.asarray(result.ground_mask, dtype=bool),
-            )
-        return np.zeros(len(pts), dtype=np.float32), np.ones(len(pts), dtype=bool)
+        self._cloth = result.cloth
+        return (
+            np.asarray(result.height_above_cloth, dtype=np.float32),
+            np.asarray(result.ground_mask, dtype=bool),
+            check,
+        )
+
+    def _segment_adaptive(self, pts: np.ndarray, robot_pose: Pose3D) -> tuple[Any, Any]:
+        """The CSF chosen for the terrain, and the footprint check (logged when its verdict changes)."""
+        from stack.ground.adaptive import FootprintArea, segment_ground
+
+        cfg, r = self.csf_cfg, self.robot
+        m = cfg.footprint_margin
+        lethal = max(self.costmap_cfg.thresholds)
+        area = FootprintArea(
+            robot_pose.matrix(), r.half_length + m, r.half_width + m, r.base_height, tolerance=lethal
+        )
+        result, check = segment_ground(
+            pts, cfg, self._filter, area=area, lethal_height=lethal, warm_start=self._cloth
+        )
+        if check.state != self._check_state:
+            if check.state in ("flagged", "recovered"):
+                log.warning("ground filter check %s: %s", check.state, check.reason)
+            elif self._check_state in ("flagged", "recovered"):
+                log.info("ground filter check %s again (regime %s)", check.state, check.regime)
+            self._check_state = check.state
+        return result, check
+
+    @property
+    def _adaptive(self) -> bool:
+        """Whether the segmentation runs through ``stack.ground.adaptive``: a CSF config (with any filter)
+        whose adaptation or footprint check is on."""
+        from stack.ground import CSFConfig
+
+        cfg = self.csf_cfg
+        return isinstance(cfg, CSFConfig) and (cfg.adaptive or cfg.footprint_check != "off")
 
     def _fuse(self, cloud: PointCloud, pts: np.ndarray, above: np.ndarray, robot_pose: Pose3D) -> np.ndarray:
         """Fuse the segmented points into the local elevation map; returns its obstacle heights (cells a
@@ -222,7 +261,7 @@ class MappingPipeline:
         pts = self._crop(np.asarray(cloud.points, dtype=np.float32).reshape(-1, 3))
 
         t0 = time.perf_counter()
-        above, ground_mask = self._segment(pts)
+        above, ground_mask, check = self._segment(pts, robot_pose)
         t1 = time.perf_counter()
         heights = self._fuse(cloud, pts, above, robot_pose)
         ground = emap.layer("ground_height")
@@ -253,6 +292,7 @@ class MappingPipeline:
             points=pts,
             ground_mask=ground_mask,
             cloth=self._cloth,
+            ground_check=check,
             global_view_range=gmap.view_range.copy(),
             timings={
                 "csf": (t1 - t0) * 1e3,

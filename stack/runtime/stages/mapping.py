@@ -11,7 +11,8 @@ from stack.runtime.stage import Inputs, ResetStage, Stage
 
 class MappingStage(Stage):
     """Publishes ``map`` (:class:`MapSnapshot`) for each new ``cloud``. ``ground_filter`` replaces CSF
-    (tests)."""
+    (tests). Its status carries the latest cloud's ground-filter choice and footprint check
+    (``ground_filter``: regime, terrain, check, reason)."""
 
     name = "mapping"
     inputs = ("cloud", "state")
@@ -24,6 +25,7 @@ class MappingStage(Stage):
         self.last_timings: dict[str, float] = {}
         self.last_map_version: int | None = None
         self.last_csf: dict[str, Any] = {}
+        self.last_ground: dict[str, Any] | None = None
 
     def rate_hz(self) -> float:
         r = self.config.runner
@@ -85,6 +87,8 @@ class MappingStage(Stage):
             return None
         output = self.pipeline.update(cloud, state.pose)
         self.last_timings = dict(output.timings)
+        check = output.ground_check
+        self.last_ground = None if check is None else check.as_dict()
         params = self.params()
         snap = MapSnapshot(t, output, params, self.config_version, cloud.source)
         self.last_map_version = self.config_version
@@ -96,4 +100,5 @@ class MappingStage(Stage):
             "timings_ms": {k: round(v, 2) for k, v in self.last_timings.items()},
             "map_config_version": self.last_map_version,
             "map_csf": self.last_csf,
+            "ground_filter": self.last_ground,
         }
