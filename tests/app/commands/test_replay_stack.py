@@ -13,12 +13,11 @@ import yaml
 from app.cli import main
 from stack.core import LidarScan, Pose3D
 from stack.core.robot_file import ROBOTS_DIR, load_robot_file
+from tests.rellis import RELLIS_GROUND, RELLIS_OBSTACLE
 from tests.stack.replay.bags import TS2, header, write_ros2
 
 WARTHOG = ROBOTS_DIR / "warthog_rellis.yaml"
 T = TS2.types
-RELLIS_GROUND = (1, 3, 10, 23, 31, 33)  # dirt, grass, asphalt, concrete, puddle, mud
-RELLIS_OBSTACLE = (4, 17, 18, 19)  # tree, person, fence, bush
 
 
 def _transform(parent, child, M):
