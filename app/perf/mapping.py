@@ -35,6 +35,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         action="store_true",
         help="with the costmap's slope term on (mapping.costmap.slope_cost)",
     )
+    parser.add_argument(
+        "--adaptive",
+        action="store_true",
+        help="with the terrain-adaptive cloth and the footprint check's recovery on (ground.csf.adaptive, "
+        "ground.csf.footprint_check=recover)",
+    )
 
 
 def _sim_scans(world: str, count: int) -> list[tuple[PointCloud, Pose3D]]:
@@ -124,7 +130,9 @@ def _stand_in_filter(points: np.ndarray, config: object, *, warm_start: object =
     return _R(h, h < 0.05)
 
 
-def _pipeline(preset: str, *, slope_cost: bool = False) -> tuple[MappingPipeline, str]:
+def _pipeline(
+    preset: str, *, slope_cost: bool = False, adaptive: bool = False
+) -> tuple[MappingPipeline, str]:
     cfg = yaml.safe_load((PRESETS / f"{preset}.yaml").read_text())
     elevation = ElevationMapConfig(**cfg["mapping"]["elevation"])
     costmap = CostmapConfig(**{**cfg["mapping"]["costmap"], **({"slope_cost": True} if slope_cost else {})})
@@ -134,7 +142,10 @@ def _pipeline(preset: str, *, slope_cost: bool = False) -> tuple[MappingPipeline
         return MappingPipeline(
             elevation, costmap, None, ground_filter=_stand_in_filter
         ), "stand-in (no stack.ground)"
-    return MappingPipeline(elevation, costmap, CSFConfig(**cfg["ground"]["csf"])), "stack.ground CSF"
+    csf = {**cfg["ground"]["csf"], **({"adaptive": True, "footprint_check": "recover"} if adaptive else {})}
+    return MappingPipeline(elevation, costmap, CSFConfig(**csf)), "stack.ground CSF" + (
+        " (adaptive)" if adaptive else ""
+    )
 
 
 def run(args: argparse.Namespace) -> dict:
@@ -144,9 +155,10 @@ def run(args: argparse.Namespace) -> dict:
         "points_per_scan": int(median([len(c.points) for c, _ in scans.frames])),
         "repeats": args.repeats,
         "slope_cost": bool(args.slope_cost),
+        "adaptive": bool(args.adaptive),
     }
     for res, preset in CASES.items():
-        pipe, ground = _pipeline(preset, slope_cost=args.slope_cost)
+        pipe, ground = _pipeline(preset, slope_cost=args.slope_cost, adaptive=args.adaptive)
         timings: list[dict[str, float]] = []
         for k in range(args.repeats + 2):
             cloud, pose = scans.frames[k % len(scans.frames)]
@@ -160,6 +172,8 @@ def run(args: argparse.Namespace) -> dict:
         result[f"target_ms_{res}"] = TARGETS_MS[res]
         result[f"preset_{res}"] = preset
         result[f"lethal_cells_{res}"] = int(np.count_nonzero(out.local.data == 254))
+        check = out.ground_check
+        result[f"ground_check_{res}"] = None if check is None else check.as_dict()
     return result
 
 

@@ -44,13 +44,18 @@ class FootprintArea:
     def contains(self, points: np.ndarray) -> np.ndarray:
         """(N,) bool: which of ``points`` ((N, 3+) metres, the frame of ``T_base``) lie in the area."""
         T = np.asarray(self.T_base, dtype=np.float64)
-        local = (np.asarray(points[:, :3], dtype=np.float64) - T[:3, 3]) @ T[:3, :3]
+        reach = float(np.hypot(self.half_length, self.half_width))  # a cheap square test first
+        near = (np.abs(points[:, 0] - T[0, 3]) <= reach) & (np.abs(points[:, 1] - T[1, 3]) <= reach)
+        idx = np.flatnonzero(near)
+        local = (np.asarray(points[idx, :3], dtype=np.float64) - T[:3, 3]) @ T[:3, :3]
         level = local[:, 2] + self.base_height
-        return (
+        out = np.zeros(len(points), dtype=bool)
+        out[idx] = (
             (np.abs(local[:, 0]) <= self.half_length)
             & (np.abs(local[:, 1]) <= self.half_width)
             & (np.abs(level) <= self.tolerance)
         )
+        return out
 
 
 @dataclass(frozen=True)

@@ -192,7 +192,7 @@ class MappingPipeline:
 
     def _segment_adaptive(self, pts: np.ndarray, robot_pose: Pose3D) -> tuple[Any, Any]:
         """The CSF chosen for the terrain, and the footprint check (logged when its verdict changes)."""
-        from stack.ground.adaptive import FootprintArea, segment_ground
+        from stack.ground import FootprintArea, segment_ground
 
         cfg, r = self.csf_cfg, self.robot
         m = cfg.footprint_margin
