@@ -15,6 +15,7 @@ import numpy as np
 
 MAD_TO_SIGMA = 1.4826  # a normal distribution's sigma per unit of median absolute deviation
 REJECT_SIGMAS = 3.0  # plane refits drop cells further than this many robust sigmas from the plane
+MAX_POINTS = 10_000  # thinned by a stride beyond this: every cell of a 30 m map with points keeps some
 
 
 @dataclass(frozen=True)
@@ -29,21 +30,26 @@ class TerrainEstimate:
 
 
 def estimate_terrain(
-    points: np.ndarray, *, cell: float = 1.0, percentile: float = 10.0, min_points: int = 3
+    points: np.ndarray, *, cell: float = 1.0, percentile: float = 10.0, min_points: int = 1
 ) -> TerrainEstimate:
     """Slope and roughness of the ground under ``points`` ((N, 3+) metres, z up; non-finite rows ignored).
 
     ``cell``: coarse cell side, metres; ``percentile``: the per-cell height taken as the ground's (0-100);
     cells with fewer than ``min_points`` points are left out. Fewer than 6 usable cells give a flat estimate.
+    Clouds above ``MAX_POINTS`` are thinned by a regular stride first (a few milliseconds then).
     """
     pts = np.asarray(points)[:, :3]
+    if len(pts) > MAX_POINTS:
+        pts = pts[:: -(-len(pts) // MAX_POINTS)]
     pts = pts[np.isfinite(pts).all(axis=1)].astype(np.float64)
     if len(pts) == 0:
         return TerrainEstimate(0.0, 0.0, 0)
     ij = np.floor((pts[:, :2] - pts[:, :2].min(axis=0)) / cell).astype(np.int64)
     key = ij[:, 0] * (int(ij[:, 1].max()) + 1) + ij[:, 1]
-    order = np.lexsort((pts[:, 2], key))
-    key, z = key[order], pts[order, 2]
+    z = pts[:, 2]
+    span = float(z.max() - z.min()) + 1.0
+    order = np.argsort(key * span + (z - z.min()))  # by cell, then by height within it
+    key, z = key[order], z[order]
     starts = np.flatnonzero(np.r_[True, key[1:] != key[:-1]])
     counts = np.diff(np.r_[starts, len(key)])
     ok = counts >= min_points
