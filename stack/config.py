@@ -137,6 +137,13 @@ class SafetyConfig(_Section):
     stall_min_s: float = Field(
         0.5, gt=0.0, le=30.0, description="a stage is stalled only after at least this many s in one step"
     )
+    stall_max_s: float = Field(
+        5.0,
+        gt=0.0,
+        le=300.0,
+        description="a stage whose recent steps were long (CPU pressure) is stalled after stall_factor x its "
+        "longest recent step, but never later than this many s in one step",
+    )
     watchdog_hz: float = Field(50.0, ge=5.0, le=500.0, description="how often the watchdog checks stages")
     heartbeat_timeout_s: float | None = Field(
         None,
@@ -156,6 +163,14 @@ class SafetyConfig(_Section):
         le=3600.0,
         description="abort a goal for which the global planner has found no path for this long (s), "
         "whatever the recovery count: an unreachable goal is never driven after for minutes",
+    )
+    map_timeout_s: float = Field(
+        1.0,
+        gt=0.0,
+        le=10.0,
+        description="a costmap older than this (s), or one that does not cover the robot, is stale: the "
+        "robot waits for a fresh one, and the global planner's 'no path' on it does not count toward an "
+        "abort (a mapping stage that fell behind never aborts a goal)",
     )
     goal_map_margin_m: float = Field(
         0.0,

@@ -433,7 +433,7 @@ async function refreshStatus() {
     ? `(${g.x.toFixed(1)}, ${g.y.toFixed(1)})` +
       (g.distance_remaining != null ? ` · ${g.distance_remaining.toFixed(1)} m left` : "") +
       (g.eta_s != null ? ` · ETA ${g.eta_s.toFixed(0)} s` : "") +
-      (g.recoveries ? ` · ${g.recoveries} recoveries` : "") + (g.reason ? ` · ${g.reason}` : "")
+      (g.recoveries ? ` · ${g.recoveries} recoveries` : "") + (g.reason ? ` · ${g.reason}` : "") + (g.waiting ? ` · waiting: ${g.waiting}` : "")
     : "";
   const rows = Object.entries(s.stages).map(([name, st]) =>
     `<tr><td>${name}</td><td class="num">${st.hz.toFixed(1)}</td>` +
@@ -449,6 +449,11 @@ async function refreshStatus() {
   const slow = h.slow && h.slow.length ? `slow: ${h.slow.join(", ")} · speed × ${h.speed_scale}` : "";
   const parts = stops.length ? ["robot stopped: " + stops.join(", ")] : slow ? [slow] : [];
   if (h.stop_reason && (stops.length || (g && g.state === "active"))) parts.push("zero command: " + h.stop_reason);
+  const behind = (h.behind || []).map((n) => {
+    const o = (h.overload || {})[n] || {};
+    return o.achieved_hz == null ? n : `${n} ${o.achieved_hz.toFixed(1)} of ${o.expected_hz.toFixed(1)} Hz`;
+  });
+  if (behind.length) parts.push("behind: " + behind.join(", "));
   $("health").textContent = parts.join(" · ");
   $("health").className = stops.length ? "health failed" : "health slow";
   refreshMissions();

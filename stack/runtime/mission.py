@@ -80,7 +80,9 @@ class MissionManager:
     A goal succeeds when ``goal_checker`` (the local planner stage's too) says the robot is there, with the
     goal's own tolerance (a request's, else the checker's ``xy_tolerance``). It aborts on a collision, when
     the local planner gives up, after more than ``safety.max_recoveries`` failures close together, when the
-    global planner has found no path for ``safety.no_path_abort_s`` or after ``safety.goal_timeout_s``. A
+    global planner has found no path for ``safety.no_path_abort_s`` or after ``safety.goal_timeout_s``. A "no
+    path" on a stale map (``GlobalPlanSnapshot.stale_map``) is neither a failure nor part of a no-path run:
+    the goal waits (``GoalStatus.waiting``) until a fresh map decides. A
     goal with a non-finite coordinate (which ``NavStack`` refuses before it gets here) is aborted at once,
     never driven.
     """
@@ -169,9 +171,12 @@ class MissionManager:
         recoveries = g.recoveries
         path = None
         global_bad = False
+        waiting = ""
         if global_plan is not None and global_plan.goal_id == g.id:
             path = global_plan.path
-            global_bad = global_plan.status == "no_path"
+            # "no path" on a map that fell behind says nothing about the goal: wait, count nothing
+            waiting = global_plan.stale_map if global_plan.status == "no_path" else ""
+            global_bad = global_plan.status == "no_path" and not waiting
             if not global_bad:
                 self._no_path_since = None
             elif self._no_path_since is None:
@@ -187,7 +192,7 @@ class MissionManager:
             self._local_bad = bad
         self._recent += recoveries - g.recoveries
         reset_s = self.safety.recovery_reset_s
-        if global_bad or self._local_bad:
+        if global_bad or waiting or self._local_bad:
             self._ok_since = None
         elif self._ok_since is None:
             self._ok_since = t
@@ -201,6 +206,7 @@ class MissionManager:
             distance_remaining=round(dist, 3),
             eta_s=None if eta is None else round(eta, 2),
             recoveries=recoveries,
+            waiting=f"no path on a stale map ({waiting})" if waiting else "",
         )
         if self.goal_checker.reached(state, (g.x, g.y), xy_tolerance=g.tolerance):
             g = self._finish(g, "succeeded", t, "")

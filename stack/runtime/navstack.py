@@ -23,6 +23,7 @@ from stack.runtime.build import build_stages
 from stack.runtime.drive import Arm, Disarm, DriveStatus, arming_required, deadman_timeout
 from stack.runtime.goal_validation import GoalRejected, MapExtent, check_goal, check_waypoints
 from stack.runtime.mission import CancelGoal, CancelMission, SetGoal, StartMission
+from stack.runtime.overload import overload
 from stack.runtime.snapshots import GoalStatus, MissionStatus
 from stack.runtime.stage import ResetStage, SetConfig, Stage
 from stack.runtime.stepped import SteppedRunner
@@ -35,6 +36,7 @@ _WATCHED = {
     "state": "state_timeout_s",
     "cloud": "perception_timeout_s",
     "local_plan": "cmd_timeout_s",
+    "map": "map_timeout_s",
 }
 
 #: The keys :meth:`NavStack.status` always has (an added section may not take one).
@@ -416,6 +418,7 @@ class NavStack:
         goal = self.current_goal()
         perception = stages.get("perception", {})
         health = self.health()
+        health.update(overload(stages))
         collision = self.bus.latest("collision")
         return plain(
             {

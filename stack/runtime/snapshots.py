@@ -45,7 +45,9 @@ class MapSnapshot:
 
 @dataclass(frozen=True)
 class GlobalPlanSnapshot:
-    """The A* result for goal ``goal_id``. ``path``: (N, 2) float metres in odom, None when no path."""
+    """The A* result for goal ``goal_id``. ``path``: (N, 2) float metres in odom, None when no path.
+    ``stale_map``: why the costmap A* planned on was stale (``stack.runtime.freshness``), ``""`` when it was
+    fresh; a ``no_path`` on a stale map is a wait, not evidence that the goal is unreachable."""
 
     t: float
     goal_id: str
@@ -53,6 +55,7 @@ class GlobalPlanSnapshot:
     status: Literal["ok", "no_path", "no_map"] = "ok"
     length: float = 0.0
     reason: str = ""
+    stale_map: str = ""
 
 
 @dataclass(frozen=True)
@@ -75,7 +78,8 @@ class LocalPlanSnapshot:
 
 @dataclass(frozen=True)
 class GoalStatus:
-    """A goal's state, as Nav2's NavigateToPose result + feedback."""
+    """A goal's state, as Nav2's NavigateToPose result + feedback. ``waiting``: why an active goal is held
+    without counting failures (the global planner found no path on a stale map), ``""`` otherwise."""
 
     id: str
     x: float
@@ -91,6 +95,7 @@ class GoalStatus:
     t_end: float | None = None
     mission_id: str | None = None
     waypoint_index: int | None = None
+    waiting: str = ""
 
 
 @dataclass(frozen=True)

@@ -11,7 +11,13 @@ command gate, ``/status`` and the console see it; the thresholds are the stop ti
   period. A triggered stage (perception on scans, mapping on clouds) can only step as often as its trigger
   is published, so its expected period is the longer of its own period and its trigger's measured publish
   interval: a 20 Hz perception fed 10 Hz scans is not slow at 60 ms a step.
-- **stalled**: one step has not returned for ``max(safety.stall_min_s, safety.stall_factor x period)``.
+- **stalled**: one step has not returned for ``max(safety.stall_min_s, safety.stall_factor x period)``, or,
+  for a stage whose recent steps were long (a loaded machine), for ``safety.stall_factor`` x its longest
+  step of the last :data:`STALL_HISTORY_S` s, at most ``safety.stall_max_s``: a step that takes as long
+  as its predecessors under CPU pressure is late, not hung, and a hang is still caught.
+- **behind**: the stage completes fewer steps per second than ``1 / safety.slow_factor`` of its expected
+  rate (its own rate, or its trigger's publish rate when lower): which stage cannot keep its rate, shown
+  in ``/status`` beside the achieved and expected rates; it does not change the speed by itself.
 
 The stepped runner has no watchdog: its stage latencies are simulated, its wall-clock step times say
 nothing about the robot, and its episodes stay bit for bit those of a run without one.
@@ -31,11 +37,33 @@ from stack.runtime.stats import StageTiming
 RECENT_STEPS = 5
 #: Seconds of trigger-mailbox history used to measure a trigger's publish interval.
 TRIGGER_WINDOW_S = 2.0
+#: Seconds of completed steps whose longest raises the stall time of a stage under CPU pressure.
+STALL_HISTORY_S = 10.0
+#: Seconds over which a stage's achieved step rate is measured.
+RATE_WINDOW_S = 3.0
+#: Steps kept per stage for the stall history and the achieved rate.
+HISTORY_STEPS = 512
 
 
-def stall_after_s(period_s: float, safety: Any) -> float:
-    """Seconds one step may run before its stage is stalled: ``max(stall_min_s, stall_factor * period)``."""
-    return max(float(safety.stall_min_s), float(safety.stall_factor) * period_s)
+def stall_after_s(period_s: float, safety: Any, longest_recent_s: float = 0.0) -> float:
+    """Seconds one step may run before its stage is stalled: ``max(stall_min_s, stall_factor * period)``,
+    raised to ``stall_factor * longest_recent_s`` (the longest recent completed step) up to
+    ``stall_max_s``."""
+    factor = float(safety.stall_factor)
+    adaptive = min(float(safety.stall_max_s), factor * longest_recent_s)
+    return max(float(safety.stall_min_s), factor * period_s, adaptive)
+
+
+def achieved_rate_hz(step_ends: list[float], now: float, window_s: float = RATE_WINDOW_S) -> float:
+    """Steps per second from the completion times ``step_ends`` (ascending, runner s) of the last
+    ``window_s``: ``n / window`` once the stage has run that long, else over the span it has run."""
+    ts = [t for t in step_ends if t >= now - window_s]
+    if not ts:
+        return 0.0
+    if step_ends[0] < now - window_s:  # the history spans the whole window
+        return len(ts) / window_s
+    span = now - ts[0]
+    return (len(ts) - 1) / span if len(ts) >= 2 and span > 0 else 0.0
 
 
 def classify(
@@ -45,15 +73,17 @@ def classify(
     period_s: float,
     expected_period_s: float,
     safety: Any,
+    longest_recent_s: float = 0.0,
 ) -> StageTiming:
     """The timing of one stage.
 
     ``busy_s``: seconds the step in progress has run (None when the stage is between steps);
     ``recent_step_s``: wall seconds of its recent completed steps; ``period_s``: its tick period;
     ``expected_period_s``: the interval it must keep (``period_s``, or its trigger's publish interval when
-    that is longer); ``safety``: a ``SafetyConfig``.
+    that is longer); ``safety``: a ``SafetyConfig``; ``longest_recent_s``: its longest completed step of
+    the last :data:`STALL_HISTORY_S` s (raises the stall time, see :func:`stall_after_s`).
     """
-    if busy_s is not None and busy_s > stall_after_s(period_s, safety):
+    if busy_s is not None and busy_s > stall_after_s(period_s, safety, longest_recent_s):
         return "stalled"
     if recent_step_s and statistics.median(recent_step_s) > safety.slow_factor * expected_period_s:
         return "slow"
@@ -65,7 +95,11 @@ class _Track:
     busy_since: float | None = None
     steps: deque[tuple[float, float]] = field(default_factory=lambda: deque(maxlen=RECENT_STEPS))
     trigger: deque[tuple[float, int]] = field(default_factory=deque)
+    history: deque[tuple[float, float]] = field(default_factory=lambda: deque(maxlen=HISTORY_STEPS))
     timing: StageTiming = "ok"
+    achieved_hz: float | None = None
+    expected_hz: float | None = None
+    behind: bool = False
 
 
 class Watchdog:
@@ -88,6 +122,7 @@ class Watchdog:
             track.busy_since = None
             if step_s is not None:
                 track.steps.append((t, step_s))
+                track.history.append((t, step_s))
 
     def check(
         self,
@@ -115,6 +150,7 @@ class Watchdog:
             window = max(TRIGGER_WINDOW_S, RECENT_STEPS * expected)
             recent = [s for t, s in track.steps if t >= now - window]
             busy = None if track.busy_since is None else now - track.busy_since
+            longest = max((s for t, s in track.history if t >= now - STALL_HISTORY_S), default=0.0)
             timing: StageTiming = "ok"
             if active:
                 timing = classify(
@@ -123,9 +159,24 @@ class Watchdog:
                     period_s=period_s,
                     expected_period_s=expected,
                     safety=safety,
+                    longest_recent_s=longest,
                 )
             track.timing = timing
+            self._judge_rate(track, now, expected, safety, active)
             return timing
+
+    @staticmethod
+    def _judge_rate(track: _Track, now: float, expected_period_s: float, safety: Any, active: bool) -> None:
+        """The achieved step rate against the expected one (``behind``); unknown for an inactive stage or
+        one that has not yet run a whole rate window."""
+        ends = [t for t, _ in track.history]
+        if not active or not ends or now - ends[0] < RATE_WINDOW_S:
+            track.achieved_hz = track.expected_hz = None
+            track.behind = False
+            return
+        track.achieved_hz = achieved_rate_hz(ends, now)
+        track.expected_hz = 1.0 / expected_period_s
+        track.behind = track.achieved_hz * safety.slow_factor < track.expected_hz
 
     def timing(self, name: str) -> StageTiming:
         """The stage's timing at the last check."""
@@ -133,8 +184,16 @@ class Watchdog:
             return self._tracks[name].timing
 
     def summary(self, name: str, now: float) -> dict[str, Any]:
-        """``timing`` and ``busy_s`` (seconds in the current step, None between steps) for ``/status``."""
+        """``timing``, ``busy_s`` (seconds in the current step, None between steps), ``achieved_hz`` (steps
+        per second, outputs or not), ``expected_hz`` and ``behind`` (as of the last check) for ``/status``."""
         with self._lock:
             track = self._tracks[name]
             busy = None if track.busy_since is None else round(now - track.busy_since, 3)
-            return {"timing": track.timing, "busy_s": busy}
+            achieved, expected = track.achieved_hz, track.expected_hz
+            return {
+                "timing": track.timing,
+                "busy_s": busy,
+                "achieved_hz": None if achieved is None else round(achieved, 2),
+                "expected_hz": None if expected is None else round(expected, 2),
+                "behind": track.behind,
+            }

@@ -5,11 +5,12 @@ divergence (``localization``), while the robot is disarmed (``disarmed``: not ye
 required, after an operator stop, after a lapsed deadman), when the operator's heartbeat lapsed while armed
 (``heartbeat``, older than :func:`stack.runtime.drive.deadman_timeout`: the gate disarms), when there is no
 active goal, after a cancel, when the robot state or
-the perception input is stale, or when the local plan is older than ``safety.cmd_timeout_s`` or belongs to
-another goal. While any stage is slow the command is scaled by ``safety.slow_speed_scale``; every command
-it passes is clamped to the robot's velocity limits. The robot never keeps moving on stale data; the gate
-ticks at ``runner.command_hz``, so a zero command follows a condition within one gate period (the stop
-timing table, ``docs/ARCHITECTURE.md``, "Stopping").
+the perception input is stale, when the costmap is stale (older than ``safety.map_timeout_s`` or not
+covering the robot: it waits for a fresh one), or when the local plan is older than
+``safety.cmd_timeout_s`` or belongs to another goal. While any stage is slow the command is scaled by
+``safety.slow_speed_scale``; every command it passes is clamped to the robot's velocity limits. The robot
+never keeps moving on stale data; the gate ticks at ``runner.command_hz``, so a zero command follows a
+condition within one gate period (the stop timing table, ``docs/ARCHITECTURE.md``, "Stopping").
 
 ``heartbeat``: any value, published by whatever renews the operator's deadman; only its age is read.
 ``drive``: the gate's :class:`~stack.runtime.drive.DriveStatus`, published when it changes.
@@ -24,6 +25,7 @@ from typing import Any
 from stack.config import StackConfig
 from stack.core import RobotModel, VelocityCommand
 from stack.runtime.drive import Arm, Disarm, DriveStatus, arming_required, deadman_timeout
+from stack.runtime.freshness import map_staleness
 from stack.runtime.mission import CancelGoal, SetGoal
 from stack.runtime.snapshots import GoalStatus, LocalizationHealth, LocalPlanSnapshot
 from stack.runtime.stage import Inputs, Stage
@@ -41,7 +43,7 @@ class CommandGate(Stage):
     takes ``Arm`` / ``Disarm`` (applied before its next tick, so a stop is a zero on that tick)."""
 
     name = "command"
-    inputs = ("local_plan", "goal", "cloud", "state", "health", "localization", "heartbeat")
+    inputs = ("local_plan", "goal", "cloud", "state", "health", "localization", "heartbeat", "map")
     outputs = ("cmd", "drive")
 
     def __init__(self, config: StackConfig):
@@ -137,6 +139,11 @@ class CommandGate(Stage):
             return "stale_state"
         if inputs.age("cloud") > s.perception_timeout_s:
             return "stale_perception"
+        if inputs["map"] is not None:  # before the first map there is no local plan either (stale_plan)
+            state = inputs["state"]
+            xy = (state.pose.x, state.pose.y)
+            if map_staleness(inputs["map"].local, inputs.age("map"), xy, s.map_timeout_s):
+                return "stale_map"
         if plan is None or plan.goal_id != goal.id or inputs.age("local_plan") > s.cmd_timeout_s:
             return "stale_plan"
         return None

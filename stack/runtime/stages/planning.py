@@ -10,6 +10,7 @@ import numpy as np
 
 from stack.config import StackConfig
 from stack.core import polyline_length
+from stack.runtime.freshness import map_staleness
 from stack.runtime.snapshots import GlobalPlanSnapshot, GoalStatus, LocalPlanSnapshot, MapSnapshot
 from stack.runtime.stage import Inputs, ResetStage, Stage
 from stack.runtime.stages.localization import goal_in_odom
@@ -123,12 +124,22 @@ class GlobalPlannerStage(Stage):
         self.kept_plans += int(bool(getattr(plan, "kept", False)))
         path = _as_path(plan)
         self._path = path
+        stale = map_staleness(snap.global_, inputs.age("map"), start, self.config.safety.map_timeout_s)
         if path is None:
+            why = f"A* found no path on a stale map ({stale}): waiting for a fresh one" if stale else ""
             self.last_plan = "no_path: A* found no path"
-            return {"global_plan": GlobalPlanSnapshot(t, goal.id, None, "no_path", reason="A* found no path")}
+            if stale:
+                self.last_plan = f"waiting: no path on a stale map ({stale})"
+            return {
+                "global_plan": GlobalPlanSnapshot(
+                    t, goal.id, None, "no_path", reason=why or "A* found no path", stale_map=stale
+                )
+            }
         self.last_plan = f"ok: {reason}" if reason else "ok"
         length = polyline_length(path)
-        return {"global_plan": GlobalPlanSnapshot(t, goal.id, path, "ok", length, reason=reason)}
+        return {
+            "global_plan": GlobalPlanSnapshot(t, goal.id, path, "ok", length, reason=reason, stale_map=stale)
+        }
 
     def _plan_optimistic(self, snap: MapSnapshot, start: np.ndarray, goal_xy: np.ndarray) -> tuple[Any, str]:
         """The ``astar.camera_trust_range`` fallback: a plan through lethal cells last seen by the camera
@@ -221,6 +232,11 @@ class LocalPlannerStage(Stage):
         if goal is None or goal.state != "active" or state is None or snap is None:
             return None
         if plan is None or plan.goal_id != goal.id or plan.path is None:
+            return None
+        xy = (state.pose.x, state.pose.y)
+        stale = map_staleness(snap.local, inputs.age("map"), xy, self.config.safety.map_timeout_s)
+        if stale:  # no band on a map that fell behind: the gate holds the robot until a fresh one
+            self.last_status = f"waiting: {stale}"
             return None
         goal_xy = goal_in_odom(goal.x, goal.y, goal.frame, inputs["map_odom"])
         if self.goal_checker.reached(state, goal_xy, xy_tolerance=goal.tolerance):

@@ -9,10 +9,12 @@ import time
 from dataclasses import dataclass
 from typing import Any
 
+import pytest
+
 from stack.config import StackConfig, apply_params
 from stack.core import Pose3D, RobotState, VelocityCommand
 from stack.runtime import CommandGate, GoalStatus, Inputs, LocalPlanSnapshot, NavStack, Stage
-from stack.runtime.watchdog import Watchdog, classify, stall_after_s
+from stack.runtime.watchdog import RATE_WINDOW_S, Watchdog, achieved_rate_hz, classify, stall_after_s
 
 
 def wait_for(cond, timeout: float = 5.0) -> bool:
@@ -101,6 +103,52 @@ def test_classify_follows_the_timing_table():
         classify(busy_s=None, recent_step_s=[0.08] * 3, period_s=0.05, expected_period_s=0.1, safety=s)
         == "ok"
     )
+
+
+def test_stall_time_follows_long_recent_steps_up_to_stall_max():
+    s = StackConfig().safety  # stall_factor 3, stall_min_s 0.5, stall_max_s 5
+    assert stall_after_s(0.05, s, 0.01) == 0.5  # short steps: the table's value
+    assert stall_after_s(0.05, s, 0.4) == pytest.approx(1.2)  # 400 ms steps under load: 3 x that
+    assert stall_after_s(0.05, s, 10.0) == s.stall_max_s  # never later than stall_max_s
+    assert stall_after_s(4.0, s, 0.0) == 12.0  # a slow stage's own period still counts in full
+    kw = {"recent_step_s": [0.01], "period_s": 0.05, "expected_period_s": 0.05, "safety": s}
+    assert classify(busy_s=0.9, **kw) == "stalled"
+    assert classify(busy_s=0.9, longest_recent_s=0.4, **kw) == "ok"
+    assert classify(busy_s=1.3, longest_recent_s=0.4, **kw) == "stalled"
+
+
+def test_a_stage_loaded_for_a_while_is_late_not_stalled():
+    s = StackConfig().safety
+    dog = Watchdog(["global_planner"])
+    for k in range(10):  # an A* of 700 ms every second (CPU pressure), 10 Hz ticks between them
+        dog.begin("global_planner", float(k))
+        dog.end("global_planner", k + 0.7, 0.7)
+    dog.begin("global_planner", 10.0)
+    # slow (its steps are 7 periods long), not stalled: 1.5 s is within 3 x its 700 ms steps
+    assert dog.check("global_planner", 11.5, period_s=0.1, trigger_version=None, safety=s) == "slow"
+    assert dog.check("global_planner", 12.2, period_s=0.1, trigger_version=None, safety=s) == "stalled"
+    fresh = Watchdog(["global_planner"])  # the same 1.5 s step without that history: stalled
+    fresh.begin("global_planner", 10.0)
+    assert fresh.check("global_planner", 11.5, period_s=0.1, trigger_version=None, safety=s) == "stalled"
+
+
+def test_achieved_rate_and_behind():
+    assert achieved_rate_hz([], 5.0) == 0.0
+    ends = [0.1 * k for k in range(50)]  # 10 Hz for 5 s
+    assert achieved_rate_hz(ends, 4.95) == pytest.approx(10.0, abs=0.4)
+    assert achieved_rate_hz([1.0, 1.5, 2.0], 2.0) == pytest.approx(2.0)  # not yet a whole window
+    s = StackConfig().safety
+    dog = Watchdog(["mapping", "planner"])
+    for k in range(40):  # mapping: a step on every 10 Hz cloud
+        dog.end("mapping", 0.1 * k, 0.02)
+        dog.check("mapping", 0.1 * k, period_s=1 / 16, trigger_version=k + 1, safety=s)
+    for k in range(16):  # the planner: 4 steps a second of its 12 Hz
+        dog.end("planner", 0.25 * k, 0.2)
+    dog.check("planner", 3.95, period_s=1 / 12, trigger_version=None, safety=s)
+    m, p = dog.summary("mapping", 3.95), dog.summary("planner", 3.95)
+    assert not m["behind"] and m["expected_hz"] == pytest.approx(10.0, abs=0.5)  # its trigger's rate
+    assert p["behind"] and p["expected_hz"] == 12.0 and p["achieved_hz"] == pytest.approx(4.0, abs=0.4)
+    assert RATE_WINDOW_S <= 3.95
 
 
 def test_watchdog_measures_a_triggers_interval():
