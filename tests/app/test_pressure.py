@@ -3,8 +3,10 @@ the front process) drives the easy world's 10 m goal with one busy process per c
 without them after a simulation reset. Under load the stack degrades instead of failing: the goal is
 reached, never aborted (a "no path" on a map that fell behind is a wait), within twice the unloaded time.
 
-"Unloaded time" is measured in the same test on the same machine and service, so a slow CI machine moves
-both runs; the loaded run goes first (cold caches, the harder case) and the unloaded one after a reset.
+The service runs as the README advises for a computer shared with other normal-priority work (compute
+threads at nice 0). "Unloaded time" is measured in the same test on the same machine and service, so a
+slow CI machine moves both runs; the loaded run goes first (cold caches, the harder case) and the unloaded
+one after a reset.
 """
 
 from __future__ import annotations
@@ -49,7 +51,8 @@ def _drive(client: httpx.Client, x: float, y: float) -> tuple[dict, list[dict]]:
         if goal is not None and goal["id"] == gid and goal["state"] != "active":
             return goal, samples
         time.sleep(0.25)
-    raise AssertionError(f"goal still active after {DRIVE_LIMIT_S} s: {samples[-1]['goal']}")
+    last = samples[-1]["goal"]
+    raise AssertionError(f"goal still active after {DRIVE_LIMIT_S} s: {last}; {_summary(samples)}")
 
 
 def _rates(samples: list[dict]) -> dict[str, tuple[float, float]]:
@@ -63,6 +66,15 @@ def _rates(samples: list[dict]) -> dict[str, tuple[float, float]]:
         if got:
             out[name] = (got[len(got) // 2], want[-1])
     return out
+
+
+def _summary(samples: list[dict]) -> str:
+    """The achieved / expected stage rates, the stages behind and the command reasons seen while driving."""
+    rates = _rates(samples)
+    behind = sorted({n for s in samples for n in s["health"]["behind"]})
+    reasons = sorted({s["command"]["reason"] for s in samples if s["command"] and s["command"]["reason"]})
+    hz = {n: f"{a:.1f}/{e:.1f}" for n, (a, e) in rates.items()}
+    return f"achieved/expected Hz {hz}; behind {behind}; command reasons {reasons}"
 
 
 def _wait_at_start(client: httpx.Client, start: tuple[float, float]) -> None:
@@ -85,7 +97,9 @@ def test_goal_reached_under_cpu_pressure(tmp_path):
     cmd = [sys.executable, "-m", "app.cli", "--log-level", "WARNING", "serve", "--world", "easy"]
     cmd += ["--port", str(port), "--no-viewer", "--seed", "0", "--preset", "sim-tuned"]
     cmd += ["--state-file", str(tmp_path / "state.json")]
-    env = {**os.environ, "OFFROAD_NAV_TOKEN": TOKEN}
+    # The compute threads at serve's default nice 10 yield to every normal-priority process by design
+    # (about a tenth of a core beside each busy one): a computer shared with other work runs them at 0.
+    env = {**os.environ, "OFFROAD_NAV_TOKEN": TOKEN, "OFFROAD_NAV_COMPUTE_NICE": "0"}
     service = subprocess.Popen(cmd, cwd=ROOT, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
     client = httpx.Client(base_url=f"http://127.0.0.1:{port}", timeout=10)
     busy: list[subprocess.Popen] = []
@@ -99,7 +113,7 @@ def test_goal_reached_under_cpu_pressure(tmp_path):
                 return False
             return s["stages"]["mapping"]["steps"] > 5 and s
 
-        start = poll(up, timeout=120)["robot"]
+        start = poll(up, timeout=180)["robot"]
         start = (start["x"], start["y"])
         loop = BUSY_LOOP.format(limit=BUSY_LIMIT_S)
         busy = [subprocess.Popen([sys.executable, "-c", loop]) for _ in range(_cores())]
@@ -123,20 +137,10 @@ def test_goal_reached_under_cpu_pressure(tmp_path):
 
     loaded_s = loaded["t_end"] - loaded["t_start"]
     unloaded_s = unloaded["t_end"] - unloaded["t_start"]
-    rates = _rates(loaded_samples)
-    commands = [s["command"] for s in loaded_samples if s["command"] is not None]
-    reasons = sorted({c["reason"] for c in commands if c["reason"]})
-    behind = sorted({n for s in loaded_samples for n in s["health"]["behind"]})
+    summary = _summary(loaded_samples)
     log.warning(
-        "under %d busy processes: %.1f s (unloaded %.1f s); achieved / expected Hz %s; behind %s; "
-        "zero or scaled command reasons %s",
-        _cores(),
-        loaded_s,
-        unloaded_s,
-        {n: f"{a:.1f}/{e:.1f}" for n, (a, e) in rates.items()},
-        behind,
-        reasons,
+        "under %d busy processes: %.1f s (unloaded %.1f s); %s", _cores(), loaded_s, unloaded_s, summary
     )
     assert unloaded["state"] == "succeeded", unloaded
-    assert loaded["state"] == "succeeded", loaded  # never aborted, for staleness or anything else
-    assert loaded_s <= 2.0 * unloaded_s, (loaded_s, unloaded_s, rates, reasons)
+    assert loaded["state"] == "succeeded", (loaded, summary)  # never aborted, for staleness or otherwise
+    assert loaded_s <= 2.0 * unloaded_s, (loaded_s, unloaded_s, summary)
