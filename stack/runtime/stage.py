@@ -83,6 +83,13 @@ class Stage:
         """How often the runner ticks this stage (may depend on the config, e.g. the perception mode)."""
         raise NotImplementedError
 
+    def work_period_s(self) -> float:
+        """The interval at which the stage's real work is due (default: its tick period). The threaded
+        runner's watchdog judges "slow" against the longer of this and the tick period: a stage that ticks
+        often only to notice an event (the global planner, for a blocked path) but plans at a lower rate is
+        not slow while each plan fits its own period."""
+        return 1.0 / self.rate_hz()
+
     def latency_s(self) -> float:
         """Simulated compute time: the stepped runner publishes the output this long after the tick."""
         return 0.0

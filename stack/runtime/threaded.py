@@ -154,6 +154,7 @@ class ThreadedRunner(RunnerCommands, Observable):
                 trigger_version=self.bus[triggers[0]].version if len(triggers) == 1 else None,
                 safety=safety,
                 active=slot.health.state in ("starting", "running"),
+                work_period_s=slot.stage.work_period_s(),
             )
             timings[slot.name] = timing
             if timing != before:

@@ -10,7 +10,8 @@ command gate, ``/status`` and the console see it; the thresholds are the stop ti
 - **slow**: the median wall time of the stage's recent steps exceeds ``safety.slow_factor`` x its expected
   period. A triggered stage (perception on scans, mapping on clouds) can only step as often as its trigger
   is published, so its expected period is the longer of its own period and its trigger's measured publish
-  interval: a 20 Hz perception fed 10 Hz scans is not slow at 60 ms a step.
+  interval: a 20 Hz perception fed 10 Hz scans is not slow at 60 ms a step. It is never shorter than the
+  stage's ``Stage.work_period_s`` (the global planner ticks at 10 Hz, but its A* is due at the replan rate).
 - **stalled**: one step has not returned for ``max(safety.stall_min_s, safety.stall_factor x period)``, or,
   for a stage whose recent steps were long (a loaded machine), for ``safety.stall_factor`` x its longest
   step of the last :data:`STALL_HISTORY_S` s, at most ``safety.stall_max_s``: a step that takes as long
@@ -133,12 +134,16 @@ class Watchdog:
         trigger_version: int | None,
         safety: Any,
         active: bool = True,
+        work_period_s: float | None = None,
     ) -> StageTiming:
         """Classify stage ``name`` at ``now`` (``trigger_version``: its single trigger mailbox's version, or
-        None; ``active``: False for a stage that is failed or stopped, which is always ``ok`` here)."""
+        None; ``active``: False for a stage that is failed or stopped, which is always ``ok`` here;
+        ``work_period_s``: ``Stage.work_period_s``, the period "slow" is judged against when longer than
+        ``period_s``)."""
         with self._lock:
             track = self._tracks[name]
             expected = period_s
+            slow_period = max(period_s, work_period_s or 0.0)
             if trigger_version is not None:
                 marks = track.trigger
                 marks.append((now, trigger_version))
@@ -157,7 +162,7 @@ class Watchdog:
                     busy_s=busy,
                     recent_step_s=recent,
                     period_s=period_s,
-                    expected_period_s=expected,
+                    expected_period_s=max(expected, slow_period),
                     safety=safety,
                     longest_recent_s=longest,
                 )

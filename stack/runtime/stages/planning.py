@@ -60,6 +60,10 @@ class GlobalPlannerStage(Stage):
     def rate_hz(self) -> float:
         return self.config.runner.global_tick_hz
 
+    def work_period_s(self) -> float:
+        """A* is due every ``1 / astar.replan_rate_hz`` s; the ticks between only check for a blocked path."""
+        return max(1.0 / self.rate_hz(), 1.0 / self.config.planning.astar.replan_rate_hz)
+
     def latency_s(self) -> float:
         return self.config.runner.global_latency_s
 

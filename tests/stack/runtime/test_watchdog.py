@@ -14,6 +14,7 @@ import pytest
 from stack.config import StackConfig, apply_params
 from stack.core import Pose3D, RobotState, VelocityCommand
 from stack.runtime import CommandGate, GoalStatus, Inputs, LocalPlanSnapshot, NavStack, Stage
+from stack.runtime.stages.planning import GlobalPlannerStage
 from stack.runtime.watchdog import RATE_WINDOW_S, Watchdog, achieved_rate_hz, classify, stall_after_s
 
 
@@ -130,6 +131,21 @@ def test_a_stage_loaded_for_a_while_is_late_not_stalled():
     fresh = Watchdog(["global_planner"])  # the same 1.5 s step without that history: stalled
     fresh.begin("global_planner", 10.0)
     assert fresh.check("global_planner", 11.5, period_s=0.1, trigger_version=None, safety=s) == "stalled"
+
+
+def test_a_planner_that_ticks_often_is_judged_on_its_work_period():
+    s = StackConfig().safety
+    dog = Watchdog(["global_planner"])
+    for k in range(5):  # 400 ms A* back to back: 4 tick periods, within the 500 ms replan period
+        dog.end("global_planner", 0.4 * (k + 1), 0.4)
+    assert dog.check("global_planner", 2.0, period_s=0.1, trigger_version=None, safety=s) == "slow"
+    kw = {"period_s": 0.1, "trigger_version": None, "safety": s, "work_period_s": 0.5}
+    assert dog.check("global_planner", 2.0, **kw) == "ok"
+    for k in range(5):  # 800 ms: past 1.5 x its replan period
+        dog.end("global_planner", 2.0 + 0.8 * (k + 1), 0.8)
+    assert dog.check("global_planner", 6.0, **kw) == "slow"
+    cfg = StackConfig()
+    assert GlobalPlannerStage(cfg).work_period_s() == 1.0 / cfg.planning.astar.replan_rate_hz
 
 
 def test_achieved_rate_and_behind():
