@@ -44,6 +44,9 @@ STALL_HISTORY_S = 10.0
 RATE_WINDOW_S = 3.0
 #: Steps kept per stage for the stall history and the achieved rate.
 HISTORY_STEPS = 512
+#: The stall history's longest step and the achieved rate are recomputed at most this often (s): the
+#: watchdog runs at 50 Hz beside the stages and must stay cheap on a loaded machine.
+HISTORY_EVERY_S = 0.25
 
 
 def stall_after_s(period_s: float, safety: Any, longest_recent_s: float = 0.0) -> float:
@@ -101,6 +104,8 @@ class _Track:
     achieved_hz: float | None = None
     expected_hz: float | None = None
     behind: bool = False
+    longest_s: float = 0.0
+    history_t: float = -float("inf")
 
 
 class Watchdog:
@@ -155,7 +160,11 @@ class Watchdog:
             window = max(TRIGGER_WINDOW_S, RECENT_STEPS * expected)
             recent = [s for t, s in track.steps if t >= now - window]
             busy = None if track.busy_since is None else now - track.busy_since
-            longest = max((s for t, s in track.history if t >= now - STALL_HISTORY_S), default=0.0)
+            if now - track.history_t >= HISTORY_EVERY_S or now < track.history_t:
+                track.history_t = now
+                since = now - STALL_HISTORY_S
+                track.longest_s = max((s for t, s in track.history if t >= since), default=0.0)
+                self._judge_rate(track, now, expected, safety, active)
             timing: StageTiming = "ok"
             if active:
                 timing = classify(
@@ -164,10 +173,9 @@ class Watchdog:
                     period_s=period_s,
                     expected_period_s=max(expected, slow_period),
                     safety=safety,
-                    longest_recent_s=longest,
+                    longest_recent_s=track.longest_s,
                 )
             track.timing = timing
-            self._judge_rate(track, now, expected, safety, active)
             return timing
 
     @staticmethod
