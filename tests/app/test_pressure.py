@@ -27,7 +27,7 @@ log = logging.getLogger(__name__)
 
 #: The busy processes end on their own after this many seconds, whatever happens to the test.
 BUSY_LIMIT_S = 150.0
-#: Runner seconds a drive may take before the test gives up on it (the goal takes about 10 s unloaded).
+#: Wall seconds a drive may take before the test gives up on it (the goal takes about 10 s unloaded).
 DRIVE_LIMIT_S = 90.0
 BUSY_LOOP = "import time\nend = time.monotonic() + {limit}\nwhile time.monotonic() < end:\n    pass\n"
 
