@@ -228,6 +228,26 @@ def timing_table(results: Sequence[EpisodeResult]) -> list[str]:
     return lines
 
 
+def map_quality_table(summary: dict[str, Any]) -> list[str]:
+    """The local costmap against the world per configuration (all worlds, then each world): false lethal
+    and missed obstacle cells, pooled over every sampled map of the episodes."""
+    rows = summary.get("map_quality") or []
+    if not rows:
+        return []
+    lines = [
+        "| configuration | world | episodes | lethal cells | false_lethal_frac | seen obstacle cells | "
+        "missed_obstacle_frac |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for r in rows:
+        lines.append(
+            f"| {r['label']} | {r['world'] or 'all'} | {r['episodes']} | {r['lethal_cells']} | "
+            f"{_fmt(r['false_lethal_frac'], 3)} | {r['seen_obstacle_cells']} | "
+            f"{_fmt(r['missed_obstacle_frac'], 3)} |"
+        )
+    return lines
+
+
 def write_report(
     results: Sequence[EpisodeResult],
     summary: dict[str, Any],
@@ -265,6 +285,17 @@ def write_report(
     t4 = table_iv(results, summary, paper=paper)
     if t4:
         out += ["", "## Table IV: mono ablation (average SPL over every world and goal)", ""] + t4
+    quality = map_quality_table(summary)
+    if quality:
+        out += [
+            "",
+            "## Map quality (local costmap against the world, sampled every second)",
+            "",
+            "false_lethal_frac: lethal cells with no world obstacle (solid, crown, grass) within 0.5 m; "
+            "missed_obstacle_frac: cells overlapping a solid obstacle that the sensor hit in the last 2 s "
+            "and that are not lethal (unknown counts as missed).",
+            "",
+        ] + quality
     out += ["", "## Reference paths", ""] + reference_table(
         {w: worlds[w] for w in summary["worlds"]}, refs, summary["goals"], paper=paper
     )

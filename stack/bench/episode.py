@@ -21,6 +21,7 @@ from typing import Any
 
 import numpy as np
 
+from stack.bench.map_quality import MapQuality
 from stack.bench.metrics import distance_ratio, is_success, spl_term
 from stack.bench.oracle import OracleConfig, OraclePath, oracle_path
 from stack.bench.protocol import EpisodeSpec, Protocol, stack_config, start_jitter
@@ -94,10 +95,11 @@ def _default_sim_config() -> Any:
 
 def _build_runner(
     spec: EpisodeSpec, cfg: Any, run_world: World, *, protocol: Protocol, hooks: EpisodeHooks, timeout: float
-) -> tuple[Any, _StepCPU, _EstimateError, EpisodeSignals]:
+) -> tuple[Any, _StepCPU, _EstimateError, EpisodeSignals, MapQuality]:
     """The stepped runner of an episode's stack, with the episode's parameters and hooks applied, the
-    observer that sums each stage's CPU time, the one that measures the estimate's error and the one that
-    collects the signals explaining a failure."""
+    observer that sums each stage's CPU time, the one that measures the estimate's error, the one that
+    collects the signals explaining a failure and the one that measures the local costmap against the
+    world."""
     from stack.config import apply_params
     from stack.runtime import SteppedRunner, build_stages
 
@@ -123,9 +125,16 @@ def _build_runner(
     runner.add_observer(est_error)
     signals = EpisodeSignals(runner.bus, cfg.robot.footprint_samples(0.1), cfg.robot.circumscribed_radius)
     runner.add_observer(signals)
+    map_quality = MapQuality(
+        run_world,
+        sensor="lidar" if cfg.perception.mode == "lidar" else "camera",
+        lethal_height=cfg.mapping.costmap.thresholds[-1],
+        max_depth=cfg.perception.mono.max_depth,
+    )
+    runner.add_observer(map_quality)
     if hooks.on_runner is not None:
         hooks.on_runner(runner)
-    return runner, cpu, est_error, signals
+    return runner, cpu, est_error, signals, map_quality
 
 
 def _drive(runner: Any, protocol: Protocol, timeout: float) -> tuple[Any, str, str, str | None]:
@@ -201,7 +210,7 @@ def run_episode(
     timeout = protocol.timeout_s(ref.length)
     run_world, start = jittered_world(base, spec.seed, protocol)
 
-    runner, cpu, est_error, signals = _build_runner(
+    runner, cpu, est_error, signals, map_quality = _build_runner(
         spec, cfg, run_world, protocol=protocol, hooks=hooks, timeout=timeout
     )
     recording = None
@@ -248,6 +257,7 @@ def run_episode(
         smoothing=spec.smoothing,
         ekf_rms_m=est_error.rms(),
         **signals.record(runner.t),
+        map_quality=map_quality.record(),
         stationary_s=stationary_s,
         stationary_end_s=stationary_end_s,
         stage_errors=errors[:20],

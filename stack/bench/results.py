@@ -14,6 +14,7 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any, Literal
 
+from stack.bench.map_quality import pooled
 from stack.bench.metrics import CellMetrics, RunScore, aggregate, mean_metrics
 
 Outcome = Literal["goal_reached", "collision", "abort", "timeout", "error"]
@@ -41,6 +42,10 @@ class EpisodeResult:
     planner had no path; ``local_failures``: the local planner's failed cycles by reason; ``manoeuvres``:
     tight-spot manoeuvres started; ``stationary_s`` / ``stationary_end_s``: seconds the robot's centre stood
     still (below the protocol's stop speed), in all and at the end of the run.
+
+    ``map_quality``: the local costmap against the world's obstacles (:mod:`stack.bench.map_quality`;
+    empty in records written before it existed): costmap samples, lethal / false lethal cells, seen / missed
+    obstacle cells summed over the samples, ``false_lethal_frac`` and ``missed_obstacle_frac``.
     """
 
     config: str
@@ -76,6 +81,7 @@ class EpisodeResult:
     manoeuvres: int = 0
     stationary_s: float | None = None
     stationary_end_s: float | None = None
+    map_quality: dict[str, Any] = field(default_factory=dict)
     stage_errors: list[str] = field(default_factory=list)
     trajectory: list[list[float]] = field(default_factory=list)
     wall: dict[str, float] = field(default_factory=dict)
@@ -123,7 +129,8 @@ def _cell_dict(m: CellMetrics) -> dict[str, Any]:
 def summarize(results: Iterable[EpisodeResult]) -> dict[str, Any]:
     """Metrics per (label, world, goal), per (label, goal) averaged over worlds (the paper's Table I
     averages), and per label averaged over every (world, goal) cell (Table IV's average SPL); outcome counts
-    and failure reasons per cell."""
+    and failure reasons per cell; the local costmap's quality per label and per (label, world), its cell
+    counts pooled over the episodes (``map_quality``)."""
     cells: dict[tuple[str, str, str], list[EpisodeResult]] = defaultdict(list)
     for r in results:
         cells[(r.label, r.world, r.goal)].append(r)
@@ -164,4 +171,21 @@ def summarize(results: Iterable[EpisodeResult]) -> dict[str, Any]:
         {"label": label, **_cell_dict(mean_metrics(m for k, m in per_cell.items() if k[0] == label))}
         for label in labels
     ]
+    out["map_quality"] = map_quality_rows(cells)
     return out
+
+
+def map_quality_rows(cells: dict[tuple[str, str, str], list[EpisodeResult]]) -> list[dict[str, Any]]:
+    """Per label (``world`` None) and per (label, world): the episodes' ``map_quality`` counts pooled (a
+    fraction over all their samples, not a mean of episode fractions); labels without records are left
+    out."""
+    groups: dict[tuple[str, str | None], list[dict[str, Any]]] = defaultdict(list)
+    for (label, world, _goal), runs in cells.items():
+        for r in runs:
+            if r.map_quality:
+                groups[(label, None)].append(r.map_quality)
+                groups[(label, world)].append(r.map_quality)
+    rows = []
+    for (label, world), records in sorted(groups.items(), key=lambda kv: (kv[0][0], kv[0][1] or "")):
+        rows.append({"label": label, "world": world, "episodes": len(records), **pooled(records).as_dict()})
+    return rows
