@@ -97,7 +97,10 @@ def pooled(records: list[dict[str, Any]]) -> MapCounts:
     for r in records:
         if r:
             total += MapCounts(
-                r["lethal_cells"], r["false_lethal_cells"], r["seen_obstacle_cells"], r["missed_obstacle_cells"]
+                r["lethal_cells"],
+                r["false_lethal_cells"],
+                r["seen_obstacle_cells"],
+                r["missed_obstacle_cells"],
             )
     return total
 
@@ -120,7 +123,9 @@ class WorldTruth:
             world, resolution, extent=extent, include=("solid", "crown", "grass"), margin=near_m
         )
         k = SUBCELLS
-        fine = rasterize_colliders(world, resolution / k, extent=extent, include=("solid",), coverage="center")
+        fine = rasterize_colliders(
+            world, resolution / k, extent=extent, include=("solid",), coverage="center"
+        )
         occ = np.zeros((ny * k, nx * k), bool)
         h, w = min(ny * k, fine.shape[0]), min(nx * k, fine.shape[1])
         occ[:h, :w] = fine.occupied[:h, :w]
