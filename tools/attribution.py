@@ -16,10 +16,10 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
+from app.perf._depth_metrics import DISCONTINUITY_RATIO, discontinuity_distance_px
 from app.perf._phantom_geometry import ObstacleGeometry
 from app.perf.perception import MAX_DEPTH, NO_POINT, PHANTOM, pixel_status
 from stack.core import CameraFrame, SemanticClass
-from stack.core.distance import exact_distance_cells
 from stack.perception import MonoPerception, SimulatedDepthConfig, SimulatedDepthModel
 from stack.perception.mono import disparity_to_depth
 from stack.worlds import World
@@ -39,35 +39,6 @@ SURFACES = {
 #: about 7 px (3 sigma of the 6 px 10-90 % rise), the default Sobel mask about 10; beyond 12 px no edge mask
 #: can reach a point.
 EDGE_BANDS = {"0-4px": (0.0, 4.0), "4-12px": (4.0, 12.0), ">12px": (12.0, np.inf)}
-#: A true depth discontinuity: neighbouring pixels whose depths differ by more than this ratio.
-DISCONTINUITY_RATIO = 1.1
-
-
-def discontinuity_distance_px(gt_depth: np.ndarray, *, min_ratio: float = 1.1) -> np.ndarray:
-    """Euclidean distance (H, W) float32 in pixels from each pixel to the nearest true depth discontinuity.
-
-    A discontinuity pixel has a 4-neighbour whose true depth differs by more than ``min_ratio``, or one
-    side with depth and the other without (sky, no return). A smooth surface seen at a grazing angle
-    (terrain at 20 m changes by a few % a row) is no discontinuity. No discontinuity at all: every
-    distance is inf.
-    """
-    d = np.asarray(gt_depth, dtype=np.float64)
-    has = np.isfinite(d) & (d > 0)
-    ld = np.log(np.where(has, d, 1.0))
-    edge = np.zeros(d.shape, bool)
-    thr = np.log(min_ratio)
-    for axis in (0, 1):
-        a = [slice(None)] * 2
-        b = [slice(None)] * 2
-        a[axis], b[axis] = slice(1, None), slice(None, -1)
-        jump = (has[tuple(a)] != has[tuple(b)]) | (
-            has[tuple(a)] & has[tuple(b)] & (np.abs(ld[tuple(a)] - ld[tuple(b)]) > thr)
-        )
-        edge[tuple(a)] |= jump
-        edge[tuple(b)] |= jump
-    if not edge.any():
-        return np.full(d.shape, np.inf, np.float32)
-    return exact_distance_cells(~edge).astype(np.float32)
 
 
 def pixel_places(frame: CameraFrame) -> tuple[np.ndarray, np.ndarray]:

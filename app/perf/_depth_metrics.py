@@ -1,13 +1,18 @@
 """Depth-quality metrics of ``offroad-nav perf perception`` (the usual zero-shot protocol): oracle affine
-alignment, AbsRel, delta1, and the 10-90 % border width of a prediction across true depth steps."""
+alignment, AbsRel, delta1, the 10-90 % border width of a prediction across true depth steps, and each
+pixel's distance from the nearest true depth discontinuity."""
 
 from __future__ import annotations
 
 import numpy as np
 
+from stack.core.distance import exact_distance_cells
+
 #: Depth range of the evaluation (KITTI's usual cap); predictions are clipped to it as in that protocol.
 EVAL_MIN_DEPTH = 1e-3
 EVAL_MAX_DEPTH = 80.0
+#: A true depth discontinuity: neighbouring pixels whose depths differ by more than this ratio.
+DISCONTINUITY_RATIO = 1.1
 
 
 def valid_depth_mask(depth: np.ndarray, *, max_depth: float = EVAL_MAX_DEPTH) -> np.ndarray:
@@ -101,3 +106,30 @@ def border_width_px(
     if not widths:
         return float("nan"), 0
     return float(np.median(widths)), len(widths)
+
+
+def discontinuity_distance_px(gt_depth: np.ndarray, *, min_ratio: float = 1.1) -> np.ndarray:
+    """Euclidean distance (H, W) float32 in pixels from each pixel to the nearest true depth discontinuity.
+
+    A discontinuity pixel has a 4-neighbour whose true depth differs by more than ``min_ratio``, or one
+    side with depth and the other without (sky, no return). A smooth surface seen at a grazing angle
+    (terrain at 20 m changes by a few % a row) is no discontinuity. No discontinuity at all: every
+    distance is inf.
+    """
+    d = np.asarray(gt_depth, dtype=np.float64)
+    has = np.isfinite(d) & (d > 0)
+    ld = np.log(np.where(has, d, 1.0))
+    edge = np.zeros(d.shape, bool)
+    thr = np.log(min_ratio)
+    for axis in (0, 1):
+        a = [slice(None)] * 2
+        b = [slice(None)] * 2
+        a[axis], b[axis] = slice(1, None), slice(None, -1)
+        jump = (has[tuple(a)] != has[tuple(b)]) | (
+            has[tuple(a)] & has[tuple(b)] & (np.abs(ld[tuple(a)] - ld[tuple(b)]) > thr)
+        )
+        edge[tuple(a)] |= jump
+        edge[tuple(b)] |= jump
+    if not edge.any():
+        return np.full(d.shape, np.inf, np.float32)
+    return exact_distance_cells(~edge).astype(np.float32)
