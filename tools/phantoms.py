@@ -89,7 +89,8 @@ def attribute(rows: list[dict], pair_names: dict[str, tuple[str, str]]) -> dict:
                 total(rows, f"{msk}_points_band_{k}"), total(rows, f"{unm}_points_band_{k}")
             )
         detectors[name] |= {
-            "blur_phantom_removed_frac": perception.frac_removed(blur_m, blur_u),
+            # by cause (the blur-free twin), beside perf perception's geometric blur band
+            "blur_caused_removed_frac": perception.frac_removed(blur_m, blur_u),
             "phantom_causes": causes,
             "phantom_surfaces": _split(rows, "surface", SURFACES, msk, unm),
             "phantom_edge_bands": bands,
@@ -119,6 +120,7 @@ def _cause_line(name: str, d: dict) -> str:
     parts = ", ".join(f"{k} {v['unmasked']} -> removed {v['removed_frac']:.2f}" for k, v in c.items())
     return (
         f"    {name:6s}: all removed {d['phantom_removed_frac']:.3f}, blur-only removed "
+        f"{d['blur_caused_removed_frac']:.3f}, within {perception.BLUR_BAND_PX} px "
         f"{d['blur_phantom_removed_frac']:.3f}, obstacle kept {d['obstacle_kept_frac']:.3f}; {parts}"
     )
 
