@@ -141,3 +141,39 @@ def test_a_rebuilt_report_names_the_commit_the_runs_were_made_at(tmp_path):
     write_meta(tmp_path, commit="abc1234", dirty=False, protocol=Protocol())
     report_from(tmp_path, figures=False)
     assert "Commit abc1234;" in (tmp_path / "report.md").read_text()
+
+
+def _mq(lethal, false, seen, missed):
+    return {
+        "lethal_cells": lethal,
+        "false_lethal_cells": false,
+        "seen_obstacle_cells": seen,
+        "missed_obstacle_cells": missed,
+        "samples": 10,
+    }
+
+
+def test_map_quality_is_pooled_per_configuration_and_world():
+    recs = [
+        _rec(run=0, map_quality=_mq(100, 10, 50, 5)),
+        _rec(run=1, map_quality=_mq(300, 0, 150, 45)),
+        _rec(world="medium", run=0, map_quality=_mq(100, 40, 0, 0)),
+        _rec(label="mono-stcd", run=0),  # a record written before the figures existed
+    ]
+    s = summarize(recs)
+    rows = {(r["label"], r["world"]): r for r in s["map_quality"]}
+    assert set(rows) == {
+        ("lidar-real-params", None),
+        ("lidar-real-params", "easy"),
+        ("lidar-real-params", "medium"),
+    }
+    # pooled cell counts, not a mean of the episodes' fractions (which would give 0.05 and 0.2)
+    easy = rows[("lidar-real-params", "easy")]
+    assert easy["false_lethal_frac"] == pytest.approx(10 / 400) and easy[
+        "missed_obstacle_frac"
+    ] == pytest.approx(0.25)
+    both = rows[("lidar-real-params", None)]
+    assert (both["episodes"], both["lethal_cells"], both["false_lethal_cells"]) == (3, 500, 50)
+    assert rows[("lidar-real-params", "medium")]["missed_obstacle_frac"] is None  # no obstacle seen there
+    text = write_report(recs, s, {w: load_world(w) for w in ("easy", "medium")}, {})
+    assert "## Map quality" in text and "| lidar-real-params | all | 3 | 500 | 0.100 | 200 | 0.250 |" in text
