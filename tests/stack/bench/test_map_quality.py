@@ -13,10 +13,20 @@ from stack.bench.map_quality import (
     MapQuality,
     WorldTruth,
     count_errors,
+    frame_hits,
     pooled,
     solid_hits,
 )
-from stack.core.messages import FREE, LETHAL, UNKNOWN, Costmap, LidarScan, SemanticClass
+from stack.core.messages import (
+    FREE,
+    LETHAL,
+    UNKNOWN,
+    CameraFrame,
+    CameraIntrinsics,
+    Costmap,
+    LidarScan,
+    SemanticClass,
+)
 from stack.core.transforms import Pose3D
 from stack.worlds import parse_world
 
@@ -134,3 +144,28 @@ def test_observer_samples_maps_against_recent_hits():
     assert (rec["seen_obstacle_cells"], rec["missed_obstacle_cells"]) == (3, 2)
     assert rec["missed_obstacle_frac"] == pytest.approx(2 / 3, abs=1e-4)
     assert pooled([rec, {}, rec]) == MapCounts(2, 0, 6, 4)
+
+
+def test_camera_hits_are_the_true_depth_of_solid_pixels_within_range():
+    world = _world()
+    k = CameraIntrinsics(width=40, height=20, fx=20.0, fy=20.0, cx=20.0, cy=10.0)
+    # optical frame at (0, 4.5, 1) looking along +x: optical x = -y, optical y = -z, optical z = +x
+    T = np.eye(4)
+    T[:3, :3] = np.array([[0.0, 0.0, 1.0], [-1.0, 0.0, 0.0], [0.0, -1.0, 0.0]])
+    T[:3, 3] = (0.0, 4.5, 1.0)
+    labels = np.full((20, 40), SemanticClass.CUBE, np.uint8)
+    labels[:, :10] = SemanticClass.TERRAIN  # not a solid: never a hit
+    frame = CameraFrame(
+        t=0.0,
+        frame="cam",
+        rgb=np.zeros((20, 40, 3), np.uint8),
+        intrinsics=k,
+        depth=np.full((20, 40), 4.0, np.float32),
+        labels=labels,
+        sensor_pose=Pose3D.from_matrix(T),
+    )
+    xy = frame_hits(frame, world, min_height=1.0, max_depth=20.0)
+    # stride 2: columns 10..38 (15) of the rows above the optical centre (v = 0..8, 5 rows)
+    assert len(xy) == 15 * 5
+    np.testing.assert_allclose(xy[:, 0], 4.0, atol=1e-5)
+    assert frame_hits(frame, world, min_height=1.0, max_depth=3.5).shape == (0, 2)  # beyond the range
