@@ -3,11 +3,15 @@ obstacle, unknown cells counted as missed, the seen window, the cell lattice and
 
 from __future__ import annotations
 
+import json
 from types import SimpleNamespace
 
 import numpy as np
 import pytest
+import yaml
 
+import stack.bench.episode as episode_module
+from stack.bench import EpisodeHooks, EpisodeSpec, Protocol, deterministic_line, run_episode
 from stack.bench.map_quality import (
     MapCounts,
     MapQuality,
@@ -28,7 +32,9 @@ from stack.core.messages import (
     SemanticClass,
 )
 from stack.core.transforms import Pose3D
+from stack.runtime.observer import RunnerObserver
 from stack.worlds import parse_world
+from tests.stack.bench.test_episode import flat_ground
 
 RES = 0.5
 
@@ -169,3 +175,36 @@ def test_camera_hits_are_the_true_depth_of_solid_pixels_within_range():
     assert len(xy) == 15 * 5
     np.testing.assert_allclose(xy[:, 0], 4.0, atol=1e-5)
     assert frame_hits(frame, world, min_height=1.0, max_depth=3.5).shape == (0, 2)  # beyond the range
+
+
+class _Inert(RunnerObserver):
+    """Stands in for MapQuality: sees nothing, records nothing."""
+
+    def __init__(self, *args, **kwargs) -> None:
+        pass
+
+    def record(self) -> dict:
+        return {}
+
+
+def test_the_observer_leaves_the_episode_unchanged(tmp_path, monkeypatch):
+    monkeypatch.setenv("OFFROAD_NAV_CACHE", str(tmp_path / "cache"))
+    data = {
+        "name": "tiny",
+        "terrain": {"kind": "flat", "extent": [-4.0, 10.0, -6.0, 6.0]},
+        "obstacles": [{"kind": "cube", "id": "cube_side", "x": 3.0, "y": 1.5, "z": 0.5, "size": [1, 1, 1]}],
+        "goals": {"g": {"x": 6.0, "y": 0.0}},
+    }
+    path = tmp_path / "tiny.yaml"
+    path.write_text(yaml.safe_dump(data))
+    spec = EpisodeSpec("mono-stcd", str(path), "g", 0, 3)
+    protocol = Protocol(timeout_factor=0.0, timeout_margin_s=4.0)  # a short run
+    hooks = EpisodeHooks(ground_filter=flat_ground)
+    seen = run_episode(spec, protocol=protocol, hooks=hooks)
+    monkeypatch.setattr(episode_module, "MapQuality", _Inert)
+    blind = run_episode(spec, protocol=protocol, hooks=hooks)
+    assert seen.map_quality["samples"] >= 3 and seen.map_quality["lethal_cells"] > 0
+    assert blind.map_quality == {}
+    a, b = (json.loads(deterministic_line(r.to_json())) for r in (seen, blind))
+    a.pop("map_quality"), b.pop("map_quality")
+    assert a == b
