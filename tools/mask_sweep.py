@@ -46,12 +46,13 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def variants(args: argparse.Namespace) -> dict[str, MonoPerceptionConfig]:
-    """One Sobel pipeline per grid point, named ``t{scale}_d{dilation}_f{far side}``."""
-    out = {}
+    """One Sobel pipeline per grid point, named ``t{scale}_d{dilation}_f{far side}``, and perf perception's
+    default mask as ``sobel`` (its headline pipeline), whether or not the grid holds it."""
+    out = {"sobel": perception.PIPELINES["sobel"]}
     for t, d, f in itertools.product(args.thresholds, args.dilations, args.far_sides):
-        out[f"t{t:g}_d{d}_f{f}"] = MonoPerceptionConfig(
-            edge_threshold_scale=t, edge_dilation_px=d, edge_far_side_px=f
-        )
+        cfg = MonoPerceptionConfig(edge_threshold_scale=t, edge_dilation_px=d, edge_far_side_px=f)
+        if cfg != out["sobel"]:
+            out[f"t{t:g}_d{d}_f{f}"] = cfg
     return out
 
 
@@ -59,8 +60,7 @@ def run(args: argparse.Namespace) -> dict:
     """The figures of every variant (against the unmasked pipeline), all worlds together."""
     grid = variants(args)
     pipes = {"unmasked": perception.PIPELINES["unmasked"], **grid}
-    # perception.summarize's headline reads a "sobel" pair: the first variant stands in for it
-    pairs = {name: (name, "unmasked") for name in grid} | {"sobel": (next(iter(grid)), "unmasked")}
+    pairs = {name: (name, "unmasked") for name in grid}
     rows, _per_world, _post, _widths = perception.evaluate_worlds(args, pipelines=pipes, pairs=pairs)
     dets = perception.summarize(rows, pairs)["detectors"]
     keys = ("phantom_removed_frac", "blur_phantom_removed_frac", "obstacle_kept_frac", "coverage")
