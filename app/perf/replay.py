@@ -35,7 +35,7 @@ def _config(mode: str, world: str) -> Any:
 
     name = "lidar-real-params" if mode == "lidar" else "mono-stcd"
     # iteration-limited TEB, as in the benchmark: the figures do not depend on the wall-clock budget
-    return apply_params(stack_config(name, world), {"planning.teb.max_planning_time": 5.0})
+    return apply_params(stack_config(name, world), {"planning.teb.max_planning_time": None})
 
 
 def record_drive(path: Path, mode: str, world: str, drive_s: float) -> dict[str, float]:

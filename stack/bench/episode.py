@@ -108,7 +108,7 @@ def _build_runner(
         # TEB stops optimising at a wall-clock budget: in simulated time that would make the outcome depend
         # on this machine's speed and load. Its iteration counts bound the work; the runner's planning
         # latency models the robot's compute time.
-        "planning.teb.max_planning_time": 5.0,
+        "planning.teb.max_planning_time": None,
         **(hooks.params or {}),
     }
     cfg = apply_params(cfg, params)

@@ -100,8 +100,12 @@ class TEBConfig(BaseModel):
     no_inner_iterations: int = Field(
         5, ge=1, le=50, description="Levenberg-Marquardt iterations per outer loop"
     )
-    max_planning_time: float = Field(
-        0.08, gt=0.0, le=5.0, description="s; the optimisation stops at this budget (bounded cycle time)"
+    max_planning_time: float | None = Field(
+        0.08,
+        gt=0.0,
+        le=5.0,
+        description="s; the optimisation stops at this wall-clock budget (bounded cycle time); None: only "
+        "the iteration counts bound it (the benchmark: its outcomes must not depend on the machine's load)",
     )
     # Homotopy classes.
     enable_homotopy_class_planning: bool = Field(True, description="optimise bands in distinct topologies")

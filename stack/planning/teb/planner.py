@@ -121,7 +121,7 @@ class TEBPlanner:
         metres in the costmap frame, start first."""
         cfg = self.config
         t0 = time.perf_counter()
-        deadline = t0 + cfg.max_planning_time
+        deadline = None if cfg.max_planning_time is None else t0 + cfg.max_planning_time
         robot = np.array([state.pose.x, state.pose.y, state.pose.yaw])
         plan = np.asarray(global_plan, dtype=float).reshape(-1, 2)
         if len(plan) == 0:
