@@ -141,6 +141,29 @@ def table_iv(
     return lines
 
 
+def contact_table(results: Sequence[EpisodeResult]) -> list[str]:
+    """Collisions and crown contacts per configuration (crowns are not colliders: a contact is the
+    footprint entering a crown whose lowest branch is below the robot's body, :mod:`stack.bench.crowns`);
+    empty when no record has crown contacts (records written before they were counted)."""
+    by: dict[str, list[EpisodeResult]] = defaultdict(list)
+    for r in results:
+        by[r.label].append(r)
+    if all(r.crown_contacts is None for r in results):
+        return []
+    lines = [
+        "| configuration | runs | collisions | runs with crown contacts | crown contacts | s in crowns |",
+        "|---|---|---|---|---|---|",
+    ]
+    for label, rs in sorted(by.items()):
+        counted = [r for r in rs if r.crown_contacts is not None]
+        lines.append(
+            f"| {label} | {len(rs)} | {sum(r.outcome == 'collision' for r in rs)} "
+            f"| {sum(r.crown_contacts > 0 for r in counted)} | {sum(r.crown_contacts for r in counted)} "
+            f"| {sum(r.crown_contact_s or 0.0 for r in counted):.1f} |"
+        )
+    return lines
+
+
 def failure_classes(results: Sequence[EpisodeResult]) -> list[str]:
     """Counts of failure kinds per configuration (reason with the obstacle id / numbers stripped)."""
     counts: dict[str, Counter] = defaultdict(Counter)
@@ -259,6 +282,9 @@ def write_report(
     out += table_i(summary, names=names, paper=paper)
     out += ["", "Standard SPL (ℓ*/max(ℓ̂, ℓ*)), average over worlds:", ""]
     out += spl_standard_table(summary)
+    contacts = contact_table(results)
+    if contacts:
+        out += ["", "## Collisions and crown contacts", ""] + contacts
     families = family_sections(results, worlds)
     if families:
         out += ["", "## Table I per family of generated worlds (SR / SPL / DR)"] + families

@@ -27,7 +27,8 @@ def register(sub: argparse._SubParsersAction) -> None:
         type=_csv,
         default=None,
         help="comma-separated: lidar-sim-tuned,lidar-real-params,lidar-real-params-ekf,"
-        "lidar-real-params-mppi,lidar-real-params-manoeuvre,mono-stcd (default: all six)",
+        "lidar-real-params-mppi,lidar-real-params-manoeuvre,mono-stcd,lidar-real-params-veg,mono-stcd-veg "
+        "(default: all but the manoeuvre and vegetation rows)",
     )
     p.add_argument("--edge-mask", type=_on_off, default=None, help="mono: edge mask on|off (default: preset)")
     p.add_argument("--smoothing", type=_on_off, default=None, help="mono: scale/shift EMA on|off")

@@ -21,6 +21,7 @@ from typing import Any
 
 import numpy as np
 
+from stack.bench.crowns import CrownContacts, LowCrowns
 from stack.bench.metrics import distance_ratio, is_success, spl_term
 from stack.bench.oracle import OracleConfig, OraclePath, oracle_path
 from stack.bench.protocol import EpisodeSpec, Protocol, stack_config, start_jitter
@@ -204,6 +205,8 @@ def run_episode(
     runner, cpu, est_error, signals = _build_runner(
         spec, cfg, run_world, protocol=protocol, hooks=hooks, timeout=timeout
     )
+    crowns = CrownContacts(LowCrowns.of(run_world, cfg.robot.body_height), cfg.robot)
+    runner.add_observer(crowns)
     recording = None
     if hooks.record_dir is not None:
         from stack.recording.observer import episode_recording
@@ -248,6 +251,7 @@ def run_episode(
         smoothing=spec.smoothing,
         ekf_rms_m=est_error.rms(),
         **signals.record(runner.t),
+        **crowns.record(),
         stationary_s=stationary_s,
         stationary_end_s=stationary_end_s,
         stage_errors=errors[:20],

@@ -6,7 +6,9 @@ are the paper's; ``lidar-real-params-ekf`` is real-params with the EKF in the lo
 ekf``: the stages drive on the estimate, the run is scored on the true pose) and ``lidar-real-params-mppi``
 real-params with the MPPI local planner instead of TEB; ``lidar-real-params-manoeuvre`` real-params with the
 tight-spot manoeuvres on (rotation in place and short reversing as a recovery, ``planning.local.manoeuvre``),
-beside ``lidar-real-params`` as the paper ran it (forward only).
+beside ``lidar-real-params`` as the paper ran it (forward only); ``lidar-real-params-veg`` and
+``mono-stcd-veg`` with traversable vegetation on (``mapping.costmap.vegetation_cost``: high grass costs
+:data:`VEGETATION_COST` instead of being lethal).
 Mono variants toggle the edge mask and the scale/shift smoothing (the paper's Table IV).
 """
 
@@ -28,6 +30,8 @@ ConfigName = Literal[
     "lidar-real-params-mppi",
     "lidar-real-params-manoeuvre",
     "mono-stcd",
+    "lidar-real-params-veg",
+    "mono-stcd-veg",
 ]
 CONFIG_NAMES: tuple[ConfigName, ...] = (
     "lidar-sim-tuned",
@@ -36,10 +40,19 @@ CONFIG_NAMES: tuple[ConfigName, ...] = (
     "lidar-real-params-mppi",
     "lidar-real-params-manoeuvre",
     "mono-stcd",
+    "lidar-real-params-veg",
+    "mono-stcd-veg",
 )
-#: What ``bench`` runs without ``--configs``: every configuration but the manoeuvre row, which is measured on
-#: its own until the manoeuvres are in the presets.
-DEFAULT_CONFIGS: tuple[ConfigName, ...] = tuple(c for c in CONFIG_NAMES if c != "lidar-real-params-manoeuvre")
+#: What ``bench`` runs without ``--configs``: every configuration but the manoeuvre and vegetation rows,
+#: which are measured on their own until they are in the presets.
+DEFAULT_CONFIGS: tuple[ConfigName, ...] = tuple(
+    c
+    for c in CONFIG_NAMES
+    if c not in ("lidar-real-params-manoeuvre", "lidar-real-params-veg", "mono-stcd-veg")
+)
+#: The vegetation configurations' cost of a traversable-vegetation cell (Nav2 scale: a detour through free
+#: cells up to about twice as long is preferred by A*, grass is still far from lethal).
+VEGETATION_COST = 100
 
 #: configuration -> (preset, perception mode)
 _PRESETS: dict[str, tuple[str, Literal["lidar", "mono"]]] = {
@@ -49,6 +62,8 @@ _PRESETS: dict[str, tuple[str, Literal["lidar", "mono"]]] = {
     "mono-stcd": ("real-params", "mono"),
     "lidar-real-params-mppi": ("real-params", "lidar"),
     "lidar-real-params-manoeuvre": ("real-params", "lidar"),
+    "lidar-real-params-veg": ("real-params", "lidar"),
+    "mono-stcd-veg": ("real-params", "mono"),
 }
 
 #: configuration -> dotted parameters applied on top of its preset
@@ -56,6 +71,8 @@ _OVERLAYS: dict[str, dict[str, object]] = {
     "lidar-real-params-ekf": {"localization.kind": "ekf"},
     "lidar-real-params-mppi": {"planning.local.kind": "mppi"},
     "lidar-real-params-manoeuvre": {"planning.local.manoeuvre.enabled": True},
+    "lidar-real-params-veg": {"mapping.costmap.vegetation_cost": VEGETATION_COST},
+    "mono-stcd-veg": {"mapping.costmap.vegetation_cost": VEGETATION_COST},
 }
 
 #: The paper's four ablation variants (Table IV): (edge mask, smoothing).

@@ -40,7 +40,9 @@ class EpisodeResult:
     median fraction of the local map's known cells that were lethal; ``no_path_s``: seconds the global
     planner had no path; ``local_failures``: the local planner's failed cycles by reason; ``manoeuvres``:
     tight-spot manoeuvres started; ``stationary_s`` / ``stationary_end_s``: seconds the robot's centre stood
-    still (below the protocol's stop speed), in all and at the end of the run.
+    still (below the protocol's stop speed), in all and at the end of the run; ``crown_contacts`` /
+    ``crown_contact_s``: how often, and how long, the footprint entered a crown whose lowest branch is below
+    the robot's body (:mod:`stack.bench.crowns`; crowns are not colliders).
     """
 
     config: str
@@ -76,6 +78,8 @@ class EpisodeResult:
     manoeuvres: int = 0
     stationary_s: float | None = None
     stationary_end_s: float | None = None
+    crown_contacts: int | None = None
+    crown_contact_s: float | None = None
     stage_errors: list[str] = field(default_factory=list)
     trajectory: list[list[float]] = field(default_factory=list)
     wall: dict[str, float] = field(default_factory=dict)

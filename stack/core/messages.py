@@ -101,11 +101,13 @@ class SparseDepthPoints:
 @dataclass(frozen=True)
 class DepthView:
     """What a camera saw: ``depth`` (H, W) metric z-depth (inf = no depth: sky, masked edge, beyond range),
-    its ``intrinsics`` and ``T_odom_cam`` (4x4, optical frame -> odom)."""
+    its ``intrinsics``, ``T_odom_cam`` (4x4, optical frame -> odom) and the image ``rgb`` (H, W, 3) uint8 the
+    depth came from, when known (the vegetation classifier reads the colour of the cloud's points)."""
 
     depth: np.ndarray
     intrinsics: CameraIntrinsics
     T_odom_cam: np.ndarray
+    rgb: np.ndarray | None = None
 
 
 @dataclass(frozen=True)
@@ -114,7 +116,9 @@ class PointCloud:
 
     ``points``: (N, 3) float32 in ``frame`` (normally ``odom``); ``labels`` optional ground-truth classes;
     ``info``: what the perception path reports about the frame (for display and logs); ``depth_view``: the
-    camera's depth image behind a monocular cloud (mapping clears the obstacles it looks through), else None.
+    camera's depth image behind a monocular cloud (mapping clears the obstacles it looks through), else None;
+    ``sensor_origin``: (3,) the LiDAR's position in ``frame`` when the points are its returns (the rays run
+    from it to each point), else None.
     """
 
     t: float
@@ -124,6 +128,7 @@ class PointCloud:
     labels: np.ndarray | None = None
     info: dict = field(default_factory=dict)
     depth_view: DepthView | None = None
+    sensor_origin: np.ndarray | None = None
 
     def with_depth_view(self, view: DepthView | None) -> PointCloud:
         """This cloud carrying ``view``, the depth image behind its points (a copy sharing the points)."""

@@ -6,6 +6,8 @@ from typing import Literal
 
 from pydantic import BaseModel, ConfigDict, Field, field_validator
 
+from stack.mapping.vegetation import VegetationConfig
+
 
 class ElevationMapConfig(BaseModel):
     """Robot-centric elevation map: a square of ``length`` metres at ``resolution`` (paper: 30 m; 0.15 m
@@ -109,6 +111,17 @@ class CostmapConfig(BaseModel):
     )
     slope_max_cost: int = Field(
         200, ge=0, le=252, description="cost of a slope at the robot's max_slope_deg (see slope_cost)"
+    )
+    vegetation_cost: int | None = Field(
+        None,
+        ge=0,
+        le=252,
+        description="cost of an obstacle cell classified as traversable vegetation (high grass; see "
+        "stack.mapping.vegetation), in the local and the global costmap, instead of its height's cost; "
+        "None: off, every obstacle is costed by its height",
+    )
+    vegetation: VegetationConfig = Field(
+        default_factory=VegetationConfig, description="the vegetation classifier (see vegetation_cost)"
     )
     inflate_unknown: bool = Field(
         False,

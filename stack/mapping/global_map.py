@@ -13,6 +13,7 @@ import numpy as np
 
 from stack.mapping.config import CostmapConfig
 from stack.mapping.costmap import inflate, inflation_radius, obstacle_costs
+from stack.mapping.vegetation import with_vegetation_costs
 
 MergeMode = Literal["overwrite", "max"]
 
@@ -41,9 +42,13 @@ class GlobalHeightMap:
         #: the sensor-to-cell distance of the observation each stored height came from (ElevationMap's
         #: ``view_range``: 0 for LiDAR), NaN where the height is unknown
         self.view_range = np.full((self.n, self.n), np.nan, dtype=np.float32)
+        #: whether the stored height came from a cell classified as traversable vegetation (its height is
+        #: then the terrain's; the costmap gives it ``vegetation_cost``)
+        self.vegetation = np.zeros((self.n, self.n), dtype=bool)
         self._inflated: np.ndarray | None = None
         self._key: tuple | None = None
         self._dirty: tuple[int, int, int, int] | None = None  # (y0, y1, x0, x1) touched since last costs
+        self._has_vegetation = False
 
     @property
     def origin(self) -> tuple[float, float]:
@@ -61,10 +66,13 @@ class GlobalHeightMap:
         local_index: tuple[int, int],
         mode: MergeMode = "overwrite",
         view_range: np.ndarray | None = None,
+        *,
+        vegetation: np.ndarray | None = None,
     ) -> None:
         """Merge an unrolled local obstacle-height layer (ny, nx) whose cell (0, 0) has absolute lattice
         index ``local_index`` = (kx0, ky0). ``view_range`` (ny, nx): the local ``view_range`` layer, stored
-        wherever the height is (0 when None)."""
+        wherever the height is (0 when None); ``vegetation`` (ny, nx) bool: the local vegetation mask,
+        likewise (False when None)."""
         ny, nx = local.shape
         gx0, gy0 = self._k0
         x0, x1 = max(local_index[0], gx0), min(local_index[0] + nx, gx0 + self.n)
@@ -86,6 +94,10 @@ class GlobalHeightMap:
             take = ~np.isnan(src)
             dst[take] = src[take]
         rdst[take] = 0.0 if view_range is None else view_range[window][take]
+        if vegetation is not None or self._has_vegetation:
+            vdst = self.vegetation[y0 - gy0 : y1 - gy0, x0 - gx0 : x1 - gx0]
+            vdst[take] = False if vegetation is None else vegetation[window][take]
+            self._has_vegetation = True
         box = (y0 - gy0, y1 - gy0, x0 - gx0, x1 - gx0)
         d = self._dirty
         self._dirty = (
@@ -96,7 +108,15 @@ class GlobalHeightMap:
         """Forget everything."""
         self.heights.fill(np.nan)
         self.view_range.fill(np.nan)
+        self.vegetation.fill(False)
         self._inflated = None
+
+    def _raw(self, config: CostmapConfig, rows: slice, cols: slice) -> np.ndarray:
+        """The raw (uninflated) costs of a region: the heights' levels, vegetation cells at their cost."""
+        raw = obstacle_costs(self.heights[rows, cols], config.thresholds)
+        if config.vegetation_cost is not None and self._has_vegetation:
+            raw = with_vegetation_costs(raw, self.vegetation[rows, cols], config.vegetation_cost)
+        return raw
 
     def inflated_costs(self, config: CostmapConfig, inscribed_radius: float) -> np.ndarray:
         """The inflated uint8 costmap of the whole square (255 unknown; a fresh copy each call);
@@ -108,18 +128,19 @@ class GlobalHeightMap:
             radius,
             config.cost_scaling_factor,
             config.inflate_unknown,
+            config.vegetation_cost,
         )
         if self._inflated is None or key != self._key:
             self._inflated = inflate(
-                obstacle_costs(self.heights, config.thresholds), self.resolution, config, inscribed_radius
+                self._raw(config, slice(None), slice(None)), self.resolution, config, inscribed_radius
             )
         elif self._dirty is not None:
             r = math.ceil(radius / self.resolution) + 1  # reach of one lethal cell, cells
             y0, y1, x0, x1 = self._dirty
             inner = (max(y0 - r, 0), min(y1 + r, self.n), max(x0 - r, 0), min(x1 + r, self.n))
             outer = (max(y0 - 2 * r, 0), min(y1 + 2 * r, self.n), max(x0 - 2 * r, 0), min(x1 + 2 * r, self.n))
-            src = self.heights[outer[0] : outer[1], outer[2] : outer[3]]
-            patch = inflate(obstacle_costs(src, config.thresholds), self.resolution, config, inscribed_radius)
+            src = self._raw(config, slice(outer[0], outer[1]), slice(outer[2], outer[3]))
+            patch = inflate(src, self.resolution, config, inscribed_radius)
             self._inflated[inner[0] : inner[1], inner[2] : inner[3]] = patch[
                 inner[0] - outer[0] : inner[1] - outer[0], inner[2] - outer[2] : inner[3] - outer[2]
             ]

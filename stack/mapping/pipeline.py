@@ -18,6 +18,8 @@ from stack.mapping.costmap import finalize_unknown, inflate, obstacle_costs
 from stack.mapping.elevation import ElevationMap
 from stack.mapping.global_map import GlobalHeightMap
 from stack.mapping.slope import slope_costs, slope_deg, with_slope_costs, with_steep_as_obstacles
+from stack.mapping.vegetation import VegetationMap, observe, with_vegetation_costs
+from stack.mapping.vegetation_evidence import WindowGeometry
 from stack.mapping.visibility import clear_seen_through, ground_hidden
 
 if TYPE_CHECKING:
@@ -101,6 +103,8 @@ class MappingPipeline:
         self.csf_cfg = csf_cfg
         self.map: ElevationMap | None = None
         self.global_map: GlobalHeightMap | None = None
+        #: accumulated vegetation evidence (with ``costmap.vegetation_cost`` set), on the global map's square
+        self.vegetation: VegetationMap | None = None
         self._cloth = None
 
     def set_config(
@@ -120,14 +124,14 @@ class MappingPipeline:
             ):
                 self.map = None
                 if elevation.resolution != self.elevation_cfg.resolution:
-                    self.global_map = None
+                    self.global_map, self.vegetation = None, None
                     self._cloth = None
             elif self.map is not None:
                 self.map.config = elevation
             self.elevation_cfg = elevation
         if costmap is not None:
             if costmap.global_length != self.costmap_cfg.global_length:
-                self.global_map = None
+                self.global_map, self.vegetation = None, None
             self.costmap_cfg = costmap
         if csf is not None:
             self.csf_cfg = csf
@@ -135,7 +139,7 @@ class MappingPipeline:
 
     def reset(self) -> None:
         """Forget the maps and the cloth (next update starts fresh around the robot)."""
-        self.map, self.global_map, self._cloth = None, None, None
+        self.map, self.global_map, self.vegetation, self._cloth = None, None, None, None
 
     def _crop(self, points: np.ndarray) -> np.ndarray:
         """Points inside the map window with finite coordinates (NaN/inf x, y fail the bounds test)."""
@@ -213,6 +217,26 @@ class MappingPipeline:
             heights[pending] = np.nan  # not yet confirmed: unknown to the costmaps and the global map
         return heights
 
+    def _vegetation(
+        self, cloud: PointCloud, pts: np.ndarray, above: np.ndarray, ground: np.ndarray, heights: np.ndarray
+    ) -> np.ndarray:
+        """Fuse the cloud's vegetation evidence; the local window's vegetation mask (ny, nx) bool."""
+        emap = self.map
+        if self.vegetation is None:
+            g = self.global_map
+            self.vegetation = VegetationMap(g.resolution, g.n, g.window_index)
+        geom = WindowGeometry(emap.window_index, emap.n, emap.resolution)
+        return observe(
+            self.vegetation,
+            cloud,
+            points=pts,
+            above=above,
+            geom=geom,
+            ground=ground,
+            heights=heights,
+            config=self.costmap_cfg.vegetation,
+        )
+
     def update(self, cloud: PointCloud, robot_pose: Pose3D) -> MappingOutput:
         """Fuse one cloud (``cloud.points`` (N, 3) in odom) seen from ``robot_pose`` (base_link in odom)."""
         t_start = time.perf_counter()
@@ -226,16 +250,22 @@ class MappingPipeline:
         t1 = time.perf_counter()
         heights = self._fuse(cloud, pts, above, robot_pose)
         ground = emap.layer("ground_height")
+        veg = (
+            self._vegetation(cloud, pts, above, ground, heights) if ccfg.vegetation_cost is not None else None
+        )
+        costed = heights if veg is None else np.where(veg, np.float32(0.0), heights)
         slope = slope_deg(ground, res) if ccfg.slope_cost else None
-        merged = heights
+        merged = costed
         if slope is not None:
             with np.errstate(invalid="ignore"):
                 steep = slope > self.robot.max_slope_deg
-            merged = with_steep_as_obstacles(heights, steep, ccfg.thresholds[-1])
-        gmap.merge(merged, emap.window_index, ccfg.global_merge, emap.layer("view_range"))
+            merged = with_steep_as_obstacles(costed, steep, ccfg.thresholds[-1])
+        gmap.merge(merged, emap.window_index, ccfg.global_merge, emap.layer("view_range"), vegetation=veg)
         t2 = time.perf_counter()
 
-        raw = obstacle_costs(heights, ccfg.thresholds)
+        raw = obstacle_costs(costed, ccfg.thresholds)
+        if veg is not None:
+            raw = with_vegetation_costs(raw, veg, ccfg.vegetation_cost)
         if slope is not None:
             raw = with_slope_costs(raw, slope_costs(slope, self.robot.max_slope_deg, ccfg.slope_max_cost))
         local_inflated = finalize_unknown(inflate(raw, res, ccfg, self._inscribed), ccfg.unknown_cost)

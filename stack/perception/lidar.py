@@ -110,8 +110,13 @@ class LidarPerception:
         info["n_out"] = int(len(out))
         if len(out) == 0:
             info["empty"] = "no point survived the filters"
-        return self._cloud(scan.t, out, None if labels is None else labels[idx], info)
+        origin = np.asarray(T_odom_sensor, dtype=np.float64)[:3, 3].copy()
+        return self._cloud(scan.t, out, None if labels is None else labels[idx], info, origin)
 
     @staticmethod
-    def _cloud(t: float, points: np.ndarray, labels: np.ndarray | None, info: dict) -> PointCloud:
-        return PointCloud(t=t, frame="odom", points=points, source="lidar", labels=labels, info=info)
+    def _cloud(
+        t: float, points: np.ndarray, labels: np.ndarray | None, info: dict, origin: np.ndarray | None = None
+    ) -> PointCloud:
+        return PointCloud(
+            t=t, frame="odom", points=points, source="lidar", labels=labels, info=info, sensor_origin=origin
+        )

@@ -160,7 +160,7 @@ class PerceptionStage(Stage):
             depth = mono.last_depth
             if depth is not None:
                 # the view lets mapping clear stored obstacles this frame looks through
-                cloud = cloud.with_depth_view(DepthView(depth, frame.intrinsics, T))
+                cloud = cloud.with_depth_view(DepthView(depth, frame.intrinsics, T, frame.rgb))
         return {"cloud": cloud}
 
     def _mono_cloud(self, mono: Any, frame: Any, T: Any) -> Any:
