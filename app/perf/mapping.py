@@ -3,6 +3,9 @@
 Targets: median <= 25 ms at 0.5 m (real-params) and <= 60 ms at 0.15 m (sim-tuned). The scans
 come from the built-in simulator when ``stack.sim`` is importable (a short straight drive in one world),
 otherwise from a synthetic 128 x 512 dome scan of a rolling heightfield with boxes; the output says which.
+``--vegetation`` times the update with the traversable-vegetation classifier on; with the shared data
+folder present, the classifier's confusion on the real RELLIS-3D scan and image's grass, bush and tree
+points is reported too (``app.perf._rellis_vegetation``).
 """
 
 from __future__ import annotations
@@ -20,6 +23,9 @@ from stack.core.messages import PointCloud
 from stack.core.transforms import Pose3D, transform_points
 from stack.mapping import CostmapConfig, ElevationMapConfig, MappingPipeline
 
+#: the shared data folder beside the checkout (as ``perf csf``'s)
+DATA = Path(__file__).resolve().parents[2].parent / "shared" / "data"
+
 PRESETS = Path(__file__).resolve().parents[2] / "settings" / "presets"
 CASES = {"0.5": "real-params", "0.15": "sim-tuned"}
 TARGETS_MS = {"0.5": 25.0, "0.15": 60.0}
@@ -30,6 +36,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--scans", type=int, default=10, help="scans along the drive (cycled)")
     parser.add_argument("--source", choices=["auto", "sim", "synthetic"], default="auto")
     parser.add_argument("--world", default="medium", help="simulator world for --source sim/auto")
+    parser.add_argument(
+        "--vegetation",
+        action="store_true",
+        help="with traversable vegetation on (mapping.costmap.vegetation_cost 100)",
+    )
+    parser.add_argument("--data", type=Path, default=DATA, help="the shared data folder (RELLIS-3D)")
     parser.add_argument(
         "--slope-cost",
         action="store_true",
@@ -46,7 +58,8 @@ def _sim_scans(world: str, count: int) -> list[tuple[PointCloud, Pose3D]]:
     for _ in range(count):
         scan = sim.lidar_scan()
         pts = transform_points(scan.sensor_pose.matrix(), scan.points).astype(np.float32)
-        out.append((PointCloud(t=sim.t, frame="odom", points=pts), sim.state.pose))
+        origin = scan.sensor_pose.matrix()[:3, 3]
+        out.append((PointCloud(t=sim.t, frame="odom", points=pts, sensor_origin=origin), sim.state.pose))
         for _ in range(5):
             sim.step(1.0, 0.0, 0.02)  # 0.1 m between scans
     return out
@@ -87,7 +100,8 @@ def _synthetic_scans(count: int) -> list[tuple[PointCloud, Pose3D]]:
             chunks.append(p[np.flatnonzero(found), first[found]])
         pts = np.concatenate(chunks)
         pts += rng.normal(0.0, 0.01, size=pts.shape)
-        out.append((PointCloud(t=0.1 * k, frame="odom", points=pts.astype(np.float32)), Pose3D(*origin)))
+        cloud = PointCloud(t=0.1 * k, frame="odom", points=pts.astype(np.float32), sensor_origin=origin)
+        out.append((cloud, Pose3D(*origin)))
     return out
 
 
@@ -124,10 +138,15 @@ def _stand_in_filter(points: np.ndarray, config: object, *, warm_start: object =
     return _R(h, h < 0.05)
 
 
-def _pipeline(preset: str, *, slope_cost: bool = False) -> tuple[MappingPipeline, str]:
+def _pipeline(
+    preset: str, *, slope_cost: bool = False, vegetation: bool = False
+) -> tuple[MappingPipeline, str]:
     cfg = yaml.safe_load((PRESETS / f"{preset}.yaml").read_text())
     elevation = ElevationMapConfig(**cfg["mapping"]["elevation"])
-    costmap = CostmapConfig(**{**cfg["mapping"]["costmap"], **({"slope_cost": True} if slope_cost else {})})
+    extra: dict = {"slope_cost": True} if slope_cost else {}
+    if vegetation:
+        extra["vegetation_cost"] = 100
+    costmap = CostmapConfig(**{**cfg["mapping"]["costmap"], **extra})
     try:
         from stack.ground import CSFConfig
     except ImportError:
@@ -144,9 +163,10 @@ def run(args: argparse.Namespace) -> dict:
         "points_per_scan": int(median([len(c.points) for c, _ in scans.frames])),
         "repeats": args.repeats,
         "slope_cost": bool(args.slope_cost),
+        "vegetation": bool(args.vegetation),
     }
     for res, preset in CASES.items():
-        pipe, ground = _pipeline(preset, slope_cost=args.slope_cost)
+        pipe, ground = _pipeline(preset, slope_cost=args.slope_cost, vegetation=args.vegetation)
         timings: list[dict[str, float]] = []
         for k in range(args.repeats + 2):
             cloud, pose = scans.frames[k % len(scans.frames)]
@@ -160,6 +180,13 @@ def run(args: argparse.Namespace) -> dict:
         result[f"target_ms_{res}"] = TARGETS_MS[res]
         result[f"preset_{res}"] = preset
         result[f"lethal_cells_{res}"] = int(np.count_nonzero(out.local.data == 254))
+    rellis = Path(args.data) / "real" / "rellis3d"
+    if rellis.is_dir():
+        from app.perf._rellis_vegetation import rellis_vegetation
+
+        result["rellis_vegetation"] = rellis_vegetation(rellis)
+    else:
+        result["rellis_vegetation_skipped"] = f"{rellis} not found"
     return result
 
 
@@ -167,7 +194,7 @@ def format_text(result: dict) -> str:
     lines = [
         f"mapping update (CSF + map + costmaps), {result['source']}, "
         f"{result['points_per_scan']} points/scan, ground filter: {result['ground_filter']}, "
-        f"median of {result['repeats']}",
+        f"median of {result['repeats']}" + (", vegetation on" if result.get("vegetation") else ""),
         f"{'resolution':>10} {'preset':>12} {'total ms':>9} {'csf':>7} {'map':>7} {'costmap':>8} "
         f"{'target':>7}",
     ]
@@ -185,4 +212,10 @@ def format_text(result: dict) -> str:
         lines.append(
             "note: stack.ground is missing; csf column times a stand-in, not the cloth simulation filter"
         )
+    if "rellis_vegetation" in result:
+        from app.perf._rellis_vegetation import format_rellis
+
+        lines += format_rellis(result["rellis_vegetation"])
+    elif "rellis_vegetation_skipped" in result:
+        lines.append(f"RELLIS-3D vegetation confusion skipped: {result['rellis_vegetation_skipped']}")
     return "\n".join(lines)

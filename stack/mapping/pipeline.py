@@ -40,7 +40,8 @@ class MappingOutput:
     segmented; ``timings``: milliseconds of ``csf``, ``map``, ``costmap`` and ``total``;
     ``global_view_range``: aligned with ``global_``, the camera-to-cell distance of each cell's latest camera
     observation, 0 where a LiDAR scan set it, NaN where unknown (the global planner's
-    ``camera_trust_range``)."""
+    ``camera_trust_range``); ``vegetation``: aligned with ``local``, the cells classified as traversable
+    vegetation (None when ``vegetation_cost`` is off)."""
 
     t: float
     local: Costmap
@@ -53,6 +54,7 @@ class MappingOutput:
     cloth: Any = None
     timings: dict[str, float] = field(default_factory=dict)
     global_view_range: np.ndarray | None = None
+    vegetation: np.ndarray | None = None
 
     @property
     def elevation(self) -> dict[str, np.ndarray]:
@@ -284,6 +286,7 @@ class MappingPipeline:
             ground_mask=ground_mask,
             cloth=self._cloth,
             global_view_range=gmap.view_range.copy(),
+            vegetation=veg,
             timings={
                 "csf": (t1 - t0) * 1e3,
                 "map": (t2 - t1) * 1e3,
