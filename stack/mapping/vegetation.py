@@ -56,7 +56,7 @@ class VegetationConfig(BaseModel):
         "its volume) before it is classified either way",
     )
     min_penetrability: float = Field(
-        0.3,
+        0.5,
         ge=0.0,
         le=1.0,
         description="LiDAR: vegetation when crossings / (returns + crossings) of the cell's occupied volume "
@@ -73,7 +73,8 @@ class VegetationConfig(BaseModel):
         10.0,
         ge=1.0,
         le=100000.0,
-        description="camera: a cell needs at least this many accumulated points in its volume",
+        description="a cell needs at least this many accumulated points in its volume for its scatter (and, "
+        "for a camera, its green fraction) to count",
     )
     min_excess_green: float = Field(
         0.25,
@@ -92,7 +93,7 @@ class VegetationConfig(BaseModel):
         description="camera: a cell with enough points and a green fraction below this is solid",
     )
     min_scatter: float = Field(
-        0.02,
+        0.03,
         ge=0.0,
         le=1.0,
         description="LiDAR: vegetation needs the cell's points to fill a volume: the smallest over the "
@@ -113,6 +114,13 @@ class VegetationConfig(BaseModel):
         description="camera: the scatter a green cell needs (a monocular cloud's depth noise thickens every "
         "surface, so scatter separates less than with a LiDAR; the crown's height does the rest)",
     )
+    min_height: float = Field(
+        0.6,
+        ge=0.0,
+        le=5.0,
+        description="a cell whose obstacle is lower than this (m above ground) is never vegetation: a rock's "
+        "low edge hidden in grass reads as penetrable, and a low obstacle is cheap to avoid",
+    )
     max_height: float = Field(
         2.5,
         ge=0.0,
@@ -120,13 +128,13 @@ class VegetationConfig(BaseModel):
         description="a cell whose obstacle is taller than this (m above ground) is never vegetation",
     )
     tall_radius: float = Field(
-        1.5,
+        2.0,
         ge=0.0,
         le=10.0,
         description="no cell within this distance (m) of a cell taller than max_height is vegetation",
     )
     solid_radius: float = Field(
-        0.5,
+        1.0,
         ge=0.0,
         le=5.0,
         description="no cell within this distance (m) of a solid cell is vegetation",
@@ -166,9 +174,9 @@ def classify(
     zero = np.zeros(h.shape)
     ev = {k: np.asarray(evidence.get(k, zero), dtype=np.float64) for k in EVIDENCE}
     with np.errstate(invalid="ignore"):
-        obstacle = np.isfinite(h) & (h >= config.band_bottom)
+        obstacle = np.isfinite(h) & (h >= max(config.band_bottom, config.min_height))
         tall = np.isfinite(h) & (h > config.max_height)
-        scatter = scatter_saliency({k: ev[k] for k in MOMENTS}, 3.0)
+        scatter = scatter_saliency({k: ev[k] for k in MOMENTS}, config.min_points)
         flat = scatter <= config.solid_scatter
     total = ev["hits"] + ev["crossings"]
     rays = total >= config.min_rays

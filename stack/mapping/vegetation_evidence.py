@@ -49,6 +49,11 @@ def _cell_counts(geom: WindowGeometry, rows: np.ndarray, cols: np.ndarray, weigh
     return out.reshape(n, n).astype(np.float32)
 
 
+#: Height of the voxels a cell's column is split into for LiDAR crossings (m) and their number.
+VOXEL_M = 0.25
+VOXELS = 16
+
+
 def lidar_evidence(
     points: np.ndarray,
     above: np.ndarray,
@@ -62,51 +67,52 @@ def lidar_evidence(
     """(hits (ny, nx), crossings (ny, nx)) float32 of one LiDAR scan.
 
     ``points`` (N, 3) odom returns, ``above`` (N,) their height above the cloth, ``origin`` (3,) the sensor
-    in odom; ``ground`` (ny, nx): each cell's ground height (odom z, NaN unknown). A cell's occupied volume
-    in this scan is its column between its lowest and its highest return at least ``band_bottom`` above
-    the cloth (rays that pass under a crown or over a rock do not cross it). ``hits``: those returns;
-    ``crossings``: rays (every ``stride``-th) that pass through the occupied volume and end in another cell
-    (behind it, seen from the sensor). Cells without such a return are not tested (0, 0).
+    in odom; ``ground`` (ny, nx): each cell's ground height (odom z, NaN unknown). A cell's column above
+    ``band_bottom`` is split into :data:`VOXELS` voxels of :data:`VOXEL_M`; the voxels holding a return of
+    this scan are occupied. ``hits``: the returns in the column; ``crossings``: for every ``stride``-th ray,
+    the occupied voxels it passes through before ending in another cell (behind it, seen from the sensor).
+    A solid surface stops the rays that reach its voxels; a ray can pass an occupied voxel of a surface only
+    beside the part that returned, which a volume of grass allows everywhere.
     """
     pts = np.asarray(points, dtype=np.float64).reshape(-1, 3)
     h = np.asarray(above, dtype=np.float64).reshape(-1)
+    g = np.asarray(ground, dtype=np.float64)
     rows, cols, inside = geom.cells(pts[:, :2])
     with np.errstate(invalid="ignore"):
         in_band = inside & np.isfinite(h) & (h >= band_bottom) & np.isfinite(pts[:, 2])
-    in_band &= np.isfinite(np.asarray(ground))[rows, cols]
+    in_band &= np.isfinite(g)[rows, cols]
     n = geom.n
-    flat = rows[in_band] * n + cols[in_band]
     hits = _cell_counts(geom, rows[in_band], cols[in_band])
     crossings = np.zeros((n, n), dtype=np.float32)
-    if len(flat) == 0:
+    if not in_band.any():
         return hits, crossings
-    lo = np.full(n * n, np.inf)
-    hi = np.full(n * n, -np.inf)
-    np.minimum.at(lo, flat, pts[in_band, 2])
-    np.maximum.at(hi, flat, pts[in_band, 2])
-    tested = (hits > 0).reshape(n, n)
+    k = np.minimum(((h[in_band] - band_bottom) / VOXEL_M).astype(np.int64), VOXELS - 1)
+    occupied = np.zeros((n, n, VOXELS), dtype=bool)
+    occupied[rows[in_band], cols[in_band], k] = True
     kx0, ky0 = geom.k0
     o = np.asarray(origin, dtype=np.float64).reshape(3)
     rel0 = np.array([o[0] / geom.resolution - kx0, o[1] / geom.resolution - ky0, o[2]])
     ends = np.ascontiguousarray(pts[:: max(1, int(stride))])
     ends[:, 0] = ends[:, 0] / geom.resolution - kx0
     ends[:, 1] = ends[:, 1] / geom.resolution - ky0
-    _crossing_counts(rel0, ends, tested, lo.reshape(n, n), hi.reshape(n, n), crossings)
+    base = np.where(np.isfinite(g), g + band_bottom, np.nan)
+    _crossing_counts(rel0, ends, occupied, base, VOXEL_M, crossings)
     return hits, crossings
 
 
 @numba.njit(cache=True, nogil=True)
-def _crossing_counts(origin, ends, tested, lo, hi, out):  # noqa: PLR0917  # pragma: no cover
+def _crossing_counts(origin, ends, occupied, base, dz, out):  # noqa: PLR0917  # pragma: no cover
     """Amanatides-Woo traversal of each ray from ``origin`` (x, y in cell units, z in m) to ``ends`` (M, 3)
-    over the grid; every tested cell the ray crosses (end cell excluded) at a height overlapping its band
-    [lo, hi] counts one crossing in ``out``."""
-    n = tested.shape[0]
+    over the grid; in every cell the ray crosses (its end cell excluded), each occupied voxel (the column
+    from ``base`` in steps of ``dz``) that the ray's height span in the cell overlaps counts one crossing."""
+    n = occupied.shape[0]
+    nk = occupied.shape[2]
     ox, oy, oz = origin[0], origin[1], origin[2]
     for r in range(ends.shape[0]):
         ex, ey, ez = ends[r, 0], ends[r, 1], ends[r, 2]
         if not (np.isfinite(ex) and np.isfinite(ey) and np.isfinite(ez)):
             continue
-        dx, dy, dz = ex - ox, ey - oy, ez - oz
+        dx, dy, dzr = ex - ox, ey - oy, ez - oz
         j, i = int(np.floor(ox)), int(np.floor(oy))
         je, ie = int(np.floor(ex)), int(np.floor(ey))
         sx = 1 if dx > 0 else -1
@@ -119,11 +125,15 @@ def _crossing_counts(origin, ends, tested, lo, hi, out):  # noqa: PLR0917  # pra
         steps = abs(je - j) + abs(ie - i)
         for _ in range(steps):
             t1 = min(tmx, tmy, 1.0)
-            if 0 <= i < n and 0 <= j < n and tested[i, j]:
-                za, zb = oz + dz * t0, oz + dz * t1
-                zlo, zhi = min(za, zb), max(za, zb)
-                if zhi >= lo[i, j] and zlo <= hi[i, j]:
-                    out[i, j] += 1.0
+            if 0 <= i < n and 0 <= j < n and np.isfinite(base[i, j]):
+                za, zb = oz + dzr * t0, oz + dzr * t1
+                klo = int(np.floor((min(za, zb) - base[i, j]) / dz))
+                khi = int(np.floor((max(za, zb) - base[i, j]) / dz))
+                klo = max(klo, 0)
+                khi = min(khi, nk - 1)
+                for k in range(klo, khi + 1):
+                    if occupied[i, j, k]:
+                        out[i, j] += 1.0
             if tmx < tmy:
                 t0 = tmx
                 tmx += tdx

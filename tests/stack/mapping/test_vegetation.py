@@ -43,30 +43,28 @@ def _rays_to(origin: np.ndarray, targets: np.ndarray) -> np.ndarray:
 
 
 def test_lidar_counts_rays_that_pass_through_a_cell_and_end_behind_it():
-    origin = np.array([0.25, 5.25, 1.0])
+    origin = np.array([0.25, 5.25, 0.65])
     # cell (row 10, col 10) spans x 5.0-5.5, y 5.0-5.5; 30 returns inside its volume at 0.4-0.9 m
     rng = np.random.default_rng(0)
-    inside = np.column_stack([rng.uniform(5.05, 5.45, 30), np.full(30, 5.25), rng.uniform(0.4, 0.9, 30)])
-    # 20 rays aimed through the cell's occupied volume, ending on the ground at x = 8.0
-    t = np.linspace(0.45, 0.85, 20)  # height at x = 5.25 along the ray
-    z_end = 1.0 + (t - 1.0) * (8.0 - 0.25) / (5.25 - 0.25)
-    behind = np.column_stack([np.full(20, 8.0), np.full(20, 5.25), z_end])
+    inside = np.column_stack(
+        [rng.uniform(5.05, 5.45, 30), rng.uniform(5.05, 5.45, 30), rng.uniform(0.4, 0.9, 30)]
+    )
+    # 20 level rays at 0.65 m (one voxel: 0.65-0.9 m above the band's bottom at 0.15 m, occupied) through
+    # the cell, ending on something at x = 8.0
+    behind = np.column_stack([np.full(20, 8.0), np.linspace(5.1, 5.4, 20), np.full(20, 0.65)])
     points = np.vstack([inside, behind])
-    above = np.concatenate([inside[:, 2], np.full(20, 0.0)])  # flat ground at z = 0
+    above = points[:, 2].copy()  # flat ground at z = 0
     ground = np.zeros((20, 20))
     hits, crossings = lidar_evidence(points, above, origin, GEOM, ground, band_bottom=0.15)
     assert hits[10, 10] == 30
     assert crossings[10, 10] == 20
-    # rays passing under the occupied volume (a crown's skirt) do not cross it
-    under = np.column_stack([np.full(5, 8.0), np.full(5, 5.25), np.full(5, -1.0)])
-    hits2, crossings2 = lidar_evidence(
-        np.vstack([inside, under]),
-        np.concatenate([inside[:, 2], np.zeros(5)]),
-        origin,
-        GEOM,
-        ground,
-        band_bottom=0.15,
-    )
+    assert hits[10, 16] == 20 and crossings[10, 16] == 0  # the end cell is not crossed
+    # the same rays at 1.3 m pass over the occupied voxels (the highest return is 0.9 m): no crossing
+    over = behind.copy()
+    over[:, 2] = 1.3
+    origin_high = np.array([0.25, 5.25, 1.3])
+    pts2 = np.vstack([inside, over])
+    _, crossings2 = lidar_evidence(pts2, pts2[:, 2], origin_high, GEOM, ground, band_bottom=0.15)
     assert crossings2[10, 10] == 0
 
 
@@ -261,10 +259,10 @@ def test_pipeline_costs_a_grass_box_but_not_a_rock_inside_it(solid):
         pts = _grass_scan(rng, sensor, solid_at=(4.75, 0.25) if solid else None).astype(np.float32)
         cloud = PointCloud(t=0.0, frame="odom", points=pts, source="lidar", sensor_origin=sensor)
         out_on, out_off = on.update(cloud, pose), off.update(cloud, pose)
-    cell = out_on.local.world_to_cell(np.array([[5.25, -0.25]]))[0]
+    cell = out_on.local.world_to_cell(np.array([[4.25, -0.75]]))[0]
     assert out_off.local.data[cell[0], cell[1]] == LETHAL  # today's behaviour: grass is lethal
     assert out_on.local.data[cell[0], cell[1]] == 100
-    gcell = out_on.global_.world_to_cell(np.array([[4.25, -0.25]]))[0]
+    gcell = out_on.global_.world_to_cell(np.array([[4.25, -0.75]]))[0]
     assert out_on.global_.data[gcell[0], gcell[1]] == 100
     rock = out_on.local.world_to_cell(np.array([[4.75, 0.25]]))[0]
     if solid:

@@ -17,7 +17,7 @@ from stack.perception import LidarPerception
 from stack.perception.mono.pipeline import MonoPerception, MonoPerceptionConfig
 from stack.perception.mono.sparse import stcd_points
 from stack.perception.mono.standin import SimulatedDepthModel
-from stack.sim.config import CameraConfig, SimConfig
+from stack.sim.config import SimConfig
 from stack.sim.simulator import Simulator
 from stack.worlds import BoxObstacle, RockObstacle, TreeObstacle, World, list_worlds, load_world
 
@@ -109,8 +109,7 @@ def _check(survey: Survey, pipe: MappingPipeline, veg: np.ndarray, shapes) -> No
 def _survey(name: str, mode: str) -> Survey:
     world = load_world(name)
     robot = RobotModel()
-    camera = CameraConfig(width=320, height=180, fx=133.08, fy=133.08, cx=160.085, cy=84.25)
-    sim = Simulator(world, SimConfig(camera=camera), seed=3, robot=robot)
+    sim = Simulator(world, SimConfig(), seed=3, robot=robot)
     shapes = _footprints(world, robot.body_height)
     survey = Survey()
     cost = CostmapConfig(vegetation_cost=100)
