@@ -31,9 +31,10 @@ from stack.mapping.vegetation_evidence import (
 )
 
 #: The evidence a :class:`VegetationMap` accumulates per cell: LiDAR returns and ray crossings of the
-#: occupied volume, camera points with a colour and the green ones among them, and the point moments
+#: occupied volume, camera points with a colour and the green ones among them (all, and those from which
+#: a crown's tall part would have been in view), and the point moments
 #: (:data:`~stack.mapping.vegetation_evidence.MOMENTS`, both sensors).
-EVIDENCE = ("hits", "crossings", "coloured", "green", *MOMENTS)
+EVIDENCE = ("hits", "crossings", "coloured", "green", "verified", "verified_green", *MOMENTS)
 
 
 class VegetationConfig(BaseModel):
@@ -106,6 +107,13 @@ class VegetationConfig(BaseModel):
         le=1.0,
         description="LiDAR: a cell with enough points whose scatter is at or below this lies on a surface: "
         "solid (it vetoes vegetation within solid_radius)",
+    )
+    camera_vegetation: bool = Field(
+        False,
+        description="camera evidence may classify a cell as vegetation (else it only vetoes: non-green "
+        "cells are solid). Off by default: in the simulator's hard world a monocular cloud still makes 11 "
+        "cells of low crowns (their lower branches green and scattered, their top out of view), rocks and a "
+        "wall vegetation from a grid of fresh views",
     )
     camera_min_scatter: float = Field(
         0.003,
@@ -183,9 +191,17 @@ def classify(
     pen = ev["crossings"] / np.maximum(total, 1e-9)
     coloured = ev["coloured"] >= config.min_points
     green = ev["green"] / np.maximum(ev["coloured"], 1e-9)
+    verified = ev["verified"] >= config.min_points
+    verified_green = ev["verified_green"] / np.maximum(ev["verified"], 1e-9)
     with np.errstate(invalid="ignore"):
         candidate = rays & (pen >= config.min_penetrability) & (scatter >= config.min_scatter)
-        candidate |= coloured & (green >= config.min_green_fraction) & (scatter >= config.camera_min_scatter)
+        candidate |= (
+            config.camera_vegetation
+            & verified
+            & (verified_green >= config.min_green_fraction)
+            & (green >= config.min_green_fraction)
+            & (scatter >= config.camera_min_scatter)
+        )
     solid = rays & ((pen <= config.solid_penetrability) | flat)
     solid |= coloured & (green < config.solid_green_fraction)
     veto = tall | _near(tall, config.tall_radius, resolution) | _near(solid, config.solid_radius, resolution)
@@ -285,10 +301,16 @@ def observe(
         )
         evidence = {"hits": hits, "crossings": crossings}
     elif cloud.source == "mono" and cloud.depth_view is not None and cloud.depth_view.rgb is not None:
-        coloured, green = green_counts(
-            points, above, cloud.depth_view, geom, band_bottom=band, min_excess_green=config.min_excess_green
+        evidence = green_counts(
+            points,
+            above,
+            cloud.depth_view,
+            geom,
+            band_bottom=band,
+            min_excess_green=config.min_excess_green,
+            max_height=config.max_height,
+            tall_radius=config.tall_radius,
         )
-        evidence = {"coloured": coloured, "green": green}
     if evidence:
         evidence.update(point_moments(points, above, geom, band_bottom=band))
         vmap.add(geom, config.memory, evidence)

@@ -235,17 +235,40 @@ def green_counts(
     *,
     band_bottom: float,
     min_excess_green: float,
-) -> tuple[np.ndarray, np.ndarray]:
-    """(coloured (ny, nx), green (ny, nx)) float32 of one camera cloud: per cell, the points at least
-    ``band_bottom`` above the cloth that project into the view's image, and those of them whose pixel's
-    excess-green index reaches ``min_excess_green``. ``points`` (N, 3) odom, ``above`` (N,) m, ``view`` the
+    max_height: float,
+    tall_radius: float,
+) -> dict[str, np.ndarray]:
+    """Per-cell colour evidence (ny, nx) float32 of one camera cloud, from its points at least
+    ``band_bottom`` above the cloth that project into the view's image: ``coloured`` (those points),
+    ``green`` (of them, those whose pixel's excess-green index reaches ``min_excess_green``), and
+    ``verified`` / ``verified_green``: the same counts over the points from which the camera also saw the
+    space where a crown's tall part would stand (``max_height`` above the ground, ``tall_radius`` nearer to
+    the camera, inside the image): near the camera the lower branches of a crown fill the view while its
+    top is above the image, and it looks like grass. ``points`` (N, 3) odom, ``above`` (N,) m, ``view`` the
     depth view the cloud came from (with its image ``rgb``)."""
     pts = np.asarray(points, dtype=np.float64).reshape(-1, 3)
     h = np.asarray(above, dtype=np.float64).reshape(-1)
     rows, cols, inside = geom.cells(pts[:, :2])
     with np.errstate(invalid="ignore"):
         keep = inside & np.isfinite(h) & (h >= band_bottom)
-    rgb, visible = pixel_colours(view, pts[keep])
+    pts, h = pts[keep], h[keep]
+    rgb, visible = pixel_colours(view, pts)
+    cam = np.asarray(view.T_odom_cam, dtype=np.float64)[:3, 3]
+    toward = cam[:2] - pts[:, :2]
+    dist = np.maximum(np.hypot(toward[:, 0], toward[:, 1]), 1e-9)
+    probe = np.column_stack(
+        [
+            pts[:, :2] + toward * (np.minimum(tall_radius, dist) / dist)[:, None],
+            pts[:, 2] - h + max_height,
+        ]
+    )
+    _, top_seen = pixel_colours(view, probe)
     rows, cols = rows[keep][visible], cols[keep][visible]
-    green = (excess_green(rgb[visible]) >= min_excess_green).astype(np.float64)
-    return _cell_counts(geom, rows, cols), _cell_counts(geom, rows, cols, green)
+    green = excess_green(rgb[visible]) >= min_excess_green
+    seen = top_seen[visible].astype(np.float64)
+    return {
+        "coloured": _cell_counts(geom, rows, cols),
+        "green": _cell_counts(geom, rows, cols, green.astype(np.float64)),
+        "verified": _cell_counts(geom, rows, cols, seen),
+        "verified_green": _cell_counts(geom, rows, cols, seen * green),
+    }

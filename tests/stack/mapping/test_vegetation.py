@@ -26,6 +26,7 @@ from stack.mapping.vegetation_evidence import (
 from stack.sim.camera import ALBEDO
 
 GEOM = WindowGeometry(k0=(0, 0), n=20, resolution=0.5)
+_FAR = WindowGeometry(k0=(0, 0), n=40, resolution=0.5)
 
 
 def test_excess_green_of_the_simulator_colours():
@@ -111,9 +112,27 @@ def test_camera_green_counts_read_the_points_pixels(cls, green):
 
     colour = tuple(int(255 * c) for c in ALBEDO[SemanticClass[cls]])
     view, pts = _camera_view(colour)
-    coloured, g = green_counts(pts, pts[:, 2], view, GEOM, band_bottom=0.15, min_excess_green=0.25)
-    assert coloured[10, 10] == len(pts)
-    assert g[10, 10] == (len(pts) if green else 0)
+    ev = green_counts(
+        pts, pts[:, 2], view, GEOM, band_bottom=0.15, min_excess_green=0.25, max_height=2.5, tall_radius=2.0
+    )
+    assert ev["coloured"][10, 10] == len(pts)
+    assert ev["green"][10, 10] == (len(pts) if green else 0)
+    # 5 m away the space 2.5 m up, 2 m nearer (at 3 m, 1.5 m above the camera) is above the image's top
+    assert ev["verified"][10, 10] == 0
+    far, far_pts = _camera_view(colour)
+    far_pts[:, 0] += 10.0  # 15 m away: the tall part's place is in view
+    ev = green_counts(
+        far_pts,
+        far_pts[:, 2],
+        far,
+        _FAR,
+        band_bottom=0.15,
+        min_excess_green=0.25,
+        max_height=2.5,
+        tall_radius=2.0,
+    )
+    assert ev["verified"].sum() == len(far_pts)
+    assert ev["verified_green"].sum() == (len(far_pts) if green else 0)
 
 
 def _evidence(shape=(20, 20)) -> dict[str, np.ndarray]:
@@ -163,17 +182,22 @@ def test_classify_grass_patch_with_a_rock_inside_and_a_crown_beside():
 
 
 def test_classify_needs_scatter_as_well_as_green():
-    cfg = VegetationConfig()
+    cfg = VegetationConfig(camera_vegetation=True)
     heights = np.full((20, 20), np.nan)
     heights[10, 10] = heights[10, 12] = 1.2
     ev = _evidence()
     for j in (10, 12):
-        ev["coloured"][10, j] = ev["green"][10, j] = 60.0  # all green (a crown is greener than grass)
+        for k in ("coloured", "green", "verified", "verified_green"):
+            ev[k][10, j] = 60.0  # all green (a crown is greener than grass)
     _volume_moments(ev, [(10, 10)])
     _volume_moments(ev, [(10, 12)], flat=True)  # a green surface: a crown's cone seen by a camera
     veg = classify(heights, 0.5, cfg, ev)
     assert veg[10, 10] and not veg[10, 12]
-    ev["green"][10, 10] = 30.0  # half green: a rock behind grass
+    assert not classify(heights, 0.5, VegetationConfig(), ev).any()  # by default the camera only vetoes
+    ev["green"][10, 10] = ev["verified_green"][10, 10] = 30.0  # half green: a rock behind grass
+    assert not classify(heights, 0.5, cfg, ev)[10, 10]
+    ev["green"][10, 10] = ev["verified_green"][10, 10] = 60.0
+    ev["verified"][10, 10] = ev["verified_green"][10, 10] = 0.0  # green, but a tall top could be unseen
     assert not classify(heights, 0.5, cfg, ev)[10, 10]
 
 
