@@ -50,11 +50,18 @@ class VegetationConfig(BaseModel):
         "crossings below it are ground, not vegetation evidence",
     )
     min_rays: float = Field(
-        12.0,
+        40.0,
         ge=1.0,
         le=10000.0,
         description="LiDAR: a cell needs at least this much accumulated evidence (returns + crossings of "
         "its volume) before it is classified either way",
+    )
+    min_solid_evidence: float = Field(
+        10.0,
+        ge=1.0,
+        le=10000.0,
+        description="a cell is judged solid (a veto) on less evidence than vegetation needs: this many "
+        "returns + crossings (LiDAR) or points (camera, and for the scatter)",
     )
     min_penetrability: float = Field(
         0.5,
@@ -71,7 +78,7 @@ class VegetationConfig(BaseModel):
         "vetoes vegetation within solid_radius)",
     )
     min_points: float = Field(
-        10.0,
+        20.0,
         ge=1.0,
         le=100000.0,
         description="a cell needs at least this many accumulated points in its volume for its scatter (and, "
@@ -184,12 +191,12 @@ def classify(
     with np.errstate(invalid="ignore"):
         obstacle = np.isfinite(h) & (h >= max(config.band_bottom, config.min_height))
         tall = np.isfinite(h) & (h > config.max_height)
-        scatter = scatter_saliency({k: ev[k] for k in MOMENTS}, config.min_points)
-        flat = scatter <= config.solid_scatter
+        moments = {k: ev[k] for k in MOMENTS}
+        scatter = scatter_saliency(moments, config.min_points)
+        flat = scatter_saliency(moments, config.min_solid_evidence) <= config.solid_scatter
     total = ev["hits"] + ev["crossings"]
     rays = total >= config.min_rays
     pen = ev["crossings"] / np.maximum(total, 1e-9)
-    coloured = ev["coloured"] >= config.min_points
     green = ev["green"] / np.maximum(ev["coloured"], 1e-9)
     verified = ev["verified"] >= config.min_points
     verified_green = ev["verified_green"] / np.maximum(ev["verified"], 1e-9)
@@ -202,8 +209,9 @@ def classify(
             & (green >= config.min_green_fraction)
             & (scatter >= config.camera_min_scatter)
         )
-    solid = rays & ((pen <= config.solid_penetrability) | flat)
-    solid |= coloured & (green < config.solid_green_fraction)
+    some_rays = total >= config.min_solid_evidence
+    solid = some_rays & ((pen <= config.solid_penetrability) | flat)
+    solid |= (ev["coloured"] >= config.min_solid_evidence) & (green < config.solid_green_fraction)
     veto = tall | _near(tall, config.tall_radius, resolution) | _near(solid, config.solid_radius, resolution)
     return candidate & obstacle & ~veto
 
