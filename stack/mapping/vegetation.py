@@ -118,9 +118,9 @@ class VegetationConfig(BaseModel):
     camera_vegetation: bool = Field(
         False,
         description="camera evidence may classify a cell as vegetation (else it only vetoes: non-green "
-        "cells are solid). Off by default: in the simulator's hard world a monocular cloud still makes 11 "
-        "cells of low crowns (their lower branches green and scattered, their top out of view), rocks and a "
-        "wall vegetation from a grid of fresh views",
+        "cells are solid). Off by default: from a grid of fresh views of the simulator's hard world a "
+        "monocular cloud still makes cells of low crowns (their lower branches green and scattered, their "
+        "top out of view), of rocks and of a wall edge vegetation",
     )
     camera_min_scatter: float = Field(
         0.003,

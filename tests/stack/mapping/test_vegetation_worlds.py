@@ -153,8 +153,8 @@ def test_no_obstacle_cell_becomes_vegetation_for_the_lidar(name):
 @pytest.mark.slow
 @pytest.mark.xfail(
     strict=True,
-    reason="camera_vegetation: low crowns seen close (green, scattered, their top above the image), rocks "
-    "and a wall edge become vegetation in 11 cells; the camera only vetoes by default",
+    reason="camera_vegetation: cells of low crowns seen close (green, scattered, their top above the "
+    "image), of rocks and of a wall edge become vegetation; by default the camera only vetoes",
 )
 def test_no_obstacle_cell_becomes_vegetation_for_the_camera():
     survey = _survey("hard", "mono", camera_vegetation=True)
