@@ -21,6 +21,7 @@ from typing import Any
 
 import numpy as np
 
+from stack.bench.crowns import CrownContacts, LowCrowns
 from stack.bench.map_quality import MapQuality
 from stack.bench.metrics import distance_ratio, is_success, spl_term
 from stack.bench.oracle import OracleConfig, OraclePath, oracle_path
@@ -213,6 +214,8 @@ def run_episode(
     runner, cpu, est_error, signals, map_quality = _build_runner(
         spec, cfg, run_world, protocol=protocol, hooks=hooks, timeout=timeout
     )
+    crowns = CrownContacts(LowCrowns.of(run_world, cfg.robot.body_height), cfg.robot)
+    runner.add_observer(crowns)
     recording = None
     if hooks.record_dir is not None:
         from stack.recording.observer import episode_recording
@@ -258,6 +261,7 @@ def run_episode(
         ekf_rms_m=est_error.rms(),
         **signals.record(runner.t),
         map_quality=map_quality.record(),
+        **crowns.record(),
         stationary_s=stationary_s,
         stationary_end_s=stationary_end_s,
         stage_errors=errors[:20],

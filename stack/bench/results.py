@@ -41,7 +41,9 @@ class EpisodeResult:
     median fraction of the local map's known cells that were lethal; ``no_path_s``: seconds the global
     planner had no path; ``local_failures``: the local planner's failed cycles by reason; ``manoeuvres``:
     tight-spot manoeuvres started; ``stationary_s`` / ``stationary_end_s``: seconds the robot's centre stood
-    still (below the protocol's stop speed), in all and at the end of the run.
+    still (below the protocol's stop speed), in all and at the end of the run; ``crown_contacts`` /
+    ``crown_contact_s``: how often, and how long, the footprint entered a crown whose lowest branch is below
+    the robot's body (:mod:`stack.bench.crowns`; crowns are not colliders).
 
     ``map_quality``: the local costmap against the world's obstacles (:mod:`stack.bench.map_quality`;
     empty in records written before it existed): costmap samples, lethal / false lethal cells, seen / missed
@@ -82,6 +84,8 @@ class EpisodeResult:
     stationary_s: float | None = None
     stationary_end_s: float | None = None
     map_quality: dict[str, Any] = field(default_factory=dict)
+    crown_contacts: int | None = None
+    crown_contact_s: float | None = None
     stage_errors: list[str] = field(default_factory=list)
     trajectory: list[list[float]] = field(default_factory=list)
     wall: dict[str, float] = field(default_factory=dict)
