@@ -70,6 +70,65 @@ class ElevationMapConfig(BaseModel):
         "default: a LiDAR sees around the robot, and at coarse cells a cell the footprint overlaps may "
         "hold a real obstacle just outside it",
     )
+    fusion: Literal["overwrite", "gaussian"] = Field(
+        "overwrite",
+        description="how a scan enters the map: 'overwrite' = an observed cell takes the scan's values (the "
+        "paper; the streak and confirmation counters above apply); 'gaussian' = each cell holds a height "
+        "estimate with a variance, fused over scans from a per-point sensor noise model "
+        "(stack.mapping.fusion); the camera confirmation and LiDAR clearing counters are then not used",
+    )
+    lidar_range_sigma: float = Field(
+        0.03, gt=0.0, le=1.0, description="gaussian: LiDAR range noise, one sigma along the ray (m)"
+    )
+    camera_inverse_depth_sigma: float = Field(
+        0.005,
+        gt=0.0,
+        le=1.0,
+        description="gaussian: inverse-depth sigma of a camera cloud whose perception reports none "
+        "(info 'inv_depth_sigma'); range sigma = depth^2 x this (1/m)",
+    )
+    height_sigma_min: float = Field(
+        0.03,
+        gt=0.0,
+        le=1.0,
+        description="gaussian: floor of a point's height sigma (the cloth's own error, the cell's "
+        "extent) (m)",
+    )
+    mahalanobis_bound: float = Field(
+        3.0,
+        gt=0.0,
+        le=100.0,
+        description="gaussian: an observation farther than this many sigmas (of stored + observation "
+        "variance) from a cell's estimate replaces it (a moved or removed obstacle); nearer ones are fused",
+    )
+    spread_sigmas: float = Field(
+        2.0,
+        ge=0.0,
+        le=5.0,
+        description="gaussian: a point's evidence spreads over the cells its range interval +- this many "
+        "range sigmas crosses (horizontally along the ray), weighted by the Gaussian mass in each; 0: the "
+        "point's own cell only",
+    )
+    free_sigma: float = Field(
+        0.05,
+        gt=0.0,
+        le=5.0,
+        description="gaussian: height sigma of a certain free-space observation (a depth ray that surely "
+        "passed the cell's column); less certain rays weigh less (m)",
+    )
+    confidence_k: float = Field(
+        1.0,
+        ge=0.0,
+        le=5.0,
+        description="gaussian: the costmaps see a cell's height minus this many sigmas (a cell is lethal "
+        "only when it is that sure to reach the threshold)",
+    )
+    max_sigma: float = Field(
+        0.3,
+        gt=0.0,
+        le=10.0,
+        description="gaussian: cells whose height sigma exceeds this are unknown to the costmaps (m)",
+    )
 
 
 class CostmapConfig(BaseModel):
@@ -119,6 +178,14 @@ class CostmapConfig(BaseModel):
         ge=0,
         le=255,
         description="value written for cells still unknown after inflation (255 Nav2, 0 free)",
+    )
+    uncertain_near_lethal: bool = Field(
+        True,
+        description="with mapping.elevation.fusion 'gaussian': in the local costmap, cells unknown because "
+        "their estimate is too uncertain (max_sigma) are lethal within the robot's stopping distance "
+        "(max_vel_forward^2 / (2 max_acc_linear)) plus one footprint length of it (the local planner treats "
+        "unknown as free); never-observed cells and the global costmap keep unknown. No effect with "
+        "'overwrite'",
     )
     global_length: float = Field(
         100.0,

@@ -14,6 +14,8 @@ from typing import Literal, get_args
 import numpy as np
 
 from stack.mapping.config import ElevationMapConfig
+from stack.mapping.fusion import highest_per_cell, kalman_fuse, merge_runs, share_variance, spread_along_rays
+from stack.mapping.noise import PointNoise
 
 LayerName = Literal[
     "obstacle_height",
@@ -23,6 +25,7 @@ LayerName = Literal[
     "obstacle_streak",
     "clear_streak",
     "view_range",
+    "height_variance",
 ]
 LAYERS: tuple[LayerName, ...] = get_args(LayerName)
 _DTYPES = {
@@ -30,6 +33,7 @@ _DTYPES = {
     "ground_height": np.float32,
     "last_observed": np.float64,
     "view_range": np.float32,
+    "height_variance": np.float32,
 }
 
 
@@ -204,6 +208,113 @@ class ElevationMap:
             f["obstacle_streak"][cells] = np.where(high, f["obstacle_streak"][cells] + 1, 0)
         return len(cells)
 
+    def _flat_cells(self, xy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(ok (N,) bool, flat storage index (ok.sum(),)) of odom ``xy`` (N, 2): ok = finite and inside."""
+        n, res = self.n, self.resolution
+        kx0, ky0 = self._k0
+        j = np.floor(xy[:, 0].astype(np.float64) / res) - kx0
+        i = np.floor(xy[:, 1].astype(np.float64) / res) - ky0
+        ok = (j >= 0) & (j < n) & (i >= 0) & (i < n)
+        r0, c0 = self.start_index
+        row = (i[ok].astype(np.int64) + r0) % n
+        col = (j[ok].astype(np.int64) + c0) % n
+        return ok, row * n + col
+
+    def fuse(
+        self,
+        points_xy: np.ndarray,
+        obstacle_height: np.ndarray,
+        ground_height: np.ndarray,
+        noise: PointNoise,
+        t: float,
+        *,
+        sensor_xy: tuple[float, float] | None = None,
+    ) -> int:
+        """Gaussian fusion of one scan (``fusion: gaussian``; :mod:`stack.mapping.fusion`): per cell the
+        highest point (cells with at least ``min_points_per_cell`` points), spread along its ray by
+        ``noise.horizontal_sigma`` (``spread_sigmas``), the highest share in each cell Kalman-fused into the
+        stored height and ``height_variance`` (replaced past ``mahalanobis_bound``). The ground height of a
+        point's own cell is the mean cloth height, as in :meth:`update`. Inputs as :meth:`update`, ``noise``
+        per point. Returns the number of cells fused."""
+        cfg, n = self.config, self.n
+        xy = np.asarray(points_xy).reshape(-1, 2)
+        h = np.asarray(obstacle_height, dtype=np.float32).reshape(-1)
+        g = np.asarray(ground_height, dtype=np.float32).reshape(-1)
+        if not (len(xy) == len(h) == len(g) == len(noise.height_var)):
+            raise ValueError(
+                f"length mismatch: {len(xy)} points, {len(h)} heights, {len(g)} ground heights, "
+                f"{len(noise.height_var)} noise entries"
+            )
+        inside, flat = self._flat_cells(xy)
+        sel = np.flatnonzero(inside)
+        keep = np.isfinite(h[sel]) & np.isfinite(g[sel])
+        if cfg.max_obstacle_height is not None:
+            keep &= h[sel] <= cfg.max_obstacle_height
+        sel, flat = sel[keep], flat[keep]
+        if len(sel) == 0:
+            return 0
+        counts = np.bincount(flat, minlength=n * n)
+        gsum = np.bincount(flat, weights=g[sel], minlength=n * n)
+        own, top = highest_per_cell(flat, h[sel], n * n)
+        enough = counts[own] >= cfg.min_points_per_cell
+        own, top = own[enough], sel[top[enough]]
+        if len(top) == 0:
+            return 0
+        f = self._flat
+        f["ground_height"][own] = gsum[own] / counts[own]
+        sxy, src, mass = spread_along_rays(
+            xy[top],
+            noise.horizontal_sigma[top],
+            noise.ray_xy[top],
+            n_sigmas=cfg.spread_sigmas,
+            step=0.25 * self.resolution,
+        )
+        inside, cell = self._flat_cells(sxy)
+        src, cell, mass = merge_runs(src[inside], cell, mass[inside])
+        var = share_variance(noise.height_var[top][src], h[top][src], mass)
+        # the highest share in each cell; among equal heights, the surest
+        order = np.lexsort((-var, h[top][src], cell))
+        last = np.ones(len(order), dtype=bool)
+        last[:-1] = cell[order][1:] != cell[order][:-1]
+        pick = order[last]
+        cells, z, r = cell[pick], h[top][src[pick]], var[pick]
+        mu, v, replaced = kalman_fuse(
+            f["obstacle_height"][cells], f["height_variance"][cells], z, r, bound=cfg.mahalanobis_bound
+        )
+        f["obstacle_height"][cells] = mu
+        f["height_variance"][cells] = v
+        f["last_observed"][cells] = t
+        f["observations"][cells] += 1
+        self._set_view_range(cells, sensor_xy)
+        return len(cells)
+
+    def fuse_free(self, storage_index: np.ndarray, variance: np.ndarray) -> None:
+        """Free-space evidence: an observation of obstacle height 0 with ``variance`` (M,) m^2 at the flat
+        storage indices ``storage_index`` (M,), fused like any other (``fusion: gaussian``)."""
+        f = self._flat
+        mu, v, _ = kalman_fuse(
+            f["obstacle_height"][storage_index],
+            f["height_variance"][storage_index],
+            np.zeros(len(storage_index)),
+            variance,
+            bound=self.config.mahalanobis_bound,
+        )
+        f["obstacle_height"][storage_index] = mu
+        f["height_variance"][storage_index] = v
+
+    def _set_view_range(self, cells: np.ndarray, sensor_xy: tuple[float, float] | None) -> None:
+        """``view_range`` of flat storage ``cells``: their centre's distance from ``sensor_xy`` (0: None)."""
+        f, n, res = self._flat, self.n, self.resolution
+        if sensor_xy is None:
+            f["view_range"][cells] = 0.0
+            return
+        kx0, ky0 = self._k0
+        r0, c0 = self.start_index
+        rows, cols = np.divmod(cells, n)
+        cy = ((rows - r0) % n + ky0 + 0.5) * res - sensor_xy[1]
+        cx = ((cols - c0) % n + kx0 + 0.5) * res - sensor_xy[0]
+        f["view_range"][cells] = np.hypot(cx, cy)
+
     def clear_footprint(self, x: float, y: float, yaw: float, length: float, width: float) -> int:
         """Set the obstacle height of every cell that overlaps the ``length`` x ``width`` rectangle centred
         on (x, y) with heading ``yaw`` to 0 (known, no obstacle) and its obstacle streak to 0; the ground
@@ -239,10 +350,12 @@ class ElevationMap:
         return held
 
     def clear_obstacles(self, storage_index: np.ndarray) -> None:
-        """Known free, no obstacle: obstacle height 0 and both streaks 0 at the flat storage indices
-        ``storage_index`` (``row * n + col`` of :meth:`storage`); ground and observation layers are kept."""
+        """Known free, no obstacle: obstacle height 0 (variance ``height_sigma_min^2``) and both streaks 0 at
+        the flat storage indices ``storage_index`` (``row * n + col`` of :meth:`storage`); ground and
+        observation layers are kept."""
         f = self._flat
         f["obstacle_height"][storage_index] = 0.0
+        f["height_variance"][storage_index] = self.config.height_sigma_min**2
         f["obstacle_streak"][storage_index] = 0
         f["clear_streak"][storage_index] = 0
 

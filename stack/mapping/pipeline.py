@@ -10,15 +10,17 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from stack.core.messages import Costmap, PointCloud
+from stack.core.messages import LETHAL, Costmap, PointCloud
 from stack.core.robot import RobotModel
 from stack.core.transforms import Pose3D
 from stack.mapping.config import CostmapConfig, ElevationMapConfig
 from stack.mapping.costmap import finalize_unknown, inflate, obstacle_costs
 from stack.mapping.elevation import ElevationMap
+from stack.mapping.fusion import confident_heights
 from stack.mapping.global_map import GlobalHeightMap
+from stack.mapping.noise import lidar_range_sigma, mono_range_sigma, optical_depth, point_noise
 from stack.mapping.slope import slope_costs, slope_deg, with_slope_costs, with_steep_as_obstacles
-from stack.mapping.visibility import clear_seen_through, ground_hidden
+from stack.mapping.visibility import clear_seen_through, free_space_evidence, ground_hidden
 
 if TYPE_CHECKING:
     from stack.ground import CSFConfig
@@ -181,6 +183,70 @@ class MappingPipeline:
             )
         return np.zeros(len(pts), dtype=np.float32), np.ones(len(pts), dtype=bool)
 
+    def _map_points(self, cloud: PointCloud, pts: np.ndarray, above: np.ndarray) -> tuple[np.ndarray, ...]:
+        """The points (and their heights above the cloth) that update the map: a camera cloud's blind-zone
+        points are left out (``camera_drop_blind_points``)."""
+        view = cloud.depth_view
+        if cloud.source == "mono" and view is not None and self.elevation_cfg.camera_drop_blind_points:
+            if len(pts):
+                cam_z = float(np.asarray(view.T_odom_cam)[2, 3])
+                drop = ground_hidden(view, pts, pts[:, 2] - above) & (pts[:, 2] < cam_z)
+                if drop.any():
+                    return pts[~drop], above[~drop]
+        return pts, above
+
+    def _fuse_gaussian(
+        self, cloud: PointCloud, pts: np.ndarray, above: np.ndarray, robot_pose: Pose3D
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """``fusion: gaussian``: fuse the points with their noise model, then the depth image's graded
+        free-space evidence; returns (confident heights, uncertain) of :func:`confident_heights`. A camera
+        cloud's inverse-depth sigma is the one its perception measured (``info['inv_depth_sigma']``), else
+        ``camera_inverse_depth_sigma``. The LiDAR's mount is not known here: its rays are taken from
+        base_link, which for a small constant range sigma changes the noise little."""
+        emap, ecfg = self.map, self.elevation_cfg
+        view = cloud.depth_view
+        upd_pts, upd_above = self._map_points(cloud, pts, above)
+        base = np.array([robot_pose.x, robot_pose.y, robot_pose.z], dtype=np.float32)
+        inv_sigma = float(cloud.info.get("inv_depth_sigma", ecfg.camera_inverse_depth_sigma))
+        inv_sigma = max(inv_sigma, 1e-4)  # a fit that matched its points exactly is not noiseless
+        if cloud.source == "mono":
+            if view is not None:
+                T = np.asarray(view.T_odom_cam)
+                sensor = T[:3, 3].astype(np.float32)
+                z = optical_depth(upd_pts, T)
+            else:
+                sensor = base
+                z = np.linalg.norm(upd_pts - base, axis=1)
+            range_sigma = mono_range_sigma(z, inv_sigma)
+            sensor_xy: tuple[float, float] | None = (float(sensor[0]), float(sensor[1]))
+        else:
+            sensor, sensor_xy = base, None
+            range_sigma = lidar_range_sigma(len(upd_pts), ecfg.lidar_range_sigma)
+        noise = point_noise(upd_pts, sensor, range_sigma, height_sigma_min=ecfg.height_sigma_min)
+        emap.fuse(upd_pts[:, :2], upd_above, upd_pts[:, 2] - upd_above, noise, cloud.t, sensor_xy=sensor_xy)
+        if view is not None and ecfg.clear_seen_through:
+            low = min(self.costmap_cfg.thresholds)
+            cells, weight = free_space_evidence(
+                emap, view, cloud.t, min_height=low, inverse_depth_sigma=inv_sigma
+            )
+            emap.fuse_free(cells, ecfg.free_sigma**2 / weight)
+        return confident_heights(
+            emap.layer("obstacle_height"),
+            emap.layer("height_variance"),
+            k=ecfg.confidence_k,
+            max_sigma=ecfg.max_sigma,
+        )
+
+    def _near_robot(self, robot_pose: Pose3D) -> np.ndarray:
+        """(ny, nx) bool of the local window: cell centres within the robot's stopping distance at its top
+        speed plus one footprint length of the robot."""
+        emap, r = self.map, self.robot
+        reach = r.max_vel_forward**2 / (2.0 * r.max_acc_linear) + r.length
+        ox, oy = emap.origin
+        c = (np.arange(emap.n) + 0.5) * emap.resolution
+        dx, dy = ox + c - robot_pose.x, oy + c - robot_pose.y
+        return dx[None, :] ** 2 + dy[:, None] ** 2 <= reach * reach
+
     def _fuse(self, cloud: PointCloud, pts: np.ndarray, above: np.ndarray, robot_pose: Pose3D) -> np.ndarray:
         """Fuse the segmented points into the local elevation map; returns its obstacle heights (cells a
         camera has not confirmed yet are NaN, unknown)."""
@@ -188,12 +254,7 @@ class MappingPipeline:
         camera = cloud.source == "mono"
         low = min(self.costmap_cfg.thresholds)
         view = cloud.depth_view
-        upd_pts, upd_above = pts, above
-        if camera and view is not None and ecfg.camera_drop_blind_points and len(pts):
-            cam_z = float(np.asarray(view.T_odom_cam)[2, 3])
-            drop = ground_hidden(view, pts, pts[:, 2] - above) & (pts[:, 2] < cam_z)
-            if drop.any():
-                upd_pts, upd_above = pts[~drop], above[~drop]
+        upd_pts, upd_above = self._map_points(cloud, pts, above)
         emap.update(
             upd_pts[:, :2],
             upd_above,
@@ -224,7 +285,11 @@ class MappingPipeline:
         t0 = time.perf_counter()
         above, ground_mask = self._segment(pts)
         t1 = time.perf_counter()
-        heights = self._fuse(cloud, pts, above, robot_pose)
+        uncertain = None
+        if self.elevation_cfg.fusion == "gaussian":
+            heights, uncertain = self._fuse_gaussian(cloud, pts, above, robot_pose)
+        else:
+            heights = self._fuse(cloud, pts, above, robot_pose)
         ground = emap.layer("ground_height")
         slope = slope_deg(ground, res) if ccfg.slope_cost else None
         merged = heights
@@ -236,6 +301,8 @@ class MappingPipeline:
         t2 = time.perf_counter()
 
         raw = obstacle_costs(heights, ccfg.thresholds)
+        if uncertain is not None and ccfg.uncertain_near_lethal:
+            raw[uncertain & self._near_robot(robot_pose)] = LETHAL
         if slope is not None:
             raw = with_slope_costs(raw, slope_costs(slope, self.robot.max_slope_deg, ccfg.slope_max_cost))
         local_inflated = finalize_unknown(inflate(raw, res, ccfg, self._inscribed), ccfg.unknown_cost)

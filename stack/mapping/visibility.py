@@ -16,6 +16,7 @@ and cells the view does not cover keep their memory.
 from __future__ import annotations
 
 import numpy as np
+from scipy.special import ndtr
 
 from stack.core.messages import DepthView
 from stack.mapping.elevation import ElevationMap
@@ -35,6 +36,17 @@ def contradicted(
     """For (N, 3) odom ``points``: (visible (N,), seen_through (N,)). ``visible``: the point projects onto a
     pixel with a finite depth; ``seen_through``: that depth exceeds the point's by ``rel_margin`` (relative)
     plus ``abs_margin`` (m), i.e. the view contradicts something being there."""
+    z, d, visible = sample_depth(view, points, min_depth=min_depth)
+    through = visible & (d > z * (1.0 + rel_margin) + abs_margin)
+    return visible, through
+
+
+def sample_depth(
+    view: DepthView, points: np.ndarray, *, min_depth: float = 0.1
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """For (N, 3) odom ``points``: (z (N,), depth (N,), visible (N,)): each point's z-depth in the camera,
+    the depth of the pixel it projects onto (inf where off the image or closer than ``min_depth``) and
+    whether that depth is finite."""
     T = np.asarray(view.T_odom_cam, dtype=np.float64)
     p = (np.asarray(points, dtype=np.float64) - T[:3, 3]) @ T[:3, :3]  # odom -> optical
     k = view.intrinsics
@@ -48,8 +60,7 @@ def contradicted(
     d = np.full(len(p), np.inf)
     d[inside] = view.depth[v[inside].astype(np.intp), u[inside].astype(np.intp)]
     visible = inside & np.isfinite(d)
-    through = visible & (d > z * (1.0 + rel_margin) + abs_margin)
-    return visible, through
+    return z, d, visible
 
 
 def ground_hidden(view: DepthView, points: np.ndarray, ground_z: np.ndarray) -> np.ndarray:
@@ -80,12 +91,54 @@ def clear_seen_through(
     ``min_height`` that was not updated at ``t`` and whose column top the view sees through at every
     visible sample (module docstring).
     Returns the number of cells cleared."""
+    columns = _column_tops(emap, t, min_height)
+    if columns is None:
+        return 0
+    cand, pts = columns
+    m = len(_SAMPLES)
+    visible, through = contradicted(view, pts, **margins)
+    visible, through = visible.reshape(-1, m), through.reshape(-1, m)
+    clear = visible.any(axis=1) & (through == visible).all(axis=1)
+    if not clear.any():
+        return 0
+    # the view shows the column free down to the ray: no obstacle there (the stored ground stays)
+    emap.clear_obstacles(cand[clear])
+    return int(clear.sum())
+
+
+def free_space_evidence(
+    emap: ElevationMap, view: DepthView, t: float, *, min_height: float, inverse_depth_sigma: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """Graded free-space evidence of a depth image for ``fusion: gaussian``: the candidate cells of
+    :func:`clear_seen_through` and, for each whose column top some sample sees, a weight in [0, 1]: the
+    smallest over its visible samples of ``2 P(ray passed the sample) - 1``, with the pixel's depth ``d``
+    Gaussian about the image's value at sigma ``d^2 * inverse_depth_sigma`` (1/m). A near ray well past the
+    column gives ~1, a far ray (large sigma) or one that ends at the column gives ~0, a nearer surface 0.
+    Returns (flat storage index (M,), weight (M,) float64) of the cells with a weight > 0."""
+    empty = np.zeros(0, dtype=np.int64), np.zeros(0)
+    columns = _column_tops(emap, t, min_height)
+    if columns is None:
+        return empty
+    cand, pts = columns
+    m = len(_SAMPLES)
+    z, d, visible = sample_depth(view, pts)
+    sigma = np.maximum(np.where(visible, d, 1.0) ** 2 * inverse_depth_sigma, 1e-6)
+    p = ndtr(np.where(visible, (np.where(visible, d, 0.0) - z) / sigma, 0.0))
+    w = np.where(visible, np.clip(2.0 * p - 1.0, 0.0, 1.0), 1.0).reshape(-1, m)
+    w = np.where(visible.reshape(-1, m).any(axis=1), w.min(axis=1), 0.0)
+    keep = w > 0.0
+    return cand[keep], w[keep]
+
+
+def _column_tops(emap: ElevationMap, t: float, min_height: float) -> tuple[np.ndarray, np.ndarray] | None:
+    """(flat storage index (M,), column-top samples (M * 5, 3) odom) of the cells holding an obstacle of at
+    least ``min_height`` not updated at ``t``, or None when there is none."""
     oh = emap.storage("obstacle_height")
     seen = emap.storage("last_observed")
     with np.errstate(invalid="ignore"):
         cand = np.flatnonzero((oh.reshape(-1) >= min_height) & (seen.reshape(-1) != t))
     if len(cand) == 0:
-        return 0
+        return None
     n, res = emap.n, emap.resolution
     r0, c0 = emap.start_index
     rows, cols = np.divmod(cand, n)
@@ -97,12 +150,4 @@ def clear_seen_through(
     m = len(_SAMPLES)
     x = ox + (j[:, None] + _SAMPLES[None, :, 0]) * res
     y = oy + (i[:, None] + _SAMPLES[None, :, 1]) * res
-    pts = np.stack([x.ravel(), y.ravel(), np.repeat(top, m)], axis=1)
-    visible, through = contradicted(view, pts, **margins)
-    visible, through = visible.reshape(-1, m), through.reshape(-1, m)
-    clear = visible.any(axis=1) & (through == visible).all(axis=1)
-    if not clear.any():
-        return 0
-    # the view shows the column free down to the ray: no obstacle there (the stored ground stays)
-    emap.clear_obstacles(cand[clear])
-    return int(clear.sum())
+    return cand, np.stack([x.ravel(), y.ravel(), np.repeat(top, m)], axis=1)

@@ -14,7 +14,13 @@ from stack.perception.mono.depth_model import DepthModel, predict_frame
 from stack.perception.mono.edges import edge_mask
 from stack.perception.mono.ema import ScaleShiftEMA
 from stack.perception.mono.local_gain import GainField, fit_gain_field
-from stack.perception.mono.rescale import AffineFit, disparity_to_depth, fit_scale_shift, sample_bilinear
+from stack.perception.mono.rescale import (
+    AffineFit,
+    disparity_to_depth,
+    fit_scale_shift,
+    inverse_depth_sigma,
+    sample_bilinear,
+)
 
 logger = logging.getLogger(__name__)
 
@@ -176,6 +182,17 @@ class MonoPerception:
             max_abs_log=cfg.local_gain_max_log,
         )
 
+    def _inverse_depth_sigma(self, scale: float, shift: float, gain: np.ndarray | None) -> float | None:
+        """Robust sigma (1/m) of this frame's metric points' inverse-depth residuals against the final
+        model (fit, smoothing and local gain applied): the per-frame noise the map's fusion uses."""
+        if self._points is None:
+            return None
+        uv, disp, d = self._points
+        pred = scale * disp + shift
+        if gain is not None:
+            pred = pred * sample_bilinear(gain, uv)
+        return inverse_depth_sigma(d, pred)
+
     def depth(self, frame: CameraFrame, sparse: SparseDepthPoints | None) -> tuple[np.ndarray | None, dict]:
         """Metric depth (H, W) float32 (inf = no depth; edge pixels removed when masking) and info."""
         cfg = self.config
@@ -207,6 +224,9 @@ class MonoPerception:
             gain = self.last_gain.full()
             info["gain_points"] = self.last_gain.n_points
             info["gain_abs_log_max"] = float(np.abs(self.last_gain.log_gain).max())
+        sigma = self._inverse_depth_sigma(scale, shift, gain)
+        if sigma is not None:
+            info["inv_depth_sigma"] = sigma
         depth = disparity_to_depth(
             np.where(bad, np.nan, disparity), scale, shift, max_depth=cfg.max_depth, gain=gain
         )
@@ -219,7 +239,8 @@ class MonoPerception:
     ) -> PointCloud:
         """One camera frame -> PointCloud (N, 3) float32 in odom (``T_odom_cam``: optical frame -> odom).
 
-        ``info``: model, scale, shift, n_points (valid sparse points), fit_kept_previous, n_out, ...
+        ``info``: model, scale, shift, n_points (valid sparse points), fit_kept_previous, n_out,
+        inv_depth_sigma (the residual sigma of the metric points, 1/m; the map's noise model), ...
         """
         cfg = self.config
         depth, info = self.depth(frame, sparse)

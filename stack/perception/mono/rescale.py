@@ -119,3 +119,18 @@ def disparity_to_depth(
     with np.errstate(divide="ignore", invalid="ignore"):
         depth = np.where(inv > 1.0 / max_depth, 1.0 / inv, np.inf)
     return depth.astype(np.float32, copy=False)
+
+
+def inverse_depth_sigma(ref_depth: np.ndarray, predicted_inv_depth: np.ndarray) -> float | None:
+    """The frame's own evidence of its depth error: a robust sigma (1.4826 x the median absolute deviation)
+    of the inverse-depth residuals ``1 / ref_depth - predicted_inv_depth`` (1/m) over the metric points
+    (``ref_depth`` (N,) m, the rescaled model's ``predicted_inv_depth`` (N,) 1/m at them). None with fewer
+    than 2 finite residuals."""
+    d = np.asarray(ref_depth, dtype=np.float64).ravel()
+    p = np.asarray(predicted_inv_depth, dtype=np.float64).ravel()
+    with np.errstate(divide="ignore", invalid="ignore"):
+        r = 1.0 / d - p
+    r = r[np.isfinite(r) & (d > 0)]
+    if len(r) < 2:
+        return None
+    return float(1.4826 * np.median(np.abs(r - np.median(r))))
