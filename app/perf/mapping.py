@@ -3,6 +3,8 @@
 Targets: median <= 25 ms at 0.5 m (real-params) and <= 60 ms at 0.15 m (sim-tuned). The scans
 come from the built-in simulator when ``stack.sim`` is importable (a short straight drive in one world),
 otherwise from a synthetic 128 x 512 dome scan of a rolling heightfield with boxes; the output says which.
+``--camera`` times the simulator's monocular clouds instead (stand-in depth, STCD metric points, the depth
+view attached as the perception stage does); ``--fusion`` picks ``mapping.elevation.fusion``.
 """
 
 from __future__ import annotations
@@ -35,6 +37,15 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         action="store_true",
         help="with the costmap's slope term on (mapping.costmap.slope_cost)",
     )
+    parser.add_argument(
+        "--fusion",
+        choices=["overwrite", "gaussian"],
+        default="overwrite",
+        help="mapping.elevation.fusion of both presets",
+    )
+    parser.add_argument(
+        "--camera", action="store_true", help="monocular clouds from the simulator's camera (needs stack.sim)"
+    )
 
 
 def _sim_scans(world: str, count: int) -> list[tuple[PointCloud, Pose3D]]:
@@ -49,6 +60,30 @@ def _sim_scans(world: str, count: int) -> list[tuple[PointCloud, Pose3D]]:
         out.append((PointCloud(t=sim.t, frame="odom", points=pts), sim.state.pose))
         for _ in range(5):
             sim.step(1.0, 0.0, 0.02)  # 0.1 m between scans
+    return out
+
+
+def _camera_clouds(world: str, count: int) -> list[tuple[PointCloud, Pose3D]]:
+    """Monocular clouds along a short drive: stand-in depth, STCD points, the depth view attached."""
+    from stack.core.messages import DepthView
+    from stack.perception import MonoPerception, MonoPerceptionConfig, SimulatedDepthModel, stcd_points
+    from stack.sim import Simulator
+    from stack.worlds import load_world
+
+    sim = Simulator(load_world(world), seed=0)
+    mono = MonoPerception(MonoPerceptionConfig(), SimulatedDepthModel())
+    out = []
+    for _ in range(count):
+        frame = sim.camera_frame()
+        T = sim.T_odom_base @ sim.T_base_camera
+        cloud = mono.process(frame, stcd_points(frame), T)
+        if mono.last_depth is not None:
+            cloud = cloud.with_depth_view(DepthView(mono.last_depth, frame.intrinsics, T))
+            out.append((cloud, sim.state.pose))
+        for _ in range(5):
+            sim.step(1.0, 0.0, 0.02)
+    if not out:
+        raise RuntimeError(f"no camera cloud from the {world} world")
     return out
 
 
@@ -98,6 +133,8 @@ class _Scans:
 
 
 def _scans(args: argparse.Namespace) -> _Scans:
+    if args.camera:
+        return _Scans(_camera_clouds(args.world, args.scans), f"simulator camera clouds ({args.world} world)")
     if args.source in ("auto", "sim"):
         try:
             return _Scans(_sim_scans(args.world, args.scans), f"simulator ({args.world} world)")
@@ -124,9 +161,11 @@ def _stand_in_filter(points: np.ndarray, config: object, *, warm_start: object =
     return _R(h, h < 0.05)
 
 
-def _pipeline(preset: str, *, slope_cost: bool = False) -> tuple[MappingPipeline, str]:
+def _pipeline(
+    preset: str, *, slope_cost: bool = False, fusion: str = "overwrite"
+) -> tuple[MappingPipeline, str]:
     cfg = yaml.safe_load((PRESETS / f"{preset}.yaml").read_text())
-    elevation = ElevationMapConfig(**cfg["mapping"]["elevation"])
+    elevation = ElevationMapConfig(**{**cfg["mapping"]["elevation"], "fusion": fusion})
     costmap = CostmapConfig(**{**cfg["mapping"]["costmap"], **({"slope_cost": True} if slope_cost else {})})
     try:
         from stack.ground import CSFConfig
@@ -144,9 +183,10 @@ def run(args: argparse.Namespace) -> dict:
         "points_per_scan": int(median([len(c.points) for c, _ in scans.frames])),
         "repeats": args.repeats,
         "slope_cost": bool(args.slope_cost),
+        "fusion": args.fusion,
     }
     for res, preset in CASES.items():
-        pipe, ground = _pipeline(preset, slope_cost=args.slope_cost)
+        pipe, ground = _pipeline(preset, slope_cost=args.slope_cost, fusion=args.fusion)
         timings: list[dict[str, float]] = []
         for k in range(args.repeats + 2):
             cloud, pose = scans.frames[k % len(scans.frames)]
@@ -167,7 +207,7 @@ def format_text(result: dict) -> str:
     lines = [
         f"mapping update (CSF + map + costmaps), {result['source']}, "
         f"{result['points_per_scan']} points/scan, ground filter: {result['ground_filter']}, "
-        f"median of {result['repeats']}",
+        f"fusion: {result['fusion']}, median of {result['repeats']}",
         f"{'resolution':>10} {'preset':>12} {'total ms':>9} {'csf':>7} {'map':>7} {'costmap':>8} "
         f"{'target':>7}",
     ]

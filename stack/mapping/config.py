@@ -106,8 +106,8 @@ class ElevationMapConfig(BaseModel):
         ge=0.0,
         le=5.0,
         description="gaussian: a point's evidence spreads over the cells its range interval +- this many "
-        "range sigmas crosses (horizontally along the ray), weighted by the Gaussian mass in each; 0: the "
-        "point's own cell only",
+        "range sigmas crosses (horizontally along the ray), weighted by the Gaussian mass in each "
+        "(points surer than half a cell are not spread); 0: the point's own cell only",
     )
     free_sigma: float = Field(
         0.05,

@@ -232,7 +232,8 @@ class ElevationMap:
     ) -> int:
         """Gaussian fusion of one scan (``fusion: gaussian``; :mod:`stack.mapping.fusion`): per cell the
         highest point (cells with at least ``min_points_per_cell`` points), spread along its ray by
-        ``noise.horizontal_sigma`` (``spread_sigmas``), the highest share in each cell Kalman-fused into the
+        ``noise.horizontal_sigma`` (``spread_sigmas``), in each cell the share whose height minus
+        ``confidence_k`` sigmas is highest Kalman-fused into the
         stored height and ``height_variance`` (replaced past ``mahalanobis_bound``). The ground height of a
         point's own cell is the mean cloth height, as in :meth:`update`. Inputs as :meth:`update`, ``noise``
         per point. Returns the number of cells fused."""
@@ -268,12 +269,15 @@ class ElevationMap:
             noise.ray_xy[top],
             n_sigmas=cfg.spread_sigmas,
             step=0.25 * self.resolution,
+            min_sigma=0.5 * self.resolution,
         )
         inside, cell = self._flat_cells(sxy)
         src, cell, mass = merge_runs(src[inside], cell, mass[inside])
         var = share_variance(noise.height_var[top][src], h[top][src], mass)
-        # the highest share in each cell; among equal heights, the surest
-        order = np.lexsort((-var, h[top][src], cell))
+        # per cell the share that surely reaches highest (height - confidence_k sigma): a whole point of the
+        # cell beats a thin share of a slightly higher neighbour, a sure ground point a far, vague obstacle
+        score = h[top][src] - cfg.confidence_k * np.sqrt(var)
+        order = np.lexsort((score, cell))
         last = np.ones(len(order), dtype=bool)
         last[:-1] = cell[order][1:] != cell[order][:-1]
         pick = order[last]

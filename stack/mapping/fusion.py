@@ -17,6 +17,10 @@ falls in the cell (:func:`spread_along_rays`). Such a share is an observation of
 probability ``m``; otherwise the cell shows what lies there instead, typically ground, an error of ``h``.
 Its variance is that mixture's, ``var + (1 - m) h^2``, divided by the share ``m`` (evidence weight)
 (:func:`share_variance`): a point fully in one cell keeps its own variance, a thin share hardly counts.
+A point surer than half a cell is not spread (the cell's extent is the larger error, and a share of a
+solid obstacle that crosses to the next cell finds the same obstacle there, not ground). Of the shares
+that reach a cell in one scan, the one whose height is surely highest (height minus
+``confidence_k`` sigmas) is its observation: the highest-point rule, for uncertain points.
 """
 
 from __future__ import annotations
@@ -67,12 +71,14 @@ def spread_along_rays(
     *,
     n_sigmas: float,
     step: float,
+    min_sigma: float = 0.0,
     max_samples: int = 64,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Sample each point's horizontal position along its ray: point ``xy`` (N, 2) with sigma ``sigma`` (N,)
     along the unit direction ``ray_xy`` (N, 2) covers ``[-n_sigmas, n_sigmas]`` sigmas in samples at most
     ``step`` apart (at most ``max_samples`` per point); each sample carries the Gaussian mass of its
-    interval. A point whose interval is shorter than ``step`` is one sample of mass 1 at the point.
+    interval. A point whose interval is shorter than ``step``, or whose sigma is below ``min_sigma``, is one
+    sample of mass 1 at the point.
 
     Returns (sample_xy (S, 2) float64, source (S,) int64 point index, mass (S,) float64), samples of a
     point consecutive and ordered along the ray."""
@@ -80,7 +86,11 @@ def spread_along_rays(
     s = np.asarray(sigma, dtype=np.float64).reshape(-1)
     ray = np.asarray(ray_xy, dtype=np.float64).reshape(-1, 2)
     width = 2.0 * n_sigmas * s
-    k = np.where(width < step, 1, np.minimum(np.ceil(width / step).astype(np.int64) + 1, max_samples))
+    k = np.where(
+        (width < step) | (s < min_sigma),
+        1,
+        np.minimum(np.ceil(width / step).astype(np.int64) + 1, max_samples),
+    )
     src = np.repeat(np.arange(len(xy)), k)
     pos = np.arange(len(src)) - np.repeat(np.cumsum(k) - k, k)  # index of the sample within its point
     ks = k[src]

@@ -195,3 +195,42 @@ def test_global_view_range_is_the_camera_distance_for_camera_clouds_and_zero_for
     assert out.global_view_range[gi, gj] == pytest.approx(np.hypot(6.25 - 1.0, 1.25 - 1.0))
     out = pipe.update(PointCloud(t=0.2, frame="odom", points=scene, source="lidar"), pose)
     assert out.global_view_range[gi, gj] == 0.0 and out.global_view_range[fi, fj] == 0.0
+
+
+def test_gaussian_fusion_marks_a_lidar_box_and_clears_it_once_removed() -> None:
+    elevation = ElevationMapConfig(resolution=0.15, fusion="gaussian")
+    pipe = MappingPipeline(elevation, CostmapConfig(), None, ground_filter=FlatGround())
+    out = pipe.update(_cloud(_scene((0.0, 0.0), (4.0, 1.0)), 0.1), Pose3D())
+    ((i, j),) = out.local.world_to_cell([[4.0, 1.0]])
+    assert out.local.data[i, j] == LETHAL and (out.global_.data == LETHAL).any()
+    assert out.obstacle_height[i, j] == pytest.approx(0.9 - 0.03, abs=0.02)  # confident: height - 1 sigma
+    out = pipe.update(_cloud(_scene((0.0, 0.0), None), 0.2), Pose3D())  # the box is gone
+    assert out.local.data[i, j] == 0 and not (out.local.data == LETHAL).any()
+
+
+@pytest.mark.parametrize("near_lethal", [True, False])
+def test_gaussian_fusion_uncertain_camera_cells_are_unknown_and_lethal_only_near_the_robot(
+    near_lethal: bool,
+) -> None:
+    b = np.arange(-0.2, 0.2, 0.05)
+    boxes = []
+    for cx in (3.0, 12.0):  # within and beyond the default robot's 3.1 m stopping distance + 1.9 m length
+        bx, by, bz = np.meshgrid(b + cx, b, np.arange(0.0, 1.0, 0.1))
+        boxes.append(np.stack([bx.ravel(), by.ravel(), bz.ravel()], axis=1))
+    cloud = PointCloud(
+        t=0.1,
+        frame="odom",
+        points=np.concatenate(boxes).astype(np.float32),
+        source="mono",
+        info={"inv_depth_sigma": 0.05},  # a poor fit: range sigma 0.45 m at 3 m
+    )
+    elevation = ElevationMapConfig(resolution=0.15, fusion="gaussian", footprint_clearing="off")
+    pipe = MappingPipeline(
+        elevation, CostmapConfig(uncertain_near_lethal=near_lethal), None, ground_filter=FlatGround()
+    )
+    out = pipe.update(cloud, Pose3D())
+    (near, far) = out.local.world_to_cell([[3.0, 0.0], [12.0, 0.0]])
+    assert np.isnan(out.obstacle_height[near[0], near[1]]) and np.isnan(out.obstacle_height[far[0], far[1]])
+    assert out.local.data[near[0], near[1]] == (LETHAL if near_lethal else UNKNOWN)
+    assert out.local.data[far[0], far[1]] == UNKNOWN
+    assert not (out.global_.data == LETHAL).any()  # unknown, not lethal, for the global planner
