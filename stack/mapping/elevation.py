@@ -15,7 +15,7 @@ import numpy as np
 
 from stack.mapping.config import ElevationMapConfig
 from stack.mapping.fusion import highest_per_cell, kalman_fuse, merge_runs, share_variance, spread_along_rays
-from stack.mapping.noise import PointNoise
+from stack.mapping.noise import NoiseModel
 
 LayerName = Literal[
     "obstacle_height",
@@ -225,7 +225,7 @@ class ElevationMap:
         points_xy: np.ndarray,
         obstacle_height: np.ndarray,
         ground_height: np.ndarray,
-        noise: PointNoise,
+        noise: NoiseModel,
         t: float,
         *,
         sensor_xy: tuple[float, float] | None = None,
@@ -235,17 +235,16 @@ class ElevationMap:
         ``noise.horizontal_sigma`` (``spread_sigmas``), in each cell the share whose height minus
         ``confidence_k`` sigmas is highest Kalman-fused into the
         stored height and ``height_variance`` (replaced past ``mahalanobis_bound``). The ground height of a
-        point's own cell is the mean cloth height, as in :meth:`update`. Inputs as :meth:`update`, ``noise``
-        per point. Returns the number of cells fused."""
+        point's own cell is the mean cloth height, as in :meth:`update`. Inputs as :meth:`update`; ``noise``
+        gives the noise of the points it is asked for (the kept ones). Samples are half a cell apart, at most
+        16 per point (a vaguer point's samples skip cells: thin shares, they hardly count). Returns the number
+        of cells fused."""
         cfg, n = self.config, self.n
         xy = np.asarray(points_xy).reshape(-1, 2)
         h = np.asarray(obstacle_height, dtype=np.float32).reshape(-1)
         g = np.asarray(ground_height, dtype=np.float32).reshape(-1)
-        if not (len(xy) == len(h) == len(g) == len(noise.height_var)):
-            raise ValueError(
-                f"length mismatch: {len(xy)} points, {len(h)} heights, {len(g)} ground heights, "
-                f"{len(noise.height_var)} noise entries"
-            )
+        if not (len(xy) == len(h) == len(g)):
+            raise ValueError(f"length mismatch: {len(xy)} points, {len(h)} heights, {len(g)} ground heights")
         inside, flat = self._flat_cells(xy)
         sel = np.flatnonzero(inside)
         keep = np.isfinite(h[sel]) & np.isfinite(g[sel])
@@ -263,25 +262,24 @@ class ElevationMap:
             return 0
         f = self._flat
         f["ground_height"][own] = gsum[own] / counts[own]
+        pn = noise(top)
         sxy, src, mass = spread_along_rays(
             xy[top],
-            noise.horizontal_sigma[top],
-            noise.ray_xy[top],
+            pn.horizontal_sigma,
+            pn.ray_xy,
             n_sigmas=cfg.spread_sigmas,
-            step=0.25 * self.resolution,
+            step=0.5 * self.resolution,
             min_sigma=0.5 * self.resolution,
+            max_samples=16,
         )
         inside, cell = self._flat_cells(sxy)
         src, cell, mass = merge_runs(src[inside], cell, mass[inside])
-        var = share_variance(noise.height_var[top][src], h[top][src], mass)
+        hs = h[top][src]
+        var = share_variance(pn.height_var[src], hs, mass)
         # per cell the share that surely reaches highest (height - confidence_k sigma): a whole point of the
         # cell beats a thin share of a slightly higher neighbour, a sure ground point a far, vague obstacle
-        score = h[top][src] - cfg.confidence_k * np.sqrt(var)
-        order = np.lexsort((score, cell))
-        last = np.ones(len(order), dtype=bool)
-        last[:-1] = cell[order][1:] != cell[order][:-1]
-        pick = order[last]
-        cells, z, r = cell[pick], h[top][src[pick]], var[pick]
+        cells, pick = highest_per_cell(cell, hs - cfg.confidence_k * np.sqrt(var), n * n)
+        z, r = hs[pick], var[pick]
         mu, v, replaced = kalman_fuse(
             f["obstacle_height"][cells], f["height_variance"][cells], z, r, bound=cfg.mahalanobis_bound
         )

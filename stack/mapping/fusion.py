@@ -86,19 +86,23 @@ def spread_along_rays(
     s = np.asarray(sigma, dtype=np.float64).reshape(-1)
     ray = np.asarray(ray_xy, dtype=np.float64).reshape(-1, 2)
     width = 2.0 * n_sigmas * s
-    k = np.where(
-        (width < step) | (s < min_sigma),
-        1,
-        np.minimum(np.ceil(width / step).astype(np.int64) + 1, max_samples),
-    )
+    spread = (width >= step) & (s >= min_sigma)
+    k = np.ones(len(xy), dtype=np.int64)
+    k[spread] = np.minimum(np.ceil(width[spread] / step).astype(np.int64) + 1, max_samples)
     src = np.repeat(np.arange(len(xy)), k)
-    pos = np.arange(len(src)) - np.repeat(np.cumsum(k) - k, k)  # index of the sample within its point
-    ks = k[src]
-    spacing = np.where(ks > 1, width[src] / np.maximum(ks - 1, 1), 0.0)
-    t = np.where(ks > 1, -n_sigmas * s[src] + pos * spacing, 0.0)
-    sig = np.where(ks > 1, s[src], 1.0)
-    mass = np.where(ks > 1, ndtr((t + 0.5 * spacing) / sig) - ndtr((t - 0.5 * spacing) / sig), 1.0)
-    return xy[src] + t[:, None] * ray[src], src, mass
+    out = xy[src]
+    mass = np.ones(len(src))
+    many = np.flatnonzero(k[src] > 1)  # samples of spread points
+    if len(many):
+        sp = src[many]
+        start = np.cumsum(k) - k
+        pos = many - start[sp]  # index of the sample within its point
+        spacing = width[sp] / (k[sp] - 1)
+        z = (pos * spacing) / s[sp] - n_sigmas  # sample centre in sigmas from the point
+        half = 0.5 * spacing / s[sp]
+        mass[many] = ndtr(z + half) - ndtr(z - half)
+        out[many] += (z * s[sp])[:, None] * ray[sp]
+    return out, src, mass
 
 
 def merge_runs(source: np.ndarray, cell: np.ndarray, mass: np.ndarray) -> tuple[np.ndarray, ...]:

@@ -14,6 +14,7 @@ rescaled inverse depth ``1/z`` with error sigma ``s`` (1/m) gives ``sigma_z = z^
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -28,6 +29,15 @@ class PointNoise:
     height_var: np.ndarray
     horizontal_sigma: np.ndarray
     ray_xy: np.ndarray
+
+    def take(self, index: np.ndarray) -> PointNoise:
+        """The noise of the points at ``index`` (M,)."""
+        return PointNoise(self.height_var[index], self.horizontal_sigma[index], self.ray_xy[index])
+
+
+#: ``noise(index (M,)) -> PointNoise`` of the cloud's points at ``index``: the map asks only for the points
+#: it keeps (one per cell), so the model is evaluated on those alone.
+NoiseModel = Callable[[np.ndarray], "PointNoise"]
 
 
 def lidar_range_sigma(n: int, sigma: float) -> np.ndarray:

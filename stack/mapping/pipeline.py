@@ -18,7 +18,7 @@ from stack.mapping.costmap import finalize_unknown, inflate, obstacle_costs
 from stack.mapping.elevation import ElevationMap
 from stack.mapping.fusion import confident_heights
 from stack.mapping.global_map import GlobalHeightMap
-from stack.mapping.noise import lidar_range_sigma, mono_range_sigma, optical_depth, point_noise
+from stack.mapping.noise import PointNoise, lidar_range_sigma, mono_range_sigma, optical_depth, point_noise
 from stack.mapping.slope import slope_costs, slope_deg, with_slope_costs, with_steep_as_obstacles
 from stack.mapping.visibility import clear_seen_through, free_space_evidence, ground_hidden
 
@@ -209,20 +209,20 @@ class MappingPipeline:
         base = np.array([robot_pose.x, robot_pose.y, robot_pose.z], dtype=np.float32)
         inv_sigma = float(cloud.info.get("inv_depth_sigma", ecfg.camera_inverse_depth_sigma))
         inv_sigma = max(inv_sigma, 1e-4)  # a fit that matched its points exactly is not noiseless
-        if cloud.source == "mono":
-            if view is not None:
-                T = np.asarray(view.T_odom_cam)
-                sensor = T[:3, 3].astype(np.float32)
-                z = optical_depth(upd_pts, T)
+        camera = cloud.source == "mono"
+        T = np.asarray(view.T_odom_cam) if camera and view is not None else None
+        sensor = base if T is None else T[:3, 3].astype(np.float32)
+        sensor_xy = (float(sensor[0]), float(sensor[1])) if camera else None
+
+        def noise(index: np.ndarray) -> PointNoise:
+            p = upd_pts[index]
+            if not camera:
+                sigma = lidar_range_sigma(len(p), ecfg.lidar_range_sigma)
             else:
-                sensor = base
-                z = np.linalg.norm(upd_pts - base, axis=1)
-            range_sigma = mono_range_sigma(z, inv_sigma)
-            sensor_xy: tuple[float, float] | None = (float(sensor[0]), float(sensor[1]))
-        else:
-            sensor, sensor_xy = base, None
-            range_sigma = lidar_range_sigma(len(upd_pts), ecfg.lidar_range_sigma)
-        noise = point_noise(upd_pts, sensor, range_sigma, height_sigma_min=ecfg.height_sigma_min)
+                z = np.linalg.norm(p - base, axis=1) if T is None else optical_depth(p, T)
+                sigma = mono_range_sigma(z, inv_sigma)
+            return point_noise(p, sensor, sigma, height_sigma_min=ecfg.height_sigma_min)
+
         emap.fuse(upd_pts[:, :2], upd_above, upd_pts[:, 2] - upd_above, noise, cloud.t, sensor_xy=sensor_xy)
         if view is not None and ecfg.clear_seen_through:
             low = min(self.costmap_cfg.thresholds)

@@ -60,7 +60,7 @@ def test_map_cell_after_n_scans_is_the_product_of_gaussians() -> None:
     for k, (zi, ri) in enumerate(zip(z, r, strict=True)):
         # the cell's highest point carries the scan's observation; the lower one is never averaged in
         pts = np.array([[1.2, 1.2], [1.3, 1.1]])
-        emap.fuse(pts, np.array([zi, 0.1]), np.zeros(2), _certain(2, [ri, 1e-4]), float(k))
+        emap.fuse(pts, np.array([zi, 0.1]), np.zeros(2), _certain(2, [ri, 1e-4]).take, float(k))
     (i, j) = emap.cell_of([[1.2, 1.2]])[0]
     ref_mu, ref_var = _product_of_gaussians(z, r)
     assert emap.layer("obstacle_height")[i, j] == pytest.approx(ref_mu, rel=1e-5)
@@ -91,10 +91,10 @@ def test_a_removed_obstacle_is_replaced_by_ground_in_one_scan_while_noise_is_fus
     emap = ElevationMap(cfg)
     p = np.array([[2.2, 0.2]])
     for k in range(5):
-        emap.fuse(p, np.array([1.0 + 0.01 * (-1) ** k]), np.zeros(1), _certain(1, 0.03**2), float(k))
+        emap.fuse(p, np.array([1.0 + 0.01 * (-1) ** k]), np.zeros(1), _certain(1, 0.03**2).take, float(k))
     (i, j) = emap.cell_of(p)[0]
     assert emap.layer("obstacle_height")[i, j] == pytest.approx(1.0, abs=0.01)
-    emap.fuse(p, np.array([0.02]), np.zeros(1), _certain(1, 0.03**2), 5.0)  # the rock is gone
+    emap.fuse(p, np.array([0.02]), np.zeros(1), _certain(1, 0.03**2).take, 5.0)  # the rock is gone
     assert emap.layer("obstacle_height")[i, j] == pytest.approx(0.02)
 
 
@@ -175,7 +175,7 @@ def test_a_far_camera_point_spreads_over_its_ray_and_is_not_yet_certain() -> Non
             pts[:, :2],
             np.array([1.0]),
             np.zeros(1),
-            point_noise(pts, sensor, sig, height_sigma_min=0.03),
+            point_noise(pts, sensor, sig, height_sigma_min=0.03).take,
             0.0,
         )
         known = np.isfinite(emap.layer("obstacle_height"))
