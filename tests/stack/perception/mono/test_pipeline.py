@@ -163,3 +163,15 @@ def test_vins_sim_source_noise_dropouts_and_lost_frames():
     pts = jumpy.points(frame)
     assert len(pts.depth) < len(clean.depth) or not np.allclose(np.median(pts.depth), np.median(clean.depth))
     assert np.all(pts.depth > 0) and np.all(clean.depth < 20.0)
+
+
+def test_the_frame_reports_its_inverse_depth_sigma_from_its_metric_points():
+    frame = _scene()
+    exact = MonoPerception(MonoPerceptionConfig(smoothing=False), _exact_model())
+    sigma_exact = exact.process(frame, stcd_points(frame), np.eye(4)).info["inv_depth_sigma"]
+    noisy_model = SimulatedDepthModel(
+        SimulatedDepthConfig(scale_drift_std=0, shift_drift_std=0, noise_rel_std=0.05)
+    )
+    noisy = MonoPerception(MonoPerceptionConfig(smoothing=False, local_gain=False), noisy_model)
+    sigma_noisy = noisy.process(frame, stcd_points(frame), np.eye(4)).info["inv_depth_sigma"]
+    assert 0.0 <= sigma_exact < 1e-3 < sigma_noisy  # 1/m; the fit residuals, not the rendered depth
