@@ -6,6 +6,8 @@ otherwise from a synthetic 128 x 512 dome scan of a rolling heightfield with box
 ``--vegetation`` times the update with the traversable-vegetation classifier on; with the shared data
 folder present, the classifier's confusion on the real RELLIS-3D scan and image's grass, bush and tree
 points is reported too (``app.perf._rellis_vegetation``).
+``--camera`` times the simulator's monocular clouds instead (stand-in depth, STCD metric points, the depth
+view attached as the perception stage does); ``--fusion`` picks ``mapping.elevation.fusion``.
 """
 
 from __future__ import annotations
@@ -53,6 +55,15 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="with the terrain-adaptive cloth and the footprint check's recovery on (ground.csf.adaptive, "
         "ground.csf.footprint_check=recover)",
     )
+    parser.add_argument(
+        "--fusion",
+        choices=["overwrite", "gaussian"],
+        default="overwrite",
+        help="mapping.elevation.fusion of both presets",
+    )
+    parser.add_argument(
+        "--camera", action="store_true", help="monocular clouds from the simulator's camera (needs stack.sim)"
+    )
 
 
 def _sim_scans(world: str, count: int) -> list[tuple[PointCloud, Pose3D]]:
@@ -68,6 +79,30 @@ def _sim_scans(world: str, count: int) -> list[tuple[PointCloud, Pose3D]]:
         out.append((PointCloud(t=sim.t, frame="odom", points=pts, sensor_origin=origin), sim.state.pose))
         for _ in range(5):
             sim.step(1.0, 0.0, 0.02)  # 0.1 m between scans
+    return out
+
+
+def _camera_clouds(world: str, count: int) -> list[tuple[PointCloud, Pose3D]]:
+    """Monocular clouds along a short drive: stand-in depth, STCD points, the depth view attached."""
+    from stack.core.messages import DepthView
+    from stack.perception import MonoPerception, MonoPerceptionConfig, SimulatedDepthModel, stcd_points
+    from stack.sim import Simulator
+    from stack.worlds import load_world
+
+    sim = Simulator(load_world(world), seed=0)
+    mono = MonoPerception(MonoPerceptionConfig(), SimulatedDepthModel())
+    out = []
+    for _ in range(count):
+        frame = sim.camera_frame()
+        T = sim.T_odom_base @ sim.T_base_camera
+        cloud = mono.process(frame, stcd_points(frame), T)
+        if mono.last_depth is not None:
+            cloud = cloud.with_depth_view(DepthView(mono.last_depth, frame.intrinsics, T))
+            out.append((cloud, sim.state.pose))
+        for _ in range(5):
+            sim.step(1.0, 0.0, 0.02)
+    if not out:
+        raise RuntimeError(f"no camera cloud from the {world} world")
     return out
 
 
@@ -118,6 +153,8 @@ class _Scans:
 
 
 def _scans(args: argparse.Namespace) -> _Scans:
+    if args.camera:
+        return _Scans(_camera_clouds(args.world, args.scans), f"simulator camera clouds ({args.world} world)")
     if args.source in ("auto", "sim"):
         try:
             return _Scans(_sim_scans(args.world, args.scans), f"simulator ({args.world} world)")
@@ -145,10 +182,15 @@ def _stand_in_filter(points: np.ndarray, config: object, *, warm_start: object =
 
 
 def _pipeline(
-    preset: str, *, slope_cost: bool = False, adaptive: bool = False, vegetation: bool = False
+    preset: str,
+    *,
+    slope_cost: bool = False,
+    adaptive: bool = False,
+    vegetation: bool = False,
+    fusion: str = "overwrite",
 ) -> tuple[MappingPipeline, str]:
     cfg = yaml.safe_load((PRESETS / f"{preset}.yaml").read_text())
-    elevation = ElevationMapConfig(**cfg["mapping"]["elevation"])
+    elevation = ElevationMapConfig(**{**cfg["mapping"]["elevation"], "fusion": fusion})
     extra: dict = {"slope_cost": True} if slope_cost else {}
     if vegetation:
         extra["vegetation_cost"] = 100
@@ -174,10 +216,15 @@ def run(args: argparse.Namespace) -> dict:
         "slope_cost": bool(args.slope_cost),
         "adaptive": bool(args.adaptive),
         "vegetation": bool(args.vegetation),
+        "fusion": args.fusion,
     }
     for res, preset in CASES.items():
         pipe, ground = _pipeline(
-            preset, slope_cost=args.slope_cost, adaptive=args.adaptive, vegetation=args.vegetation
+            preset,
+            slope_cost=args.slope_cost,
+            adaptive=args.adaptive,
+            vegetation=args.vegetation,
+            fusion=args.fusion,
         )
         timings: list[dict[str, float]] = []
         for k in range(args.repeats + 2):
@@ -208,7 +255,8 @@ def format_text(result: dict) -> str:
     lines = [
         f"mapping update (CSF + map + costmaps), {result['source']}, "
         f"{result['points_per_scan']} points/scan, ground filter: {result['ground_filter']}, "
-        f"median of {result['repeats']}" + (", vegetation on" if result.get("vegetation") else ""),
+        f"fusion: {result['fusion']}, median of {result['repeats']}"
+        + (", vegetation on" if result.get("vegetation") else ""),
         f"{'resolution':>10} {'preset':>12} {'total ms':>9} {'csf':>7} {'map':>7} {'costmap':>8} "
         f"{'target':>7}",
     ]
