@@ -162,7 +162,7 @@ def format_text(result: dict[str, Any]) -> str:
     for m in result["modes"]:
         lines.append(
             f"\n{m['mode']} ({_what(m)}), {m['seconds']} s measured after {m['settle_s']} s, "
-            f"goal {m['goal_state']}, robot at {m['robot_xy']}"
+            f"goal {m['goal_state']}, robot at {m['robot_xy']}, goals ended {_ended(m)}"
         )
         lines.append(
             f"  {'stage':15s} {'Hz':>7s} {'config':>7s} {'paper':>6s} {'step ms':>8s} {'p95':>7s} "
@@ -200,7 +200,9 @@ def format_markdown(result: dict[str, Any]) -> str:
         f"- machine: {m0['cpu']}, {m0['usable_cores']} usable of {m0['cores']} logical cores, load average "
         f"{m0['loadavg_at_start']} at start; {m0['os']}, Python {m0['python']}",
         f"- service: {result['service']}",
-        f"- world `{result['world']}`, the robot driving to goal `{result['goal']}` while measuring",
+        f"- world `{result['world']}`, the robot driving to goal `{result['goal']}` and back to the start "
+        "while measuring (a goal that ends is followed by the next at once, so the planners are measured "
+        "while navigating)",
         "",
         "Hz: outputs per second over the window; config: the stage's configured tick rate; paper: Table III "
         "on the Jetson AGX Orin; step ms / p95: wall time of the steps that produced an output (median, "
@@ -215,7 +217,7 @@ def format_markdown(result: dict[str, Any]) -> str:
             f"## {m['mode']} ({_what(m, '`')})",
             "",
             f"{m['seconds']} s measured after {m['settle_s']} s of driving; goal {m['goal_state']}, robot at "
-            f"{m['robot_xy']}.",
+            f"{m['robot_xy']}; goals ended during the run: {_ended(m)}.",
             "",
             "| stage | Hz | config Hz | paper Hz | step ms | p95 ms | cpu ms | max Hz | timing |",
             "|---|---:|---:|---:|---:|---:|---:|---:|---|",
@@ -251,3 +253,9 @@ def format_markdown(result: dict[str, Any]) -> str:
             f"| {t['mode']} | {t['what']} | {t['target_hz']:g} | {_f(t['hz'], 2)} | {_verdict(t['passed'])} |"
         )
     return "\n".join(out) + "\n"
+
+
+def _ended(m: dict) -> str:
+    """The goals that ended during a mode's run, by state (``none`` when the first was still active)."""
+    ended = m.get("goals") or {}
+    return ", ".join(f"{n} {state}" for state, n in sorted(ended.items())) or "none"

@@ -7,7 +7,9 @@ and which runs its scene updates whether or not a browser is connected, so it is
 ports (any free loopback port), the state file and the user presets folder (fresh, in a temporary folder, so
 a user's saved state cannot change the run) differ. For each of ``--modes`` (``serve --mode lidar`` and
 ``serve --mode mono --depth-model standin``, the simulator's stand-in for the depth network), the robot
-drives to ``--goal`` and, after ``--settle`` seconds, for ``--seconds``, a runner observer records every
+drives to ``--goal`` and back to the start, again and again (a goal that ends is followed by the next, so
+the planners are measured navigating, never idle), and, after ``--settle`` seconds, for ``--seconds``, a
+runner observer records every
 stage step and publication (``app.perf._live_meter``). Per stage: the achieved output rate, the configured
 rate, the median / p95 wall time and the median CPU time of a producing step, beside the paper's Jetson
 Orin figures; per mode the sensor -> costmap chain ("end to end": distinct scans or camera frames whose
@@ -83,6 +85,33 @@ def _serve_args(args: argparse.Namespace, mode: str, tmp: Path) -> argparse.Name
     return parser.parse_args(argv)
 
 
+class _Patrol:
+    """Keeps a goal active while the stages are measured: a goal that ends (reached, aborted, timed out)
+    is followed at once by the next of ``targets`` (the world's goal and its start, in turn), so the
+    planners' rates are those of a robot that is navigating, not idling after its goal. ``ended`` counts
+    the goals that ended, by state."""
+
+    def __init__(self, nav: Any, targets: list[tuple[float, float]]) -> None:
+        self.nav, self.targets, self.next = nav, targets, 0
+        self.ended: dict[str, int] = {}
+        self._send()
+
+    def _send(self) -> None:
+        x, y = self.targets[self.next % len(self.targets)]
+        self.next += 1
+        self.nav.set_goal(x, y)
+
+    def drive(self, seconds: float) -> None:
+        """Keep a goal active for ``seconds`` of wall time."""
+        deadline = time.monotonic() + seconds
+        while (left := deadline - time.monotonic()) > 0:
+            time.sleep(min(0.2, left))
+            goal = self.nav.current_goal()
+            if goal is not None and goal.state != "active":
+                self.ended[goal.state] = self.ended.get(goal.state, 0) + 1
+                self._send()
+
+
 def measure(mode: str, args: argparse.Namespace) -> dict[str, Any]:
     """Run the live service in ``mode`` and measure it (see the module docstring)."""
     from app.commands.serve import build_console
@@ -98,11 +127,12 @@ def measure(mode: str, args: argparse.Namespace) -> dict[str, Any]:
         nav.runner.add_observer(recorder)
         console.service.start(timeout=START_TIMEOUT_S)
         try:
-            g = load_world(args.world).spec.goals[args.goal]
-            nav.set_goal(g.x, g.y)
-            time.sleep(args.settle)
+            spec = load_world(args.world).spec
+            g = spec.goals[args.goal]
+            patrol = _Patrol(nav, [(g.x, g.y), (spec.start.x, spec.start.y)])
+            patrol.drive(args.settle)
             t0 = nav.now()
-            time.sleep(args.seconds)
+            patrol.drive(args.seconds)
             t1 = nav.now()
             stats = nav.runner.stats()
             goal, state = nav.current_goal(), nav.latest("state")
@@ -125,6 +155,7 @@ def measure(mode: str, args: argparse.Namespace) -> dict[str, Any]:
         "settle_s": args.settle,
         "seconds": round(t1 - t0, 1),
         "goal_state": None if goal is None else goal.state,
+        "goals": patrol.ended,
         "robot_xy": None if state is None else [round(state.pose.x, 2), round(state.pose.y, 2)],
         "replan_hz": config.planning.astar.replan_rate_hz,
         "stages": stages,

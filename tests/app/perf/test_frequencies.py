@@ -222,3 +222,33 @@ def test_a_short_live_run_writes_the_table(tmp_path):
     assert json.loads((tmp_path / "frequencies.json").read_text())["modes"][0]["mode"] == "lidar"
     assert "| perception |" in (tmp_path / "README.md").read_text()
     assert result["depth_network"] == {"skipped": "--depth-frames 0"}
+
+
+def test_the_patrol_sends_the_next_goal_when_one_ends() -> None:
+    from types import SimpleNamespace
+
+    from app.perf.frequencies import _Patrol
+
+    class FakeNav:
+        def __init__(self) -> None:
+            self.sent: list[tuple[float, float]] = []
+            self.state = "active"
+
+        def set_goal(self, x: float, y: float) -> str:
+            self.sent.append((x, y))
+            self.state = "active"
+            return str(len(self.sent))
+
+        def current_goal(self):
+            return SimpleNamespace(state=self.state)
+
+    nav = FakeNav()
+    patrol = _Patrol(nav, [(30.0, 1.0), (0.0, 0.0)])
+    patrol.drive(0.25)
+    assert nav.sent == [(30.0, 1.0)]  # active: nothing more
+    nav.state = "succeeded"
+    patrol.drive(0.25)
+    nav.state = "aborted"
+    patrol.drive(0.25)
+    assert nav.sent == [(30.0, 1.0), (0.0, 0.0), (30.0, 1.0)]
+    assert patrol.ended == {"succeeded": 1, "aborted": 1}
