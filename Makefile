@@ -5,7 +5,7 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 ARGS ?=
 
-.PHONY: run test venv lint clean
+.PHONY: run test test-pressure venv lint clean
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PY) -m venv $(VENV)
@@ -23,6 +23,10 @@ run: $(STAMP)
 test: $(STAMP)
 	bash scripts/setup_browser.sh
 	$(BIN)/python -m pytest -q $(ARGS)
+
+# the live service with one busy process per core beside it (left out of `make test`: it measures the machine)
+test-pressure: $(STAMP)
+	$(BIN)/python -m pytest -q --pressure -m pressure $(ARGS)
 
 lint: $(STAMP)
 	$(BIN)/ruff check app stack tools tests scripts

@@ -30,3 +30,23 @@ def shared_data() -> Path:
     if not SHARED_DATA.is_dir():
         pytest.skip(f"shared data not found at {SHARED_DATA} (only CI and developer machines have it)")
     return SHARED_DATA
+
+
+def pytest_addoption(parser: pytest.Parser) -> None:
+    parser.addoption(
+        "--pressure",
+        action="store_true",
+        help="also run the tests that load every core with busy processes (`make test-pressure`)",
+    )
+
+
+def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
+    """Tests marked ``pressure`` load every core with busy processes beside a live service for a minute or
+    more: they measure this machine rather than the code when anything else runs, so the suite leaves them
+    out unless ``--pressure`` asks for them."""
+    if config.getoption("--pressure"):
+        return
+    skip = pytest.mark.skip(reason="loads every core: run with --pressure (make test-pressure)")
+    for item in items:
+        if "pressure" in item.keywords:
+            item.add_marker(skip)

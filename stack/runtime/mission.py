@@ -168,23 +168,8 @@ class MissionManager:
         xy = np.array([state.pose.x, state.pose.y])
         goal_xy = np.array([g.x, g.y])
         self._speed = 0.8 * self._speed + 0.2 * abs(state.v)
-        recoveries = g.recoveries
-        path = None
-        global_bad = False
-        waiting = ""
-        if global_plan is not None and global_plan.goal_id == g.id:
-            path = global_plan.path
-            # "no path" on a map that fell behind says nothing about the goal: wait, count nothing
-            waiting = global_plan.stale_map if global_plan.status == "no_path" else ""
-            global_bad = global_plan.status == "no_path" and not waiting
-            if not global_bad:
-                self._no_path_since = None
-            elif self._no_path_since is None:
-                self._no_path_since = global_plan.t
-            if global_plan.t != self._last_global_t:
-                self._last_global_t = global_plan.t
-                if global_bad:
-                    recoveries += 1
+        path, global_bad, waiting, added = self._global_plan_state(g, global_plan)
+        recoveries = g.recoveries + added
         if local_plan is not None and local_plan.goal_id == g.id:
             bad = local_plan.status not in MAKING_PROGRESS
             if bad and not self._local_bad:
@@ -238,6 +223,26 @@ class MissionManager:
         return self.goal
 
     # -- internals --------------------------------------------------------------------------------
+    def _global_plan_state(
+        self, g: GoalStatus, global_plan: GlobalPlanSnapshot | None
+    ) -> tuple[np.ndarray | None, bool, str, int]:
+        """The global plan's share of an update: its path, whether it found no path on a fresh map, why the
+        goal waits instead ("no path" on a map that fell behind says nothing about the goal: wait, count
+        nothing) and the recoveries it adds (one per new failed plan)."""
+        if global_plan is None or global_plan.goal_id != g.id:
+            return None, False, "", 0
+        waiting = global_plan.stale_map if global_plan.status == "no_path" else ""
+        global_bad = global_plan.status == "no_path" and not waiting
+        if not global_bad:
+            self._no_path_since = None
+        elif self._no_path_since is None:
+            self._no_path_since = global_plan.t
+        added = 0
+        if global_plan.t != self._last_global_t:
+            self._last_global_t = global_plan.t
+            added = int(global_bad)
+        return global_plan.path, global_bad, waiting, added
+
     @staticmethod
     def _finish(g: GoalStatus, state: str, t: float, reason: str) -> GoalStatus:
         return replace(g, state=state, reason=reason, t_end=t)

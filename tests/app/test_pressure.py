@@ -90,6 +90,7 @@ def _wait_at_start(client: httpx.Client, start: tuple[float, float]) -> None:
 
 
 @pytest.mark.slow
+@pytest.mark.pressure
 def test_goal_reached_under_cpu_pressure(tmp_path):
     world = load_world("easy")
     goal = world.spec.goals["10m"]
