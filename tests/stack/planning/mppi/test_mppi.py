@@ -374,7 +374,7 @@ def test_a_passage_only_the_bare_footprint_fits_is_driven_after_a_stall() -> Non
     data = np.zeros((n, n), dtype=np.uint8)
     data[(x > 2.0) & (x < 6.0) & (np.abs(y) > 0.8)] = LETHAL
     cm = Costmap(0.0, "odom", data, RES, ORIGIN)
-    cfg = {"batch_size": 1000, "cell_padding": 3.0}
+    cfg = {"batch_size": 400, "cell_padding": 3.0}
     planner = MPPIPlanner(MPPIConfig(**cfg), inflation=None)
     poses, _ = drive(planner, cm, straight(), 300)
     assert poses[-1, 0] > 6.5 and planner.fallback_cycles > 0
