@@ -21,6 +21,7 @@ from typing import Any
 
 import numpy as np
 
+from stack.core.geometry import pose_spread
 from stack.core.messages import Costmap, RobotState, VelocityCommand
 from stack.core.robot import RobotModel
 from stack.core.transforms import wrap_angle
@@ -251,16 +252,12 @@ class RecoveringPlanner:
         stuck = False
         failing = sum(self._failed_window) >= cfg.after_failures
         if len(self._poses) == self._poses.maxlen and (err >= cfg.min_heading_error or failing):
-            p = np.asarray(self._poses)
-            moved = float(np.max(np.hypot(p[:, 0] - p[0, 0], p[:, 1] - p[0, 1])))
-            turned = float(np.max(np.abs(wrap_angle(p[:, 2] - p[0, 2]))))
+            moved, turned = pose_spread(np.asarray(self._poses))
             # failing cycles while turning to and fro on the spot are no progress either
             stuck = moved < cfg.stall_dist and (failing or turned < cfg.stall_yaw)
         if not (stuck or self._fails >= cfg.after_failures):
             return None
-        m = choose_manoeuvre(
-            pose, target, costmap, self._samples, circumscribed_radius=self._radius, cfg=cfg
-        )
+        m = choose_manoeuvre(pose, target, costmap, self._samples, circumscribed_radius=self._radius, cfg=cfg)
         if m is None:
             return None
         log.debug("local planner: manoeuvre %s (stuck %s, %d failed cycles)", m, stuck, self._fails)

@@ -12,7 +12,7 @@ from collections import deque
 
 import numpy as np
 
-from stack.core import wrap_angle
+from stack.core.geometry import pose_spread
 from stack.core.messages import UNKNOWN, Costmap, RobotState, VelocityCommand
 from stack.core.robot import RobotModel
 from stack.planning.local.base import LocalPlan
@@ -311,11 +311,9 @@ class MPPIPlanner:
         self._ok_poses.append(robot.copy())
         if len(self._ok_poses) < cfg.clearance_stall_cycles:
             return
-        p = np.asarray(self._ok_poses)
-        moved = float(np.max(np.hypot(p[:, 0] - p[0, 0], p[:, 1] - p[0, 1])))
-        turned = float(np.max(np.abs(wrap_angle(p[:, 2] - p[0, 2]))))
+        moved, turned = pose_spread(np.asarray(self._ok_poses))
         if moved < cfg.clearance_stall_dist and turned < cfg.clearance_stall_yaw:
-            log.debug("MPPI: no progress over %d cycles, checking the bare footprint", len(p))
+            log.debug("MPPI: no progress over %d cycles, checking the bare footprint", len(self._ok_poses))
             self._relax_padding()
 
     def checked_footprint(self, resolution: float) -> np.ndarray:

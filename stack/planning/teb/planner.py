@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from stack.core.geometry import polyline_length
+from stack.core.geometry import polyline_length, pose_spread
 from stack.core.messages import Costmap, RobotState, VelocityCommand
 from stack.core.robot import RobotModel
 from stack.core.transforms import wrap_angle
@@ -273,9 +273,7 @@ class TEBPlanner:
             del self._ok_poses[0]
         if len(self._ok_poses) < n:
             return False
-        p = np.asarray(self._ok_poses)
-        moved = float(np.max(np.hypot(p[:, 0] - p[0, 0], p[:, 1] - p[0, 1])))
-        turned = float(np.max(np.abs(wrap_angle(p[:, 2] - p[0, 2]))))
+        moved, turned = pose_spread(np.asarray(self._ok_poses))
         return moved < cfg.stall_progress_dist and turned < cfg.stall_progress_yaw
 
     def _note_stall(self, v: float, w: float, robot: np.ndarray | None = None) -> None:
