@@ -173,9 +173,13 @@ def count_errors(costmap: Costmap, truth: WorldTruth, seen_xy: np.ndarray) -> Ma
     seen = np.zeros(0, np.intp)
     if len(seen_xy):
         ij = costmap.world_to_cell(np.asarray(seen_xy, dtype=float))
-        ij = np.unique(ij[costmap.in_bounds(ij)], axis=0)
-        ij = ij[truth.solid.is_occupied(cell_centres(costmap, ij))]
-        seen = ij[:, 0] * costmap.data.shape[1] + ij[:, 1]
+        ij = ij[costmap.in_bounds(ij)]
+        # each cell once: a mask over the map's cells (a sort of the many hits costs far more)
+        hit = np.zeros(costmap.data.size, dtype=bool)
+        hit[ij[:, 0] * costmap.data.shape[1] + ij[:, 1]] = True
+        flat = np.flatnonzero(hit)
+        ij = np.stack(np.divmod(flat, costmap.data.shape[1]), axis=1)
+        seen = flat[truth.solid.is_occupied(cell_centres(costmap, ij))]
     missed = costmap.data.reshape(-1)[seen] != LETHAL
     return MapCounts(len(lethal), int(np.count_nonzero(~near)), len(seen), int(np.count_nonzero(missed)))
 
