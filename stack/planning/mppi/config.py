@@ -147,14 +147,15 @@ class MPPIConfig(BaseModel):
         "footprint_padding)",
     )
     cell_padding: float = Field(
-        0.5,
+        1.0,
         ge=0.0,
         le=3.0,
         description="CostCritic: local costmap cells added outwards to the footprint (on x and y, after "
-        "footprint_padding): a lethal cell only says that an obstacle point fell in it, the obstacle's edge "
-        "can reach into the free cell beside it, so an outline that merely stops short of lethal cells can "
-        "still touch the obstacle (a whole cell makes the samples stall before obstacles they could pass); "
-        "0: Nav2's check of the bare outline",
+        "footprint_padding): a lethal cell only says that an obstacle point above the lethal height fell in "
+        "it; the obstacle reaches further, into the free cell beside it and by its lower rim, which the "
+        "wheels still hit, so an outline that merely stops short of lethal cells can touch the obstacle. "
+        "Where the padding blocks a passage the bare footprint fits, the bare footprint is checked "
+        "(clearance_fallback, clearance_stall_cycles); 0: Nav2's check of the bare outline",
     )
     clearance_fallback: bool = Field(
         True,
@@ -162,6 +163,16 @@ class MPPIConfig(BaseModel):
         "planned again with the bare footprint, which then stays until the robot has driven on "
         "(clearance_restore_cycles), as the global planner falls back to the plain costmap; off: such a "
         "cycle fails",
+    )
+    close_quarters_speed: float = Field(
+        0.3,
+        ge=0.0,
+        le=10.0,
+        description="CostCritic: below this speed (m/s) the robot may work close to obstacles: a lethal cell "
+        "in the cell padding's margin may come nearer, up to the bare footprint (escape_guard), and a cycle "
+        "with no sample free at the padding is planned on the bare footprint (clearance_fallback). Faster, "
+        "neither: a cell in the margin may not come nearer, and such a cycle fails, so the robot brakes "
+        "before it comes closer (at speed the robot would slide along the obstacle)",
     )
     clearance_stall_cycles: int | None = Field(
         24,

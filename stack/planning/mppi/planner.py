@@ -151,14 +151,17 @@ class MPPIPlanner:
             self.sequence = shift(self.sequence, int(round((t - self._seq_t) / cfg.model_dt)))
         self._overlap = None
         self._padding = 0.0 if self._bare else cfg.cell_padding
+        close_quarters = abs(float(state.v)) <= cfg.close_quarters_speed
         if cfg.clear_footprint:
             # the checked footprint: a robot within its padding of an obstacle must still be able to leave,
             # but no trajectory may take a cleared cell deeper into it (the escape guard)
             checked = self.checked_footprint(costmap.resolution)
             if cfg.escape_guard:
-                # guarded: cells within the cell padding and one cell more of the footprint's edge
+                # guarded: cells within the cell padding and one cell more of the footprint's edge; those in
+                # the padding's margin may come nearer only at close-quarters speed
                 margin = float(np.max(np.abs(checked - self.footprint)))
-                self._overlap = overlap_at(costmap, robot, checked, margin + costmap.resolution, margin)
+                free = margin if close_quarters else 0.0
+                self._overlap = overlap_at(costmap, robot, checked, margin + costmap.resolution, free)
             costmap = clear_footprint(costmap, robot, checked)
         self._inflated = looks_inflated(costmap)
         if not self._inflated and not self._warned_raw:
@@ -167,8 +170,9 @@ class MPPIPlanner:
         ctx = cr.path_context(plan, robot, costmap, cfg)
         v0, w0 = float(state.v), float(state.omega)
         ok, best = self._optimise_with_retries(robot, v0, w0, ctx, costmap)
-        if not ok and self._padding > 0.0 and cfg.clearance_fallback:
-            # no sample fits with the padding: check the bare footprint (clearing and guard stay as they were)
+        if not ok and self._padding > 0.0 and cfg.clearance_fallback and close_quarters:
+            # no sample fits with the padding: check the bare footprint (clearing and guard stay as they were);
+            # faster, the cycle fails and the robot brakes before it may come closer
             self._relax_padding()
             ok, best = self._optimise_with_retries(robot, v0, w0, ctx, costmap)
         self.fallback_cycles += self._padding == 0.0 < cfg.cell_padding

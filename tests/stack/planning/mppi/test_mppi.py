@@ -217,8 +217,10 @@ def test_free_corridor_drives_forward_along_the_path() -> None:
 
 def test_obstacle_ahead_is_driven_around() -> None:
     cm, path = world((4.0, 0.4, 0.5)), straight()
-    # an agile robot (2 rad/s, 4 m/s^2): with 1 rad/s the samples find no way round in time and it stops
-    agile = MPPIConfig(batch_size=1000, wz_max=2.0, ax_max=4.0, ax_min=-4.0, az_max=1.5)
+    # an agile robot (2 rad/s, 4 m/s^2): with 1 rad/s the samples find no way round in time and it stops.
+    # The path runs through the obstacle (no global planner here), so the swerve is tight: half a cell of
+    # padding, since a whole one tips it into stopping in front (safe, but not what this test is about)
+    agile = MPPIConfig(batch_size=1000, wz_max=2.0, ax_max=4.0, ax_min=-4.0, az_max=1.5, cell_padding=0.5)
     poses, out = drive(MPPIPlanner(agile, inflation=INFLATION), cm, path, 140)
     samples = RobotModel().footprint_samples(RES)
     assert not footprint_collides(cm, poses, samples).any()
@@ -301,10 +303,13 @@ def test_a_coarse_lethal_cell_keeps_the_footprint_a_cell_away() -> None:
         planner = MPPIPlanner(small(cell_padding=cells), inflation=INFLATION)
         ctx = path_context(straight(), np.zeros(3), cm, planner.config)
         assert bool(planner._score(r, ctx, cm).collides[0]) is collides
-    # a pose more than half a cell away is free
-    far = Rollouts(zero - 0.3, zero.copy(), zero.copy(), zero.copy(), zero.copy(), zero.copy(), zero.copy())
-    ctx = path_context(straight(), np.zeros(3), cm, planner.config)
-    assert not MPPIPlanner(small(), inflation=INFLATION)._score(far, ctx, cm).collides[0]
+    # the default whole cell: 0.3 m back still collides, a pose more than a cell away is free
+    default = MPPIPlanner(small(), inflation=INFLATION)
+    ctx = path_context(straight(), np.zeros(3), cm, default.config)
+    for back, collides in ((0.3, True), (0.55, False)):
+        pose = zero - back
+        r = Rollouts(pose, zero.copy(), zero.copy(), zero.copy(), zero.copy(), zero.copy(), zero.copy())
+        assert bool(default._score(r, ctx, cm).collides[0]) is collides
 
 
 def test_the_escape_guard_blocks_trajectories_that_take_a_cleared_cell_deeper() -> None:
@@ -386,3 +391,22 @@ def test_a_passage_only_the_bare_footprint_fits_is_driven_after_a_stall() -> Non
         150,
     )
     assert held[:, 0].max() < 2.0
+
+
+def test_the_bare_footprint_fallback_waits_until_the_robot_is_slow() -> None:
+    # inside a passage 1.6 m wide that the footprint padded by 3 cells (0.3 m a side) does not fit: no sample
+    # is free with the padding; at a walking pace the cycle is planned on the bare footprint, at speed it fails
+    # (a zero command: the robot brakes before it may come closer)
+    n = int(20 / RES)
+    yy, xx = np.mgrid[0:n, 0:n]
+    x, y = ORIGIN[0] + (xx + 0.5) * RES, ORIGIN[1] + (yy + 0.5) * RES
+    data = np.zeros((n, n), dtype=np.uint8)
+    data[(x > -2.0) & (x < 6.0) & (np.abs(y) > 0.8)] = LETHAL
+    cm = Costmap(0.0, "odom", data, RES, ORIGIN)
+    out = {}
+    for v in (0.2, 1.0):
+        planner = MPPIPlanner(MPPIConfig(batch_size=400, cell_padding=3.0), inflation=None)
+        plan = planner.step(state(v=v), straight(), cm, t=0.0)
+        out[v] = (plan.status, planner.fallback_cycles, plan.cmd.v)
+    assert out[0.2][:2] == ("ok", 1) and out[0.2][2] > 0.0
+    assert out[1.0] == ("failed", 0, 0.0)
