@@ -1,6 +1,6 @@
 """Levenberg–Marquardt over a batch of bands: outer iterations (resize, reassociate via-points, obstacle
 weight x ``weight_adapt_factor``) x inner iterations. The normal equations are banded (bandwidth 10 in the
-``[x, y, theta, dt]``-per-pose ordering) and solved with ``scipy.linalg.solveh_banded``; bands stay
+``[x, y, theta, dt]``-per-pose ordering) and solved with LAPACK's banded Cholesky (``pbsv``); bands stay
 independent, each with its own damping and its own accept / reject decision.
 """
 
@@ -10,16 +10,17 @@ import math
 import time
 
 import numpy as np
-from scipy.linalg import LinAlgError, solveh_banded
+from scipy.linalg import LinAlgError, get_lapack_funcs
 
 from stack.core.robot import RobotModel
+from stack.planning.teb import kernels
 from stack.planning.teb.band import Band, resize_band
 from stack.planning.teb.config import TEBConfig
 from stack.planning.teb.costs import Batch, Block, Weights, evaluate
 from stack.planning.teb.obstacles import ObstacleField
 
-_U = 10  # upper bandwidth of the Hessian
-_PAIRS = {W: np.triu_indices(W) for W in (2, 3, 7, 11)}
+_U = kernels.U  # upper bandwidth of the Hessian
+(_PBSV,) = get_lapack_funcs(("pbsv",), (np.zeros((1, 1)), np.zeros(1)))
 
 
 def footprint_circles(cfg: TEBConfig, robot: RobotModel) -> tuple[np.ndarray, float]:
@@ -117,38 +118,24 @@ def unpack(X: np.ndarray, batch: Batch, bands: list[Band]) -> None:
         k += n
 
 
-class _Assembler:
-    """Upper banded J^T J (U+1, N) and J^T r (N,) with the fixed variables' columns removed.
+def _assemble(blocks: list[Block], free: np.ndarray, N: int) -> tuple[np.ndarray, np.ndarray]:
+    """Upper banded J^T J (U+1, N) and J^T r (N,) with the fixed variables' columns removed."""
+    ab = np.zeros((_U + 1) * N)
+    g = np.zeros(N)
+    for bl in blocks:
+        kernels.accumulate(bl.J, bl.r, bl.start, free, N, ab, g)
+    return ab.reshape(_U + 1, N), g
 
-    The blocks' structure (windows, widths, free mask) is fixed within an outer iteration, so the scatter
-    indices and column masks are computed once from the first blocks and reused every inner iteration.
-    """
 
-    def __init__(self, blocks: list[Block], free: np.ndarray, N: int) -> None:
-        self.N = N
-        self.masks, self.pairs = [], []
-        flat_idx, g_idx = [], []
-        for bl in blocks:
-            W = bl.J.shape[2]
-            cols = bl.start[:, None] + np.arange(W)[None, :]
-            self.masks.append(free[cols][:, None, :])
-            iu, ju = _PAIRS[W]
-            self.pairs.append((iu, ju))
-            flat_idx.append(((_U - (ju - iu))[None, :] * N + bl.start[:, None] + ju[None, :]).ravel())
-            g_idx.append(cols.ravel())
-        self.flat_idx = np.concatenate(flat_idx)
-        self.g_idx = np.concatenate(g_idx)
-
-    def __call__(self, blocks: list[Block]) -> tuple[np.ndarray, np.ndarray]:
-        N = self.N
-        flat_val, g_val = [], []
-        for bl, mask, (iu, ju) in zip(blocks, self.masks, self.pairs, strict=True):
-            J = bl.J * mask
-            flat_val.append(np.einsum("rmi,rmj->rij", J, J)[:, iu, ju].ravel())
-            g_val.append(np.einsum("rmi,rm->ri", J, bl.r).ravel())
-        ab = np.bincount(self.flat_idx, np.concatenate(flat_val), minlength=(_U + 1) * N)
-        g = np.bincount(self.g_idx, np.concatenate(g_val), minlength=N)
-        return ab[: (_U + 1) * N].reshape(_U + 1, N), g[:N]
+def _solve(ab: np.ndarray, rhs: np.ndarray) -> np.ndarray:
+    """``scipy.linalg.solveh_banded(ab, rhs)`` (upper form) through its LAPACK routine directly: the same
+    factorisation without the wrapper's per-call validation."""
+    _, x, info = _PBSV(ab, rhs, lower=0, overwrite_ab=1, overwrite_b=1)
+    if info > 0:
+        raise LinAlgError(f"{info}th leading minor not positive definite")
+    if info < 0:
+        raise ValueError(f"illegal value in {-info}-th argument of internal pbsv")
+    return x
 
 
 def _mix(new: list[Block], old: list[Block], accept: np.ndarray) -> list[Block]:
@@ -188,13 +175,12 @@ def optimize(
         free = batch.free
         lam = np.full(len(bands), 1e-2)
         blocks, costs = evaluate(X, batch, w, field)
-        assemble = _Assembler(blocks, free, N)
         for _ in range(cfg.no_inner_iterations):
-            ab, g = assemble(blocks)
+            ab, g = _assemble(blocks, free, N)
             diag = ab[_U].copy()
             ab[_U] = diag + lam[band_var] * (diag + 1e-6) + (1.0 - free)
             try:
-                step = solveh_banded(ab, -g, check_finite=False)
+                step = _solve(ab, -g)
             except (LinAlgError, ValueError):
                 lam *= 10.0
                 continue
