@@ -158,5 +158,5 @@ def band_costs(blocks: list[Block], n_bands: int) -> np.ndarray:
     """Sum of squared residuals per band."""
     out = np.zeros(n_bands)
     for bl in blocks:
-        out += np.bincount(bl.band, weights=np.einsum("rm,rm->r", bl.r, bl.r), minlength=n_bands)
+        kernels.add_band_costs(bl.r, bl.band, out)
     return out

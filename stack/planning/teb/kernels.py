@@ -308,6 +308,36 @@ def _accumulate(J, r, start, free, N, ab, g):  # noqa: PLR0917  # pragma: no cov
             g[s0 + i] += acc
 
 
+def _row_square(r, i):  # pragma: no cover - compiled
+    """Sum of squares of row ``i`` of ``r`` (R, m) as numpy's ``einsum("rm,rm->r")`` adds it: two lanes
+    (even and odd columns), eight columns per step taken from the highest pair down, then the lanes
+    added."""
+    m = r.shape[1]
+    l0 = 0.0
+    l1 = 0.0
+    k = 0
+    while m - k >= 8:
+        for q in (6, 4, 2, 0):
+            l0 = r[i, k + q] * r[i, k + q] + l0
+            l1 = r[i, k + q + 1] * r[i, k + q + 1] + l1
+        k += 8
+    while k < m:
+        l0 = r[i, k] * r[i, k] + l0
+        if k + 1 < m:
+            l1 = r[i, k + 1] * r[i, k + 1] + l1
+        k += 2
+    return l0 + l1
+
+
+def _add_band_costs(r, band, out):  # pragma: no cover - compiled
+    """out (n_bands,) += each band's sum of squared residuals of one block, as ``bincount`` adds them."""
+    acc = np.zeros(out.shape[0])
+    for i in range(r.shape[0]):
+        acc[band[i]] += _row_square(r, i)
+    for b in range(out.shape[0]):
+        out[b] += acc[b]
+
+
 _hinge = numba.njit(cache=True, nogil=True, inline="always")(_hinge)
 _sdf_at = numba.njit(cache=True, nogil=True, inline="always")(_sdf_at)
 _boundary = numba.njit(cache=True, nogil=True, inline="always")(_boundary)
@@ -318,3 +348,5 @@ _obstacle_rows = numba.njit(cache=True, nogil=True)(_obstacle_rows)
 circle_distances = numba.njit(cache=True, nogil=True)(_circle_distances)
 residuals = numba.njit(cache=True, nogil=True)(_residuals)
 accumulate = numba.njit(cache=True, nogil=True)(_accumulate)
+_row_square = numba.njit(cache=True, nogil=True, inline="always")(_row_square)
+add_band_costs = numba.njit(cache=True, nogil=True)(_add_band_costs)

@@ -43,7 +43,7 @@ def _scene(rng: np.random.Generator):
 def _bands(rng: np.random.Generator, count: int) -> list[Band]:
     bands = []
     for _ in range(count):
-        n = int(rng.integers(3, 14))
+        n = int(rng.integers(3, 40))
         xy = np.column_stack([np.linspace(0, rng.uniform(1.0, 7.0), n), rng.normal(0, 0.6, n)])
         th = rng.uniform(-3.5, 3.5, n)  # beyond +-pi too: the wrap must agree
         dts = rng.uniform(0.01, 0.8, n - 1)
