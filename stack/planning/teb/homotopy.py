@@ -13,9 +13,9 @@ enumeration of start-goal paths, one (the shortest) per class.
 
 from __future__ import annotations
 
+import numba
 import numpy as np
 
-from stack.core.geometry import polyline_length
 from stack.planning.teb.obstacles import ObstacleField
 
 
@@ -99,37 +99,128 @@ def explore_paths(
     proj[0], proj[-1] = -np.inf, np.inf
     clear = _segments_clear(field, nodes, nodes, clearance, skip_near=start, skip_r=1.2 * clearance + 0.5)
     forward = proj[None, :] > proj[:, None]
-    adj = clear & forward
-    goal_i = len(nodes) - 1
-    paths: list[list[int]] = []
     order = np.argsort(proj)
-    far_first = order[::-1]  # few keypoints first: more distinct paths before the cap
+    far_first = np.ascontiguousarray(order[::-1])  # few keypoints first: more distinct paths before the cap
+    flat, offsets = _enumerate_paths(clear & forward, far_first, max_paths)
+    rel = nodes[:, None, :] - field.reps[None, :, :]
+    ang = np.arctan2(rel[..., 1], rel[..., 0])  # as winding_signature computes it, node by node
+    lengths, sigs = _measure_paths(nodes, ang, flat, offsets)
+    keep = _distinct(np.argsort(lengths, kind="stable"), sigs)
+    return [nodes[flat[offsets[q] : offsets[q + 1]]] for q in keep]
 
-    def dfs(i: int, trail: list[int]) -> None:
-        if len(paths) >= max_paths:
-            return
-        if i == goal_i:
-            paths.append(trail.copy())
-            return
-        for j in far_first:
-            if adj[i, j]:
-                trail.append(int(j))
-                dfs(int(j), trail)
-                trail.pop()
 
-    reach = np.zeros(len(nodes), dtype=bool)
-    reach[goal_i] = True
-    for i in order[::-1]:
-        reach[i] = reach[i] or bool(np.any(adj[i] & reach))
-    adj &= reach[None, :]
-    dfs(0, [0])
-    polys = [nodes[p] for p in paths]
-    polys.sort(key=polyline_length)
-    out: list[np.ndarray] = []
-    sigs: list[np.ndarray] = []
-    for p in polys:
-        s = winding_signature(p, field.reps)
-        if not any(same_class(s, q) for q in sigs):
-            out.append(p)
-            sigs.append(s)
-    return out
+def _enumerate_paths(adj, far_first, max_paths):  # pragma: no cover - compiled
+    """Depth-first enumeration of the paths from node 0 to the last node along ``adj`` (a DAG), children
+    in ``far_first`` order, at most ``max_paths``: (the paths' node indices end to end, offsets (Q + 1,))."""
+    n = adj.shape[0]
+    goal = n - 1
+    reach = np.zeros(n, dtype=np.bool_)
+    reach[goal] = True
+    for i in far_first:  # nodes furthest along first: their successors are settled
+        if not reach[i]:
+            for j in range(n):
+                if adj[i, j] and reach[j]:
+                    reach[i] = True
+                    break
+    flat = np.empty(max_paths * n, dtype=np.int64)
+    offsets = np.zeros(max_paths + 1, dtype=np.int64)
+    trail = np.empty(n, dtype=np.int64)
+    nxt = np.zeros(n, dtype=np.int64)
+    count, depth, used = 0, 0, 0
+    trail[0] = 0
+    while depth >= 0 and count < max_paths:
+        i = trail[depth]
+        if i == goal:
+            flat[used : used + depth + 1] = trail[: depth + 1]
+            used += depth + 1
+            count += 1
+            offsets[count] = used
+            depth -= 1
+            continue
+        advanced = False
+        while nxt[depth] < n:
+            j = far_first[nxt[depth]]
+            nxt[depth] += 1
+            if adj[i, j] and reach[j]:
+                depth += 1
+                trail[depth] = j
+                nxt[depth] = 0
+                advanced = True
+                break
+        if not advanced:
+            depth -= 1
+    return flat[:used], offsets[: count + 1]
+
+
+def _pairwise_sum(a):  # pragma: no cover - compiled
+    """numpy's sum of a contiguous float64 vector: in order below 8 elements, else 8 running sums."""
+    n = a.shape[0]
+    if n < 8:
+        res = 0.0
+        for i in range(n):
+            res += a[i]
+        return res
+    r = a[:8].copy()
+    i = 8
+    while i < n - (n % 8):
+        for j in range(8):
+            r[j] += a[i + j]
+        i += 8
+    res = ((r[0] + r[1]) + (r[2] + r[3])) + ((r[4] + r[5]) + (r[6] + r[7]))
+    while i < n:
+        res += a[i]
+        i += 1
+    return res
+
+
+def _measure_paths(nodes, ang, flat, offsets):  # pragma: no cover - compiled
+    """Length (as ``polyline_length``) and winding signature (as ``winding_signature``, from the nodes'
+    angles ``ang`` (N, M) around the obstacle representatives) of each path."""
+    Q, M = offsets.shape[0] - 1, ang.shape[1]
+    lengths = np.empty(Q)
+    sigs = np.zeros((Q, M))
+    for q in range(Q):
+        p = flat[offsets[q] : offsets[q + 1]]
+        n = p.shape[0] - 1
+        seg = np.empty(n)
+        for k in range(n):
+            dx = nodes[p[k + 1], 0] - nodes[p[k], 0]
+            dy = nodes[p[k + 1], 1] - nodes[p[k], 1]
+            seg[k] = np.sqrt(dx * dx + dy * dy)
+        lengths[q] = _pairwise_sum(seg)
+        if M == 1:  # numpy then sums the single column as a vector
+            for k in range(n):
+                seg[k] = (ang[p[k + 1], 0] - ang[p[k], 0] + np.pi) % (2.0 * np.pi) - np.pi
+            sigs[q, 0] = _pairwise_sum(seg)
+        else:  # row by row
+            for k in range(n):
+                for m in range(M):
+                    sigs[q, m] += (ang[p[k + 1], m] - ang[p[k], m] + np.pi) % (2.0 * np.pi) - np.pi
+    return lengths, sigs
+
+
+def _distinct(order, sigs):  # pragma: no cover - compiled
+    """Paths in ``order`` whose signature is in no class of an earlier kept one (``same_class``)."""
+    keep = np.empty(order.shape[0], dtype=np.int64)
+    kept = 0
+    for q in order:
+        new = True
+        for t in range(kept):
+            same = True
+            for m in range(sigs.shape[1]):
+                if not abs(sigs[q, m] - sigs[keep[t], m]) < np.pi:
+                    same = False
+                    break
+            if same:
+                new = False
+                break
+        if new:
+            keep[kept] = q
+            kept += 1
+    return keep[:kept]
+
+
+_enumerate_paths = numba.njit(cache=True, nogil=True)(_enumerate_paths)
+_pairwise_sum = numba.njit(cache=True, nogil=True)(_pairwise_sum)
+_measure_paths = numba.njit(cache=True, nogil=True)(_measure_paths)
+_distinct = numba.njit(cache=True, nogil=True)(_distinct)

@@ -173,12 +173,13 @@ def optimize(
         N = X.size
         band_var = np.repeat(batch.band, 4)
         free = batch.free
+        fixed = 1.0 - free
         lam = np.full(len(bands), 1e-2)
         blocks, costs = evaluate(X, batch, w, field)
         for _ in range(cfg.no_inner_iterations):
             ab, g = _assemble(blocks, free, N)
             diag = ab[_U].copy()
-            ab[_U] = diag + lam[band_var] * (diag + 1e-6) + (1.0 - free)
+            ab[_U] = diag + lam[band_var] * (diag + 1e-6) + fixed
             try:
                 step = _solve(ab, -g)
             except (LinAlgError, ValueError):
@@ -186,10 +187,10 @@ def optimize(
                 continue
             Xt = X + step.reshape(X.shape)
             Xt[:, 2] = (Xt[:, 2] + np.pi) % (2.0 * np.pi) - np.pi
-            Xt[:, 3] = np.clip(Xt[:, 3], 0.01, 10.0)
+            Xt[:, 3] = np.minimum(np.maximum(Xt[:, 3], 0.01), 10.0)  # np.clip's values, without its wrapper
             blocks_t, costs_t = evaluate(Xt, batch, w, field)
             accept = costs_t < costs
-            lam = np.clip(np.where(accept, lam / 3.0, lam * 4.0), 1e-7, 1e7)
+            lam = np.minimum(np.maximum(np.where(accept, lam / 3.0, lam * 4.0), 1e-7), 1e7)
             if accept.all():
                 X, blocks, costs = Xt, blocks_t, costs_t
             elif accept.any():

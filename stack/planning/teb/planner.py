@@ -187,22 +187,12 @@ class TEBPlanner:
             b.signature = winding_signature(b.poses[:, :2], fld.reps)
         self._dedupe()
         order = self._selection_order()
-        cands, chosen = [], -1
-        for i in order:
-            b = self.bands[i]
-            ok = self._feasible(b, local_costmap)
-            if ok and chosen < 0:
-                chosen = i
-        for i, b in enumerate(self.bands):
-            cands.append(
-                Candidate(
-                    b.poses.copy(),
-                    b.dts.copy(),
-                    b.cost,
-                    b.signature,
-                    i == chosen or self._feasible(b, local_costmap),
-                )
-            )
+        feasible = [self._feasible(b, local_costmap) for b in self.bands]
+        chosen = next((i for i in order if feasible[i]), -1)
+        cands = [
+            Candidate(b.poses.copy(), b.dts.copy(), b.cost, b.signature, feasible[i])
+            for i, b in enumerate(self.bands)
+        ]
         return cands, chosen
 
     def _prepare_bands(

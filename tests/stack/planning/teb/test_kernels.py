@@ -1,5 +1,6 @@
 """The compiled TEB costs (:mod:`stack.planning.teb.kernels`) against the numpy formulation: residuals,
-Jacobians, band costs, normal equations and the banded solve, identical to the bit on random bands."""
+Jacobians, band costs, normal equations and the banded solve, identical to the bit on random bands; and the
+compiled homotopy exploration against its Python formulation."""
 
 from __future__ import annotations
 
@@ -12,11 +13,12 @@ from scipy.linalg import solveh_banded
 
 from stack.core import LETHAL, Costmap, RobotModel
 from stack.planning import TEBConfig
-from stack.planning.teb import Band
+from stack.planning.teb import Band, explore_paths
 from stack.planning.teb.costs import evaluate
 from stack.planning.teb.obstacles import build_obstacle_field
 from stack.planning.teb.optimizer import _assemble, _solve, make_weights, pack
 from tests.stack.planning.teb.reference_costs import AssemblerReference, evaluate_reference
+from tests.stack.planning.teb.reference_homotopy import explore_paths_reference
 
 PRESETS = Path(__file__).resolve().parents[4] / "settings" / "presets"
 
@@ -27,13 +29,13 @@ def _config(name: str | None, **overrides: object) -> TEBConfig:
     return TEBConfig(**data)
 
 
-def _scene(rng: np.random.Generator):
-    """A 12 m x 12 m costmap with a few random lethal discs, and its obstacle field around the origin."""
+def _scene(rng: np.random.Generator, discs: int = 4):
+    """A 12 m x 12 m costmap with random lethal discs, and its obstacle field around the origin."""
     n, res = 120, 0.1
     yy, xx = np.mgrid[0:n, 0:n]
     x, y = -6.0 + (xx + 0.5) * res, -6.0 + (yy + 0.5) * res
     data = np.zeros((n, n), dtype=np.uint8)
-    for _ in range(4):
+    for _ in range(discs):
         cx, cy, r = rng.uniform(-1.0, 5.0), rng.uniform(-2.5, 2.5), rng.uniform(0.2, 0.8)
         data[(x - cx) ** 2 + (y - cy) ** 2 <= r * r] = LETHAL
     cm = Costmap(t=0.0, frame="odom", data=data, resolution=res, origin=(-6.0, -6.0))
@@ -105,3 +107,22 @@ def test_an_obstacle_changes_the_compiled_costs() -> None:
     _, c_free = evaluate(X, batch, w, free_space)
     _, c_obst = evaluate(X, batch, w, _scene(np.random.default_rng(0)))
     assert c_obst[0] > c_free[0]
+
+
+def test_compiled_homotopy_exploration_equals_the_python_formulation() -> None:
+    """Same candidate paths, same order, to the bit, on random obstacle fields (one to many clusters)."""
+    rng = np.random.default_rng(11)
+    n_paths = 0
+    for trial in range(40):
+        fld = _scene(rng, discs=int(rng.integers(1, 9)))
+        start = np.array([rng.uniform(-1.0, 0.5), rng.uniform(-1.0, 1.0)])
+        goal = np.array([rng.uniform(4.0, 5.5), rng.uniform(-2.0, 2.0)])
+        kw = dict(clearance=0.3, keypoint_offset=0.6, corridor_width=3.0, max_obstacles=6)
+        kw["max_paths"] = 200 if trial % 4 else 5  # the cap, reached or not
+        got = explore_paths(start, goal, fld, **kw)
+        ref = explore_paths_reference(start, goal, fld, **kw)
+        assert len(got) == len(ref)
+        for a, b in zip(got, ref, strict=True):
+            assert np.array_equal(a, b)
+        n_paths += len(got)
+    assert n_paths > 50  # the fields offered several classes, not just the straight line
