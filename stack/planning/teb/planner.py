@@ -6,6 +6,7 @@ and oscillations re-seed the bands). The goal check and the recoveries are the l
 
 from __future__ import annotations
 
+import functools
 import logging
 import math
 import time
@@ -14,7 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from stack.core.geometry import polyline_length, pose_spread
-from stack.core.messages import Costmap, RobotState, VelocityCommand
+from stack.core.messages import LETHAL, Costmap, RobotState, VelocityCommand
 from stack.core.robot import RobotModel
 from stack.core.transforms import wrap_angle
 from stack.planning.costmaps import footprint_collides
@@ -81,11 +82,35 @@ def local_goal_and_vias(
     return np.array([gx, gy, yaw]), vias, pruned, is_end
 
 
+@functools.cache
+def compile_kernels() -> None:
+    """Run the optimiser and the homotopy exploration once on a small scene (once per process), so that their
+    compiled kernels are loaded from numba's cache (or compiled) before the first cycle, whose
+    ``max_planning_time`` budget would otherwise be spent on it."""
+    data = np.zeros((40, 60), dtype=np.uint8)
+    data[16:24, 28:32] = LETHAL
+    cm = Costmap(t=0.0, frame="odom", data=data, resolution=0.1, origin=(0.0, 0.0))
+    cfg, robot = TEBConfig(max_planning_time=None), RobotModel()
+    start, goal = np.array([0.5, 2.0, 0.0]), np.array([5.5, 2.0, 0.0])
+    fld = build_obstacle_field(cm, (0.5, 2.0), 0.0, 6.0)
+    paths = explore_paths(
+        start[:2], goal[:2], fld, clearance=0.3, keypoint_offset=0.5, corridor_width=3.0, max_obstacles=2
+    )
+    bands = [
+        band_from_path(p[1:-1], start, goal, spacing=0.45, max_vel_x=1.5, max_vel_theta=2.0, min_samples=3)
+        for p in paths[:2]
+    ]
+    optimize(bands, cfg, fld, v0=0.0, w0=0.0, via=np.array([[3.0, 2.0]]), robot=robot)
+    exponent = cfg.model_copy(update={"obstacle_cost_exponent": 2.0, "no_outer_iterations": 1})
+    optimize(bands, exponent, fld, v0=0.0, w0=0.0, via=np.zeros((0, 2)), robot=robot)
+
+
 class TEBPlanner:
     """Timed-Elastic-Band local planner with homotopy-class exploration (stateful: warm starts)."""
 
     def __init__(self, config: TEBConfig | None = None, *, robot: RobotModel | None = None) -> None:
         """``robot``: the footprint planned for (default ``RobotModel()``)."""
+        compile_kernels()
         self.config = config if config is not None else TEBConfig()
         self.robot = robot if robot is not None else RobotModel()
         self.bands: list[Band] = []
