@@ -171,8 +171,8 @@ class MPPIPlanner:
         v0, w0 = float(state.v), float(state.omega)
         ok, best = self._optimise_with_retries(robot, v0, w0, ctx, costmap)
         if not ok and self._padding > 0.0 and cfg.clearance_fallback and close_quarters:
-            # no sample fits with the padding: check the bare footprint (clearing and guard stay as they were);
-            # faster, the cycle fails and the robot brakes before it may come closer
+            # no sample fits with the padding: check the bare footprint (clearing and guard stay as they
+            # were); faster, the cycle fails and the robot brakes before it may come closer
             self._relax_padding()
             ok, best = self._optimise_with_retries(robot, v0, w0, ctx, costmap)
         self.fallback_cycles += self._padding == 0.0 < cfg.cell_padding

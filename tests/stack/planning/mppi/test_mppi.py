@@ -394,9 +394,9 @@ def test_a_passage_only_the_bare_footprint_fits_is_driven_after_a_stall() -> Non
 
 
 def test_the_bare_footprint_fallback_waits_until_the_robot_is_slow() -> None:
-    # inside a passage 1.6 m wide that the footprint padded by 3 cells (0.3 m a side) does not fit: no sample
-    # is free with the padding; at a walking pace the cycle is planned on the bare footprint, at speed it fails
-    # (a zero command: the robot brakes before it may come closer)
+    # inside a passage 1.6 m wide that the footprint padded by 3 cells (0.3 m a side) does not fit: no
+    # sample is free with the padding; at a walking pace the cycle is planned on the bare footprint, at
+    # speed it fails (a zero command: the robot brakes before it may come closer)
     n = int(20 / RES)
     yy, xx = np.mgrid[0:n, 0:n]
     x, y = ORIGIN[0] + (xx + 0.5) * RES, ORIGIN[1] + (yy + 0.5) * RES
