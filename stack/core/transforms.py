@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -26,10 +27,52 @@ def rot_z(a: float) -> np.ndarray:
     return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
 
 
+def _quat_product(
+    p: tuple[float, float, float, float], q: tuple[float, float, float, float]
+) -> tuple[float, float, float, float]:
+    """Hamilton product ``p * q`` of (x, y, z, w) quaternions, in scipy's order of operations."""
+    px, py, pz, pw = p
+    qx, qy, qz, qw = q
+    cx = py * qz - pz * qy
+    cy = pz * qx - px * qz
+    cz = px * qy - py * qx
+    return (
+        pw * qx + qw * px + cx,
+        pw * qy + qw * py + cy,
+        pw * qz + qw * pz + cz,
+        pw * qw - px * qx - py * qy - pz * qz,
+    )
+
+
 def rpy_to_matrix(roll: float, pitch: float, yaw: float) -> np.ndarray:
     """R = Rz(yaw) Ry(pitch) Rx(roll), the ROS fixed-axis roll-pitch-yaw convention (scipy's extrinsic
-    ``xyz``)."""
-    return Rotation.from_euler("xyz", (roll, pitch, yaw)).as_matrix()
+    ``xyz``).
+
+    Scalar float arithmetic doing scipy's ``Rotation.from_euler("xyz", ...).as_matrix()`` operations in
+    scipy's order (elementary quaternions composed left to right, then the quaternion's matrix), so the
+    result is the same to the bit (tests/stack/core/test_transforms.py) at a tenth of the cost; non-finite
+    angles go to scipy, which defines that case.
+    """
+    roll, pitch, yaw = float(roll), float(pitch), float(yaw)
+    if not (math.isfinite(roll) and math.isfinite(pitch) and math.isfinite(yaw)):
+        return Rotation.from_euler("xyz", (roll, pitch, yaw)).as_matrix()
+    q = _quat_product(
+        (0.0, 0.0, math.sin(yaw / 2), math.cos(yaw / 2)),
+        _quat_product(
+            (0.0, math.sin(pitch / 2), 0.0, math.cos(pitch / 2)),
+            (math.sin(roll / 2), 0.0, 0.0, math.cos(roll / 2)),
+        ),
+    )
+    x, y, z, w = q
+    x2, y2, z2, w2 = x * x, y * y, z * z, w * w
+    xy, zw, xz, yw, yz, xw = x * y, z * w, x * z, y * w, y * z, x * w
+    return np.array(
+        [
+            [x2 - y2 - z2 + w2, 2 * (xy - zw), 2 * (xz + yw)],
+            [2 * (xy + zw), -x2 + y2 - z2 + w2, 2 * (yz - xw)],
+            [2 * (xz - yw), 2 * (yz + xw), -x2 - y2 + z2 + w2],
+        ]
+    )
 
 
 def matrix_to_rpy(R: np.ndarray) -> tuple[float, float, float]:
