@@ -40,9 +40,14 @@ def _axes(poly: np.ndarray) -> np.ndarray:
     return n[norm > 1e-9] / norm[norm > 1e-9, None]
 
 
-def polygons_overlap(a: np.ndarray, b: np.ndarray) -> bool:
-    """Separating-axis test of two convex polygons (K, 2) and (M, 2) (touching counts as overlap)."""
-    axes = np.concatenate([_axes(a), _axes(b)])
+def polygons_overlap(
+    a: np.ndarray, b: np.ndarray, *, axes_a: np.ndarray | None = None, axes_b: np.ndarray | None = None
+) -> bool:
+    """Separating-axis test of two convex polygons (K, 2) and (M, 2) (touching counts as overlap).
+
+    ``axes_a`` / ``axes_b``: the polygons' ``_axes`` when the caller already has them (the same arrays, so
+    the same result)."""
+    axes = np.concatenate([_axes(a) if axes_a is None else axes_a, _axes(b) if axes_b is None else axes_b])
     pa = a @ axes.T
     pb = b @ axes.T
     return bool(np.all((pa.max(axis=0) >= pb.min(axis=0)) & (pb.max(axis=0) >= pa.min(axis=0))))
@@ -65,6 +70,8 @@ class ColliderSet:
     def __init__(self, world: World) -> None:
         self.ids: list[str] = []
         self.polygons: list[np.ndarray | None] = []
+        #: Unit edge normals of each polygon (None for trunks), computed once for the separating-axis tests.
+        self.axes: list[np.ndarray | None] = []
         self.radius = []  # circle radius for trunks
         centres, bound, zmin, zmax = [], [], [], []
         for o in world.colliders():
@@ -84,6 +91,7 @@ class ColliderSet:
                 continue
             self.ids.append(o.id)
             self.polygons.append(poly)
+            self.axes.append(None if poly is None else _axes(poly))
             if poly is None:
                 centres.append((o.x, o.y))
                 bound.append(o.trunk_radius)
@@ -117,12 +125,15 @@ class ColliderSet:
         c, s = np.cos(yaw), np.sin(yaw)
         rect = np.array([[-half[0], -half[1]], [half[0], -half[1]], [half[0], half[1]], [-half[0], half[1]]])
         rect = rect @ np.array([[c, s], [-s, c]]) + centre
+        rect_axes = None
         for k in np.flatnonzero(near):
             poly = self.polygons[k]
             if poly is None:
                 hit = rectangle_circle_overlap(centre, yaw, half, self.centres[k], self.radius[k])
             else:
-                hit = polygons_overlap(rect, poly)
+                if rect_axes is None:
+                    rect_axes = _axes(rect)
+                hit = polygons_overlap(rect, poly, axes_a=rect_axes, axes_b=self.axes[k])
             if hit:
                 return self.ids[k]
         return None
