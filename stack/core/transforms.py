@@ -82,9 +82,57 @@ def matrix_to_rpy(R: np.ndarray) -> tuple[float, float, float]:
     return float(roll), float(pitch), float(yaw)
 
 
+def matrix_to_quat(R: np.ndarray) -> np.ndarray:
+    """(4,) unit quaternion (x, y, z, w) of a rotation matrix, as scipy's
+    ``Rotation.from_matrix(R, assume_valid=True).as_quat()`` computes it. ``R`` must be a rotation matrix
+    (it is not re-orthonormalised; scipy without ``assume_valid`` only differs for matrices more than 1e-12
+    from orthogonal).
+
+    The same branch on the largest of the diagonal and the trace and the same float operations as scipy,
+    in scalar floats, so the result is the same to the bit (tests/stack/core/test_transforms.py) at a
+    fraction of the cost; a non-finite matrix goes to scipy.
+    """
+    m = np.asarray(R, dtype=float)
+    rows = m.tolist()
+    flat = rows[0] + rows[1] + rows[2]
+    if not all(math.isfinite(v) for v in flat):
+        return Rotation.from_matrix(m, assume_valid=True).as_quat()
+    trace = rows[0][0] + rows[1][1] + rows[2][2]
+    decision = (rows[0][0], rows[1][1], rows[2][2], trace)
+    choice = max(range(4), key=lambda i: (decision[i], -i))  # numpy's argmax: the first largest
+    q = [0.0, 0.0, 0.0, 0.0]
+    if choice != 3:
+        i = choice
+        j = (i + 1) % 3
+        k = (j + 1) % 3
+        q[i] = 1 - trace + 2 * rows[i][i]
+        q[j] = rows[j][i] + rows[i][j]
+        q[k] = rows[k][i] + rows[i][k]
+        q[3] = rows[k][j] - rows[j][k]
+    else:
+        q[0] = rows[2][1] - rows[1][2]
+        q[1] = rows[0][2] - rows[2][0]
+        q[2] = rows[1][0] - rows[0][1]
+        q[3] = 1 + trace
+    norm = math.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3])
+    return np.array([q[0] / norm, q[1] / norm, q[2] / norm, q[3] / norm])
+
+
 def rotation_vector(R: np.ndarray) -> np.ndarray:
-    """(3,) axis times angle (rad) of a rotation matrix: the SO(3) logarithm."""
-    return Rotation.from_matrix(R, assume_valid=True).as_rotvec()
+    """(3,) axis times angle (rad) of a rotation matrix: the SO(3) logarithm, as scipy's
+    ``Rotation.from_matrix(R).as_rotvec()`` computes it (bit for bit, in scalar floats)."""
+    x, y, z, w = matrix_to_quat(R).tolist()
+    if not math.isfinite(w):
+        return Rotation.from_matrix(R, assume_valid=True).as_rotvec()
+    if w < 0:  # the quaternion with w >= 0: angle in [0, pi]
+        x, y, z, w = -x, -y, -z, -w
+    angle = 2 * math.atan2(math.sqrt(x * x + y * y + z * z), w)
+    if angle <= 1e-3:  # Taylor series of angle / sin(angle / 2)
+        a2 = angle * angle
+        scale = 2 + a2 / 12 + 7 * a2 * a2 / 2880
+    else:
+        scale = angle / math.sin(angle / 2)
+    return np.array([scale * x, scale * y, scale * z])
 
 
 def make_transform(R: np.ndarray, t: np.ndarray | tuple[float, float, float]) -> np.ndarray:

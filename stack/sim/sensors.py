@@ -10,9 +10,8 @@ from __future__ import annotations
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
-from scipy.spatial.transform import Rotation
 
-from stack.core import RobotState, matrix_to_rpy, rpy_to_matrix
+from stack.core import RobotState, matrix_to_quat, matrix_to_rpy, rpy_to_matrix
 from stack.localization.geodesy import LocalTangentPlane
 from stack.localization.measurements import GnssFix, ImuMeasurement, Measurement, OdometryMeasurement
 
@@ -122,7 +121,7 @@ class SimulatedSensors:
         tilt2, yaw2 = c.tilt_noise**2 + 1e-6, c.yaw_noise**2 + c.yaw_bias**2 + 1e-6
         return ImuMeasurement(
             t=state.t,
-            orientation=Rotation.from_matrix(noisy).as_quat(),
+            orientation=matrix_to_quat(noisy),
             angular_velocity=gyro,
             linear_acceleration=accel,
             orientation_cov=np.diag([tilt2, tilt2, yaw2]),
