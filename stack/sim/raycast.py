@@ -1,11 +1,12 @@
 """Closest-hit ray casting in an Embree triangle scene, 16 rays per call, from a compiled loop.
 
 embreex (the Embree wheel the project depends on) traces one ray per ``rtcIntersect1`` call; Embree's
-packet entry point ``rtcIntersect16`` traces 16 rays per call in SIMD lanes at about three quarters of the
-cost. This module builds the scene itself through embreex's bundled ``libembree4`` (same device, same
-robust scene flag, same default build quality as embreex's ``TriangleMesh``) and calls the packet entry
-point from a numba loop, so each ray gets the triangle and distance Embree's single-ray path gives it, to
-the bit (tests/stack/sim/test_raycast.py compares the two on the benchmark's worlds).
+packet entry point ``rtcIntersect16`` traces 16 rays per call in SIMD lanes, 10-15 % less CPU per ray on
+the benchmark's worlds (their grazing terrain rays keep traversal, not call overhead, the main cost). This
+module builds the scene itself through embreex's bundled ``libembree4`` (same device, same robust scene
+flag, same default build quality as embreex's ``TriangleMesh``) and calls the packet entry point from a
+numba loop, so each ray gets the triangle and distance Embree's single-ray path gives it, to the bit
+(tests/stack/sim/test_raycast.py compares the two on the benchmark's worlds).
 """
 
 from __future__ import annotations
