@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -26,10 +27,52 @@ def rot_z(a: float) -> np.ndarray:
     return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
 
 
+def _quat_product(
+    p: tuple[float, float, float, float], q: tuple[float, float, float, float]
+) -> tuple[float, float, float, float]:
+    """Hamilton product ``p * q`` of (x, y, z, w) quaternions, in scipy's order of operations."""
+    px, py, pz, pw = p
+    qx, qy, qz, qw = q
+    cx = py * qz - pz * qy
+    cy = pz * qx - px * qz
+    cz = px * qy - py * qx
+    return (
+        pw * qx + qw * px + cx,
+        pw * qy + qw * py + cy,
+        pw * qz + qw * pz + cz,
+        pw * qw - px * qx - py * qy - pz * qz,
+    )
+
+
 def rpy_to_matrix(roll: float, pitch: float, yaw: float) -> np.ndarray:
     """R = Rz(yaw) Ry(pitch) Rx(roll), the ROS fixed-axis roll-pitch-yaw convention (scipy's extrinsic
-    ``xyz``)."""
-    return Rotation.from_euler("xyz", (roll, pitch, yaw)).as_matrix()
+    ``xyz``).
+
+    Scalar float arithmetic doing scipy's ``Rotation.from_euler("xyz", ...).as_matrix()`` operations in
+    scipy's order (elementary quaternions composed left to right, then the quaternion's matrix), so the
+    result is the same to the bit (tests/stack/core/test_transforms.py) at a tenth of the cost; non-finite
+    angles go to scipy, which defines that case.
+    """
+    roll, pitch, yaw = float(roll), float(pitch), float(yaw)
+    if not (math.isfinite(roll) and math.isfinite(pitch) and math.isfinite(yaw)):
+        return Rotation.from_euler("xyz", (roll, pitch, yaw)).as_matrix()
+    q = _quat_product(
+        (0.0, 0.0, math.sin(yaw / 2), math.cos(yaw / 2)),
+        _quat_product(
+            (0.0, math.sin(pitch / 2), 0.0, math.cos(pitch / 2)),
+            (math.sin(roll / 2), 0.0, 0.0, math.cos(roll / 2)),
+        ),
+    )
+    x, y, z, w = q
+    x2, y2, z2, w2 = x * x, y * y, z * z, w * w
+    xy, zw, xz, yw, yz, xw = x * y, z * w, x * z, y * w, y * z, x * w
+    return np.array(
+        [
+            [x2 - y2 - z2 + w2, 2 * (xy - zw), 2 * (xz + yw)],
+            [2 * (xy + zw), -x2 + y2 - z2 + w2, 2 * (yz - xw)],
+            [2 * (xz - yw), 2 * (yz + xw), -x2 - y2 + z2 + w2],
+        ]
+    )
 
 
 def matrix_to_rpy(R: np.ndarray) -> tuple[float, float, float]:
@@ -39,9 +82,57 @@ def matrix_to_rpy(R: np.ndarray) -> tuple[float, float, float]:
     return float(roll), float(pitch), float(yaw)
 
 
+def matrix_to_quat(R: np.ndarray) -> np.ndarray:
+    """(4,) unit quaternion (x, y, z, w) of a rotation matrix, as scipy's
+    ``Rotation.from_matrix(R, assume_valid=True).as_quat()`` computes it. ``R`` must be a rotation matrix
+    (it is not re-orthonormalised; scipy without ``assume_valid`` only differs for matrices more than 1e-12
+    from orthogonal).
+
+    The same branch on the largest of the diagonal and the trace and the same float operations as scipy,
+    in scalar floats, so the result is the same to the bit (tests/stack/core/test_transforms.py) at a
+    fraction of the cost; a non-finite matrix goes to scipy.
+    """
+    m = np.asarray(R, dtype=float)
+    rows = m.tolist()
+    flat = rows[0] + rows[1] + rows[2]
+    if not all(math.isfinite(v) for v in flat):
+        return Rotation.from_matrix(m, assume_valid=True).as_quat()
+    trace = rows[0][0] + rows[1][1] + rows[2][2]
+    decision = (rows[0][0], rows[1][1], rows[2][2], trace)
+    choice = max(range(4), key=lambda i: (decision[i], -i))  # numpy's argmax: the first largest
+    q = [0.0, 0.0, 0.0, 0.0]
+    if choice != 3:
+        i = choice
+        j = (i + 1) % 3
+        k = (j + 1) % 3
+        q[i] = 1 - trace + 2 * rows[i][i]
+        q[j] = rows[j][i] + rows[i][j]
+        q[k] = rows[k][i] + rows[i][k]
+        q[3] = rows[k][j] - rows[j][k]
+    else:
+        q[0] = rows[2][1] - rows[1][2]
+        q[1] = rows[0][2] - rows[2][0]
+        q[2] = rows[1][0] - rows[0][1]
+        q[3] = 1 + trace
+    norm = math.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3])
+    return np.array([q[0] / norm, q[1] / norm, q[2] / norm, q[3] / norm])
+
+
 def rotation_vector(R: np.ndarray) -> np.ndarray:
-    """(3,) axis times angle (rad) of a rotation matrix: the SO(3) logarithm."""
-    return Rotation.from_matrix(R, assume_valid=True).as_rotvec()
+    """(3,) axis times angle (rad) of a rotation matrix: the SO(3) logarithm, as scipy's
+    ``Rotation.from_matrix(R).as_rotvec()`` computes it (bit for bit, in scalar floats)."""
+    x, y, z, w = matrix_to_quat(R).tolist()
+    if not math.isfinite(w):
+        return Rotation.from_matrix(R, assume_valid=True).as_rotvec()
+    if w < 0:  # the quaternion with w >= 0: angle in [0, pi]
+        x, y, z, w = -x, -y, -z, -w
+    angle = 2 * math.atan2(math.sqrt(x * x + y * y + z * z), w)
+    if angle <= 1e-3:  # Taylor series of angle / sin(angle / 2)
+        a2 = angle * angle
+        scale = 2 + a2 / 12 + 7 * a2 * a2 / 2880
+    else:
+        scale = angle / math.sin(angle / 2)
+    return np.array([scale * x, scale * y, scale * z])
 
 
 def make_transform(R: np.ndarray, t: np.ndarray | tuple[float, float, float]) -> np.ndarray:
