@@ -179,7 +179,9 @@ class CameraModel:
 
         def trace(idx: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
             d = np.ascontiguousarray(np.take(ws, idx, axis=1).T)
-            return scene.solid_cast(origin, d, cfg.max_range)
+            o = np.empty_like(d)
+            o[:] = origin
+            return scene.solid_cast(o, d, cfg.max_range)
 
         dist_c, tri_c = trace(self._coarse)
         tri, dist = spread(tri_c.reshape(self._coarse_shape), dist_c.reshape(self._coarse_shape), H, W)

@@ -13,6 +13,8 @@ from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
+from embreex.mesh_construction import TriangleMesh
+from embreex.rtcore_scene import EmbreeScene
 
 from stack.core import SemanticClass
 from stack.sim.config import GrassConfig
@@ -26,7 +28,6 @@ from stack.sim.meshes import (
     heightfield_mesh,
     rock_mesh,
 )
-from stack.sim.raycast import TriangleScene
 from stack.worlds import BoxObstacle, FlatTerrain, RockObstacle, TreeObstacle, World
 
 logger = logging.getLogger(__name__)
@@ -140,7 +141,8 @@ class Scene:
         self.tri_plane = tuple(
             np.ascontiguousarray(a, dtype=np.float32) for a in (*self.tri_normal.T, np.r_[plane_c, 0.0])
         )
-        self._embree = TriangleScene(self.vertices, self.faces)
+        self._embree = EmbreeScene()
+        self._mesh = TriangleMesh(self._embree, self.vertices, self.faces)
         self.grass = GrassVolumes.from_patches(
             world.spec.grass, world.ground_height, bottom_margin=grass.bottom_margin
         )
@@ -151,18 +153,16 @@ class Scene:
         self, origins: np.ndarray, dirs: np.ndarray, max_range: float
     ) -> tuple[np.ndarray, np.ndarray]:
         """Closest triangle hits (no grass): ``(distance (N,) float32, inf = none; triangle (N,) int32, -1 =
-        none)`` for float32 ``dirs`` (N, 3) and ``origins`` (N, 3), or (3,) shared by every ray. Embree runs
-        split over the thread pool (the compiled packet loop releases the GIL while tracing)."""
+        none)`` for C-contiguous float32 ``origins`` and ``dirs`` (N, 3). Embree runs split over the thread
+        pool (embreex releases the GIL while tracing)."""
         n = len(dirs)
-        d = np.ascontiguousarray(dirs, dtype=np.float32)
-        o = np.ascontiguousarray(origins, dtype=np.float32)
-        shared = o.ndim == 1
-        o = o.reshape(-1, 3)
         tfar = np.full(n, max_range, dtype=np.float32)
         tri = np.empty(n, dtype=np.int32)
 
         def work(a: int, b: int) -> None:
-            self._embree.intersect(o if shared else o[a:b], d[a:b], tfar[a:b], tri[a:b])
+            res = self._embree.run(origins[a:b], dirs[a:b], dists=tfar[a:b], output=1)
+            tri[a:b] = res["primID"]
+            tfar[a:b] = res["tfar"]
 
         # several chunks per thread balance the load (e.g. the sky half of an image is cheaper than the rest)
         bounds = np.linspace(0, n, 4 * self.threads + 1).astype(int)
@@ -209,15 +209,21 @@ class Scene:
         """
         d = np.ascontiguousarray(dirs, dtype=np.float32)
         n = len(d)
-        o = np.ascontiguousarray(origins, dtype=np.float32)
+        o = np.asarray(origins, dtype=np.float32)
+        shared = o.ndim == 1
         if n == 0:
             empty = np.zeros(0, dtype=np.int32)
             return RayHits(np.zeros(0, np.float32), np.zeros(0, np.uint8), empty, empty, empty)
-        dist, tri = self.solid_cast(o, d, max_range)
+        if shared:
+            o_full = np.empty((n, 3), dtype=np.float32)
+            o_full[:] = o
+        else:
+            o_full = np.ascontiguousarray(o, dtype=np.float32)
+        dist, tri = self.solid_cast(o_full, d, max_range)
         return self.finish(
             dist,
             tri,
-            o,
+            o if shared else o_full,
             d,
             max_range,
             grass_rate=grass_rate,
