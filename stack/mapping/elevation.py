@@ -13,6 +13,7 @@ from typing import Literal, get_args
 
 import numpy as np
 
+from stack.mapping.cell_stats import cell_stats
 from stack.mapping.config import ElevationMapConfig
 from stack.mapping.fusion import highest_per_cell, kalman_fuse, merge_runs, share_variance, spread_along_rays
 from stack.mapping.noise import NoiseModel
@@ -160,28 +161,20 @@ class ElevationMap:
             raise ValueError(f"length mismatch: {len(xy)} points, {len(h)} heights, {len(g)} ground heights")
         n, res = self.n, self.resolution
         kx0, ky0 = self._k0
-        # Unrolled column/row as floats: NaN or inf coordinates fail the bounds test and are dropped.
-        # float64 per column (converting a strided float32 (N, 2) view at once is ~10x slower)
-        j = np.floor(xy[:, 0].astype(np.float64) / res) - kx0
-        i = np.floor(xy[:, 1].astype(np.float64) / res) - ky0
-        ok = (j >= 0) & (j < n) & (i >= 0) & (i < n) & np.isfinite(h) & np.isfinite(g)
-        if self.config.max_obstacle_height is not None:
-            ok &= h <= self.config.max_obstacle_height
-        if not ok.all():
-            i, j, h, g = i[ok], j[ok], h[ok], g[ok]
-        if len(h) == 0:
-            return 0
         r0, c0 = self.start_index
-        row = i.astype(np.int64) + r0
-        col = j.astype(np.int64) + c0
-        row[row >= n] -= n
-        col[col >= n] -= n
-        flat = row * n + col
-        counts = np.bincount(flat, minlength=n * n)
+        kept, counts, hmax, gsum = cell_stats(
+            xy,
+            h,
+            g,
+            resolution=res,
+            window_index=self._k0,
+            start_index=(r0, c0),
+            n=n,
+            max_height=self.config.max_obstacle_height,
+        )
+        if kept == 0:
+            return 0
         cells = np.flatnonzero(counts >= self.config.min_points_per_cell)
-        hmax = np.full(n * n, -np.inf, dtype=np.float32)
-        np.maximum.at(hmax, flat, h)
-        gsum = np.bincount(flat, weights=g, minlength=n * n)
         f = self._flat
         new = hmax[cells]
         if clear_updates > 1:

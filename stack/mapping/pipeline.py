@@ -237,7 +237,8 @@ class MappingPipeline:
                 cam_z = float(np.asarray(view.T_odom_cam)[2, 3])
                 drop = ground_hidden(view, pts, pts[:, 2] - above) & (pts[:, 2] < cam_z)
                 if drop.any():
-                    return pts[~drop], above[~drop]
+                    keep = ~drop  # compress: several times faster than a boolean index on (N, 3)
+                    return np.compress(keep, pts, axis=0), above[keep]
         return pts, above
 
     def _fuse_gaussian(

@@ -201,10 +201,12 @@ class MonoPerception:
         info: dict = {"model": self.depth_model.name}
         if bad.any():
             info["n_nonfinite_disparity"] = int(bad.sum())
+        if bad.any():  # inf -> NaN: no depth, and no edge either
+            disparity = np.where(bad, np.float32(np.nan), disparity)
         edges = None
         if cfg.edge_mask:
             edges = edge_mask(
-                np.where(bad, np.nan, disparity),
+                disparity,
                 detector=cfg.edge_detector,
                 dilation_px=cfg.edge_dilation_px,
                 log_disparity=cfg.edge_log_disparity,
@@ -227,9 +229,7 @@ class MonoPerception:
         sigma = self._inverse_depth_sigma(scale, shift, gain)
         if sigma is not None:
             info["inv_depth_sigma"] = sigma
-        depth = disparity_to_depth(
-            np.where(bad, np.nan, disparity), scale, shift, max_depth=cfg.max_depth, gain=gain
-        )
+        depth = disparity_to_depth(disparity, scale, shift, max_depth=cfg.max_depth, gain=gain)
         if edges is not None:
             depth[edges] = np.inf
         return depth, info
