@@ -6,7 +6,20 @@ from __future__ import annotations
 from typing import Literal
 
 import cv2
+import numba
 import numpy as np
+
+
+def _scale(d, lo, k, out):  # pragma: no cover - compiled
+    """out = uint8(clip((d - lo) * k, 0, 255)) in double, non-finite pixels taken as ``lo`` (0)."""
+    for i in range(d.shape[0]):
+        for j in range(d.shape[1]):
+            v = np.float64(d[i, j])
+            x = (v - lo) * k if np.isfinite(v) else 0.0
+            out[i, j] = np.uint8(min(max(x, 0.0), 255.0))
+
+
+_scale = numba.njit(cache=True, nogil=True)(_scale)
 
 
 def _to_u8(disparity: np.ndarray) -> np.ndarray:
@@ -19,12 +32,14 @@ def _to_u8(disparity: np.ndarray) -> np.ndarray:
     lo, hi = np.percentile(sub if len(sub) else d[finite], [1.0, 99.9])
     if hi <= lo:
         return np.zeros(d.shape, np.uint8)
-    d = np.where(finite, d, lo)
-    return np.clip((d - lo) * (255.0 / (hi - lo)), 0, 255).astype(np.uint8)
+    out = np.empty(d.shape, np.uint8)
+    _scale(d, float(lo), 255.0 / (hi - lo), out)
+    return out
 
 
 def _log(disparity: np.ndarray) -> np.ndarray:
-    """log of the disparity, floored at a small positive value (sky / non-positive disparities)."""
+    """log of the disparity, floored at a small positive value (sky / non-positive disparities); NaN where
+    the disparity is not finite."""
     d = np.asarray(disparity, dtype=np.float32)
     finite = np.isfinite(d)
     sub = d[::4, ::4]
@@ -34,7 +49,11 @@ def _log(disparity: np.ndarray) -> np.ndarray:
     if len(pos) == 0:
         return np.where(finite, 0.0, np.nan).astype(np.float32)
     floor = max(float(np.percentile(pos, 1.0)), 1e-6)
-    return np.where(finite, np.log(np.maximum(d, floor)), np.nan).astype(np.float32)
+    out = np.maximum(d, floor)
+    np.log(out, out=out)
+    if not finite.all():
+        out[~finite] = np.nan
+    return out
 
 
 def edge_mask(
@@ -74,7 +93,8 @@ def edge_mask(
         top = float(np.percentile(mag[::4, ::4], 99.5))
         if top <= 0.0:
             return np.zeros(img.shape, bool)
-        mag8 = np.clip(mag * (255.0 / top), 0, 255).astype(np.uint8)
+        mag *= 255.0 / top
+        mag8 = np.clip(mag, 0, 255, out=mag).astype(np.uint8)
         otsu, _ = cv2.threshold(mag8[::2, ::2], 0, 255, cv2.THRESH_BINARY + cv2.THRESH_OTSU)
         edges = np.where(mag8 > otsu * threshold_scale, np.uint8(255), np.uint8(0))
     elif detector == "canny":
@@ -98,5 +118,5 @@ def edge_mask(
         big = cv2.getStructuringElement(cv2.MORPH_RECT, (4 * r + 1, 4 * r + 1))
         twice_mid = cv2.dilate(img, big).astype(np.int16) + cv2.erode(img, big)
         far = 2 * img.astype(np.int16) < twice_mid
-        edges = np.where((edges > 0) | ((cv2.dilate(band, kernel) > 0) & far), np.uint8(255), np.uint8(0))
+        return (edges > 0) | ((cv2.dilate(band, kernel) > 0) & far)
     return edges > 0

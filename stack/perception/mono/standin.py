@@ -126,15 +126,24 @@ class SimulatedDepthModel:
         big = cv2.resize(self._field, (w + 2 * w // nx, h + 2 * h // ny), interpolation=cv2.INTER_CUBIC)
         ox, oy = w // nx, h // ny
         g = big[oy : oy + h, ox : ox + w]
-        g = g / max(float(g.std()), 1e-6)
         # Gaussian field -> |e| = b' E**p, E ~ Exp(1) (p = 1: Laplace), through the normal CDF; mean |e| = b
-        u = ndtr(g) - 0.5
-        e = np.maximum(-np.log1p(-2.0 * np.abs(u) + 1e-7), 0.0)
+        # (in place: the same operations as the plain expressions, without their temporaries)
+        u = ndtr(g / max(float(g.std()), 1e-6))
+        u -= 0.5
+        e = np.abs(u)
+        e *= -2.0
+        e += 1e-7
+        np.log1p(e, out=e)
+        np.negative(e, out=e)
+        np.maximum(e, 0.0, out=e)
         p = cfg.lowfreq_tail
         if p != 1.0:
-            e = e**p
+            e **= p
         b = cfg.lowfreq_rel_scale / math.gamma(p + 1.0)
-        return (b * np.sign(u) * e).astype(np.float32)
+        out = np.sign(u)
+        out *= b
+        out *= e
+        return out.astype(np.float32, copy=False)  # the field is float64 after its first update
 
     def _disparity(self, depth: np.ndarray, labels: np.ndarray | None) -> np.ndarray:
         cfg = self.config
@@ -142,17 +151,30 @@ class SimulatedDepthModel:
         px = w / cfg.reference_width
         self._step_drift()
         finite = np.isfinite(depth) & (depth > 0)
-        inv = np.where(finite, 1.0 / np.where(finite, depth, 1.0), 0.0).astype(np.float32)  # sky -> 0
-        inv *= np.exp(self._lowfreq(h, w))
+        inv = np.zeros((h, w), np.float32)  # sky -> 0
+        np.divide(np.float32(1.0), depth, out=inv, where=finite)
+        lowfreq = self._lowfreq(h, w)
+        inv *= np.exp(lowfreq, out=lowfreq)
         inv = _blur(inv, cfg.edge_blur_px * px)
         if labels is not None and cfg.grass_blur_px > 0:
             grass = (labels == SemanticClass.GRASS).astype(np.float32)
             if grass.any():
-                weight = np.clip(_blur(grass, cfg.grass_blur_px * px) * 2.0, 0.0, 1.0)
-                inv = (1 - weight) * inv + weight * _blur(inv, cfg.grass_blur_px * px)
-        inv *= 1.0 + np.float32(cfg.noise_rel_std) * self.rng.standard_normal((h, w), dtype=np.float32)
-        return (self.scale * inv + self.shift).astype(np.float32)
-
+                weight = _blur(grass, cfg.grass_blur_px * px)
+                weight *= 2.0
+                np.clip(weight, 0.0, 1.0, out=weight)
+                blurred = _blur(inv, cfg.grass_blur_px * px)
+                blurred *= weight
+                mixed = 1 - weight
+                mixed *= inv
+                mixed += blurred
+                inv = mixed  # (1 - weight) * inv + weight * blurred
+        noise = self.rng.standard_normal((h, w), dtype=np.float32)
+        noise *= np.float32(cfg.noise_rel_std)
+        noise += 1.0
+        inv *= noise
+        inv *= self.scale
+        inv += self.shift
+        return inv
 
 def _blur(img: np.ndarray, width_px: float) -> np.ndarray:
     """Gaussian blur whose 10-90 % step rise is ``width_px``."""

@@ -41,3 +41,19 @@ def test_far_side_dilation_widens_only_the_background_side():
     row_sym, row_asym = np.flatnonzero(sym[30]), np.flatnonzero(asym[30])
     assert row_asym.max() == row_sym.max()  # the object's side is unchanged
     assert row_asym.min() == row_sym.min() - 4  # the background side grows by far_side_px
+
+
+def test_compiled_8_bit_scaling_equals_the_numpy_formula():
+    from stack.perception.mono.edges import _to_u8
+
+    rng = np.random.default_rng(11)
+    d = rng.normal(2.0, 1.5, (73, 121)).astype(np.float32)
+    d[rng.random(d.shape) < 0.05] = np.nan
+    d[rng.random(d.shape) < 0.02] = np.inf
+    d[rng.random(d.shape) < 0.02] = -np.inf
+    finite = np.isfinite(d)
+    lo, hi = np.percentile(d[::2, ::2][finite[::2, ::2]], [1.0, 99.9])
+    ref = np.clip((np.where(finite, d, lo) - lo) * (255.0 / (hi - lo)), 0, 255).astype(np.uint8)
+    out = _to_u8(d)
+    assert out.dtype == np.uint8 and np.array_equal(out, ref)
+    assert 0 < (out == 0).mean() < 0.2 and (out == 255).any()
