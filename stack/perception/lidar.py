@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import logging
 
+import numba
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
@@ -53,6 +54,40 @@ def voxel_downsample(points: np.ndarray, voxel_size: float) -> np.ndarray:
     return np.sort(first)
 
 
+def _screen(pts, min_range, max_range, finite, keep):  # pragma: no cover - compiled
+    """Marks the rows of ``pts`` (N, 3) float32 that are finite and those also within the range bounds
+    (float32 compares; the norm as numpy's, sqrt((x*x + y*y) + z*z) in float32)."""
+    for i in range(pts.shape[0]):
+        x, y, z = pts[i, 0], pts[i, 1], pts[i, 2]
+        ok = np.isfinite(x) and np.isfinite(y) and np.isfinite(z)
+        finite[i] = ok
+        r = np.sqrt(x * x + y * y + z * z)
+        keep[i] = ok and r >= min_range and r <= max_range
+
+
+def _body_and_height(base, keep, box, heights):  # pragma: no cover - compiled
+    """Clears ``keep`` for rows of ``base`` (N, 3) inside the self box (``box``: |x| and |y| limits, z low
+    and high) and then for rows outside ``heights`` (z low, high); returns (self, height) drop counts of
+    rows kept until then."""
+    n_self = 0
+    n_height = 0
+    for i in range(base.shape[0]):
+        if not keep[i]:
+            continue
+        x, y, z = base[i, 0], base[i, 1], base[i, 2]
+        if abs(x) <= box[0] and abs(y) <= box[1] and z >= box[2] and z <= box[3]:
+            keep[i] = False
+            n_self += 1
+        elif not (z >= heights[0] and z <= heights[1]):
+            keep[i] = False
+            n_height += 1
+    return n_self, n_height
+
+
+_screen = numba.njit(cache=True, nogil=True)(_screen)
+_body_and_height = numba.njit(cache=True, nogil=True)(_body_and_height)
+
+
 class LidarPerception:
     """Transforms a scan to odom and drops invalid, self, out-of-range and out-of-height returns."""
 
@@ -80,29 +115,27 @@ class LidarPerception:
                 scan.t, np.zeros((0, 3), np.float32), None if labels is None else labels[:0], info
             )
 
-        finite = np.all(np.isfinite(pts), axis=1)
-        rng = np.linalg.norm(pts, axis=1)
-        keep = finite & (rng >= cfg.min_range) & (rng <= cfg.max_range)
-        info["dropped_invalid"] = int((~finite).sum())
-        info["dropped_range"] = int((finite & ~keep).sum())
+        finite = np.empty(len(pts), np.bool_)
+        keep = np.empty(len(pts), np.bool_)
+        pts = np.ascontiguousarray(pts)
+        _screen(pts, np.float32(cfg.min_range), np.float32(cfg.max_range), finite, keep)
+        n_finite = int(np.count_nonzero(finite))
+        info["dropped_invalid"] = int(len(pts) - n_finite)
+        info["dropped_range"] = int(n_finite - np.count_nonzero(keep))
 
         T_base_sensor = invert_transform(robot_pose.matrix()) @ np.asarray(T_odom_sensor, dtype=float)
-        base = transform_points(T_base_sensor, np.where(finite[:, None], pts, 0.0).astype(np.float64))
+        safe = pts if n_finite == len(pts) else np.where(finite[:, None], pts, np.float32(0.0))
+        base = transform_points(T_base_sensor, safe.astype(np.float64))
         m, robot = cfg.self_box_margin, self.robot
-        inside = (
-            (np.abs(base[:, 0]) <= robot.half_length + m)
-            & (np.abs(base[:, 1]) <= robot.half_width + m)
-            & (base[:, 2] >= -robot.base_height - m)
-            & (base[:, 2] <= cfg.self_box_z_max + m)
+        box = np.array(
+            [robot.half_length + m, robot.half_width + m, -robot.base_height - m, cfg.self_box_z_max + m]
         )
-        info["dropped_self"] = int((keep & inside).sum())
-        keep &= ~inside
-        height_ok = (base[:, 2] >= cfg.min_height) & (base[:, 2] <= cfg.max_height)
-        info["dropped_height"] = int((keep & ~height_ok).sum())
-        keep &= height_ok
+        n_self, n_height = _body_and_height(base, keep, box, np.array([cfg.min_height, cfg.max_height]))
+        info["dropped_self"] = int(n_self)
+        info["dropped_height"] = int(n_height)
 
         idx = np.flatnonzero(keep)
-        out = transform_points(robot_pose.matrix(), base[idx]).astype(np.float32)
+        out = transform_points(robot_pose.matrix(), np.take(base, idx, axis=0)).astype(np.float32)
         if cfg.voxel_size is not None and len(out):
             sel = voxel_downsample(out, cfg.voxel_size)
             info["dropped_voxel"] = int(len(out) - len(sel))

@@ -53,3 +53,49 @@ def test_voxel_downsampling_keeps_one_point_per_voxel():
     out = LidarPerception(cfg).process(_scan(pts), np.eye(4), robot_pose=Pose3D())
     assert len(out.points) in (2, 3, 4)  # two clusters; a cluster may straddle a voxel border
     assert len(out.points) < 10
+
+
+def _numpy_process(pts, T_odom_sensor, robot_pose, cfg, robot):
+    """The numpy passes the compiled screening and box filter replace: (points, kept indices, info)."""
+    from stack.core import invert_transform, transform_points
+
+    finite = np.all(np.isfinite(pts), axis=1)
+    rng = np.linalg.norm(pts, axis=1)
+    keep = finite & (rng >= cfg.min_range) & (rng <= cfg.max_range)
+    info = {"dropped_invalid": int((~finite).sum()), "dropped_range": int((finite & ~keep).sum())}
+    T_base_sensor = invert_transform(robot_pose.matrix()) @ T_odom_sensor
+    base = transform_points(T_base_sensor, np.where(finite[:, None], pts, 0.0).astype(np.float64))
+    m = cfg.self_box_margin
+    inside = (
+        (np.abs(base[:, 0]) <= robot.half_length + m)
+        & (np.abs(base[:, 1]) <= robot.half_width + m)
+        & (base[:, 2] >= -robot.base_height - m)
+        & (base[:, 2] <= cfg.self_box_z_max + m)
+    )
+    info["dropped_self"] = int((keep & inside).sum())
+    keep &= ~inside
+    height_ok = (base[:, 2] >= cfg.min_height) & (base[:, 2] <= cfg.max_height)
+    info["dropped_height"] = int((keep & ~height_ok).sum())
+    keep &= height_ok
+    idx = np.flatnonzero(keep)
+    return transform_points(robot_pose.matrix(), base[idx]).astype(np.float32), idx, info
+
+
+def test_compiled_screening_equals_the_numpy_passes_bit_for_bit():
+    from stack.core import RobotModel
+
+    rng = np.random.default_rng(5)
+    pts = (rng.standard_normal((20000, 3)) * np.array([6.0, 6.0, 1.5])).astype(np.float32)
+    pts[:500] *= np.float32(0.12)  # near the range bound and in the self box
+    pts[rng.random(len(pts)) < 0.03, rng.integers(0, 3)] = np.nan
+    pts[rng.random(len(pts)) < 0.01, 1] = np.inf
+    robot = Pose3D(3.0, -2.0, 0.4, 0.05, -0.03, 1.1)
+    T_odom_sensor = robot.matrix() @ Pose3D(0.2, 0.0, 0.5, 0.0, 0.1, 0.0).matrix()
+    cfg = LidarPerceptionConfig(min_range=0.7, max_range=14.3, min_height=-1.1, max_height=1.3)
+    labels = np.arange(len(pts), dtype=np.int32)
+    out = LidarPerception(cfg).process(_scan(pts, labels), T_odom_sensor, robot_pose=robot)
+    ref_pts, ref_idx, ref_info = _numpy_process(pts, T_odom_sensor, robot, cfg, RobotModel())
+    assert min(ref_info.values()) > 20  # every filter dropped something
+    assert {k: out.info[k] for k in ref_info} == ref_info
+    assert np.array_equal(out.labels, ref_idx)
+    assert out.points.tobytes() == ref_pts.tobytes()
