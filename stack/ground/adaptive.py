@@ -17,6 +17,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any, Literal
 
+import numba
 import numpy as np
 
 from stack.ground.config import CSFConfig
@@ -24,6 +25,15 @@ from stack.ground.terrain import TerrainEstimate, estimate_terrain
 
 Regime = Literal["configured", "flat", "terrain"]
 CheckState = Literal["off", "ok", "undecided", "flagged", "recovered"]
+
+
+def _near(points, cx, cy, reach, out):  # pragma: no cover - compiled
+    """out[i] = |x - cx| <= reach and |y - cy| <= reach, in double (NaN: False)."""
+    for i in range(points.shape[0]):
+        out[i] = abs(np.float64(points[i, 0]) - cx) <= reach and abs(np.float64(points[i, 1]) - cy) <= reach
+
+
+_near = numba.njit(cache=True, nogil=True)(_near)
 
 
 @dataclass(frozen=True)
@@ -45,7 +55,8 @@ class FootprintArea:
         """(N,) bool: which of ``points`` ((N, 3+) metres, the frame of ``T_base``) lie in the area."""
         T = np.asarray(self.T_base, dtype=np.float64)
         reach = float(np.hypot(self.half_length, self.half_width))  # a cheap square test first
-        near = (np.abs(points[:, 0] - T[0, 3]) <= reach) & (np.abs(points[:, 1] - T[1, 3]) <= reach)
+        near = np.empty(len(points), np.bool_)
+        _near(points, float(T[0, 3]), float(T[1, 3]), reach, near)
         idx = np.flatnonzero(near)
         local = (np.asarray(points[idx, :3], dtype=np.float64) - T[:3, 3]) @ T[:3, :3]
         level = local[:, 2] + self.base_height

@@ -134,3 +134,24 @@ def test_footprint_check_passes_a_good_cloth_beside_a_wall_and_is_undecided_with
         pts, CSFConfig(footprint_check="off"), cloth_simulation_filter, area=area, lethal_height=LETHAL
     )
     assert check.state == "off"
+
+
+@pytest.mark.parametrize("dtype", [np.float32, np.float64])
+def test_footprint_area_contains_equals_the_numpy_test(dtype) -> None:
+    rng = np.random.default_rng(9)
+    pts = (rng.uniform(-2.5, 2.5, (20000, 3)) + [10.0, -4.0, 0.2]).astype(dtype)
+    pts[rng.random(len(pts)) < 0.02, 0] = np.nan
+    area = FootprintArea(Pose3D(10.1, -3.9, 0.5, 0.02, -0.05, 0.7).matrix(), 1.1, 0.8, 0.45, tolerance=0.3)
+    T = area.T_base
+    reach = float(np.hypot(area.half_length, area.half_width))
+    near = (np.abs(pts[:, 0] - T[0, 3]) <= reach) & (np.abs(pts[:, 1] - T[1, 3]) <= reach)
+    local = (pts[near].astype(np.float64) - T[:3, 3]) @ T[:3, :3]
+    ref = np.zeros(len(pts), bool)
+    ref[near] = (
+        (np.abs(local[:, 0]) <= area.half_length)
+        & (np.abs(local[:, 1]) <= area.half_width)
+        & (np.abs(local[:, 2] + area.base_height) <= area.tolerance)
+    )
+    got = area.contains(pts)
+    assert ref.sum() > 100 and near.sum() > ref.sum()
+    assert np.array_equal(got, ref)
