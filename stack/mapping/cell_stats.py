@@ -1,4 +1,5 @@
-"""Per-cell point statistics of one scan for the elevation map, in one compiled pass over the points."""
+"""Per-point passes of the elevation map update, compiled with numba: the window crop and the per-cell
+statistics of one scan."""
 
 from __future__ import annotations
 
@@ -35,7 +36,30 @@ def _cell_stats(xy, h, g, res, kx0, ky0, r0, c0, n, max_h, counts, hmax, gsum): 
     return kept
 
 
+def _in_window(points, x0, x1, y0, y1, keep):  # noqa: PLR0917  # pragma: no cover - compiled
+    """keep[i] = x0 <= x < x1 and y0 <= y < y1 and z finite (in the points' precision); returns the count."""
+    n = 0
+    for i in range(points.shape[0]):
+        x, y = points[i, 0], points[i, 1]
+        ok = x >= x0 and x < x1 and y >= y0 and y < y1 and np.isfinite(points[i, 2])
+        keep[i] = ok
+        n += ok
+    return n
+
+
 _cell_stats = numba.njit(cache=True, nogil=True)(_cell_stats)
+_in_window = numba.njit(cache=True, nogil=True)(_in_window)
+
+
+def crop_to_window(points: np.ndarray, origin: tuple[float, float], length: float) -> np.ndarray:
+    """The rows of ``points`` (N, 3) float32 or float64 inside the square window ``[origin, origin +
+    length)`` (metres; bounds compared in the points' precision, as numpy compares an array with a Python
+    float) with a finite z; NaN / inf x, y fail the bounds test. ``points`` itself when every row is in."""
+    cast = points.dtype.type
+    ox, oy = origin
+    keep = np.empty(len(points), np.bool_)
+    n = _in_window(points, cast(ox), cast(ox + length), cast(oy), cast(oy + length), keep)
+    return points if n == len(points) else np.compress(keep, points, axis=0)
 
 
 def cell_stats(

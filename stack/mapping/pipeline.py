@@ -13,6 +13,7 @@ import numpy as np
 from stack.core.messages import LETHAL, Costmap, PointCloud
 from stack.core.robot import RobotModel
 from stack.core.transforms import Pose3D
+from stack.mapping.cell_stats import crop_to_window
 from stack.mapping.config import CostmapConfig, ElevationMapConfig
 from stack.mapping.costmap import finalize_unknown, inflate, obstacle_costs
 from stack.mapping.elevation import ElevationMap
@@ -152,11 +153,7 @@ class MappingPipeline:
     def _crop(self, points: np.ndarray) -> np.ndarray:
         """Points inside the map window with finite coordinates (NaN/inf x, y fail the bounds test)."""
         assert self.map is not None
-        ox, oy = self.map.origin
-        length = self.map.n * self.map.resolution
-        x, y = points[:, 0], points[:, 1]
-        keep = (x >= ox) & (x < ox + length) & (y >= oy) & (y < oy + length) & np.isfinite(points[:, 2])
-        return points if keep.all() else np.compress(keep, points, axis=0)
+        return crop_to_window(points, self.map.origin, self.map.n * self.map.resolution)
 
     def _costmap(self, t: float, frame: str, data: np.ndarray, origin: tuple[float, float]) -> Costmap:
         return Costmap(t=t, frame=frame, data=data, resolution=self.elevation_cfg.resolution, origin=origin)

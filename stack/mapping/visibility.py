@@ -15,6 +15,7 @@ and cells the view does not cover keep their memory.
 
 from __future__ import annotations
 
+import numba
 import numpy as np
 from scipy.special import ndtr
 
@@ -63,6 +64,21 @@ def sample_depth(
     return z, d, visible
 
 
+def _hidden(pts, ground_z, T, fy, below, eps, out):  # noqa: PLR0917  # pragma: no cover - compiled
+    """out[i]: the ground spot under point i is behind the camera (optical z <= eps) or below the image's
+    bottom edge (fy * y >= below * z); float32 throughout, the optical z and y column by column."""
+    for i in range(pts.shape[0]):
+        dx = pts[i, 0] - T[0, 3]
+        dy = pts[i, 1] - T[1, 3]
+        dz = ground_z[i] - T[2, 3]
+        z = dx * T[0, 2] + dy * T[1, 2] + dz * T[2, 2]
+        y = dx * T[0, 1] + dy * T[1, 1] + dz * T[2, 1]
+        out[i] = z <= eps or fy * y >= below * z
+
+
+_hidden = numba.njit(cache=True, nogil=True)(_hidden)
+
+
 def ground_hidden(view: DepthView, points: np.ndarray, ground_z: np.ndarray) -> np.ndarray:
     """(N,) bool: for (N, 3) odom ``points`` with the ground height ``ground_z`` (N,) under each, whether
     the camera cannot see that ground spot (it projects below the image's bottom edge or behind the lens):
@@ -74,14 +90,13 @@ def ground_hidden(view: DepthView, points: np.ndarray, ground_z: np.ndarray) -> 
     points are mostly errors; a real obstacle there was normally mapped earlier, from farther away."""
     T = np.asarray(view.T_odom_cam, dtype=np.float32)
     pts = np.asarray(points, dtype=np.float32).reshape(-1, 3)
-    r, t = T[:3, :3], T[:3, 3]
-    dx, dy = pts[:, 0] - t[0], pts[:, 1] - t[1]
-    dz = np.asarray(ground_z, dtype=np.float32) - t[2]
-    z = dx * r[0, 2] + dy * r[1, 2] + dz * r[2, 2]  # optical z (forward) and y (down), column by column
-    y = dx * r[0, 1] + dy * r[1, 1] + dz * r[2, 1]
+    gz = np.asarray(ground_z, dtype=np.float32).reshape(-1)
     k = view.intrinsics
+    out = np.empty(len(pts), np.bool_)
     # below the bottom edge: fy * y / z + cy >= H, written without the division
-    return (z <= 1e-6) | (k.fy * y >= (view.depth.shape[0] - k.cy) * z)
+    f32 = np.float32
+    _hidden(pts, gz, T, f32(k.fy), f32(view.depth.shape[0] - k.cy), f32(1e-6), out)
+    return out
 
 
 def clear_seen_through(

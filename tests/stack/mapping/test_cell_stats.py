@@ -44,3 +44,23 @@ def test_cell_stats_equal_the_numpy_passes_bit_for_bit(max_h, xy_dtype):
     for a, b in zip(got[1:], ref[1:], strict=True):
         assert a.dtype == b.dtype
         assert a.tobytes() == b.tobytes()  # bit for bit, signed zeros included
+
+
+@pytest.mark.parametrize("dtype", [np.float32, np.float64])
+def test_crop_to_window_equals_the_numpy_mask(dtype):
+    from stack.mapping.cell_stats import crop_to_window
+
+    rng = np.random.default_rng(3)
+    pts = rng.uniform(-1.0, 9.0, (5000, 3)).astype(dtype)
+    pts[:40, 0] = dtype(0.3)  # on the lower bound, which is not a float32 number
+    pts[rng.random(len(pts)) < 0.02, 0] = np.nan
+    pts[rng.random(len(pts)) < 0.02, 2] = np.inf
+    origin, length = (0.3, 1.05), 6.15
+    x, y = pts[:, 0], pts[:, 1]
+    ox, oy = origin
+    keep = (x >= ox) & (x < ox + length) & (y >= oy) & (y < oy + length) & np.isfinite(pts[:, 2])
+    got = crop_to_window(pts, origin, length)
+    assert 1000 < keep.sum() < len(pts)
+    assert got.dtype == pts.dtype and np.array_equal(got, pts[keep])
+    inside = pts[keep]
+    assert crop_to_window(inside, origin, length) is inside

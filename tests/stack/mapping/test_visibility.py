@@ -180,3 +180,19 @@ def test_camera_points_over_hidden_ground_do_not_make_obstacles_tall_surfaces_do
     assert trunk == 254
     phantom_off, _ = _blind_phantom_run(drop=False)
     assert phantom_off == 254  # the former behaviour: confirmed phantom in front of the robot
+
+
+def test_compiled_ground_hidden_equals_the_numpy_formula():
+    view = DepthView(flat_ground_depth(), K, T)
+    rng = np.random.default_rng(8)
+    pts = (rng.uniform(-1.0, 4.0, (20000, 3)) * [1.0, 1.0, 0.3]).astype(np.float32)
+    ground = rng.uniform(-0.2, 0.2, len(pts))
+    Tf = np.asarray(T, dtype=np.float32)
+    r, t = Tf[:3, :3], Tf[:3, 3]
+    dx, dy, dz = pts[:, 0] - t[0], pts[:, 1] - t[1], ground.astype(np.float32) - t[2]
+    z = dx * r[0, 2] + dy * r[1, 2] + dz * r[2, 2]
+    y = dx * r[0, 1] + dy * r[1, 1] + dz * r[2, 1]
+    ref = (z <= 1e-6) | (K.fy * y >= (view.depth.shape[0] - K.cy) * z)
+    got = ground_hidden(view, pts, ground)
+    assert 0.05 < ref.mean() < 0.95
+    assert np.array_equal(got, ref)
