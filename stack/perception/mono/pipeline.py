@@ -199,9 +199,8 @@ class MonoPerception:
         disparity = predict_frame(self.depth_model, frame)
         bad = ~np.isfinite(disparity)
         info: dict = {"model": self.depth_model.name}
-        if bad.any():
+        if bad.any():  # inf -> NaN, once for the mask, the fit and the depth: no edge, no depth there
             info["n_nonfinite_disparity"] = int(bad.sum())
-        if bad.any():  # inf -> NaN: no depth, and no edge either
             disparity = np.where(bad, np.float32(np.nan), disparity)
         edges = None
         if cfg.edge_mask:
