@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
+import ctypes
 import os
+from collections.abc import Iterator
+from contextlib import contextmanager
 
 import numpy as np
 import pytest
@@ -25,6 +28,25 @@ def hill(height: float = 0.6, width: float = 6.0) -> tuple[np.ndarray, np.ndarra
     return np.column_stack([xy, height * np.exp(-((r / width) ** 2))]), r < width
 
 
+@contextmanager
+def _one_openmp_thread() -> Iterator[None]:
+    """Every OpenMP runtime loaded in this process set to one thread, and restored after. The package's
+    libgomp can be the copy another wheel (torch) loaded first, with the thread count of that moment."""
+    libs = []
+    if os.path.exists("/proc/self/maps"):
+        with open("/proc/self/maps") as maps:
+            paths = {line.split()[-1] for line in maps if "libgomp" in line or "libomp" in line}
+        for path in sorted(paths):
+            lib = ctypes.CDLL(path)
+            libs.append((lib, lib.omp_get_max_threads()))
+            lib.omp_set_num_threads(1)
+    try:
+        yield
+    finally:
+        for lib, n in libs:
+            lib.omp_set_num_threads(n)
+
+
 def reference_mask(points: np.ndarray, config: CSFConfig) -> np.ndarray:
     """The authors' labels, single-threaded: their OpenMP spring loop races (98.9-99.9 % self-agreement)."""
     previous = os.environ.get("OMP_NUM_THREADS")
@@ -45,7 +67,8 @@ def reference_mask(points: np.ndarray, config: CSFConfig) -> np.ndarray:
     csf.params.interations = config.iterations
     csf.setPointCloud(np.asarray(points[:, :3], dtype=np.float64))
     ground, non_ground = CSF.VecInt(), CSF.VecInt()
-    csf.do_filtering(ground, non_ground, exportCloth=False)
+    with _one_openmp_thread():
+        csf.do_filtering(ground, non_ground, exportCloth=False)
     mask = np.zeros(len(points), dtype=bool)
     mask[np.asarray(ground, dtype=np.intp)] = True
     return mask
