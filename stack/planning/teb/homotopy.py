@@ -55,7 +55,7 @@ def _segments_clear(
     return np.all((d >= clearance) | near, axis=2)
 
 
-def explore_paths(
+def keypoint_graph(
     start: np.ndarray,
     goal: np.ndarray,
     field: ObstacleField,
@@ -64,16 +64,16 @@ def explore_paths(
     keypoint_offset: float,
     corridor_width: float,
     max_obstacles: int,
-    max_paths: int = 200,
-) -> list[np.ndarray]:
-    """Candidate polylines (K, 2) from ``start`` to ``goal`` (2,) through keypoints beside the obstacle
-    clusters, shortest first, one per homotopy class."""
+) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+    """The graph the candidate paths run on: ``(nodes (M, 2): start, keypoints, goal; adjacency (M, M) bool:
+    clear segments that advance along the start-goal axis; each node's projection on that axis)``, or None
+    where only the straight line is a candidate (no obstacle cluster near it, or start and goal coincide)."""
     if len(field.centroids) == 0 or max_obstacles == 0:
-        return [np.vstack([start, goal])]
+        return None
     axis = goal - start
     length = float(np.hypot(*axis))
     if length < 1e-6:
-        return [np.vstack([start, goal])]
+        return None
     u = axis / length
     n = np.array([-u[1], u[0]])
     rel = field.centroids - start
@@ -84,7 +84,7 @@ def explore_paths(
     cand = np.nonzero((seg_d < corridor_width) & (along > -1.0) & (along < length + 1.0))[0]
     cand = cand[np.argsort(seg_d[cand])][:max_obstacles]
     if len(cand) == 0:
-        return [np.vstack([start, goal])]
+        return None
     # Three keypoints per side (before, beside, after the cluster) so that the straight edges can bend
     # around it instead of cutting its corner.
     off = (field.radii[cand] + keypoint_offset)[:, None]
@@ -99,9 +99,37 @@ def explore_paths(
     proj[0], proj[-1] = -np.inf, np.inf
     clear = _segments_clear(field, nodes, nodes, clearance, skip_near=start, skip_r=1.2 * clearance + 0.5)
     forward = proj[None, :] > proj[:, None]
+    return nodes, clear & forward, proj
+
+
+def explore_paths(
+    start: np.ndarray,
+    goal: np.ndarray,
+    field: ObstacleField,
+    *,
+    clearance: float,
+    keypoint_offset: float,
+    corridor_width: float,
+    max_obstacles: int,
+    max_paths: int = 200,
+) -> list[np.ndarray]:
+    """Candidate polylines (K, 2) from ``start`` to ``goal`` (2,) through keypoints beside the obstacle
+    clusters (:func:`keypoint_graph`), shortest first, one per homotopy class."""
+    graph = keypoint_graph(
+        start,
+        goal,
+        field,
+        clearance=clearance,
+        keypoint_offset=keypoint_offset,
+        corridor_width=corridor_width,
+        max_obstacles=max_obstacles,
+    )
+    if graph is None:
+        return [np.vstack([start, goal])]
+    nodes, adj, proj = graph
     order = np.argsort(proj)
     far_first = np.ascontiguousarray(order[::-1])  # few keypoints first: more distinct paths before the cap
-    flat, offsets = _enumerate_paths(clear & forward, far_first, max_paths)
+    flat, offsets = _enumerate_paths(adj, far_first, max_paths)
     rel = nodes[:, None, :] - field.reps[None, :, :]
     ang = np.arctan2(rel[..., 1], rel[..., 0])  # as winding_signature computes it, node by node
     lengths, sigs = _measure_paths(nodes, ang, flat, offsets)
