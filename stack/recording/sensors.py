@@ -7,9 +7,8 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 
-from stack.core import CameraFrame, LidarScan, Pose3D, RobotState
+from stack.core import CameraFrame, LidarScan, Pose3D, RobotState, matrix_to_quat
 from stack.localization.measurements import GnssFix, ImuMeasurement, OdometryMeasurement
 from stack.recording.schemas import T, header, point, quaternion, vector3
 from stack.replay.types import DecodedCloud, DepthImage, StampedTransform, TransformBatch
@@ -21,7 +20,7 @@ _FLOAT32, _UINT8 = 7, 2
 
 def pose_msg(pose: Pose3D) -> object:
     """geometry_msgs/Pose of a :class:`Pose3D`."""
-    q = Rotation.from_matrix(pose.rotation()).as_quat()
+    q = matrix_to_quat(pose.rotation())
     return T["geometry_msgs/msg/Pose"](position=point((pose.x, pose.y, pose.z)), orientation=quaternion(q))
 
 
@@ -204,7 +203,7 @@ def transform_msg(tf: StampedTransform) -> object:
 
 def state_transform(state: RobotState, child: str = "base_link") -> StampedTransform:
     """The ``frame -> base_link`` transform of a robot state."""
-    q = Rotation.from_matrix(state.pose.rotation()).as_quat()
+    q = matrix_to_quat(state.pose.rotation())
     p = state.pose
     return StampedTransform(state.t, state.frame, child, np.array([p.x, p.y, p.z]), q)
 
