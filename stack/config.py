@@ -359,6 +359,37 @@ def check_model_path(config: StackConfig) -> None:
         raise ParamError([("perception.mono.model_path", str(err))]) from None
 
 
+#: Most presets in one ``base`` chain (a preset naming itself, directly or not, is refused before this).
+MAX_PRESET_DEPTH = 8
+
+
+def _preset_data(path: Path, seen: tuple[Path, ...] = ()) -> dict:
+    """A preset file's mapping with its ``base`` chain resolved: ``base: NAME`` (a preset of
+    ``settings/presets`` or a path, relative to this file's folder) is loaded first and this file's keys are
+    merged over it, sections key by key. The base's ``world_overrides`` are not inherited: a preset that
+    names a base states every world-specific value itself."""
+    if path.resolve() in seen or len(seen) >= MAX_PRESET_DEPTH:
+        chain = " -> ".join(p.stem for p in (*seen, path))
+        raise ParamError([("base", f"preset base chain loops or is too deep: {chain}")])
+    data = yaml.safe_load(path.read_text()) or {}
+    if not isinstance(data, dict):
+        raise ParamError([("preset", f"{path.name} does not hold a mapping of parameters")])
+    base = data.pop("base", None)
+    if base is None:
+        return data
+    base_path = Path(str(base))
+    if not base_path.suffix:
+        base_path = PRESETS_DIR / f"{base}.yaml"
+    elif not base_path.is_absolute():
+        base_path = path.parent / base_path
+    if not base_path.exists():
+        raise ParamError([("base", f"no preset {base!r} (known: {', '.join(list_presets())})")])
+    parent = _preset_data(base_path, (*seen, path.resolve()))
+    parent.pop("world_overrides", None)
+    parent.pop("name", None)
+    return _deep_merge(parent, data)
+
+
 def load_preset(
     name: str | Path, *, world: str | None = None, mode: Literal["lidar", "mono"] | None = None
 ) -> StackConfig:
@@ -372,7 +403,7 @@ def load_preset(
         path = PRESETS_DIR / f"{name}.yaml"
     if not path.exists():
         raise FileNotFoundError(f"no preset {name!r} (known: {', '.join(list_presets())})")
-    data = yaml.safe_load(path.read_text()) or {}
+    data = _preset_data(path)
     overrides = data.pop("world_overrides", None) or {}
     data.setdefault("name", path.stem)
     if world is not None and world in overrides:

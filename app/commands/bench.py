@@ -26,9 +26,9 @@ def register(sub: argparse._SubParsersAction) -> None:
         "--configs",
         type=_csv,
         default=None,
-        help="comma-separated: lidar-sim-tuned,lidar-real-params,lidar-real-params-ekf,"
-        "lidar-real-params-mppi,lidar-real-params-manoeuvre,mono-stcd,lidar-real-params-veg,mono-stcd-veg "
-        "(default: all but the manoeuvre and vegetation rows)",
+        help="comma-separated: lidar-all-terrain,mono-all-terrain,lidar-sim-tuned,lidar-real-params,"
+        "lidar-real-params-ekf,lidar-real-params-mppi,lidar-real-params-manoeuvre,mono-stcd,"
+        "lidar-real-params-veg,mono-stcd-veg (default: all but the manoeuvre and vegetation rows)",
     )
     p.add_argument("--edge-mask", type=_on_off, default=None, help="mono: edge mask on|off (default: preset)")
     p.add_argument("--smoothing", type=_on_off, default=None, help="mono: scale/shift EMA on|off")

@@ -8,7 +8,9 @@ real-params with the MPPI local planner instead of TEB; ``lidar-real-params-mano
 tight-spot manoeuvres on (rotation in place and short reversing as a recovery, ``planning.local.manoeuvre``),
 beside ``lidar-real-params`` as the paper ran it (forward only); ``lidar-real-params-veg`` and
 ``mono-stcd-veg`` with traversable vegetation on (``mapping.costmap.vegetation_cost``: high grass costs
-:data:`VEGETATION_COST` instead of being lethal).
+:data:`VEGETATION_COST` instead of being lethal). ``lidar-all-terrain`` and ``mono-all-terrain`` run the
+``all-terrain`` preset, one configuration per sensor for any terrain (no per-world values; the adaptive
+cloth, the slope term and the manoeuvres on), beside the paper rows.
 Mono variants toggle the edge mask and the scale/shift smoothing (the paper's Table IV).
 """
 
@@ -32,6 +34,8 @@ ConfigName = Literal[
     "mono-stcd",
     "lidar-real-params-veg",
     "mono-stcd-veg",
+    "lidar-all-terrain",
+    "mono-all-terrain",
 ]
 CONFIG_NAMES: tuple[ConfigName, ...] = (
     "lidar-sim-tuned",
@@ -42,6 +46,8 @@ CONFIG_NAMES: tuple[ConfigName, ...] = (
     "mono-stcd",
     "lidar-real-params-veg",
     "mono-stcd-veg",
+    "lidar-all-terrain",
+    "mono-all-terrain",
 )
 #: What ``bench`` runs without ``--configs``: every configuration but the manoeuvre and vegetation rows,
 #: which are measured on their own until they are in the presets.
@@ -64,6 +70,8 @@ _PRESETS: dict[str, tuple[str, Literal["lidar", "mono"]]] = {
     "lidar-real-params-manoeuvre": ("real-params", "lidar"),
     "lidar-real-params-veg": ("real-params", "lidar"),
     "mono-stcd-veg": ("real-params", "mono"),
+    "lidar-all-terrain": ("all-terrain", "lidar"),
+    "mono-all-terrain": ("all-terrain", "mono"),
 }
 
 #: configuration -> dotted parameters applied on top of its preset
