@@ -166,7 +166,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--out", required=True, help="CSV of the fused track (--stack: output folder)")
     p.add_argument("--stack", action="store_true", help="the whole pipeline (perception .. command gate)")
     p.add_argument("--robot", default=None, help="--stack: robot file (default settings/robots/sim.yaml)")
-    p.add_argument("--preset", default="real-params", help="--stack: parameter preset (default real-params)")
+    p.add_argument(
+        "--preset", default="all-terrain", help="--stack: parameter preset (default all-terrain)"
+    )
     p.add_argument("--mode", choices=["lidar", "mono"], default="lidar", help="--stack: perception path")
     p.add_argument("--goal", default=None, metavar="X,Y", help="--stack: a goal (odom, m) to plan towards")
     p.add_argument("--t-max", type=float, default=3600.0, help="--stack: stop after this many seconds")

@@ -18,7 +18,12 @@ def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("serve", help="run the stack as a service with the operator console")
     p.add_argument("--world", default="easy", help="built-in world name or world file (default: easy)")
     p.add_argument("--mode", choices=["lidar", "mono"], default="lidar", help="perception path at start")
-    p.add_argument("--preset", default="sim-tuned", help="parameter preset (sim-tuned | real-params)")
+    p.add_argument(
+        "--preset",
+        default="all-terrain",
+        help="parameter preset (all-terrain: one configuration for any terrain and either sensor; "
+        "real-params | sim-tuned: the paper's released values)",
+    )
     p.add_argument(
         "--host", default="127.0.0.1", help="interface to listen on (0.0.0.0 for the robot's WiFi)"
     )

@@ -21,6 +21,41 @@ def test_presets_load_with_world_overrides():
     assert load_preset("real-params", mode="mono").perception.mode == "mono"
 
 
+def test_the_all_terrain_preset_is_real_params_with_the_terrain_mechanisms_and_no_world_values():
+    real, at = load_preset("real-params"), load_preset("all-terrain")
+    assert at.name == "all-terrain"
+    assert at.ground.csf.adaptive and at.ground.csf.footprint_check == "recover"
+    assert at.mapping.costmap.slope_cost and at.planning.local.manoeuvre.enabled
+    assert not real.ground.csf.adaptive and not real.planning.local.manoeuvre.enabled
+    # everything else is real-params' (the sections it does not name, and the keys it leaves in those it does)
+    assert at.planning.teb == real.planning.teb and at.mapping.elevation == real.mapping.elevation
+    assert at.ground.csf.rigidness == real.ground.csf.rigidness == 3
+    # no per-world values: the hard world loads the same configuration as any other
+    assert load_preset("all-terrain", world="hard") == load_preset("all-terrain", world="easy")
+
+
+def test_a_preset_with_a_base_merges_over_it_section_by_section(tmp_path):
+    (tmp_path / "soft.yaml").write_text("base: sim-tuned\nground:\n  csf:\n    rigidness: 2\n")
+    soft = load_preset(tmp_path / "soft.yaml", world="hard")
+    assert soft.name == "soft" and soft.ground.csf.rigidness == 2
+    # the base's own keys of that section stay, and its world overrides do not apply
+    assert soft.ground.csf.cloth_resolution == 0.15 and soft.ground.csf.time_step == 0.3
+    (tmp_path / "softer.yaml").write_text("base: soft.yaml\nmapping:\n  costmap:\n    thresholds: [0.4]\n")
+    softer = load_preset(tmp_path / "softer.yaml")
+    assert softer.ground.csf.rigidness == 2 and softer.mapping.costmap.thresholds == [0.4]
+
+
+def test_a_preset_base_that_is_missing_or_loops_is_refused_naming_it(tmp_path):
+    (tmp_path / "a.yaml").write_text("base: nope\n")
+    with pytest.raises(ParamError, match="no preset 'nope'") as err:
+        load_preset(tmp_path / "a.yaml")
+    assert err.value.key == "base"
+    (tmp_path / "b.yaml").write_text("base: c.yaml\n")
+    (tmp_path / "c.yaml").write_text("base: b.yaml\n")
+    with pytest.raises(ParamError, match="loops"):
+        load_preset(tmp_path / "b.yaml")
+
+
 def test_unknown_preset():
     with pytest.raises(FileNotFoundError, match="no preset"):
         load_preset("nope")

@@ -13,7 +13,7 @@ import yaml
 from app.cli import main
 from stack.core import LidarScan, Pose3D
 from stack.core.robot_file import ROBOTS_DIR, load_robot_file
-from tests.rellis import RELLIS_GROUND, RELLIS_OBSTACLE
+from tests.rellis import RELLIS_GROUND, RELLIS_OBSTACLE, cell_values
 from tests.stack.replay.bags import TS2, header, write_ros2
 
 WARTHOG = ROBOTS_DIR / "warthog_rellis.yaml"
@@ -153,13 +153,14 @@ def rellis_bag(tmp_path_factory):
 
 
 def _direct(bag, raw, labels):
-    """Perception + MappingPipeline fed the arrays directly (the scan in os1 at the mount, robot at rest)."""
+    """Perception + MappingPipeline fed the arrays directly (the scan in os1 at the mount, robot at rest), with
+    the preset ``replay --stack`` defaults to."""
     from stack.config import load_preset
     from stack.mapping import MappingPipeline
     from stack.perception import LidarPerception
     from stack.runtime.stages.replay_source import replay_config
 
-    c = replay_config(load_preset("real-params"), str(bag), rate=0.0, robot=str(WARTHOG))
+    c = replay_config(load_preset("all-terrain"), str(bag), rate=0.0, robot=str(WARTHOG))
     rf = load_robot_file(WARTHOG)
     pose = Pose3D(0.0, 0.0, rf.robot.base_height)
     keep = ~np.all(raw[:, :3] == 0, axis=1)
@@ -185,18 +186,15 @@ def test_rellis_replayed_with_stack_equals_the_pipeline_fed_directly(rellis_bag,
     np.testing.assert_array_equal(got["local"], ref.local_inflated.data)
     np.testing.assert_array_equal(got["global_"], ref.global_.data)
     np.testing.assert_array_equal(got["global_origin"], np.asarray(ref.global_.origin))
-    # the labels travelled through the bag: the lethal cells hold obstacle-class points, not ground
-    gm = ref.global_
-    ij = np.floor((np.asarray(cloud.points)[:, :2] - np.asarray(gm.origin)) / gm.resolution).astype(int)
-    inside = (ij >= 0).all(1) & (ij[:, 0] < gm.data.shape[1]) & (ij[:, 1] < gm.data.shape[0])
-    lethal = np.zeros(len(ij), bool)
-    lethal[inside] = got["global_"][ij[inside, 1], ij[inside, 0]] == 254
-    cls = np.asarray(cloud.labels)
-    ground, obstacle = np.isin(cls, RELLIS_GROUND), np.isin(cls, RELLIS_OBSTACLE)
-    frac_ground, frac_obstacle = lethal[ground].mean(), lethal[obstacle].mean()
-    # one scan, the assumed mount, real-params: about 5 % of ground-class and 54 % of obstacle-class points
-    # fall in lethal cells (the issue's 5 % / 90 % targets are not met yet)
-    assert frac_ground < 0.1 and frac_obstacle > 5 * frac_ground
+    # the labels travelled through the bag: over the points inside the local map window (the cells one scan
+    # sets), the all-terrain preset (the default) keeps ground-class points out of lethal cells and puts
+    # obstacle-class points in them (4.2 % and 90.5 % measured)
+    points = np.asarray(cloud.points)
+    window = cell_values(ref.local, points) >= 0
+    lethal = cell_values(ref.global_, points[window]) == 254
+    cls = np.asarray(cloud.labels)[window]
+    assert np.mean(lethal[np.isin(cls, RELLIS_GROUND)]) <= 0.05
+    assert np.mean(lethal[np.isin(cls, RELLIS_OBSTACLE)]) >= 0.90
 
 
 def test_the_replayed_rellis_scan_keeps_its_points_labels_and_mount(rellis_bag):

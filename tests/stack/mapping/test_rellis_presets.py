@@ -1,5 +1,6 @@
-"""The real RELLIS-3D scan through LiDAR perception and ``MappingPipeline`` with each preset and the
-terrain-adaptive cloth: ground-class points stay out of lethal cells, obstacle-class points in them.
+"""The real RELLIS-3D scan through LiDAR perception and ``MappingPipeline`` with each preset (the
+all-terrain preset, whose cloth adapts, and the paper's): ground-class points stay out of lethal cells,
+obstacle-class points in them.
 
 Fractions are over the points inside the local map window (30 m), the only cells one scan can set; the
 robot is the RELLIS Warthog at rest on its assumed mount (its robot file)."""
@@ -44,11 +45,14 @@ def rellis_through_pipeline(root, preset: str, params: dict) -> tuple[np.ndarray
     return costs, np.isin(cls[window], RELLIS_GROUND), np.isin(cls[window], RELLIS_OBSTACLE)
 
 
-def test_real_params_with_the_adaptive_cloth_meets_the_rellis_targets(shared_data) -> None:
+def test_the_all_terrain_preset_meets_the_rellis_targets(shared_data) -> None:
     root = shared_data / "real" / "rellis3d"
-    costs, ground, obstacle = rellis_through_pipeline(root, "real-params", {"ground.csf.adaptive": True})
-    assert np.mean(costs[ground] == LETHAL) <= 0.05  # 4.2 % measured (5.9 % with the cloth not adapted)
+    costs, ground, obstacle = rellis_through_pipeline(root, "all-terrain", {})
+    assert np.mean(costs[ground] == LETHAL) <= 0.05  # 4.2 % measured
     assert np.mean(costs[obstacle] == LETHAL) >= 0.90  # 90.5 % measured
+    # the paper's real-params, whose cloth does not adapt, puts more of the ground in lethal cells
+    fixed, ground, _ = rellis_through_pipeline(root, "real-params", {})
+    assert np.mean(fixed[ground] == LETHAL) > 0.05  # 5.9 % measured
 
 
 def test_sim_tuned_with_the_adaptive_cloth_frees_the_rellis_ground(shared_data) -> None:
