@@ -16,6 +16,10 @@ from stack.worlds.generate.terrain import Arena
 
 #: Radius (m) kept free around the start pose.
 START_CLEAR = 3.5
+#: m a goal keeps from every grass patch: the benchmark's 2 m success radius plus about half the robot's
+#: length, so a goal can be reached without entering the grass.
+GOAL_CLEAR = 3.0
+PATCH_TRIES = 20  # draws of a patch's place along its line before it is left out
 
 Ground = Callable[[float, float], float]
 
@@ -204,14 +208,50 @@ def grass_across(
     depth: float, width: float,
 ) -> None:  # fmt: skip
     """``count`` high-grass patches, each across the straight line from the start to one of ``goals``
-    (cycled), its long side across the line, centred up to 85 % of the way and its near edge at least
-    ``START_CLEAR`` m from the start."""
+    (cycled), its long side across the line, centred up to 85 % of the way, its near edge at least
+    ``START_CLEAR`` m from the start and every goal at least ``GOAL_CLEAR`` m outside it: goals stay on free
+    ground, the grass lies across the routes to them. A patch with no such place on its line (after
+    ``PATCH_TRIES`` draws) goes on the next goal's line, and is left out when no line has one."""
     for k in range(count):
-        gx, gy = goals[k % len(goals)]
-        lo = (START_CLEAR + 0.5 * depth) / math.hypot(gx, gy)
-        f = rng.uniform(lo, max(lo, 0.85))
-        x, y = f * gx, f * gy
+        for offset in range(len(goals)):
+            placed = _patch_on_line(rng, goals, (k + offset) % len(goals), depth, width)
+            if placed is not None:
+                break
+        else:
+            continue
+        (x, y), yaw = placed
         lay.grass.append(
-            {"id": f"grass_{k + 1}", "x": _r(x), "y": _r(y), "yaw": _r(math.atan2(gy, gx)),
+            {"id": f"grass_{len(lay.grass) + 1}", "x": _r(x), "y": _r(y), "yaw": _r(yaw),
              "size": [_r(depth), _r(width)], "ground_z": _r(lay.ground(x, y)), "height": _r(height)}
         )  # fmt: skip
+
+
+def _patch_on_line(
+    rng: np.random.Generator, goals: list[tuple[float, float]], index: int, depth: float, width: float
+) -> tuple[tuple[float, float], float] | None:
+    """A (centre, yaw) for a patch across the line from the start to ``goals[index]`` that keeps the start
+    and every goal clear (see :func:`grass_across`); None when ``PATCH_TRIES`` draws find none."""
+    gx, gy = goals[index]
+    dist = math.hypot(gx, gy)
+    lo = (START_CLEAR + 0.5 * depth) / dist
+    hi = min(0.85, (dist - GOAL_CLEAR - 0.5 * depth) / dist)
+    if hi < lo:
+        return None
+    yaw = math.atan2(gy, gx)
+    for _ in range(PATCH_TRIES):
+        f = rng.uniform(lo, hi)
+        centre = (f * gx, f * gy)
+        if all(_box_distance(centre, yaw, (depth, width), goal) >= GOAL_CLEAR for goal in goals):
+            return centre, yaw
+    return None
+
+
+def _box_distance(
+    centre: tuple[float, float], yaw: float, size: tuple[float, float], point: tuple[float, float]
+) -> float:
+    """Distance (m) from ``point`` to the rectangle of ``size`` (along, across) centred at ``centre`` with
+    its first side along ``yaw``; 0 inside."""
+    dx, dy = point[0] - centre[0], point[1] - centre[1]
+    c, s = math.cos(yaw), math.sin(yaw)
+    u, v = abs(c * dx + s * dy) - 0.5 * size[0], abs(-s * dx + c * dy) - 0.5 * size[1]
+    return math.hypot(max(u, 0.0), max(v, 0.0))

@@ -51,6 +51,23 @@ def test_every_family_writes_a_loadable_feasible_world(family, tmp_path):
         assert counts["tree"] > 20
 
 
+@pytest.mark.parametrize(("family", "seed"), [("grass", 5), ("grass", 12), ("grass", 19), ("mixed", 6)])
+def test_grass_lies_across_the_routes_and_every_goal_stays_on_free_ground(family, seed):
+    from stack.worlds.generate.families import GOAL_CLEAR, START_CLEAR
+
+    spec = generate(family, seed).spec
+    assert spec.grass
+    for patch in spec.grass:
+        c, s = math.cos(patch.yaw), math.sin(patch.yaw)
+        # corners of the patch: none within GOAL_CLEAR of a goal, the near edge clear of the start
+        for goal in spec.goals.values():
+            dx, dy = goal.x - patch.x, goal.y - patch.y
+            u = abs(c * dx + s * dy) - 0.5 * patch.size[0]
+            v = abs(-s * dx + c * dy) - 0.5 * patch.size[1]
+            assert math.hypot(max(u, 0.0), max(v, 0.0)) >= GOAL_CLEAR - 1e-3
+        assert math.hypot(patch.x, patch.y) - 0.5 * patch.size[0] >= START_CLEAR - 1e-3
+
+
 def test_same_seed_same_files_other_seed_other_world(tmp_path):
     a = generate("mixed", 5)
     b = generate("mixed", 5)
