@@ -30,6 +30,14 @@ class ElevationMapConfig(BaseModel):
         description="points higher than this above the cloth are ignored (overhangs the robot passes under); "
         "None keeps every point, as the paper does (m)",
     )
+    overhang_clearance: float | None = Field(
+        None,
+        ge=0.0,
+        le=10.0,
+        description="points higher than the robot's body_height plus this above the cloth are ignored, as "
+        "with max_obstacle_height (the lower of the two applies): a crown whose lowest branches clear the "
+        "body by more than this is driven under; None keeps them (m)",
+    )
     camera_confirm_updates: int = Field(
         3,
         ge=1,

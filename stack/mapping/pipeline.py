@@ -136,7 +136,7 @@ class MappingPipeline:
                     self.global_map, self.vegetation = None, None
                     self._cloth = None
             elif self.map is not None:
-                self.map.config = elevation
+                self.map.config = self._map_config(elevation)
             self.elevation_cfg = elevation
         if costmap is not None:
             if costmap.global_length != self.costmap_cfg.global_length:
@@ -145,6 +145,16 @@ class MappingPipeline:
         if csf is not None:
             self.csf_cfg = csf
             self._cloth = None
+
+    def _map_config(self, elevation: ElevationMapConfig) -> ElevationMapConfig:
+        """``elevation`` with ``overhang_clearance`` resolved against the robot's body height into the
+        ``max_obstacle_height`` the map applies."""
+        if elevation.overhang_clearance is None:
+            return elevation
+        limit = self.robot.body_height + elevation.overhang_clearance
+        if elevation.max_obstacle_height is not None:
+            limit = min(limit, elevation.max_obstacle_height)
+        return elevation.model_copy(update={"max_obstacle_height": limit})
 
     def reset(self) -> None:
         """Forget the maps and the cloth (next update starts fresh around the robot)."""
@@ -162,7 +172,7 @@ class MappingPipeline:
         """Create the maps at the first cloud, move the local map with the robot and clear its footprint
         (``footprint_clearing``)."""
         if self.map is None:
-            self.map = ElevationMap(self.elevation_cfg, center=(robot_pose.x, robot_pose.y))
+            self.map = ElevationMap(self._map_config(self.elevation_cfg), center=(robot_pose.x, robot_pose.y))
         if self.global_map is None:
             self.global_map = GlobalHeightMap(
                 self.elevation_cfg.resolution, self.costmap_cfg.global_length, (robot_pose.x, robot_pose.y)
