@@ -102,7 +102,7 @@ def cloth_simulation_filter(
         smooth_slopes(heights, movable, terrain, config.slope_smooth_step)
     if config.continuity_slope_deg is not None:
         lowest = lowest_per_particle(pts, finite, origin, res, (ny, nx))
-        pin_continuous_ground(heights, movable, lowest, terrain, res, config.continuity_slope_deg)
+        pin_continuous_ground(heights, movable, lowest, terrain, config.continuity_slope_deg)
 
     hac, ground = pointops.classify(pts, finite, heights, origin, res, config.class_threshold)
     cloth = ClothGrid((heights + z0).astype(np.float32), origin, res, movable)

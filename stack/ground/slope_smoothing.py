@@ -55,17 +55,21 @@ def smooth_slopes(heights: np.ndarray, movable: np.ndarray, terrain: np.ndarray,
 def lowest_per_particle(
     pts: np.ndarray, finite: np.ndarray, origin: tuple[float, float], res: float, shape: tuple[int, int]
 ) -> np.ndarray:
-    """(ny, nx) float64: the lowest z of the points whose nearest particle each particle is (the raster's
-    assignment: particle (row, col) sits at origin + (col, row) * res), NaN where no point is."""
+    """(3, ny, nx) float64: z, x and y of the lowest of the points whose nearest particle each particle is
+    (the raster's assignment: particle (row, col) sits at origin + (col, row) * res), NaN where no point
+    is."""
     ny, nx = shape
     p = np.asarray(pts, dtype=np.float64)[finite]
     col = np.floor((p[:, 0] - origin[0]) / res + 0.5).astype(np.int64)
     row = np.floor((p[:, 1] - origin[1]) / res + 0.5).astype(np.int64)
     inside = (col >= 0) & (col < nx) & (row >= 0) & (row < ny)
-    low = np.full(ny * nx, np.inf)
-    np.minimum.at(low, row[inside] * nx + col[inside], p[inside, 2])
-    low[np.isinf(low)] = np.nan
-    return low.reshape(ny, nx)
+    p, k = p[inside], row[inside] * nx + col[inside]
+    out = np.full((3, ny * nx), np.nan)
+    if len(k):
+        order = np.lexsort((p[:, 2], k))  # by particle, lowest first
+        first = order[np.r_[True, k[order][1:] != k[order][:-1]]]
+        out[:, k[first]] = p[first][:, [2, 0, 1]].T
+    return out.reshape(3, ny, nx)
 
 
 #: Particles a chain may jump between two particles with points, over particles without any (the gaps
@@ -104,10 +108,9 @@ def pin_continuous_ground(  # noqa: PLR0917
     movable: np.ndarray,
     lowest: np.ndarray,
     terrain: np.ndarray,
-    res: float,
     max_slope_deg: float,
 ) -> int:
-    """Raise, in place, each still-movable particle onto ``lowest`` (its lowest point, see
+    """Raise, in place, each still-movable particle onto its lowest point (``lowest``: z, x, y from
     :func:`lowest_per_particle`) when a chain of particles with points joins it to a particle resting on the
     terrain, each link no steeper than ``max_slope_deg`` between the two lowest points (links join
     neighbours up to ``CHAIN_REACH`` particles apart when every particle between them has no point); a
@@ -121,10 +124,11 @@ def pin_continuous_ground(  # noqa: PLR0917
     limit is terrain; a rock, a bush or a crown whose lowest visible points stand more steeply above the
     ground beside them breaks the chain and keeps the cloth under it. Only lowest points are used, so a cell
     where the ground shows beside an obstacle is pinned to that ground, never to the obstacle."""
-    has = np.isfinite(lowest)
+    low, lx, ly = lowest
+    has = np.isfinite(low)
     if not (movable & has).any():
         return 0
-    ny, nx = lowest.shape
+    ny, nx = low.shape
     index = np.arange(ny * nx).reshape(ny, nx)
     source = ny * nx
     tan = float(np.tan(np.radians(max_slope_deg)))
@@ -136,8 +140,9 @@ def pin_continuous_ground(  # noqa: PLR0917
             link &= ~_shifted(has, bi, bj)
         if not link.any():
             continue
-        there = _shifted_values(lowest, di, dj)
-        link[link] = np.abs(there[link] - lowest[link]) <= tan * res * float(np.hypot(di, dj))
+        dz = _shifted_values(low, di, dj)[link] - low[link]
+        run = np.hypot(_shifted_values(lx, di, dj)[link] - lx[link], _shifted_values(ly, di, dj)[link] - ly[link])
+        link[link] = np.abs(dz) <= tan * run
         rows.append(index[link])
         cols.append(index[link] + di * nx + dj)
     settled = has & ~movable
@@ -148,8 +153,8 @@ def pin_continuous_ground(  # noqa: PLR0917
     graph = coo_matrix((np.ones(len(r), dtype=np.int8), (r, c)), shape=(source + 1, source + 1))
     _, comp = connected_components(graph, directed=False)
     reached = (comp[:source] == comp[source]).reshape(ny, nx) & movable & has
-    raise_ = reached & (lowest > heights)
-    heights[raise_] = lowest[raise_]
+    raise_ = reached & (low > heights)
+    heights[raise_] = low[raise_]
     movable[reached] = False
     if not raise_.any():
         return 0
