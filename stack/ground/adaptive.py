@@ -113,7 +113,6 @@ def terrain_config(config: CSFConfig) -> CSFConfig:
             "time_step": max(config.time_step, config.adaptive_time_step),
             "slope_smooth": True,
             "slope_smooth_step": config.adaptive_slope_smooth_step,
-            "continuity_slope_deg": config.adaptive_continuity_slope_deg or config.continuity_slope_deg,
         }
     )
 

@@ -49,23 +49,6 @@ class CSFConfig(BaseModel):
         description="height step in metres below which slope smoothing joins two neighbouring particles "
         "(hard-coded 0.3 in the reference)",
     )
-    continuity_slope_deg: float | None = Field(
-        None,
-        gt=0.0,
-        lt=90.0,
-        description="after the simulation (and slope smoothing), raise each particle the cloth left "
-        "hanging onto its lowest point where a chain of particles with points, no steeper than this "
-        "(degrees) from one to the next, joins it to the settled cloth: the far edge of a ramp or a crest, "
-        "where a soft cloth stays below the last ground the sensor sees (stack.ground.slope_smoothing."
-        "pin_continuous_ground); None: off (the reference)",
-    )
-    adaptive_continuity_slope_deg: float | None = Field(
-        None,
-        gt=0.0,
-        lt=90.0,
-        description="continuity_slope_deg on terrain that is not flat (with adaptive); None: the "
-        "configured continuity_slope_deg",
-    )
     stop_threshold: float = Field(
         0.005,
         ge=0.0,

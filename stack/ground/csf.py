@@ -18,7 +18,7 @@ from stack.ground import pointops
 from stack.ground.cloth import ClothGrid
 from stack.ground.config import DOUBLE_MOVE, SINGLE_MOVE, CSFConfig
 from stack.ground.free_fall import DAMPING, free_fall
-from stack.ground.slope_smoothing import lowest_per_particle, pin_continuous_ground, smooth_slopes
+from stack.ground.slope_smoothing import smooth_slopes
 from stack.ground.sweep import relax_cloth
 
 MARGIN = 2  # particles of cloth beyond the bounding box on each side (the reference's clothbuffer_d)
@@ -100,9 +100,6 @@ def cloth_simulation_filter(
             iterations = done + run
     if config.slope_smooth:
         smooth_slopes(heights, movable, terrain, config.slope_smooth_step)
-    if config.continuity_slope_deg is not None:
-        lowest = lowest_per_particle(pts, finite, origin, res, (ny, nx))
-        pin_continuous_ground(heights, movable, lowest, terrain, config.continuity_slope_deg)
 
     hac, ground = pointops.classify(pts, finite, heights, origin, res, config.class_threshold)
     cloth = ClothGrid((heights + z0).astype(np.float32), origin, res, movable)
