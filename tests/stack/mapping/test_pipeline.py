@@ -234,3 +234,29 @@ def test_gaussian_fusion_uncertain_camera_cells_are_unknown_and_lethal_only_near
     assert out.local.data[near[0], near[1]] == (LETHAL if near_lethal else UNKNOWN)
     assert out.local.data[far[0], far[1]] == UNKNOWN
     assert not (out.global_.data == LETHAL).any()  # unknown, not lethal, for the global planner
+
+
+def test_overhang_clearance_drives_under_a_crown_that_clears_the_body_not_under_a_low_one() -> None:
+    from stack.core.robot import RobotModel
+
+    robot = RobotModel()  # body top 1.2 m above the ground
+    g = np.arange(-6.0, 6.0, 0.1)
+    gx, gy = np.meshgrid(g, g)
+    ground = np.stack([gx.ravel(), gy.ravel(), np.zeros(gx.size)], axis=1)
+    a = np.arange(-0.5, 0.5, 0.1)
+    cx, cy = np.meshgrid(a, a)
+    disc = np.stack([cx.ravel(), cy.ravel()], axis=1)
+    high = np.c_[disc + [3.0, 0.0], np.full(len(disc), robot.body_height + 0.5)]  # branches 1.7 m up
+    low = np.c_[disc + [-3.0, 0.0], np.full(len(disc), robot.body_height + 0.1)]  # 1.3 m: 0.1 m over the body
+    cloud = _cloud(np.concatenate([ground, high, low]).astype(np.float32), 0.1)
+
+    def lethal_at(clearance: float | None) -> tuple[bool, bool]:
+        elevation = ElevationMapConfig(resolution=0.5, overhang_clearance=clearance)
+        out = MappingPipeline(elevation, CostmapConfig(), None, ground_filter=FlatGround(), robot=robot).update(
+            cloud, Pose3D()
+        )
+        (hi, hj), (li, lj) = out.local.world_to_cell([[3.0, 0.0], [-3.0, 0.0]])
+        return bool(out.local.data[hi, hj] == LETHAL), bool(out.local.data[li, lj] == LETHAL)
+
+    assert lethal_at(None) == (True, True)  # the paper's map keeps every point
+    assert lethal_at(0.3) == (False, True)  # 1.5 m and up is ignored: the high crown is driven under
