@@ -34,9 +34,10 @@ class ElevationMapConfig(BaseModel):
         None,
         ge=0.0,
         le=10.0,
-        description="points higher than the robot's body_height plus this above the cloth are ignored, as "
-        "with max_obstacle_height (the lower of the two applies): a crown whose lowest branches clear the "
-        "body by more than this is driven under; None keeps them (m)",
+        description="points higher than the robot's body_height plus this above the cloth are ignored in "
+        "cells where the ground shows (a point below the lowest costmap threshold): a crown whose lowest "
+        "branches clear the body by more than this is driven under; a cell where only high points show (a "
+        "wall or a tall rock whose foot is hidden) keeps them; None keeps every point (m)",
     )
     camera_confirm_updates: int = Field(
         3,

@@ -136,7 +136,7 @@ class MappingPipeline:
                     self.global_map, self.vegetation = None, None
                     self._cloth = None
             elif self.map is not None:
-                self.map.config = self._map_config(elevation)
+                self.map.config = elevation
             self.elevation_cfg = elevation
         if costmap is not None:
             if costmap.global_length != self.costmap_cfg.global_length:
@@ -145,16 +145,6 @@ class MappingPipeline:
         if csf is not None:
             self.csf_cfg = csf
             self._cloth = None
-
-    def _map_config(self, elevation: ElevationMapConfig) -> ElevationMapConfig:
-        """``elevation`` with ``overhang_clearance`` resolved against the robot's body height into the
-        ``max_obstacle_height`` the map applies."""
-        if elevation.overhang_clearance is None:
-            return elevation
-        limit = self.robot.body_height + elevation.overhang_clearance
-        if elevation.max_obstacle_height is not None:
-            limit = min(limit, elevation.max_obstacle_height)
-        return elevation.model_copy(update={"max_obstacle_height": limit})
 
     def reset(self) -> None:
         """Forget the maps and the cloth (next update starts fresh around the robot)."""
@@ -172,7 +162,7 @@ class MappingPipeline:
         """Create the maps at the first cloud, move the local map with the robot and clear its footprint
         (``footprint_clearing``)."""
         if self.map is None:
-            self.map = ElevationMap(self._map_config(self.elevation_cfg), center=(robot_pose.x, robot_pose.y))
+            self.map = ElevationMap(self.elevation_cfg, center=(robot_pose.x, robot_pose.y))
         if self.global_map is None:
             self.global_map = GlobalHeightMap(
                 self.elevation_cfg.resolution, self.costmap_cfg.global_length, (robot_pose.x, robot_pose.y)
@@ -237,7 +227,8 @@ class MappingPipeline:
 
     def _map_points(self, cloud: PointCloud, pts: np.ndarray, above: np.ndarray) -> tuple[np.ndarray, ...]:
         """The points (and their heights above the cloth) that update the map: a camera cloud's blind-zone
-        points are left out (``camera_drop_blind_points``)."""
+        points are left out (``camera_drop_blind_points``), and overhangs the robot passes under
+        (``overhang_clearance``)."""
         view = cloud.depth_view
         if cloud.source == "mono" and view is not None and self.elevation_cfg.camera_drop_blind_points:
             if len(pts):
@@ -245,8 +236,30 @@ class MappingPipeline:
                 drop = ground_hidden(view, pts, pts[:, 2] - above) & (pts[:, 2] < cam_z)
                 if drop.any():
                     keep = ~drop  # compress: several times faster than a boolean index on (N, 3)
-                    return np.compress(keep, pts, axis=0), above[keep]
+                    pts, above = np.compress(keep, pts, axis=0), above[keep]
+        if self.elevation_cfg.overhang_clearance is not None and len(pts):
+            pts, above = self._without_overhangs(pts, above)
         return pts, above
+
+    def _without_overhangs(self, pts: np.ndarray, above: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``pts`` and ``above`` without the points higher than the robot's body plus
+        ``overhang_clearance`` above the cloth in cells where the ground shows (a point of the cloud below the
+        lowest costmap threshold): there the sensor sees under them, e.g. a crown the robot drives under. A
+        cell where only high points show (a wall or a tall rock whose foot a rise of the terrain hides) keeps
+        them."""
+        limit = self.robot.body_height + float(self.elevation_cfg.overhang_clearance)
+        high = above > limit
+        if not high.any():
+            return pts, above
+        res = self.elevation_cfg.resolution
+        ij = np.floor(pts[:, :2] / res).astype(np.int64)
+        key = ij[:, 0] * (1 << 32) + ij[:, 1]
+        ground = np.unique(key[above < min(self.costmap_cfg.thresholds)])
+        drop = high & np.isin(key, ground)
+        if not drop.any():
+            return pts, above
+        keep = ~drop
+        return np.compress(keep, pts, axis=0), above[keep]
 
     def _fuse_gaussian(
         self, cloud: PointCloud, pts: np.ndarray, above: np.ndarray, robot_pose: Pose3D

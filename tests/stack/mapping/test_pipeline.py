@@ -236,7 +236,7 @@ def test_gaussian_fusion_uncertain_camera_cells_are_unknown_and_lethal_only_near
     assert not (out.global_.data == LETHAL).any()  # unknown, not lethal, for the global planner
 
 
-def test_overhang_clearance_drives_under_a_crown_that_clears_the_body_not_under_a_low_one() -> None:
+def test_overhang_clearance_drives_under_a_crown_that_clears_the_body_not_a_low_one_or_a_hidden_wall() -> None:
     from stack.core.robot import RobotModel
 
     robot = RobotModel()  # body top 1.2 m above the ground
@@ -248,15 +248,19 @@ def test_overhang_clearance_drives_under_a_crown_that_clears_the_body_not_under_
     disc = np.stack([cx.ravel(), cy.ravel()], axis=1)
     high = np.c_[disc + [3.0, 0.0], np.full(len(disc), robot.body_height + 0.5)]  # branches 1.7 m up
     low = np.c_[disc + [-3.0, 0.0], np.full(len(disc), robot.body_height + 0.1)]  # 1.3 m: 0.1 m over the body
-    cloud = _cloud(np.concatenate([ground, high, low]).astype(np.float32), 0.1)
+    # the top of a wall whose foot is hidden: high points where no ground shows
+    hidden = (np.abs(ground[:, 0]) <= 0.6) & (np.abs(ground[:, 1] - 4.0) <= 0.6)
+    wall_top = np.c_[disc + [0.0, 4.0], np.full(len(disc), 2.0)]
+    cloud = _cloud(np.concatenate([ground[~hidden], high, low, wall_top]).astype(np.float32), 0.1)
 
     def lethal_at(clearance: float | None) -> tuple[bool, bool]:
         elevation = ElevationMapConfig(resolution=0.5, overhang_clearance=clearance)
         out = MappingPipeline(elevation, CostmapConfig(), None, ground_filter=FlatGround(), robot=robot).update(
             cloud, Pose3D()
         )
-        (hi, hj), (li, lj) = out.local.world_to_cell([[3.0, 0.0], [-3.0, 0.0]])
-        return bool(out.local.data[hi, hj] == LETHAL), bool(out.local.data[li, lj] == LETHAL)
+        cells = out.local.world_to_cell([[3.0, 0.0], [-3.0, 0.0], [0.0, 4.0]])
+        return tuple(bool(out.local.data[i, j] == LETHAL) for i, j in cells)
 
-    assert lethal_at(None) == (True, True)  # the paper's map keeps every point
-    assert lethal_at(0.3) == (False, True)  # 1.5 m and up is ignored: the high crown is driven under
+    assert lethal_at(None) == (True, True, True)  # the paper's map keeps every point
+    # above 1.5 m the sensor sees under the high crown: driven under; the wall top has no ground under it
+    assert lethal_at(0.3) == (False, True, True)
