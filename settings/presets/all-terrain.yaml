@@ -14,6 +14,11 @@ ground:
     # missed the ground the robot stands on: re-segment with a softer cloth and keep the result that passes.
     footprint_check: recover
 mapping:
+  elevation:
+    # Points more than 0.3 m above the robot's body, in cells where the ground shows beneath them, are
+    # crowns and branches the robot drives under; where no ground shows (the top of a wall or a tall rock
+    # whose foot a rise hides) they stay obstacles.
+    overhang_clearance: 0.3
   costmap:
     # Terrain steeper than the robot's max_slope_deg is lethal; gentler slopes cost in proportion.
     slope_cost: true
