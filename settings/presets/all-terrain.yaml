@@ -15,9 +15,9 @@ ground:
     footprint_check: recover
 mapping:
   elevation:
-    # Points more than 0.3 m above the robot's body, in cells where the ground shows beneath them, are
-    # crowns and branches the robot drives under; where no ground shows (the top of a wall or a tall rock
-    # whose foot a rise hides) they stay obstacles.
+    # LiDAR points more than 0.3 m above the robot's body, in cells where the ground shows beneath them,
+    # are crowns and branches the robot drives under; where no ground shows (the top of a wall or a tall
+    # rock whose foot a rise hides) they stay obstacles. Camera clouds keep every point.
     overhang_clearance: 0.3
   costmap:
     # Terrain steeper than the robot's max_slope_deg is lethal; gentler slopes cost in proportion.

@@ -34,10 +34,12 @@ class ElevationMapConfig(BaseModel):
         None,
         ge=0.0,
         le=10.0,
-        description="points higher than the robot's body_height plus this above the cloth are ignored in "
-        "cells where the ground shows (a point below the lowest costmap threshold): a crown whose lowest "
-        "branches clear the body by more than this is driven under; a cell where only high points show (a "
-        "wall or a tall rock whose foot is hidden) keeps them; None keeps every point (m)",
+        description="points of a LiDAR cloud higher than the robot's body_height plus this above the cloth "
+        "are ignored in cells where the ground shows (a point below the lowest costmap threshold): a crown "
+        "whose lowest branches clear the body by more than this is driven under; a cell where only high "
+        "points show (a wall or a tall rock whose foot is hidden) keeps them. Camera clouds keep every "
+        "point: their depth error lifts a low crown's branches above the limit (with it on, the monocular "
+        "robot brushed low crowns in 4 of 90 paper-world runs). None keeps every point (m)",
     )
     camera_confirm_updates: int = Field(
         3,

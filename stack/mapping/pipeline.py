@@ -227,8 +227,8 @@ class MappingPipeline:
 
     def _map_points(self, cloud: PointCloud, pts: np.ndarray, above: np.ndarray) -> tuple[np.ndarray, ...]:
         """The points (and their heights above the cloth) that update the map: a camera cloud's blind-zone
-        points are left out (``camera_drop_blind_points``), and overhangs the robot passes under
-        (``overhang_clearance``)."""
+        points are left out (``camera_drop_blind_points``), and from a LiDAR cloud the overhangs the robot
+        passes under (``overhang_clearance``)."""
         view = cloud.depth_view
         if cloud.source == "mono" and view is not None and self.elevation_cfg.camera_drop_blind_points:
             if len(pts):
@@ -237,7 +237,7 @@ class MappingPipeline:
                 if drop.any():
                     keep = ~drop  # compress: several times faster than a boolean index on (N, 3)
                     pts, above = np.compress(keep, pts, axis=0), above[keep]
-        if self.elevation_cfg.overhang_clearance is not None and len(pts):
+        if self.elevation_cfg.overhang_clearance is not None and cloud.source != "mono" and len(pts):
             pts, above = self._without_overhangs(pts, above)
         return pts, above
 

@@ -251,16 +251,18 @@ def test_overhang_clearance_drives_under_a_crown_that_clears_the_body_not_a_low_
     # the top of a wall whose foot is hidden: high points where no ground shows
     hidden = (np.abs(ground[:, 0]) <= 0.6) & (np.abs(ground[:, 1] - 4.0) <= 0.6)
     wall_top = np.c_[disc + [0.0, 4.0], np.full(len(disc), 2.0)]
-    cloud = _cloud(np.concatenate([ground[~hidden], high, low, wall_top]).astype(np.float32), 0.1)
+    points = np.concatenate([ground[~hidden], high, low, wall_top]).astype(np.float32)
 
-    def lethal_at(clearance: float | None) -> tuple[bool, bool]:
+    def lethal_at(clearance: float | None, source: str = "lidar") -> tuple[bool, ...]:
         elevation = ElevationMapConfig(resolution=0.5, overhang_clearance=clearance)
-        out = MappingPipeline(elevation, CostmapConfig(), None, ground_filter=FlatGround(), robot=robot).update(
-            cloud, Pose3D()
-        )
+        pipe = MappingPipeline(elevation, CostmapConfig(), None, ground_filter=FlatGround(), robot=robot)
+        for k in range(elevation.camera_confirm_updates):  # a camera's obstacle cell needs confirming
+            out = pipe.update(PointCloud(t=0.1 * (k + 1), frame="odom", points=points, source=source), Pose3D())
         cells = out.local.world_to_cell([[3.0, 0.0], [-3.0, 0.0], [0.0, 4.0]])
         return tuple(bool(out.local.data[i, j] == LETHAL) for i, j in cells)
 
     assert lethal_at(None) == (True, True, True)  # the paper's map keeps every point
     # above 1.5 m the sensor sees under the high crown: driven under; the wall top has no ground under it
     assert lethal_at(0.3) == (False, True, True)
+    # a camera cloud keeps every point: its depth error can lift a low crown above the limit
+    assert lethal_at(0.3, source="mono") == (True, True, True)
