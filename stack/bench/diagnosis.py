@@ -5,8 +5,10 @@ The causes, checked in this order (the first that fits names the run):
 
 - ``collision``: the robot touched an obstacle;
 - ``ground_filter_unsuited``: the map was lethal under or around the robot's own footprint at the start,
-  under the footprint later, or over most of the local map (the ground filter marks ground as obstacle:
-  the terrain is not what the preset's cloth was made for);
+  under the footprint later, or over most of the local map, or (LiDAR runs, from the map-quality observer's
+  ground truth) a good share of its lethal cells had no obstacle of the world near them (the ground filter
+  marks ground as obstacle: the terrain is not what the preset's cloth was made for; a camera's false
+  lethal cells are mostly depth error, not the ground filter's);
 - ``no_path_at_clearance``: the global planner had no path for a good share of the run (no passage wide
   enough for the footprint at the clearance the costmap asks);
 - ``oscillating``: most failed local-planner cycles were oscillations;
@@ -49,6 +51,9 @@ START_SURROUND_LETHAL = 0.5
 FOOTPRINT_LETHAL = 0.5
 #: Median lethal fraction of the local map's known cells (a dense forest driven well stays near 0.35).
 LOCAL_MAP_LETHAL = 0.7
+#: Share of the local map's lethal cells with no world obstacle near them (map-quality observer, LiDAR runs;
+#: the paper worlds' LiDAR rows stay below 0.1).
+MAP_FALSE_LETHAL = 0.2
 #: Share of the run's time without a global path.
 NO_PATH_SHARE = 0.25
 #: Share of the failed local-planner cycles with one reason that makes it the run's.
@@ -113,6 +118,9 @@ def _ground(r: EpisodeResult) -> str:
         (r.local_lethal_median, LOCAL_MAP_LETHAL, "of the local map lethal (median)"),
     )
     hits = [f"{v:.0%} {what}" for v, limit, what in checks if v is not None and v >= limit]
+    false_lethal = (r.map_quality or {}).get("false_lethal_frac")
+    if not r.config.startswith("mono") and false_lethal is not None and false_lethal >= MAP_FALSE_LETHAL:
+        hits.append(f"{false_lethal:.0%} of the map's lethal cells on terrain with no obstacle near them")
     return "; ".join(hits)
 
 

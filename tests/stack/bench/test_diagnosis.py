@@ -91,6 +91,18 @@ def test_the_ground_filter_is_blamed_for_lethal_ground_under_and_around_the_robo
     assert diagnose(_failed(start_footprint_lethal=0.1, local_lethal_median=0.3)).cause != d.cause
 
 
+def test_a_lidar_map_lethal_on_bare_terrain_blames_the_ground_filter_a_camera_map_does_not() -> None:
+    quality = {"false_lethal_frac": 0.35, "missed_obstacle_frac": 0.0}
+    d = diagnose(_failed(no_path_s=50.0, map_quality=quality))
+    assert d.cause == "ground_filter_unsuited" and "35% of the map's lethal cells" in d.detail
+    assert diagnose(_failed(no_path_s=50.0, map_quality={**quality, "false_lethal_frac": 0.05})).cause == (
+        "no_path_at_clearance"
+    )
+    mono = _failed(no_path_s=50.0, map_quality=quality)
+    mono = EpisodeResult(**{**mono.__dict__, "config": "mono-stcd", "label": "mono-stcd"})
+    assert diagnose(mono).cause == "no_path_at_clearance"  # depth error, not the cloth
+
+
 def test_no_path_at_the_required_clearance() -> None:
     d = diagnose(_failed(reason="unreachable: A* found no path for 30.0 s", no_path_s=35.0))
     assert d.cause == "no_path_at_clearance" and "35 of 60 s" in d.detail
