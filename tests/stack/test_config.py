@@ -26,7 +26,8 @@ def test_the_all_terrain_preset_is_real_params_with_the_terrain_mechanisms_and_n
     assert at.name == "all-terrain"
     assert at.ground.csf.adaptive and at.ground.csf.footprint_check == "recover"
     assert at.mapping.costmap.slope_cost and at.planning.local.manoeuvre.enabled
-    assert at.mapping.elevation.overhang_clearance == 0.3 and real.mapping.elevation.overhang_clearance is None
+    assert at.mapping.elevation.overhang_clearance == 0.3
+    assert real.mapping.elevation.overhang_clearance is None
     assert not real.ground.csf.adaptive and not real.planning.local.manoeuvre.enabled
     # everything else is real-params' (the sections it does not name, and the keys it leaves in those it does)
     assert at.planning.teb == real.planning.teb

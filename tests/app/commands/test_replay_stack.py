@@ -153,8 +153,8 @@ def rellis_bag(tmp_path_factory):
 
 
 def _direct(bag, raw, labels):
-    """Perception + MappingPipeline fed the arrays directly (the scan in os1 at the mount, robot at rest), with
-    the preset ``replay --stack`` defaults to."""
+    """Perception + MappingPipeline fed the arrays directly (the scan in os1 at the mount, robot at rest),
+    with the preset ``replay --stack`` defaults to."""
     from stack.config import load_preset
     from stack.mapping import MappingPipeline
     from stack.perception import LidarPerception

@@ -236,7 +236,7 @@ def test_gaussian_fusion_uncertain_camera_cells_are_unknown_and_lethal_only_near
     assert not (out.global_.data == LETHAL).any()  # unknown, not lethal, for the global planner
 
 
-def test_overhang_clearance_drives_under_a_crown_that_clears_the_body_not_a_low_one_or_a_hidden_wall() -> None:
+def test_overhang_clearance_drives_under_a_high_crown_not_a_low_one_or_a_hidden_wall() -> None:
     from stack.core.robot import RobotModel
 
     robot = RobotModel()  # body top 1.2 m above the ground
@@ -257,7 +257,8 @@ def test_overhang_clearance_drives_under_a_crown_that_clears_the_body_not_a_low_
         elevation = ElevationMapConfig(resolution=0.5, overhang_clearance=clearance)
         pipe = MappingPipeline(elevation, CostmapConfig(), None, ground_filter=FlatGround(), robot=robot)
         for k in range(elevation.camera_confirm_updates):  # a camera's obstacle cell needs confirming
-            out = pipe.update(PointCloud(t=0.1 * (k + 1), frame="odom", points=points, source=source), Pose3D())
+            cloud = PointCloud(t=0.1 * (k + 1), frame="odom", points=points, source=source)
+            out = pipe.update(cloud, Pose3D())
         cells = out.local.world_to_cell([[3.0, 0.0], [-3.0, 0.0], [0.0, 4.0]])
         return tuple(bool(out.local.data[i, j] == LETHAL) for i, j in cells)
 
