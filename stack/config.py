@@ -359,6 +359,17 @@ def check_model_path(config: StackConfig) -> None:
         raise ParamError([("perception.mono.model_path", str(err))]) from None
 
 
+def preset_path(name: str | Path, *, relative_to: Path | None = None) -> Path:
+    """The file of preset ``name``: a bare name is ``settings/presets/<name>.yaml``; a path is taken as
+    given, a relative one from ``relative_to`` when set (a ``base`` is relative to the preset naming it)."""
+    path = Path(name)
+    if not path.suffix:
+        return PRESETS_DIR / f"{name}.yaml"
+    if relative_to is not None and not path.is_absolute():
+        return relative_to / path
+    return path
+
+
 #: Most presets in one ``base`` chain (a preset naming itself, directly or not, is refused before this).
 MAX_PRESET_DEPTH = 8
 
@@ -377,11 +388,7 @@ def _preset_data(path: Path, seen: tuple[Path, ...] = ()) -> dict:
     base = data.pop("base", None)
     if base is None:
         return data
-    base_path = Path(str(base))
-    if not base_path.suffix:
-        base_path = PRESETS_DIR / f"{base}.yaml"
-    elif not base_path.is_absolute():
-        base_path = path.parent / base_path
+    base_path = preset_path(str(base), relative_to=path.parent)
     if not base_path.exists():
         raise ParamError([("base", f"no preset {base!r} (known: {', '.join(list_presets())})")])
     parent = _preset_data(base_path, (*seen, path.resolve()))
@@ -398,9 +405,7 @@ def load_preset(
     Raises ``ParamError`` when the file holds an unknown key or an out-of-range value, ``FileNotFoundError``
     when there is no such preset.
     """
-    path = Path(name)
-    if not path.suffix:
-        path = PRESETS_DIR / f"{name}.yaml"
+    path = preset_path(name)
     if not path.exists():
         raise FileNotFoundError(f"no preset {name!r} (known: {', '.join(list_presets())})")
     data = _preset_data(path)

@@ -255,10 +255,12 @@ class MappingPipeline:
         ij = np.floor(pts[:, :2] / res).astype(np.int64)
         key = ij[:, 0] * (1 << 32) + ij[:, 1]
         ground = np.unique(key[above < min(self.costmap_cfg.thresholds)])
-        drop = high & np.isin(key, ground)
-        if not drop.any():
+        candidates = np.flatnonzero(high)
+        drop = candidates[np.isin(key[candidates], ground)]
+        if len(drop) == 0:
             return pts, above
-        keep = ~drop
+        keep = np.ones(len(pts), dtype=bool)
+        keep[drop] = False
         return np.compress(keep, pts, axis=0), above[keep]
 
     def _fuse_gaussian(
